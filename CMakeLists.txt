@@ -1,0 +1,70 @@
+# SPDX-License-Identifier: MIT
+cmake_minimum_required(VERSION 3.21)
+project(tvid VERSION 0.1.0 DESCRIPTION "Online identification of pilot adaptation" LANGUAGES C)
+
+option(TVID_REAL_FLOAT "Build libtvid with float (instead of double) as tvid_real_t" OFF)
+option(TVID_BUILD_TESTS "Build the C tests (ctest)" ${PROJECT_IS_TOP_LEVEL})
+option(TVID_WERROR "Treat warnings as errors" ON)
+
+include(GNUInstallDirs)
+include(CMakePackageConfigHelpers)
+
+set(TVID_SOURCES
+    libtvid/src/tvid_common.c
+    libtvid/src/tvid_rls.c
+    libtvid/src/tvid_d2c.c
+    libtvid/src/tvid_detect.c
+    libtvid/src/tvid_pipeline.c)
+
+# DESIGN.md §6: strict C99, and every warning that catches a numeric slip.
+set(TVID_C_WARNINGS
+    -Wall -Wextra -pedantic -Wconversion -Wsign-conversion -Wdouble-promotion -Wfloat-equal
+    -Wundef -Wcast-align -Wcast-qual -Wmissing-declarations -Wmissing-prototypes
+    -Wstrict-prototypes -Wshadow -Wswitch-default -Wswitch-enum -Wvla -Wpointer-arith)
+if(TVID_WERROR)
+    list(APPEND TVID_C_WARNINGS -Werror)
+endif()
+
+# One function builds every precision variant from the same sources.
+function(tvid_add_library name use_float)
+    add_library(${name} ${ARGN} ${TVID_SOURCES})
+    target_include_directories(${name} PUBLIC
+        $<BUILD_INTERFACE:${PROJECT_SOURCE_DIR}/libtvid/include>
+        $<INSTALL_INTERFACE:${CMAKE_INSTALL_INCLUDEDIR}>)
+    if(use_float)
+        target_compile_definitions(${name} PUBLIC TVID_REAL_FLOAT=1)
+    else()
+        target_compile_definitions(${name} PUBLIC TVID_REAL_FLOAT=0)
+    endif()
+    target_compile_options(${name} PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:${TVID_C_WARNINGS}>)
+    set_target_properties(${name} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
+                                             POSITION_INDEPENDENT_CODE ON)
+    find_library(TVID_LIBM m)
+    if(TVID_LIBM)
+        target_link_libraries(${name} PUBLIC m)
+    endif()
+endfunction()
+
+tvid_add_library(tvid ${TVID_REAL_FLOAT})
+add_library(tvid::tvid ALIAS tvid)
+
+install(TARGETS tvid EXPORT tvidTargets
+        ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR}
+        INCLUDES DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(DIRECTORY libtvid/include/tvid DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
+install(EXPORT tvidTargets NAMESPACE tvid:: DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tvid)
+configure_package_config_file(cmake/tvidConfig.cmake.in ${PROJECT_BINARY_DIR}/tvidConfig.cmake
+                              INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tvid)
+write_basic_package_version_file(${PROJECT_BINARY_DIR}/tvidConfigVersion.cmake
+                                 COMPATIBILITY SameMinorVersion)
+install(FILES ${PROJECT_BINARY_DIR}/tvidConfig.cmake ${PROJECT_BINARY_DIR}/tvidConfigVersion.cmake
+        DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tvid)
+
+if(TVID_BUILD_TESTS)
+    enable_testing()
+    # Both precisions are always tested, whichever one is installed.
+    tvid_add_library(tvid_f64 OFF STATIC)
+    tvid_add_library(tvid_f32 ON STATIC)
+    add_subdirectory(tests/c)
+endif()

@@ -1,0 +1,504 @@
+# SPDX-License-Identifier: MIT
+"""Closed-loop plant simulator of the compensatory pitch tracking task (DESIGN.md section 4).
+
+One run of a single-axis compensatory tracking task at ``fs`` = 100 Hz: a forcing function
+``ft`` (Zaal 2016 pitch, shifted 10.5 s back), a time-varying controlled element (CE)
+``Hc(s,t) = Kc(t)/(s^2 + wc(t) s)`` and a synthetic pilot
+``Hp = (Ke + Kedot s) e^{-s tau} omega^2/(s^2 + 2 zeta omega s + omega^2)`` plus remnant.
+Deterministic by seed: the same (scenario, pilot, seed) gives bit-identical arrays.
+
+Quick start::
+
+    from tvid.sim import Scenario, PilotParams, simulate
+    sc = Scenario(condition="TV12F", run_in=5.0, seed=1)
+    res = simulate(sc, PilotParams.default("TV12F"))
+    res.e, res.u            # what the identifier sees (deg, stick units)
+    res.theta_true          # (N, 4) exact ARX coefficients (a1 a2 b0 b1) of the pilot per sample
+    res.to_csv("run.csv")   # t,ft,e,u,y,ke_true,kedot_true,zeta_true,omega_true
+
+Time base and conditions
+    ``t[k] = k / fs``, ``k = 0 .. N-1``, ``N = round((run_in + tm) * fs)``. The measurement window
+    is ``[run_in, run_in + tm)``; the forcing function is indexed by measurement-window time,
+    ``ft[k] = forcing_function(t[k] - run_in)`` (it is periodic in ``tm``, so the run-in is the
+    tail of the previous period and the CE change always meets the same part of ``ft``).
+    The CE changes at ``t_change = run_in + m`` (``Kc: 90 -> 30``, ``wc: 6 -> 0.2 rad/s``,
+    sigmoid rate ``G`` = 100 s^-1 for "TV12F", 0.5 s^-1 for "TV12S"). "TI" keeps
+    ``Kc = 90, wc = 6``; the pilot then keeps its "before" parameters, ``t_change`` is still the
+    nominal ``run_in + m`` (for uniform scoring) and ``t_button`` is NaN (nothing to notice).
+
+Loop order at sample k (explicit, because the pilot acts on e no later than k - nk_true)::
+
+    e(k) = ft(k) - y(k)
+    u(k) = -a1(k) u_p(k-1) - a2(k) u_p(k-2) + b0(k) e(k-nk) + b1(k) e(k-nk-1)   + n(k)
+           \\_____________________ u_p(k): linear pilot output _____________/
+    CE state advanced from k to k+1 with u(k) held (ZOH) and Kc(t_k), wc(t_k) frozen.
+
+Controlled element
+    Exact ZOH of the state ``(y, ydot)``, ``ydot' = -wc ydot + Kc u``, closed form per sample
+    (``exp(-wc T)`` and its phi-functions; series near ``wc T = 0``), vectorised up front.
+    Identical to ``scipy.signal.cont2discrete(..., method='zoh')`` / ``lsim(interp=False)``.
+
+Synthetic pilot (the important convention)
+    At each sample the pilot's coefficients are the exact ZOH discretisation (``pilot_theta``)
+    of ``(Kedot s + Ke) omega^2/(s^2 + 2 zeta omega s + omega^2)`` at the parameter values of
+    that sample, numerator ``b0 z + b1`` over ``z^2 + a1 z + a2``; the input is ``e`` delayed by
+    ``d = round(tau * fs)`` samples. With the one-sample ZOH lag this is exactly an
+    ARX(2, 2, nk_true) process with ``nk_true = d + 1`` and time-varying ``theta_true[k]``:
+    ``u_p(k) = -a1 u_p(k-1) - a2 u_p(k-2) + b0 e(k-nk_true) + b1 e(k-nk_true-1)``.
+    For ``tau = 0.27`` (``nk_true = 28`` = the identifier's ``nk``), constant parameters and no
+    remnant, ``u`` satisfies the identifier's model exactly (to rounding). The published
+    ``tau = 0.28`` gives ``nk_true = 29``: a one-sample mismatch with ``nk = 28``, as in the paper.
+    **Delay rounding:** ``tau`` that is not a multiple of ``T`` is rounded to the nearest sample
+    (no fractional delay); ``SimResult.nk_true`` and ``SimResult.tau`` report what was used.
+    Time variation is "frozen-coefficient": ``theta_true[k]`` is what generated ``u_p(k)``, so it
+    is exact ground truth at every sample, not only in constant-parameter runs. Only ``Ke`` and
+    ``Kedot`` adapt (sigmoid, rate ``adapt_rate``, centred at ``t_change + adapt_lag``);
+    ``tau``, ``zeta_nm``, ``omega_nm`` are constant (the paper found no consistent NM adaptation).
+    Initial conditions: all states and all past ``e``, ``u`` are zero at ``t = 0``.
+
+Remnant
+    ``n = Kn * w_f`` with ``w`` standard white noise (numpy ``default_rng(seed)``) through
+    ``1/(0.2 s + 1)`` discretised by ZOH (noise sample held over each period:
+    ``w_f(k+1) = p w_f(k) + (1 - p) w(k)``, ``p = exp(-T/0.2)``), started from its stationary
+    distribution so there is no start-up transient. ``n`` is added at the stick, after the
+    pilot's linear dynamics. **Scaling is analytic, not iterative:** the closed loop is linear
+    in (ft, n), so the run is simulated once with ``ft`` alone and once with unit-gain remnant
+    alone (both in the same per-sample loop); ``Kn`` is the positive root of
+    ``var(Kn n1) = r var(u_f + Kn u_n)`` and all signals are the superposition
+    ``x = x_f + Kn x_n``. The ratio is therefore met exactly (to rounding) on the window the
+    variances are taken over: the measurement window ``t >= run_in`` (variances about the mean).
+    A ratio the loop cannot reach (the remnant's own closed-loop share of var(u) too large)
+    raises ``ValueError``. ``remnant_ratio = 0`` gives a noise-free run (one loop only).
+
+Subjective detection
+    ``t_button = t_change + button_lag`` (deterministic; defaults 2.0 s sudden, 6.0 s gradual).
+
+Units: time s, frequencies rad/s, ``ft``, ``e``, ``y`` in degrees, ``u`` in stick units such that
+``Kc`` maps it to degrees. Defaults give e RMS ~0.7 deg and u RMS ~0.1 (see ``SimResult``).
+
+Performance: one 96.92 s run (9692 samples, remnant on) takes ~15-25 ms on a desktop core
+(one tight Python loop with plain floats, two superposed channels).
+
+CSV: ``SimResult.to_csv`` writes one header row and comma-separated ``%.17g`` values (exact
+round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by column name.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field, replace
+from typing import Dict, Optional, Union
+
+import numpy as np
+
+__all__ = [
+    "FF_N", "FF_A", "FF_PHI", "FF_SHIFT", "TM", "WM",
+    "KC_BEFORE", "KC_AFTER", "WC_BEFORE", "WC_AFTER", "G_FAST", "G_SLOW", "REMNANT_TAU",
+    "CONDITIONS",
+    "forcing_function", "sigmoid", "pilot_theta", "ce_coefficients", "ce_matrices",
+    "PilotParams", "Scenario", "SimResult", "simulate", "from_csv",
+]
+
+ArrayLike = Union[float, np.ndarray]
+
+# --- Forcing function (Zaal 2016 pitch), DESIGN.md section 4 --------------------------------
+TM = 81.92                      # measurement window [s]
+WM = 2.0 * math.pi / TM         # base frequency [rad/s]
+FF_N = np.array([3, 5, 8, 13, 22, 34, 53, 86, 139, 229], dtype=np.int64)
+FF_A = np.array([1.186, 1.121, 0.991, 0.756, 0.447, 0.245, 0.123, 0.061, 0.036, 0.025])  # deg
+FF_PHI = np.array([-0.753, 1.564, 0.588, -0.546, 0.674, -1.724, -1.963, -2.189, 0.875, 0.604])
+FF_SHIFT = 10.5                 # the paper's 10.5 s shift back in time: f(t + 10.5)
+
+# --- Controlled element --------------------------------------------------------------------
+KC_BEFORE, KC_AFTER = 90.0, 30.0
+WC_BEFORE, WC_AFTER = 6.0, 0.2
+G_FAST, G_SLOW = 100.0, 0.5
+CONDITIONS = {"TV12F": G_FAST, "TV12S": G_SLOW, "TI": None}
+
+REMNANT_TAU = 0.2               # remnant filter time constant [s]: Kn/(0.2 s + 1)
+
+
+def forcing_function(t: ArrayLike) -> ArrayLike:
+    """Shifted forcing function ``f(t + 10.5) = sum A_k sin(n_k wm (t + 10.5) + phi_k)`` [deg].
+
+    ``t`` is measurement-window time (s), scalar or array; returns the same shape.
+    """
+    ta = np.asarray(t, dtype=np.float64)
+    phase = FF_PHI + FF_N * WM * FF_SHIFT          # the shift folded into the phases
+    out = np.zeros_like(ta)
+    for a, n, ph in zip(FF_A, FF_N, phase):        # 10 terms: a loop is cheaper than an outer product
+        out += a * np.sin(n * WM * ta + ph)
+    return float(out) if np.ndim(t) == 0 else out
+
+
+def sigmoid(t: ArrayLike, p1: float, p2: float, rate: float, t_mid: float) -> ArrayLike:
+    """``p1 + (p2 - p1) / (1 + exp(-rate (t - t_mid)))``, overflow-safe for large rate*|t|."""
+    x = -rate * (np.asarray(t, dtype=np.float64) - t_mid)
+    with np.errstate(over="ignore"):               # exp -> inf gives the exact limit p1
+        s = 1.0 / (1.0 + np.exp(x))
+    out = p1 + (p2 - p1) * s
+    return float(out) if np.ndim(t) == 0 else out
+
+
+def _phi1_phi2(x: np.ndarray):
+    """phi1(x) = (1 - e^-x)/x, phi2(x) = (e^-x - 1 + x)/x^2, accurate near x = 0.
+
+    Direct formulas lose ~log10(1/x) digits to cancellation (x = wc T = 0.002 after the CE
+    change), so below 0.1 use the Taylor series (10 terms: truncation < 1e-17 there).
+    """
+    x = np.asarray(x, dtype=np.float64)
+    small = np.abs(x) < 0.1
+    xs = np.where(small, x, 0.0)
+    xl = np.where(small, 1.0, x)                   # keep the unused branch finite
+    p1s = np.zeros_like(xs)
+    p2s = np.zeros_like(xs)
+    term1 = np.ones_like(xs)                      # (-x)^n/(n+1)!
+    term2 = np.full_like(xs, 0.5)                 # (-x)^n/(n+2)!
+    for n in range(10):
+        p1s += term1
+        p2s += term2
+        term1 = term1 * (-xs) / (n + 2)
+        term2 = term2 * (-xs) / (n + 3)
+    em1 = np.expm1(-xl)
+    p1l = -em1 / xl
+    p2l = (em1 + xl) / (xl * xl)
+    return np.where(small, p1s, p1l), np.where(small, p2s, p2l)
+
+
+def ce_coefficients(kc: ArrayLike, wc: ArrayLike, T: float = 0.01):
+    """Exact ZOH step coefficients of ``y'' = -wc y' + Kc u`` (vectorised).
+
+    Returns ``(E, g, h1, h2)`` arrays with ``y+ = y + g ydot + h2 u`` and
+    ``ydot+ = E ydot + h1 u``: ``E = exp(-wc T)``, ``g = (1 - E)/wc``, ``h1 = Kc g``,
+    ``h2 = Kc (T - g)/wc`` (limits ``T`` and ``Kc T^2/2`` at ``wc = 0``). Requires ``wc >= 0``.
+    """
+    kc = np.asarray(kc, dtype=np.float64)
+    wc = np.asarray(wc, dtype=np.float64)
+    x = wc * T
+    p1, p2 = _phi1_phi2(x)
+    E = np.exp(-x)
+    g = T * p1
+    return E, g, kc * g, kc * (T * T) * p2
+
+
+def ce_matrices(kc: ArrayLike, wc: ArrayLike, T: float = 0.01):
+    """``(Ad, Bd)`` of the CE state ``(y, ydot)``: shapes ``(..., 2, 2)`` and ``(..., 2)``."""
+    E, g, h1, h2 = ce_coefficients(kc, wc, T)
+    shape = np.broadcast(E, h1).shape
+    Ad = np.zeros(shape + (2, 2))
+    Ad[..., 0, 0] = 1.0
+    Ad[..., 0, 1] = g
+    Ad[..., 1, 1] = E
+    Bd = np.zeros(shape + (2,))
+    Bd[..., 0] = h2
+    Bd[..., 1] = h1
+    return Ad, Bd
+
+
+def pilot_theta(ke: ArrayLike, kedot: ArrayLike, zeta: ArrayLike, omega: ArrayLike,
+                T: float = 0.01) -> np.ndarray:
+    """ZOH ARX coefficients ``(a1, a2, b0, b1)`` of ``(kedot s + ke) omega^2/(s^2+2 zeta omega s+omega^2)``.
+
+    Exact zero-order-hold equivalent at sample time ``T``, delay excluded: numerator
+    ``b0 z + b1``, denominator ``z^2 + a1 z + a2`` (``scipy.signal.cont2discrete`` 'zoh'
+    convention, leading zero of the numerator dropped). Vectorised: inputs broadcast, result
+    has shape ``broadcast_shape + (4,)``. Domain: ``omega > 0``, ``zeta >= 0`` (under-, over- and
+    critically damped all handled); accuracy degrades like ``1/(omega T)^2`` for ``omega T``
+    far below 0.1.
+
+    Closed form in controllable canonical form ``A = [[0, 1], [-w^2, -2 s]]``, ``s = zeta w``:
+    ``e^{AT} = e^{-sT} (C I + S (A + s I))`` with ``beta^2 = w^2 (zeta^2 - 1)``,
+    ``C = cosh(beta T)``, ``S = sinh(beta T)/beta`` (cos/sin for a complex pair, series at
+    ``beta ~ 0``), ``Bd = A^-1 (Ad - I) B``, numerator ``C adj(zI - Ad) Bd``.
+    """
+    ke, kedot, zeta, omega = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64)
+                                                   for v in (ke, kedot, zeta, omega)))
+    sig = zeta * omega
+    x = omega * omega * (zeta * zeta - 1.0) * (T * T)      # (beta T)^2, sign picks cosh/cos
+    small = np.abs(x) < 1e-4
+    r = np.sqrt(np.abs(np.where(small, 1.0, x)))
+    ch = np.where(x > 0, np.cosh(r), np.cos(r))
+    sh = np.where(x > 0, np.sinh(r), np.sin(r)) / r         # sinh(r)/r or sin(r)/r
+    ch = np.where(small, 1.0 + x / 2.0 + x * x / 24.0 + x * x * x / 720.0, ch)
+    sh = np.where(small, 1.0 + x / 6.0 + x * x / 120.0 + x * x * x / 5040.0, sh)
+    es = np.exp(-sig * T)
+    ST = T * sh
+    d11 = es * (ch + sig * ST)
+    d12 = es * ST
+    d21 = -es * omega * omega * ST
+    d22 = es * (ch - sig * ST)
+    a1 = -2.0 * es * ch                                     # -(trace Ad)
+    a2 = np.exp(-2.0 * sig * T)                             # det Ad = e^{trace(A) T}
+    w2 = omega * omega
+    bd1 = (1.0 - d22 - 2.0 * sig * d12) / w2
+    bd2 = d12
+    c1 = ke * w2                                            # output row (b1c, b0c)
+    c2 = kedot * w2
+    b0 = c1 * bd1 + c2 * bd2
+    b1 = c1 * (-d22 * bd1 + d12 * bd2) + c2 * (d21 * bd1 - d11 * bd2)
+    return np.stack([a1, a2, b0, b1], axis=-1)
+
+
+@dataclass
+class PilotParams:
+    """Synthetic pilot. Field defaults are the published sudden-condition values (Zaal 2016).
+
+    ``ke``/``kedot`` go from ``*_before`` to ``*_after`` by a sigmoid of rate ``adapt_rate``
+    [1/s] centred at ``t_change + adapt_lag`` [s]; ``tau`` [s] (rounded to whole samples),
+    ``zeta_nm`` [-], ``omega_nm`` [rad/s] are constant. ``remnant_ratio`` = var(n)/var(u) over
+    the measurement window (0 = no remnant). ``button_lag`` [s]: button press after t_change.
+    """
+    ke_before: float = 0.09
+    ke_after: float = 0.07
+    kedot_before: float = 0.036
+    kedot_after: float = 0.08
+    tau: float = 0.28
+    zeta_nm: float = 0.35
+    omega_nm: float = 11.25
+    adapt_lag: float = 1.5
+    adapt_rate: float = 6.0
+    remnant_ratio: float = 0.15
+    button_lag: float = 2.0
+
+    @classmethod
+    def default(cls, condition: str = "TV12F", **overrides) -> "PilotParams":
+        """Published pilot with the lags of ``condition``: sudden (TV12F, TI) adapt 1.5 s /
+        button 2.0 s, gradual (TV12S) adapt 4.8 s / button 6.0 s. Keywords override fields."""
+        _check_condition(condition)
+        base = cls(adapt_lag=4.8, button_lag=6.0) if condition == "TV12S" else cls()
+        return replace(base, **overrides)
+
+    @classmethod
+    def constant(cls, ke: float = 0.09, kedot: float = 0.036, tau: float = 0.27,
+                 zeta_nm: float = 0.35, omega_nm: float = 11.25, remnant_ratio: float = 0.0,
+                 button_lag: float = 2.0) -> "PilotParams":
+        """Non-adapting pilot (before == after). Defaults: the DESIGN test vector with
+        ``tau = 0.27`` (``nk_true = 28``) and no remnant, i.e. an exact ARX(2,2,28) process."""
+        return cls(ke_before=ke, ke_after=ke, kedot_before=kedot, kedot_after=kedot, tau=tau,
+                   zeta_nm=zeta_nm, omega_nm=omega_nm, remnant_ratio=remnant_ratio,
+                   button_lag=button_lag)
+
+    @property
+    def adapts(self) -> bool:
+        return self.ke_before != self.ke_after or self.kedot_before != self.kedot_after
+
+
+@dataclass
+class Scenario:
+    """One run: ``condition`` "TV12F" | "TV12S" | "TI"; times in s; CE change at run_in + m."""
+    condition: str = "TV12F"
+    run_in: float = 0.0
+    tm: float = TM
+    m: float = TM / 2.0
+    fs: float = 100.0
+    seed: int = 0
+
+    @property
+    def g(self) -> Optional[float]:
+        """CE sigmoid rate [1/s], None for the time-invariant condition."""
+        return CONDITIONS[_check_condition(self.condition)]
+
+    @property
+    def n_samples(self) -> int:
+        return int(round((self.run_in + self.tm) * self.fs))
+
+    @property
+    def t_change(self) -> float:
+        return self.run_in + self.m
+
+
+@dataclass
+class SimResult:
+    """Arrays have length N (float64). ``*_true`` traces are the pilot's parameters per sample.
+
+    ``theta_true[k]`` = (a1 a2 b0 b1) that generated the linear pilot output at sample k with
+    delay ``nk_true`` (see module docstring). ``n`` = remnant at the stick (``u`` includes it).
+    ``remnant_gain`` = Kn, ``remnant_ratio`` = var(n)/var(u) achieved on t >= run_in.
+    """
+    t: np.ndarray
+    ft: np.ndarray
+    e: np.ndarray
+    u: np.ndarray
+    y: np.ndarray
+    n: np.ndarray
+    ke: np.ndarray
+    kedot: np.ndarray
+    zeta: np.ndarray
+    omega: np.ndarray
+    tau: np.ndarray
+    kc: np.ndarray
+    wc: np.ndarray
+    theta_true: np.ndarray
+    nk_true: int
+    t_change: float
+    t_button: float
+    remnant_gain: float
+    remnant_ratio: float
+    scenario: Scenario = field(repr=False)
+    pilot: PilotParams = field(repr=False)
+
+    CSV_COLUMNS = ("t", "ft", "e", "u", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
+
+    def to_csv(self, path) -> None:
+        """Write ``t,ft,e,u,y,ke_true,kedot_true,zeta_true,omega_true``: one header row, then
+        comma-separated ``%.17g`` values (bit-exact round trip; read back with ``from_csv``)."""
+        data = np.column_stack([self.t, self.ft, self.e, self.u, self.y,
+                                self.ke, self.kedot, self.zeta, self.omega])
+        np.savetxt(path, data, delimiter=",", fmt="%.17g",
+                   header=",".join(self.CSV_COLUMNS), comments="")
+
+    def measurement(self) -> slice:
+        """Slice of the samples in the measurement window ``t >= run_in``."""
+        return slice(int(round(self.scenario.run_in * self.scenario.fs)), len(self.t))
+
+
+def from_csv(path) -> Dict[str, np.ndarray]:
+    """Read a file written by ``SimResult.to_csv`` (or any one-header-row numeric CSV)."""
+    with open(path, "r", encoding="ascii") as fh:
+        names = fh.readline().strip().split(",")
+        data = np.loadtxt(fh, delimiter=",", ndmin=2)
+    return {name: data[:, i].copy() for i, name in enumerate(names)}
+
+
+def _check_condition(condition: str) -> str:
+    if condition not in CONDITIONS:
+        raise ValueError(f"condition must be one of {sorted(CONDITIONS)}, got {condition!r}")
+    return condition
+
+
+def _closed_loop(ft, noise, a1, a2, b0, b1, E, g, h1, h2, nk):
+    """Run the loop for two superposed channels: (ft, no remnant) and (no ft, remnant ``noise``).
+
+    All inputs are Python lists of floats (much faster per element than numpy scalars).
+    ``noise`` may be None (noise-free: one channel). Returns lists (y, e, u) per channel.
+    """
+    n_s = len(ft)
+    # e history, offset so that e(j) sits at index j + nk + 1 and e(j < 0) = 0.
+    ef = [0.0] * (n_s + nk + 1)
+    yf_out = [0.0] * n_s
+    uf_out = [0.0] * n_s
+    y = yd = up1 = up2 = 0.0
+    if noise is None:
+        for k in range(n_s):
+            yf_out[k] = y
+            ef[k + nk + 1] = ft[k] - y
+            up = b0[k] * ef[k + 1] + b1[k] * ef[k] - a1[k] * up1 - a2[k] * up2
+            up2 = up1
+            up1 = up
+            uf_out[k] = up
+            y, yd = y + g[k] * yd + h2[k] * up, E[k] * yd + h1[k] * up
+        return (yf_out, ef[nk + 1:], uf_out), None
+    en = [0.0] * (n_s + nk + 1)
+    yn_out = [0.0] * n_s
+    un_out = [0.0] * n_s
+    z = zd = vp1 = vp2 = 0.0
+    for k in range(n_s):
+        A1 = a1[k]; A2 = a2[k]; B0 = b0[k]; B1 = b1[k]
+        G = g[k]; EE = E[k]; H1 = h1[k]; H2 = h2[k]
+        # channel f: forcing function only
+        yf_out[k] = y
+        ef[k + nk + 1] = ft[k] - y
+        up = B0 * ef[k + 1] + B1 * ef[k] - A1 * up1 - A2 * up2
+        up2 = up1
+        up1 = up
+        uf_out[k] = up
+        y, yd = y + G * yd + H2 * up, EE * yd + H1 * up
+        # channel n: unit remnant only (e = -y)
+        yn_out[k] = z
+        en[k + nk + 1] = -z
+        vp = B0 * en[k + 1] + B1 * en[k] - A1 * vp1 - A2 * vp2
+        vp2 = vp1
+        vp1 = vp
+        v = vp + noise[k]
+        un_out[k] = v
+        z, zd = z + G * zd + H2 * v, EE * zd + H1 * v
+    return (yf_out, ef[nk + 1:], uf_out), (yn_out, en[nk + 1:], un_out)
+
+
+def _remnant_gain(uf: np.ndarray, un: np.ndarray, n1: np.ndarray, r: float) -> float:
+    """Positive root K of  K^2 var(n1) = r var(uf + K un)  (variances about the mean)."""
+    uf = uf - uf.mean()
+    un = un - un.mean()
+    n1 = n1 - n1.mean()
+    vf, vn, c, vn1 = uf @ uf, un @ un, uf @ un, n1 @ n1
+    qa = vn1 - r * vn
+    if not qa > 0.0:
+        raise ValueError(f"remnant_ratio {r} unreachable in this loop "
+                         f"(max {vn1 / vn:.3g} for this pilot and scenario)")
+    return float((r * c + math.sqrt((r * c) ** 2 + qa * r * vf)) / qa)
+
+
+def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> SimResult:
+    """Simulate one closed-loop run; ``seed`` (if given) overrides ``scenario.seed``."""
+    g_rate = scenario.g                                   # also validates the condition
+    if not scenario.fs > 0 or not scenario.tm > 0 or scenario.run_in < 0:
+        raise ValueError("need fs > 0, tm > 0, run_in >= 0")
+    if not pilot.tau >= 0 or not pilot.omega_nm > 0 or not pilot.zeta_nm >= 0:
+        raise ValueError("need tau >= 0, omega_nm > 0, zeta_nm >= 0")
+    if not 0.0 <= pilot.remnant_ratio < 1.0:
+        raise ValueError("remnant_ratio must be in [0, 1)")
+    fs = float(scenario.fs)
+    T = 1.0 / fs
+    n_s = scenario.n_samples
+    t = np.arange(n_s, dtype=np.float64) / fs
+    t_change = scenario.t_change
+    ft = forcing_function(t - scenario.run_in)
+
+    # Schedules (CE and pilot), all evaluated at the sample instants.
+    if g_rate is None:
+        kc = np.full(n_s, KC_BEFORE)
+        wc = np.full(n_s, WC_BEFORE)
+        ke = np.full(n_s, float(pilot.ke_before))
+        kedot = np.full(n_s, float(pilot.kedot_before))
+        t_button = math.nan
+    else:
+        kc = sigmoid(t, KC_BEFORE, KC_AFTER, g_rate, t_change)
+        wc = sigmoid(t, WC_BEFORE, WC_AFTER, g_rate, t_change)
+        t_mid = t_change + pilot.adapt_lag
+        ke = sigmoid(t, pilot.ke_before, pilot.ke_after, pilot.adapt_rate, t_mid)
+        kedot = sigmoid(t, pilot.kedot_before, pilot.kedot_after, pilot.adapt_rate, t_mid)
+        t_button = t_change + pilot.button_lag
+    zeta = np.full(n_s, float(pilot.zeta_nm))
+    omega = np.full(n_s, float(pilot.omega_nm))
+    d = int(round(pilot.tau * fs))                        # delay rounded to whole samples
+    nk = d + 1                                            # + the ZOH's one-sample lag
+    tau = np.full(n_s, d * T)
+
+    theta = pilot_theta(ke, kedot, zeta, omega, T)
+    E, g, h1, h2 = ce_coefficients(kc, wc, T)
+
+    r = float(pilot.remnant_ratio)
+    rng = np.random.default_rng(scenario.seed if seed is None else seed)
+    n1 = None
+    if r > 0.0:
+        p = math.exp(-T / REMNANT_TAU)
+        w = rng.standard_normal(n_s)
+        # Stationary start: var of the ZOH AR(1) = (1-p)^2/(1-p^2) = (1-p)/(1+p).
+        n1 = np.empty(n_s)
+        acc = w[0] * math.sqrt((1.0 - p) / (1.0 + p))
+        n1[0] = acc
+        for k in range(1, n_s):        # recursion in Python floats; lfilter would be equivalent
+            acc = p * acc + (1.0 - p) * w[k - 1]
+            n1[k] = acc
+
+    args = [a.tolist() for a in (theta[:, 0], theta[:, 1], theta[:, 2], theta[:, 3], E, g, h1, h2)]
+    chf, chn = _closed_loop(ft.tolist(), None if n1 is None else n1.tolist(), *args, nk)
+    y, e, u = (np.asarray(v, dtype=np.float64) for v in chf)
+    meas = slice(int(round(scenario.run_in * fs)), n_s)
+    if chn is None:
+        kn = 0.0
+        n = np.zeros(n_s)
+        ratio = 0.0
+    else:
+        yn, en, un = (np.asarray(v, dtype=np.float64) for v in chn)
+        kn = _remnant_gain(u[meas], un[meas], n1[meas], r)
+        y = y + kn * yn
+        e = e + kn * en
+        u = u + kn * un
+        n = kn * n1
+        ratio = float(np.var(n[meas]) / np.var(u[meas]))
+
+    return SimResult(t=t, ft=ft, e=e, u=u, y=y, n=n, ke=ke, kedot=kedot, zeta=zeta, omega=omega,
+                     tau=tau, kc=kc, wc=wc, theta_true=theta, nk_true=nk, t_change=t_change,
+                     t_button=t_button, remnant_gain=kn, remnant_ratio=ratio,
+                     scenario=replace(scenario), pilot=replace(pilot))

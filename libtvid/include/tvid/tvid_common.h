@@ -1,0 +1,111 @@
+/* SPDX-License-Identifier: MIT */
+/**
+ * @file tvid_common.h
+ * @brief libtvid build configuration, the real type and the status codes.
+ *
+ * Configuration is compile-time only. Define any of the macros below on the
+ * compiler command line, or put them in a header and define
+ * TVID_CONFIG_HEADER="my_tvid_config.h" to have it included first.
+ *
+ * | macro                | default | range     | meaning                                   |
+ * |----------------------|---------|-----------|-------------------------------------------|
+ * | TVID_REAL_FLOAT      | 0       | 0, 1      | 1: tvid_real_t is float, else double      |
+ * | TVID_NK_MAX          | 64      | 1..1024   | largest ARX input delay nk, in samples    |
+ * | TVID_MA_LEN_MAX      | 1500    | 1..65535  | largest moving-average window n_s         |
+ * | TVID_DETECTORS_MAX   | 4       | 1..8      | detectors in one pipeline's bank          |
+ *
+ * The capacities size the caller-owned instance structs; nothing is allocated
+ * at run time. The library holds no global state and makes no OS calls.
+ */
+#ifndef TVID_COMMON_H
+#define TVID_COMMON_H
+
+#ifdef TVID_CONFIG_HEADER
+#include TVID_CONFIG_HEADER
+#endif
+
+#include <stdbool.h>
+#include <stddef.h>
+#include <stdint.h>
+
+#ifndef TVID_REAL_FLOAT
+#define TVID_REAL_FLOAT 0
+#endif
+#ifndef TVID_NK_MAX
+#define TVID_NK_MAX 64
+#endif
+#ifndef TVID_MA_LEN_MAX
+#define TVID_MA_LEN_MAX 1500
+#endif
+#ifndef TVID_DETECTORS_MAX
+#define TVID_DETECTORS_MAX 4
+#endif
+
+#if (TVID_REAL_FLOAT != 0) && (TVID_REAL_FLOAT != 1)
+#error "TVID_REAL_FLOAT must be 0 or 1"
+#endif
+#if (TVID_NK_MAX < 1) || (TVID_NK_MAX > 1024)
+#error "TVID_NK_MAX must be within 1..1024"
+#endif
+#if (TVID_MA_LEN_MAX < 1) || (TVID_MA_LEN_MAX > 65535)
+#error "TVID_MA_LEN_MAX must be within 1..65535"
+#endif
+#if (TVID_DETECTORS_MAX < 1) || (TVID_DETECTORS_MAX > 8)
+#error "TVID_DETECTORS_MAX must be within 1..8"
+#endif
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+#if TVID_REAL_FLOAT
+typedef float tvid_real_t;
+#else
+typedef double tvid_real_t;
+#endif
+
+/** 1 when the library was built with float as tvid_real_t (see tvid_real_is_float()). */
+#define TVID_REAL_IS_FLOAT TVID_REAL_FLOAT
+
+/**
+ * Status codes: TVID_OK is zero, every failure is negative. A function that
+ * returns void cannot fail by contract.
+ */
+typedef enum
+{
+    TVID_OK = 0,
+    TVID_ERR_ARGUMENT = -1,     /**< null pointer or configuration out of range */
+    TVID_ERR_NONFINITE = -2,    /**< an input sample is NaN or infinite; rejected */
+    TVID_ERR_RANGE = -3,        /**< an input sample exceeds the configured limit; rejected */
+    TVID_ERR_POLE_NEGATIVE = -4, /**< d2c: a discrete pole on the negative real axis */
+    TVID_ERR_POLE_ZERO = -5,    /**< d2c: a discrete pole at (or numerically at) z = 0 */
+    TVID_ERR_INTEGRATOR = -6,   /**< d2c: a continuous pole at s = 0 (a2c == 0): no gains */
+    TVID_ERR_UNSTABLE_NM = -7,  /**< d2c: a2c < 0: no real omega_nm / zeta_nm */
+    TVID_ERR_INVARIANT = -8     /**< a run-time invariant check failed */
+} tvid_status_t;
+
+/** Which identified parameter a detector watches. */
+typedef enum
+{
+    TVID_PARAM_KE = 0,
+    TVID_PARAM_KEDOT = 1,
+    TVID_PARAM_ZETA = 2,
+    TVID_PARAM_OMEGA = 3
+} tvid_param_t;
+
+#define TVID_PARAM_COUNT 4U
+
+/**
+ * @brief Short human-readable name of a status code ("ok", "non-finite input", ...).
+ * Never returns NULL; unknown codes give "unknown status". Cost: O(1).
+ */
+const char *tvid_status_name(tvid_status_t status);
+
+/** @brief Size in bytes of tvid_real_t this library was compiled with (4 or 8). */
+uint32_t tvid_real_size(void);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TVID_COMMON_H */

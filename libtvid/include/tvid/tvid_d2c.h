@@ -1,0 +1,71 @@
+/* SPDX-License-Identifier: MIT */
+/**
+ * @file tvid_d2c.h
+ * @brief Inverse zero-order hold of the identified ARX model and pilot-parameter retrieval.
+ *
+ * The identified discrete model is H(z) = z^-(nk-1) (b0 z + b1) / (z^2 + a1 z + a2).
+ * Its strictly proper part is taken as the exact ZOH equivalent (sample time T)
+ * of Hc(s) = (b0c s + b1c) / (s^2 + a1c s + a2c); the delay (nk-1) T is carried
+ * separately. With discrete poles z1, z2 and s_i = ln(z_i)/T:
+ *
+ *     a1c = -(s1 + s2) = -ln(a2)/T,   a2c = s1 s2
+ *     Ke = b1c/a2c = (b0 + b1)/(1 + a1 + a2)      (ZOH keeps the DC gain)
+ *     Kedot = b0c/a2c,  zeta_nm = a1c/(2 sqrt(a2c)),  omega_nm = sqrt(a2c)
+ *
+ * b0c follows from the first sample of the step response,
+ * b0 = b0c h(T) + b1c g(T), with h the impulse and g the step response of
+ * 1/(s^2 + a1c s + a2c). Everything is written in symmetric functions of the
+ * poles (logarithmic mean, x/atanh x, a power series for slow poles), so it is
+ * accurate for complex pairs, distinct and nearly repeated real poles alike.
+ *
+ * Domain failures are results, never NaN: a pole on the negative real axis or
+ * at the origin has no real continuous equivalent of the same order; a2c == 0
+ * gives no gains; a2c < 0 gives no omega_nm / zeta_nm. Invalid fields are 0.
+ */
+#ifndef TVID_D2C_H
+#define TVID_D2C_H
+
+#include "tvid_common.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Validity bits of tvid_d2c_t.valid. */
+#define TVID_D2C_VALID_CT 0x01U    /**< a1c a2c b0c b1c hold a continuous model */
+#define TVID_D2C_VALID_GAINS 0x02U /**< ke and kedot are valid (a2c != 0) */
+#define TVID_D2C_VALID_NM 0x04U    /**< zeta and omega are valid (a2c > 0) */
+#define TVID_D2C_VALID_ALL 0x07U
+
+/** Continuous-time model and pilot parameters of one identified theta. */
+typedef struct
+{
+    tvid_real_t a1c, a2c, b0c, b1c; /**< Hc(s) = (b0c s + b1c)/(s^2 + a1c s + a2c) */
+    tvid_real_t ke, kedot;          /**< pilot error and error-rate gains */
+    tvid_real_t zeta, omega;        /**< neuromuscular damping and frequency [rad/s] */
+    uint8_t valid;                  /**< TVID_D2C_VALID_* bits */
+} tvid_d2c_t;
+
+/**
+ * @brief Convert theta = (a1 a2 b0 b1) at sample time @p t_s to continuous time.
+ * @param theta  identified ARX parameters, 4 elements.
+ * @param t_s    sample time in seconds, > 0.
+ * @param out    result; always fully written (invalid fields are 0).
+ * @return TVID_OK when all of out is valid; otherwise the first failure:
+ *         TVID_ERR_ARGUMENT (null pointer, t_s <= 0, non-finite theta: out->valid = 0),
+ *         TVID_ERR_POLE_NEGATIVE or TVID_ERR_POLE_ZERO (out->valid = 0),
+ *         TVID_ERR_INTEGRATOR (a pole at z = 1 to within 4 ulps of |a1c T|: only
+ *         the CT bit set, no gains, no nm),
+ *         TVID_ERR_UNSTABLE_NM (CT and GAINS set, no zeta/omega),
+ *         TVID_ERR_RANGE (a result overflowed, e.g. a pole within ulps of 0: valid = 0).
+ * Cost: two logarithms, one atan2 or atanh, two square roots, about 30 flops;
+ * a short power series (at most 60 terms, typically 10) when a2c T^2 is small.
+ * No loops otherwise, no state, reentrant.
+ */
+tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *out);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TVID_D2C_H */

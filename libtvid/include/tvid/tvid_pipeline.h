@@ -1,0 +1,108 @@
+/* SPDX-License-Identifier: MIT */
+/**
+ * @file tvid_pipeline.h
+ * @brief The per-sample chain: RLS-ARX estimate -> inverse ZOH -> detector bank.
+ *
+ * One call per 100 Hz sample:
+ *
+ *     tvid_pipeline_t pl;                 // caller-owned, e.g. static
+ *     tvid_pipeline_config_t cfg;
+ *     tvid_pipeline_config_default(&cfg); // paper settings, MA on Ke and Kedot
+ *     (void)tvid_pipeline_init(&pl, &cfg);
+ *     for (;;) {
+ *         tvid_pipeline_output_t out;
+ *         if (tvid_pipeline_step(&pl, e, u, &out) == TVID_OK && out.det[1].confirmed_now) { ... }
+ *     }
+ *
+ * Parameters are valid only while the estimator is updating (k >= start_sample)
+ * and the retrieval succeeded; detectors receive invalid samples as missing.
+ * Detectors also ignore samples before detect_start.
+ */
+#ifndef TVID_PIPELINE_H
+#define TVID_PIPELINE_H
+
+#include "tvid_common.h"
+#include "tvid_d2c.h"
+#include "tvid_detect.h"
+#include "tvid_rls.h"
+
+#ifdef __cplusplus
+extern "C" {
+#endif
+
+/** Pipeline settings. */
+typedef struct
+{
+    tvid_rls_config_t rls;
+    tvid_real_t t_s;                                 /**< sample time [s], > 0 (0.01) */
+    uint32_t detect_start;                           /**< first sample index the detectors see */
+    uint32_t n_detectors;                            /**< 0..TVID_DETECTORS_MAX */
+    tvid_param_t det_param[TVID_DETECTORS_MAX];      /**< parameter watched by detector i */
+    tvid_detect_config_t det[TVID_DETECTORS_MAX];    /**< settings of detector i */
+} tvid_pipeline_config_t;
+
+/** Pipeline instance; treat as opaque. */
+typedef struct
+{
+    tvid_pipeline_config_t cfg;
+    tvid_rls_t rls;
+    tvid_detector_t det[TVID_DETECTORS_MAX];
+    uint32_t d2c_failures; /**< estimating samples whose retrieval was not fully valid */
+} tvid_pipeline_t;
+
+/** Everything one sample produces. */
+typedef struct
+{
+    uint32_t k;                   /**< sample index (accepted samples since init) */
+    bool estimating;              /**< theta was updated at this sample */
+    tvid_real_t theta[TVID_RLS_NPARAM]; /**< (a1 a2 b0 b1) after this sample */
+    tvid_d2c_t params;            /**< continuous model and Ke Kedot zeta omega; .valid is
+                                       0 while not estimating */
+    tvid_status_t d2c_status;     /**< status of the retrieval (TVID_OK when not estimating) */
+    tvid_detection_t det[TVID_DETECTORS_MAX]; /**< detector i's result (first n_detectors) */
+} tvid_pipeline_output_t;
+
+/**
+ * @brief Paper defaults: tvid_rls_config_default(), t_s 0.01, detect_start 0,
+ * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
+ * Kedot (delta 0.02). Cost O(1). Cannot fail.
+ */
+void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
+
+/**
+ * @brief Validate @p cfg and initialise every stage.
+ * @return TVID_OK or TVID_ERR_ARGUMENT (null pointer, t_s not > 0 or non-finite,
+ *         n_detectors too large, unknown parameter, or any stage's own check);
+ *         on failure @p pl is untouched.
+ * Cost: O(TVID_NK_MAX). Memory: sizeof(tvid_pipeline_t), caller-owned; about
+ * TVID_DETECTORS_MAX * TVID_MA_LEN_MAX reals.
+ */
+tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
+
+/** @brief Reset every stage, keep the configuration and the rejection count. Cost O(TVID_NK_MAX). */
+void tvid_pipeline_reset(tvid_pipeline_t *pl);
+
+/**
+ * @brief Process one sample (tracking error e, stick u).
+ * @param out  written in full when not NULL.
+ * @return TVID_OK when the sample was accepted; TVID_ERR_NONFINITE or
+ *         TVID_ERR_RANGE when rejected: nothing advances (k included), out->params
+ *         and the detections are marked invalid/not raw, only the rejection
+ *         counter moves; TVID_ERR_ARGUMENT for a null @p pl.
+ * Cost: one tvid_rls_step, one tvid_d2c while estimating, n_detectors
+ * tvid_detector_step. O(1), no allocation.
+ */
+tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
+                                 tvid_pipeline_output_t *out);
+
+/**
+ * @brief Invariant check of every stage (see tvid_rls_check()) and of the
+ * detectors' bookkeeping. @return TVID_OK or TVID_ERR_INVARIANT. Cost O(1).
+ */
+tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
+
+#ifdef __cplusplus
+}
+#endif
+
+#endif /* TVID_PIPELINE_H */

@@ -1,0 +1,176 @@
+/* SPDX-License-Identifier: MIT */
+#include "tvid/tvid_pipeline.h"
+
+#include "tvid_math.h"
+
+void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
+{
+    if (cfg != NULL)
+    {
+        tvid_rls_config_default(&cfg->rls);
+        cfg->t_s = TVID_R(0.01);
+        cfg->detect_start = 0U;
+        cfg->n_detectors = 2U;
+        for (uint32_t i = 0U; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+        {
+            cfg->det_param[i] = (i == 0U) ? TVID_PARAM_KE : TVID_PARAM_KEDOT;
+            cfg->det[i].kind = TVID_DETECT_MA;
+            cfg->det[i].side = TVID_SIDE_BOTH;
+            cfg->det[i].delta = (i == 0U) ? TVID_R(0.06) : TVID_R(0.02);
+            cfg->det[i].centre = TVID_R(0.0);
+            cfg->det[i].dwell = 300U;
+            cfg->det[i].ma_len = ((uint32_t)TVID_MA_LEN_MAX < 1500U) ? (uint32_t)TVID_MA_LEN_MAX : 1500U;
+        }
+    }
+}
+
+static bool param_valid(tvid_param_t p)
+{
+    return (p == TVID_PARAM_KE) || (p == TVID_PARAM_KEDOT) || (p == TVID_PARAM_ZETA) ||
+           (p == TVID_PARAM_OMEGA);
+}
+
+tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    bool ok = (pl != NULL) && (cfg != NULL);
+    ok = ok && tvid_finite(cfg->t_s) && (cfg->t_s > TVID_R(0.0)) &&
+         (cfg->n_detectors <= (uint32_t)TVID_DETECTORS_MAX);
+    /* Validate every stage before writing anything, so a failure leaves pl untouched. */
+    ok = ok && (tvid_rls_config_check(&cfg->rls) == TVID_OK);
+    for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
+    {
+        ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
+    }
+    if (ok)
+    {
+        pl->cfg = *cfg;
+        (void)tvid_rls_init(&pl->rls, &cfg->rls);
+        for (uint32_t i = 0U; i < cfg->n_detectors; i++)
+        {
+            (void)tvid_detector_init(&pl->det[i], &cfg->det[i]);
+        }
+        pl->d2c_failures = 0U;
+        status = TVID_OK;
+    }
+    return status;
+}
+
+void tvid_pipeline_reset(tvid_pipeline_t *pl)
+{
+    if (pl != NULL)
+    {
+        tvid_rls_reset(&pl->rls);
+        for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+        {
+            tvid_detector_reset(&pl->det[i]);
+        }
+        pl->d2c_failures = 0U;
+    }
+}
+
+static tvid_real_t select_param(const tvid_d2c_t *d, tvid_param_t which, bool *valid)
+{
+    tvid_real_t v;
+    switch (which)
+    {
+    case TVID_PARAM_KE:
+        v = d->ke;
+        *valid = (d->valid & TVID_D2C_VALID_GAINS) != 0U;
+        break;
+    case TVID_PARAM_KEDOT:
+        v = d->kedot;
+        *valid = (d->valid & TVID_D2C_VALID_GAINS) != 0U;
+        break;
+    case TVID_PARAM_ZETA:
+        v = d->zeta;
+        *valid = (d->valid & TVID_D2C_VALID_NM) != 0U;
+        break;
+    case TVID_PARAM_OMEGA:
+    default:
+        v = d->omega;
+        *valid = (d->valid & TVID_D2C_VALID_NM) != 0U;
+        break;
+    }
+    return v;
+}
+
+static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
+                                     TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
+
+static void clear_detection(tvid_detection_t *d)
+{
+    d->centre = TVID_R(0.0);
+    d->band_valid = false;
+    d->raw = false;
+    d->confirmed = false;
+    d->confirmed_now = false;
+    d->onset = 0U;
+    d->confirmation = 0U;
+}
+
+tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
+                                 tvid_pipeline_output_t *out)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if (pl != NULL)
+    {
+        tvid_pipeline_output_t scratch;
+        tvid_pipeline_output_t *o = (out != NULL) ? out : &scratch;
+        const uint32_t k = pl->rls.k;
+        status = tvid_rls_step(&pl->rls, e, u);
+        o->k = k;
+        o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
+        for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+        {
+            o->theta[i] = pl->rls.theta[i];
+        }
+        o->d2c_status = TVID_OK;
+        if (o->estimating)
+        {
+            o->d2c_status = tvid_d2c(pl->rls.theta, pl->cfg.t_s, &o->params);
+            if (o->d2c_status != TVID_OK)
+            {
+                pl->d2c_failures++;
+            }
+        }
+        else
+        {
+            o->params = no_params; /* theta0 or a frozen estimate is not an identification */
+        }
+        for (uint32_t i = 0U; i < TVID_DETECTORS_MAX; i++)
+        {
+            clear_detection(&o->det[i]);
+        }
+        if (status == TVID_OK)
+        {
+            const bool watch = k >= pl->cfg.detect_start;
+            for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+            {
+                bool valid = false;
+                const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
+                tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]);
+            }
+        }
+    }
+    return status;
+}
+
+tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if (pl != NULL)
+    {
+        status = tvid_rls_check(&pl->rls);
+        for (uint32_t i = 0U; (status == TVID_OK) && (i < pl->cfg.n_detectors); i++)
+        {
+            status = tvid_detector_check(&pl->det[i]);
+            /* Detectors step once per accepted sample, in lock-step with the estimator. */
+            if ((status == TVID_OK) && (pl->det[i].k != pl->rls.k))
+            {
+                status = TVID_ERR_INVARIANT;
+            }
+        }
+    }
+    return status;
+}
