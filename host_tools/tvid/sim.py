@@ -59,8 +59,8 @@ Synthetic pilot (the important convention)
 Remnant
     ``n = Kn * w_f`` with ``w`` standard white noise (numpy ``default_rng(seed)``) through
     ``1/(0.2 s + 1)`` discretised by ZOH (noise sample held over each period:
-    ``w_f(k+1) = p w_f(k) + (1 - p) w(k)``, ``p = exp(-T/0.2)``), started from its stationary
-    distribution so there is no start-up transient. ``n`` is added at the stick, after the
+    ``w_f(k) = p w_f(k-1) + (1 - p) w(k)``, ``p = exp(-T/0.2)``), started from its stationary
+    distribution (``w_f(0) = w(0) sqrt((1-p)/(1+p))``) so there is no start-up transient. ``n`` is added at the stick, after the
     pilot's linear dynamics. **Scaling is analytic, not iterative:** the closed loop is linear
     in (ft, n), so the run is simulated once with ``ft`` alone and once with unit-gain remnant
     alone (both in the same per-sample loop); ``Kn`` is the positive root of
@@ -74,10 +74,12 @@ Subjective detection
     ``t_button = t_change + button_lag`` (deterministic; defaults 2.0 s sudden, 6.0 s gradual).
 
 Units: time s, frequencies rad/s, ``ft``, ``e``, ``y`` in degrees, ``u`` in stick units such that
-``Kc`` maps it to degrees. Defaults give e RMS ~0.7 deg and u RMS ~0.1 (see ``SimResult``).
+``Kc`` maps it to degrees. Default pilot, remnant 0.15, measurement window: e RMS 0.66 (TI) to
+0.81 deg (TV12F), u RMS 0.085 (TI) to 0.16 (TV12F); ft RMS 1.5 deg.
 
-Performance: one 96.92 s run (9692 samples, remnant on) takes ~15-25 ms on a desktop core
-(one tight Python loop with plain floats, two superposed channels).
+Performance: one 96.92 s run (9692 samples) takes ~12 ms with remnant, ~6 ms without (one
+tight Python loop over plain floats carrying both superposed channels; everything else is
+vectorised numpy).
 
 CSV: ``SimResult.to_csv`` writes one header row and comma-separated ``%.17g`` values (exact
 round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by column name.
@@ -134,7 +136,7 @@ def forcing_function(t: ArrayLike) -> ArrayLike:
 def sigmoid(t: ArrayLike, p1: float, p2: float, rate: float, t_mid: float) -> ArrayLike:
     """``p1 + (p2 - p1) / (1 + exp(-rate (t - t_mid)))``, overflow-safe for large rate*|t|."""
     x = -rate * (np.asarray(t, dtype=np.float64) - t_mid)
-    with np.errstate(over="ignore"):               # exp -> inf gives the exact limit p1
+    with np.errstate(over="ignore", under="ignore"):   # exp -> inf / 0 gives the exact limits
         s = 1.0 / (1.0 + np.exp(x))
     out = p1 + (p2 - p1) * s
     return float(out) if np.ndim(t) == 0 else out
@@ -477,8 +479,8 @@ def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
         n1 = np.empty(n_s)
         acc = w[0] * math.sqrt((1.0 - p) / (1.0 + p))
         n1[0] = acc
-        for k in range(1, n_s):        # recursion in Python floats; lfilter would be equivalent
-            acc = p * acc + (1.0 - p) * w[k - 1]
+        for wk, k in zip(w[1:].tolist(), range(1, n_s)):   # plain floats: fast, numpy-only
+            acc = p * acc + (1.0 - p) * wk
             n1[k] = acc
 
     args = [a.tolist() for a in (theta[:, 0], theta[:, 1], theta[:, 2], theta[:, 3], E, g, h1, h2)]

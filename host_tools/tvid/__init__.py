@@ -1,0 +1,13 @@
+# SPDX-License-Identifier: MIT
+"""tvid: host tools of libtvid — online identification of pilot adaptation.
+
+- ``tvid.d2c``, ``tvid.Config``, ``tvid.Detector``, ``tvid.Pipeline``: the C library through cffi
+- ``tvid.sim``: plant simulator with a synthetic pilot
+- ``tvid.cli``: the ``tvid`` command (``tvid --help``)
+"""
+from .core import (PARAMS, D2C, Config, Detection, Detector, Pipeline, RunResult, Step, TvidError,
+                   d2c, status_name)
+
+__version__ = "0.1.0"
+__all__ = ["PARAMS", "D2C", "Config", "Detection", "Detector", "Pipeline", "RunResult", "Step",
+           "TvidError", "d2c", "status_name"]

@@ -1,0 +1,108 @@
+/* SPDX-License-Identifier: MIT */
+/* cffi declarations of libtvid (API mode: cffi checks them against the real
+ * headers when it compiles, and fills in the parts written as "..."). */
+typedef float... tvid_real_t;
+
+#define TVID_DETECTORS_MAX ...
+#define TVID_MA_LEN_MAX ...
+#define TVID_NK_MAX ...
+#define TVID_D2C_VALID_CT ...
+#define TVID_D2C_VALID_GAINS ...
+#define TVID_D2C_VALID_NM ...
+
+typedef enum {
+    TVID_OK, TVID_ERR_ARGUMENT, TVID_ERR_NONFINITE, TVID_ERR_RANGE, TVID_ERR_POLE_NEGATIVE,
+    TVID_ERR_POLE_ZERO, TVID_ERR_INTEGRATOR, TVID_ERR_UNSTABLE_NM, TVID_ERR_INVARIANT, ...
+} tvid_status_t;
+typedef enum { TVID_PARAM_KE, TVID_PARAM_KEDOT, TVID_PARAM_ZETA, TVID_PARAM_OMEGA, ... } tvid_param_t;
+typedef enum { TVID_DETECT_TICA, TVID_DETECT_MA, ... } tvid_detect_kind_t;
+typedef enum { TVID_SIDE_BOTH, TVID_SIDE_ABOVE, TVID_SIDE_BELOW, ... } tvid_side_t;
+
+const char *tvid_status_name(tvid_status_t status);
+uint32_t tvid_real_size(void);
+
+typedef struct {
+    tvid_real_t a1c, a2c, b0c, b1c, ke, kedot, zeta, omega;
+    uint8_t valid;
+} tvid_d2c_t;
+tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *out);
+
+typedef struct {
+    tvid_real_t lambda;
+    tvid_real_t theta0[4];
+    tvid_real_t p0;
+    tvid_real_t trace_max;
+    tvid_real_t input_limit;
+    uint32_t nk;
+    uint32_t start_sample;
+} tvid_rls_config_t;
+typedef struct {
+    tvid_real_t theta[4];
+    tvid_real_t p[4][4];
+    uint32_t k, updates, rejected, windup_holds;
+    ...;
+} tvid_rls_t;
+void tvid_rls_config_default(tvid_rls_config_t *cfg);
+tvid_status_t tvid_rls_config_check(const tvid_rls_config_t *cfg);
+tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg);
+void tvid_rls_reset(tvid_rls_t *rls);
+void tvid_rls_flush(tvid_rls_t *rls);
+tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
+bool tvid_rls_estimating(const tvid_rls_t *rls);
+tvid_status_t tvid_rls_check(const tvid_rls_t *rls);
+
+typedef struct {
+    tvid_detect_kind_t kind;
+    tvid_side_t side;
+    tvid_real_t delta;
+    tvid_real_t centre;
+    uint32_t dwell;
+    uint32_t ma_len;
+} tvid_detect_config_t;
+typedef struct { uint32_t k, onset, confirmation; bool confirmed; ...; } tvid_detector_t;
+typedef struct {
+    tvid_real_t centre;
+    bool band_valid, raw, confirmed, confirmed_now;
+    uint32_t onset, confirmation;
+} tvid_detection_t;
+tvid_status_t tvid_detect_config_check(const tvid_detect_config_t *cfg);
+tvid_status_t tvid_detector_init(tvid_detector_t *det, const tvid_detect_config_t *cfg);
+void tvid_detector_reset(tvid_detector_t *det);
+void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_detection_t *out);
+tvid_status_t tvid_detector_centre(const tvid_detector_t *det, tvid_real_t *mean);
+tvid_status_t tvid_detector_check(const tvid_detector_t *det);
+
+typedef struct {
+    tvid_rls_config_t rls;
+    tvid_real_t t_s;
+    uint32_t detect_start;
+    uint32_t n_detectors;
+    tvid_param_t det_param[...];
+    tvid_detect_config_t det[...];
+} tvid_pipeline_config_t;
+typedef struct {
+    tvid_rls_t rls;
+    tvid_detector_t det[...];
+    uint32_t d2c_failures;
+    ...;
+} tvid_pipeline_t;
+typedef struct {
+    uint32_t k;
+    bool estimating;
+    tvid_real_t theta[4];
+    tvid_d2c_t params;
+    tvid_status_t d2c_status;
+    tvid_detection_t det[...];
+} tvid_pipeline_output_t;
+void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
+tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
+void tvid_pipeline_reset(tvid_pipeline_t *pl);
+tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
+                                 tvid_pipeline_output_t *out);
+tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
+
+/* Binding-only batch loop (defined in _build.py): one C call per run, outputs
+ * straight into numpy buffers. det_flags bits: 1 band_valid, 2 raw, 4 confirmed. */
+int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, size_t n,
+                double *theta, double *params, uint8_t *valid, int8_t *status,
+                double *det_centre, uint8_t *det_flags);

@@ -1,0 +1,292 @@
+# SPDX-License-Identifier: MIT
+"""Pythonic layer over the libtvid cffi binding.
+
+>>> import tvid
+>>> r = tvid.d2c((-1.91211305, 0.92427096, 0.04427659, -0.04318238))
+>>> round(r.Ke, 4), round(r.omega, 2), r.ok
+(0.09, 11.25, True)
+>>> res = tvid.Pipeline(tvid.Config()).run(e, u)       # numpy arrays at 100 Hz
+>>> res.Kedot[res.valid], res.detections[1].confirmation_time
+
+``precision="float"`` runs the same code built with ``tvid_real_t = float``.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field, replace
+from typing import List, Optional, Sequence
+
+import numpy as np
+
+from . import _libtvid_f32, _libtvid_f64
+
+_BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
+PARAMS = ("Ke", "Kedot", "zeta", "omega")
+_PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
+               "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA"}
+_SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
+_METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA"}
+
+
+def _count(value, what: str) -> int:
+    v = int(value)
+    if v < 0 or v > 0xFFFFFFFF:
+        raise ValueError(f"{what} out of range: {value!r}")
+    return v
+
+
+class TvidError(ValueError):
+    """A libtvid call failed; ``status`` holds the (negative) status code."""
+
+    def __init__(self, status: int, what: str, name: str):
+        super().__init__(f"{what}: {name} (status {status})")
+        self.status = status
+
+
+def _backend(precision: str):
+    try:
+        mod = _BACKENDS[precision]
+    except KeyError:
+        raise ValueError(f"precision must be 'double' or 'float', not {precision!r}") from None
+    return mod.ffi, mod.lib
+
+
+def status_name(status: int, precision: str = "double") -> str:
+    ffi, lib = _backend(precision)
+    return ffi.string(lib.tvid_status_name(status)).decode()
+
+
+@dataclass(frozen=True)
+class D2C:
+    """Continuous model (b0c s + b1c)/(s^2 + a1c s + a2c) and pilot parameters."""
+    a1c: float
+    a2c: float
+    b0c: float
+    b1c: float
+    Ke: float
+    Kedot: float
+    zeta: float
+    omega: float
+    valid: int      # TVID_D2C_VALID_* bits: 1 model, 2 gains, 4 neuromuscular
+    status: int     # 0 or the negative status code
+    status_name: str
+
+    @property
+    def ok(self) -> bool:
+        return self.status == 0
+
+
+def d2c(theta: Sequence[float], T: float = 0.01, precision: str = "double") -> D2C:
+    """Inverse ZOH of one ARX estimate theta = (a1 a2 b0 b1) at sample time T."""
+    ffi, lib = _backend(precision)
+    th = ffi.new("tvid_real_t[4]", [float(x) for x in theta])
+    out = ffi.new("tvid_d2c_t *")
+    s = lib.tvid_d2c(th, T, out)
+    return D2C(out.a1c, out.a2c, out.b0c, out.b1c, out.ke, out.kedot, out.zeta, out.omega,
+               out.valid, s, ffi.string(lib.tvid_status_name(s)).decode())
+
+
+@dataclass
+class Detector:
+    """One detector of the bank: a band on one parameter (paper §2.4).
+
+    method "MA" (moving average of the trace's previous n_s valid samples) or
+    "TICA" (fixed centre); side "both", "above" or "below"; dT in seconds.
+    """
+    param: str = "Kedot"
+    method: str = "MA"
+    delta: float = 0.02
+    dT: float = 3.0
+    n_s: int = 1500
+    centre: float = 0.0
+    side: str = "both"
+
+    @property
+    def name(self) -> str:
+        return f"{self.method}-{self.param}"
+
+
+def _default_detectors() -> List[Detector]:
+    return [Detector("Ke", "MA", 0.06), Detector("Kedot", "MA", 0.02)]
+
+
+@dataclass
+class Config:
+    """Every hyperparameter of the pipeline, with the paper's defaults."""
+    lam: float = 0.99609                      # forgetting factor (memory 2.56 s)
+    theta0: tuple = (-1.85, 0.85, 0.08, -0.08)
+    p0: float = 1e4                           # P0 = p0 I
+    nk: int = 28                              # input delay in samples
+    t_start: float = 3.0                      # estimation starts at this time [s]
+    T: float = 0.01                           # sample time [s]
+    trace_max: Optional[float] = None         # windup cap on trace(P); None: 4 p0
+    input_limit: float = 1e4                  # largest accepted |e|, |u|
+    detect_from: float = 0.0                  # detectors ignore samples before [s]
+    detectors: List[Detector] = field(default_factory=_default_detectors)
+
+    def with_detectors(self, *detectors: Detector) -> "Config":
+        return replace(self, detectors=list(detectors))
+
+    def samples(self, seconds: float) -> int:
+        return int(round(seconds / self.T))
+
+
+@dataclass
+class Detection:
+    """One detector's result over a run. Indices are sample indices; times in seconds."""
+    detector: Detector
+    centre: np.ndarray        # band centre per sample (NaN where no band)
+    raw: np.ndarray           # raw detection per sample
+    confirmed: bool
+    onset: Optional[int]
+    confirmation: Optional[int]
+    T: float
+
+    @property
+    def onset_time(self) -> Optional[float]:
+        return None if self.onset is None else self.onset * self.T
+
+    @property
+    def confirmation_time(self) -> Optional[float]:
+        return None if self.confirmation is None else self.confirmation * self.T
+
+
+@dataclass
+class RunResult:
+    """Per-sample outputs of Pipeline.run (arrays of length N)."""
+    t: np.ndarray
+    theta: np.ndarray          # N x 4, (a1 a2 b0 b1)
+    ct: np.ndarray             # N x 4, (a1c a2c b0c b1c)
+    Ke: np.ndarray
+    Kedot: np.ndarray
+    zeta: np.ndarray
+    omega: np.ndarray
+    valid: np.ndarray          # Ke/Kedot valid (estimating and retrieval gave gains)
+    valid_nm: np.ndarray       # zeta/omega valid
+    status: np.ndarray         # per-sample status of the step (0 or rejected code)
+    detections: List[Detection]
+
+    def detection(self, name: str) -> Detection:
+        for d in self.detections:
+            if d.detector.name == name:
+                return d
+        raise KeyError(name)
+
+
+@dataclass(frozen=True)
+class Step:
+    """What one Pipeline.step returns."""
+    status: int
+    k: int
+    estimating: bool
+    theta: tuple
+    params: D2C
+    raw: tuple
+    confirmed: tuple
+
+
+class Pipeline:
+    """The libtvid per-sample pipeline (estimator -> d2c -> detector bank)."""
+
+    def __init__(self, config: Optional[Config] = None, precision: str = "double"):
+        self.config = config if config is not None else Config()
+        self.precision = precision
+        self._ffi, self._lib = _backend(precision)
+        self._pl = self._ffi.new("tvid_pipeline_t *")
+        s = self._lib.tvid_pipeline_init(self._pl, self._c_config())
+        if s != 0:
+            raise TvidError(s, "invalid pipeline configuration", status_name(s, precision))
+
+    def _c_config(self):
+        ffi, lib, c = self._ffi, self._lib, self.config
+        cfg = ffi.new("tvid_pipeline_config_t *")
+        lib.tvid_pipeline_config_default(cfg)
+        setattr(cfg.rls, "lambda", c.lam)  # a Python keyword, hence setattr
+        for i, v in enumerate(c.theta0):
+            cfg.rls.theta0[i] = v
+        cfg.rls.p0 = c.p0
+        cfg.rls.trace_max = 4.0 * c.p0 if c.trace_max is None else c.trace_max
+        cfg.rls.input_limit = c.input_limit
+        cfg.rls.nk = _count(c.nk, "nk")
+        cfg.rls.start_sample = _count(c.samples(c.t_start), "t_start")
+        cfg.t_s = c.T
+        cfg.detect_start = _count(c.samples(c.detect_from), "detect_from")
+        if len(c.detectors) > lib.TVID_DETECTORS_MAX:
+            raise ValueError(f"at most {lib.TVID_DETECTORS_MAX} detectors, got {len(c.detectors)}")
+        cfg.n_detectors = len(c.detectors)
+        for i, d in enumerate(c.detectors):
+            try:
+                cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
+                cfg.det[i].kind = getattr(lib, _METHODS[d.method])
+                cfg.det[i].side = getattr(lib, _SIDES[d.side])
+            except KeyError as exc:
+                raise ValueError(f"detector {i}: unknown {exc.args[0]!r} (params {PARAMS}, "
+                                 f"methods {tuple(_METHODS)}, sides {tuple(_SIDES)})") from None
+            cfg.det[i].delta = d.delta
+            cfg.det[i].centre = d.centre
+            cfg.det[i].dwell = _count(c.samples(d.dT), "dT")
+            cfg.det[i].ma_len = _count(d.n_s, "n_s")
+        return cfg
+
+    def step(self, e: float, u: float) -> Step:
+        """Process one sample; a rejected sample gives a negative status and advances nothing."""
+        ffi, lib = self._ffi, self._lib
+        o = ffi.new("tvid_pipeline_output_t *")
+        s = lib.tvid_pipeline_step(self._pl, float(e), float(u), o)
+        p = o.params
+        n = len(self.config.detectors)
+        return Step(s, o.k, bool(o.estimating), tuple(o.theta),
+                    D2C(p.a1c, p.a2c, p.b0c, p.b1c, p.ke, p.kedot, p.zeta, p.omega, p.valid,
+                        o.d2c_status, status_name(o.d2c_status, self.precision)),
+                    tuple(bool(o.det[i].raw) for i in range(n)),
+                    tuple(bool(o.det[i].confirmed) for i in range(n)))
+
+    def run(self, e, u) -> RunResult:
+        """Process whole arrays e, u (one C call); the pipeline continues from its state."""
+        e = np.ascontiguousarray(e, dtype=np.float64)
+        u = np.ascontiguousarray(u, dtype=np.float64)
+        if e.ndim != 1 or e.shape != u.shape:
+            raise ValueError(f"e and u must be 1-D arrays of equal length, got {e.shape} and {u.shape}")
+        n, nd = e.size, len(self.config.detectors)
+        k0 = self.k
+        theta = np.empty((n, 4))
+        params = np.empty((n, 8))
+        valid = np.empty(n, dtype=np.uint8)
+        status = np.empty(n, dtype=np.int8)
+        centre = np.empty((n, max(nd, 1)))
+        flags = np.empty((n, max(nd, 1)), dtype=np.uint8)
+        ffi = self._ffi
+        self._lib.tvid_py_run(self._pl, ffi.from_buffer("double[]", e), ffi.from_buffer("double[]", u), n,
+                              ffi.from_buffer("double[]", theta), ffi.from_buffer("double[]", params),
+                              ffi.from_buffer("uint8_t[]", valid), ffi.from_buffer("int8_t[]", status),
+                              ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
+        gains = (valid & self._lib.TVID_D2C_VALID_GAINS) != 0
+        nm = (valid & self._lib.TVID_D2C_VALID_NM) != 0
+        dets = []
+        for i, d in enumerate(self.config.detectors):
+            band = (flags[:, i] & 1) != 0
+            dets.append(self._detection(i, d, np.where(band, centre[:, i], np.nan), (flags[:, i] & 2) != 0))
+        t = (k0 + np.arange(n)) * self.config.T
+        return RunResult(t, theta, params[:, :4], params[:, 4], params[:, 5], params[:, 6], params[:, 7],
+                         gains, nm, status, dets)
+
+
+    def _detection(self, i: int, d: Detector, centre, raw) -> Detection:
+        det = self._pl.det[i]
+        if det.confirmed:
+            return Detection(d, centre, raw, True, int(det.onset), int(det.confirmation), self.config.T)
+        return Detection(d, centre, raw, False, None, None, self.config.T)
+
+    @property
+    def rejected(self) -> int:
+        return int(self._pl.rls.rejected)
+
+    @property
+    def k(self) -> int:
+        return int(self._pl.rls.k)
+
+    def check(self) -> int:
+        """Run-time invariant check of every stage; 0 when all hold."""
+        return int(self._lib.tvid_pipeline_check(self._pl))
+
+    def reset(self) -> None:
+        self._lib.tvid_pipeline_reset(self._pl)
