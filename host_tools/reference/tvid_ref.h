@@ -17,11 +17,14 @@
 extern "C" {
 #endif
 
-/* Status codes returned by the functions below. */
-#define TVID_REF_OK            0  /* success / valid result                           */
-#define TVID_REF_EARG        (-1) /* bad argument (NULL, out of range, non-finite)    */
-#define TVID_REF_ENOREAL     (-2) /* d2c: no real continuous equivalent               */
-#define TVID_REF_EA2C        (-3) /* d2c: a2c <= 0, no omega_nm (ct_out still filled)  */
+/* Status codes returned (as int) by the functions below. An anonymous enum
+   rather than macros so that the declarations can be fed to cffi's cdef. */
+enum {
+    TVID_REF_OK = 0,       /* success / valid result                            */
+    TVID_REF_EARG = -1,    /* bad argument (NULL, out of range, non-finite)     */
+    TVID_REF_ENOREAL = -2, /* d2c: no real continuous equivalent                */
+    TVID_REF_EA2C = -3     /* d2c: a2c <= 0, no omega_nm (ct_out still filled)  */
+};
 
 /*
  * Run RLS-ARX(2,2,nk) with exponential forgetting over n samples of e and u.
