@@ -5,9 +5,9 @@
 - ``tvid.sim``: plant simulator with a synthetic pilot
 - ``tvid.cli``: the ``tvid`` command (``tvid --help``)
 """
-from .core import (PARAMS, D2C, Config, Detection, Detector, Pipeline, RunResult, Step, TvidError,
-                   d2c, status_name)
+from .core import (PARAMS, D2C, Config, Detection, Detector, Pipeline, RunResult, Step, TraceDetector,
+                   TvidError, d2c, status_name)
 
 __version__ = "0.1.0"
 __all__ = ["PARAMS", "D2C", "Config", "Detection", "Detector", "Pipeline", "RunResult", "Step",
-           "TvidError", "d2c", "status_name"]
+           "TraceDetector", "TvidError", "d2c", "status_name"]

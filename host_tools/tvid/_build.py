@@ -48,6 +48,18 @@ int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, size_t n,
     }
     return 0;
 }
+
+int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                   double *centre, uint8_t *flags)
+{
+    tvid_detection_t d;
+    for (size_t i = 0; i < n; i++) {
+        tvid_detector_step(det, (tvid_real_t)p[i], valid[i] != 0, &d);
+        centre[i] = (double)d.centre;
+        flags[i] = (uint8_t)((d.band_valid ? 1u : 0u) | (d.raw ? 2u : 0u) | (d.confirmed ? 4u : 0u));
+    }
+    return 0;
+}
 """
 
 

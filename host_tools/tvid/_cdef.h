@@ -106,3 +106,5 @@ tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, size_t n,
                 double *theta, double *params, uint8_t *valid, int8_t *status,
                 double *det_centre, uint8_t *det_flags);
+int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                   double *centre, uint8_t *flags);

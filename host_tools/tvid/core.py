@@ -34,6 +34,18 @@ def _count(value, what: str) -> int:
     return v
 
 
+def _fill_detect_config(lib, cdet, d: "Detector", T: float) -> None:
+    if d.method not in _METHODS or d.side not in _SIDES:
+        raise ValueError(f"detector {d.name}: method must be one of {tuple(_METHODS)} and side one of "
+                         f"{tuple(_SIDES)}, got {d.method!r}, {d.side!r}")
+    cdet.kind = getattr(lib, _METHODS[d.method])
+    cdet.side = getattr(lib, _SIDES[d.side])
+    cdet.delta = d.delta
+    cdet.centre = d.centre
+    cdet.dwell = _count(int(round(d.dT / T)), "dT")
+    cdet.ma_len = _count(d.n_s, "n_s")
+
+
 class TvidError(ValueError):
     """A libtvid call failed; ``status`` holds the (negative) status code."""
 
@@ -150,6 +162,12 @@ class Detection:
         return None if self.confirmation is None else self.confirmation * self.T
 
 
+def _detection(cdet, d: Detector, centre, raw, T: float) -> Detection:
+    if cdet.confirmed:
+        return Detection(d, centre, raw, True, int(cdet.onset), int(cdet.confirmation), T)
+    return Detection(d, centre, raw, False, None, None, T)
+
+
 @dataclass
 class RunResult:
     """Per-sample outputs of Pipeline.run (arrays of length N)."""
@@ -214,17 +232,10 @@ class Pipeline:
             raise ValueError(f"at most {lib.TVID_DETECTORS_MAX} detectors, got {len(c.detectors)}")
         cfg.n_detectors = len(c.detectors)
         for i, d in enumerate(c.detectors):
-            try:
-                cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
-                cfg.det[i].kind = getattr(lib, _METHODS[d.method])
-                cfg.det[i].side = getattr(lib, _SIDES[d.side])
-            except KeyError as exc:
-                raise ValueError(f"detector {i}: unknown {exc.args[0]!r} (params {PARAMS}, "
-                                 f"methods {tuple(_METHODS)}, sides {tuple(_SIDES)})") from None
-            cfg.det[i].delta = d.delta
-            cfg.det[i].centre = d.centre
-            cfg.det[i].dwell = _count(c.samples(d.dT), "dT")
-            cfg.det[i].ma_len = _count(d.n_s, "n_s")
+            if d.param not in _PARAM_ENUM:
+                raise ValueError(f"detector {i}: unknown parameter {d.param!r}, expected one of {PARAMS}")
+            cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
+            _fill_detect_config(lib, cfg.det[i], d, c.T)
         return cfg
 
     def step(self, e: float, u: float) -> Step:
@@ -264,17 +275,11 @@ class Pipeline:
         dets = []
         for i, d in enumerate(self.config.detectors):
             band = (flags[:, i] & 1) != 0
-            dets.append(self._detection(i, d, np.where(band, centre[:, i], np.nan), (flags[:, i] & 2) != 0))
+            dets.append(_detection(self._pl.det[i], d, np.where(band, centre[:, i], np.nan), (flags[:, i] & 2) != 0, self.config.T))
         t = (k0 + np.arange(n)) * self.config.T
         return RunResult(t, theta, params[:, :4], params[:, 4], params[:, 5], params[:, 6], params[:, 7],
                          gains, nm, status, dets)
 
-
-    def _detection(self, i: int, d: Detector, centre, raw) -> Detection:
-        det = self._pl.det[i]
-        if det.confirmed:
-            return Detection(d, centre, raw, True, int(det.onset), int(det.confirmation), self.config.T)
-        return Detection(d, centre, raw, False, None, None, self.config.T)
 
     @property
     def rejected(self) -> int:
@@ -290,3 +295,34 @@ class Pipeline:
 
     def reset(self) -> None:
         self._lib.tvid_pipeline_reset(self._pl)
+
+
+class TraceDetector:
+    """One libtvid detector run on a stored parameter trace (re-tuning without re-identifying)."""
+
+    def __init__(self, detector: Detector, T: float = 0.01, precision: str = "double"):
+        self.detector, self.T, self.precision = detector, T, precision
+        self._ffi, self._lib = _backend(precision)
+        cfg = self._ffi.new("tvid_detect_config_t *")
+        _fill_detect_config(self._lib, cfg, detector, T)
+        self._det = self._ffi.new("tvid_detector_t *")
+        s = self._lib.tvid_detector_init(self._det, cfg)
+        if s != 0:
+            raise TvidError(s, f"invalid detector {detector}", status_name(s, precision))
+
+    def run(self, p, valid=None) -> Detection:
+        """Feed the trace p (invalid where ``valid`` is False or p is NaN); continues from the state."""
+        p = np.ascontiguousarray(p, dtype=np.float64)
+        v = np.isfinite(p) if valid is None else (np.asarray(valid, dtype=bool) & np.isfinite(p))
+        v = np.ascontiguousarray(v, dtype=np.uint8)
+        if p.ndim != 1 or v.shape != p.shape:
+            raise ValueError("p and valid must be 1-D arrays of equal length")
+        centre = np.empty(p.size)
+        flags = np.empty(p.size, dtype=np.uint8)
+        ffi = self._ffi
+        self._lib.tvid_py_detect(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
+                                 p.size, ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
+        return _detection(self._det, self.detector, np.where(flags & 1, centre, np.nan), (flags & 2) != 0, self.T)
+
+    def check(self) -> int:
+        return int(self._lib.tvid_detector_check(self._det))

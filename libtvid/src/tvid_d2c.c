@@ -25,10 +25,10 @@ static bool is_zero(tvid_real_t x)
     return !((x < TVID_R(0.0)) || (x > TVID_R(0.0)));
 }
 
-/* (1 - z)/ln z for z > 0, with its limit -1 at z = 1. */
-static tvid_real_t one_minus_over_log(tvid_real_t z, tvid_real_t ln_z)
+/* (1 - z)/ln z = w/ln(1 - w) for w = 1 - z < 1, with its limit -1 at w = 0. */
+static tvid_real_t one_minus_over_log(tvid_real_t w, tvid_real_t ln_z)
 {
-    return is_zero(ln_z) ? TVID_R(-1.0) : ((TVID_R(1.0) - z) / ln_z);
+    return is_zero(ln_z) ? TVID_R(-1.0) : (w / ln_z);
 }
 
 /* gn as the Taylor series of eta at 0 integrated over [0, 1]:
@@ -84,10 +84,43 @@ typedef struct
     tvid_real_t gn_split; /* gn by partial fractions (real poles only, else 0) */
 } poles_t;
 
+/* Real poles as z_i = 1 - w_i, from w1 + w2 = 2 + a1 and w1 w2 = 1 + a1 + a2:
+ * for poles near 1 (slow poles, the usual case at 100 Hz) both sums are exact
+ * or nearly so, where z1 + z2 and z1 z2 would lose the digits that matter. */
+static void real_poles_near_one(tvid_real_t c1, tvid_real_t dc, tvid_real_t sq, tvid_real_t z[2],
+                                tvid_real_t ln_z[2], tvid_real_t r[2])
+{
+    const tvid_real_t wa = TVID_R(0.5) * ((c1 >= TVID_R(0.0)) ? (c1 + sq) : (c1 - sq));
+    const tvid_real_t wb = is_zero(wa) ? TVID_R(0.0) : (dc / wa);
+    z[0] = TVID_R(1.0) - wa;
+    z[1] = TVID_R(1.0) - wb;
+    ln_z[0] = TVID_LOG1P(-wa);
+    ln_z[1] = TVID_LOG1P(-wb);
+    r[0] = one_minus_over_log(wa, ln_z[0]);
+    r[1] = one_minus_over_log(wb, ln_z[1]);
+}
+
+/* Real poles directly: the larger without cancellation, the other from a2. */
+static void real_poles_direct(tvid_real_t a1, tvid_real_t a2, tvid_real_t sq, tvid_real_t z[2],
+                              tvid_real_t ln_z[2], tvid_real_t r[2])
+{
+    z[0] = TVID_R(0.5) * (sq - a1);
+    z[1] = a2 / z[0];
+    for (uint32_t i = 0U; i < 2U; i++)
+    {
+        ln_z[i] = TVID_LOG(z[i]);
+        r[i] = one_minus_over_log(TVID_R(1.0) - z[i], ln_z[i]);
+    }
+}
+
 static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t ln_a2, poles_t *pl)
 {
     tvid_status_t status = TVID_OK;
-    const tvid_real_t disc = (a1 * a1) - (TVID_R(4.0) * a2);
+    const tvid_real_t c1 = TVID_R(2.0) + a1;        /* (1 - z1) + (1 - z2) */
+    const tvid_real_t dc = (TVID_R(1.0) + a1) + a2; /* (1 - z1)(1 - z2) */
+    /* Mean pole above 0.5: the discriminant in w = 1 - z is the more accurate one. */
+    const bool near_one = c1 < -a1;
+    const tvid_real_t disc = near_one ? ((c1 * c1) - (TVID_R(4.0) * dc)) : ((a1 * a1) - (TVID_R(4.0) * a2));
     pl->gn_split = TVID_R(0.0);
     if (disc < TVID_R(0.0))
     {
@@ -97,7 +130,7 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
         const tvid_real_t half_ln = TVID_R(0.5) * ln_a2;
         pl->q = (half_ln * half_ln) + (th * th);
         pl->hn = w / (TVID_R(2.0) * th);
-        pl->rr = ((TVID_R(1.0) + a1) + a2) / pl->q;
+        pl->rr = dc / pl->q;
     }
     else if (a1 >= TVID_R(0.0))
     {
@@ -105,31 +138,42 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
     }
     else
     {
-        /* Two positive real poles; the larger without cancellation, the other from a2. */
         const tvid_real_t sq = TVID_SQRT(disc);
-        const tvid_real_t z1 = TVID_R(0.5) * (sq - a1);
-        const tvid_real_t z2 = a2 / z1;
-        const tvid_real_t ln1 = TVID_LOG(z1);
-        const tvid_real_t ln2 = TVID_LOG(z2);
-        /* hn = m x/atanh(x), m = -a1/2, x = sq/(-a1) in [0, 1). */
-        const tvid_real_t x = sq / -a1;
-        const tvid_real_t m = TVID_R(-0.5) * a1;
-        if (is_zero(x))
+        tvid_real_t z[2];
+        tvid_real_t ln_z[2];
+        tvid_real_t r[2];
+        if (near_one)
         {
-            pl->hn = m;
+            real_poles_near_one(c1, dc, sq, z, ln_z, r);
         }
         else
         {
-            const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P((TVID_R(2.0) * x) / (TVID_R(1.0) - x));
-            pl->hn = (m * x) / atanh_x;
+            real_poles_direct(a1, a2, sq, z, ln_z, r);
         }
-        const tvid_real_t r1 = one_minus_over_log(z1, ln1);
-        const tvid_real_t r2 = one_minus_over_log(z2, ln2);
-        pl->q = ln1 * ln2;
-        pl->rr = r1 * r2;
-        if (!is_zero(ln1 - ln2))
+        if ((z[0] <= TVID_R(0.0)) || (z[1] <= TVID_R(0.0)))
         {
-            pl->gn_split = (r2 - r1) / (ln1 - ln2);
+            status = TVID_ERR_POLE_NEGATIVE; /* rounding at the edge of the domain */
+        }
+        else
+        {
+            /* hn = m x/atanh(x), m = -a1/2, x = (z1 - z2)/(z1 + z2) in [0, 1). */
+            const tvid_real_t x = sq / -a1;
+            const tvid_real_t m = TVID_R(-0.5) * a1;
+            if (is_zero(x))
+            {
+                pl->hn = m;
+            }
+            else
+            {
+                const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P((TVID_R(2.0) * x) / (TVID_R(1.0) - x));
+                pl->hn = (m * x) / atanh_x;
+            }
+            pl->q = ln_z[0] * ln_z[1];
+            pl->rr = r[0] * r[1];
+            if (!is_zero(ln_z[0] - ln_z[1]))
+            {
+                pl->gn_split = (r[1] - r[0]) / (ln_z[0] - ln_z[1]);
+            }
         }
     }
     return status;

@@ -1,0 +1,172 @@
+# SPDX-License-Identifier: MIT
+"""Inverse ZOH against oracles not written here (scipy, mpmath).
+
+Double: 10,000 random stable continuous systems (complex pairs, real distinct,
+nearly repeated real poles) are discretised by scipy.signal.cont2discrete (state
+space: its matrix exponential) and brought back by tvid.d2c. The discrete
+transfer function is read off (Ad, Bd) by trace, determinant and adjugate:
+cont2discrete's own tf route goes through np.poly of eigenvalues and by itself
+loses up to 3e-9 on slow, nearly repeated poles. mpmath's 40-digit matrix
+logarithm of the very same theta then bounds the library's own error.
+Float: theta rounded to float32, against scipy's logm of the augmented discrete
+system on those float32 coefficients, so only the float arithmetic is measured.
+"""
+import numpy as np
+import pytest
+import scipy.linalg
+import scipy.signal
+
+import tvid
+
+T = 0.01
+N_SYSTEMS = 10_000
+FIELDS = ("a1c", "a2c", "b0c", "b1c", "Ke", "Kedot", "zeta", "omega")
+
+
+def random_systems(n, seed=2018):
+    """Continuous (b0c, b1c, a1c, a2c) with pilot-like gains and three pole families."""
+    rng = np.random.default_rng(seed)
+    kind = np.arange(n) % 3
+    ke = 10 ** rng.uniform(np.log10(0.02), np.log10(0.5), n)
+    tl = 10 ** rng.uniform(-1, np.log10(2.0), n)
+    omega = 10 ** rng.uniform(0, np.log10(60.0), n)
+    zeta = rng.uniform(0.05, 0.95, n)
+    s1 = 10 ** rng.uniform(-1, np.log10(200.0), n)
+    s2 = 10 ** rng.uniform(-1, np.log10(200.0), n)
+    sep = 10 ** rng.uniform(-7, -3, n)
+    a1c = np.where(kind == 0, 2 * zeta * omega, np.where(kind == 1, s1 + s2, 2 * s1))
+    a2c = np.where(kind == 0, omega ** 2, np.where(kind == 1, s1 * s2, s1 * s1 * (1 - sep * sep)))
+    return kind, ke * tl * a2c, ke * a2c, a1c, a2c
+
+
+def zoh_theta(b0c, b1c, a1c, a2c):
+    """theta of the ZOH equivalent: observable form, scipy's cont2discrete, then
+    H(z) = C adj(zI - Ad) Bd / det(zI - Ad) with C = (1 0)."""
+    a = np.array([[-a1c, 1.0], [-a2c, 0.0]])
+    ad, bd, _, _, _ = scipy.signal.cont2discrete((a, np.array([[b0c], [b1c]]), np.array([[1.0, 0.0]]),
+                                                  np.zeros((1, 1))), T, "zoh")
+    a1 = -(ad[0, 0] + ad[1, 1])
+    a2 = ad[0, 0] * ad[1, 1] - ad[0, 1] * ad[1, 0]
+    return a1, a2, bd[0, 0], -ad[1, 1] * bd[0, 0] + ad[0, 1] * bd[1, 0]
+
+
+@pytest.fixture(scope="module")
+def systems():
+    kind, b0c, b1c, a1c, a2c = random_systems(N_SYSTEMS)
+    thetas = np.array([zoh_theta(b0c[i], b1c[i], a1c[i], a2c[i]) for i in range(N_SYSTEMS)])
+    truth = np.column_stack([a1c, a2c, b0c, b1c, b1c / a2c, b0c / a2c, a1c / (2 * np.sqrt(a2c)), np.sqrt(a2c)])
+    return kind, thetas, truth
+
+
+def logm_oracle(theta):
+    """Continuous model from scipy's logm of [[Ad, Bd], [0, 1]] (companion realisation)."""
+    a1, a2, b0, b1 = (float(x) for x in theta)
+    m = np.array([[-a1, -a2, 1.0], [1.0, 0.0, 0.0], [0.0, 0.0, 1.0]])
+    lg = np.real(scipy.linalg.logm(m)) / T
+    num, den = scipy.signal.ss2tf(lg[:2, :2], lg[:2, 2:], np.array([[b0, b1]]), np.zeros((1, 1)))
+    a1c, a2c = den[1], den[2]
+    b0c, b1c = num[0][1], num[0][2]
+    return np.array([a1c, a2c, b0c, b1c, b1c / a2c, b0c / a2c, a1c / (2 * np.sqrt(a2c)), np.sqrt(a2c)])
+
+
+def as_row(r):
+    return np.array([getattr(r, f) for f in FIELDS])
+
+
+def test_design_test_vector():
+    r = tvid.d2c((-1.91211305, 0.92427096, 0.04427659, -0.04318238), T)
+    assert r.ok and r.valid == 7
+    # The vector is given to 8 digits, so agreement is to ~1e-6 relative.
+    np.testing.assert_allclose([r.Ke, r.Kedot, r.omega, r.zeta], [0.09, 0.036, 11.25, 0.35], rtol=3e-6)
+
+
+def test_double_round_trip_10000(systems):
+    kind, thetas, truth = systems
+    worst = np.zeros((3, len(FIELDS)))
+    for i in range(N_SYSTEMS):
+        r = tvid.d2c(thetas[i], T)
+        assert r.ok, (i, thetas[i], r.status_name)
+        err = np.abs(as_row(r) - truth[i]) / np.abs(truth[i])
+        worst[kind[i]] = np.maximum(worst[kind[i]], err)
+    print("worst relative error (complex, real distinct, nearly repeated):\n", worst)
+    assert worst.max() <= 1e-9
+
+
+def mpmath_oracle(theta):
+    """40-digit inverse ZOH of theta itself: mpmath.logm of [[Ad, Bd], [0, 1]]."""
+    import mpmath as mp    # a test dependency: its absence must fail, not skip
+    mp.mp.dps = 40
+    a1, a2, b0, b1 = (mp.mpf(float(x)) for x in theta)
+    lg = mp.logm(mp.matrix([[-a1, -a2, 1], [1, 0, 0], [0, 0, 1]])) / T
+    a1c = -(lg[0, 0] + lg[1, 1])
+    a2c = lg[0, 0] * lg[1, 1] - lg[0, 1] * lg[1, 0]
+    b0c = b0 * lg[0, 2] + b1 * lg[1, 2]
+    b1c = b0 * (-lg[1, 1] * lg[0, 2] + lg[0, 1] * lg[1, 2]) + b1 * (lg[1, 0] * lg[0, 2] - lg[0, 0] * lg[1, 2])
+    return np.array([float(x) for x in (a1c, a2c, b0c, b1c, b1c / a2c, b0c / a2c,
+                                         a1c / (2 * mp.sqrt(a2c)), mp.sqrt(a2c))])
+
+
+def test_double_against_40_digit_logm(systems):
+    kind, thetas, _ = systems
+    worst = 0.0
+    for i in range(0, N_SYSTEMS, 50):     # 200 systems: mpmath is slow
+        ref = mpmath_oracle(thetas[i])
+        worst = max(worst, float(np.max(np.abs(as_row(tvid.d2c(thetas[i], T)) - ref) / np.abs(ref))))
+    print(f"worst relative error against the exact inverse: {worst:.3g}")
+    assert worst <= 1e-10
+
+
+def test_float_against_logm_10000(systems):
+    kind, thetas, _ = systems
+    worst = 0.0
+    checked = 0
+    for i in range(N_SYSTEMS):
+        th32 = thetas[i].astype(np.float32).astype(np.float64)
+        disc = th32[0] ** 2 - 4 * th32[1]
+        z_real_ok = disc < 0 or (-th32[0] - np.sqrt(disc)) > 0
+        if not (th32[1] > 0 and z_real_ok):
+            continue      # float32 rounding moved a pole off the positive real axis
+        ref = logm_oracle(th32)
+        r = tvid.d2c(th32, T, precision="float")
+        if not np.all(np.isfinite(ref)) or ref[1] <= 0:
+            continue
+        assert r.ok, (i, th32, r.status_name)
+        worst = max(worst, float(np.max(np.abs(as_row(r) - ref) / np.abs(ref))))
+        checked += 1
+    print(f"float: {checked} systems, worst relative error {worst:.3g}")
+    assert checked >= 0.95 * N_SYSTEMS
+    assert worst <= 1e-4
+
+
+def test_logm_oracle_agrees_with_cont2discrete(systems):
+    """The float test's oracle is itself checked against the double round trip."""
+    _, thetas, truth = systems
+    for i in range(0, N_SYSTEMS, 97):
+        np.testing.assert_allclose(logm_oracle(thetas[i]), truth[i], rtol=1e-7)
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+@pytest.mark.parametrize("theta, status, valid", [
+    ((-1.85, 0.85, 0.08, -0.08), "TVID_ERR_INTEGRATOR", 1),      # paper theta0: poles 1 and 0.85
+    ((1.5, 0.56, 0.04, -0.04), "TVID_ERR_POLE_NEGATIVE", 0),     # poles -0.7, -0.8
+    ((-0.2, -0.48, 0.04, -0.04), "TVID_ERR_POLE_NEGATIVE", 0),   # poles 0.8, -0.6
+    ((-0.9, 0.0, 0.04, -0.04), "TVID_ERR_POLE_ZERO", 0),
+    ((-2.15, 1.14, 0.04, -0.04), "TVID_ERR_UNSTABLE_NM", 3),     # poles 1.2 and 0.95: a2c < 0
+    ((float("nan"), 0.9, 0.04, -0.04), "TVID_ERR_ARGUMENT", 0),
+    ((-1.9, float("inf"), 0.04, -0.04), "TVID_ERR_ARGUMENT", 0),
+])
+def test_domain_failures_are_flagged_never_nan(precision, theta, status, valid):
+    lib = tvid.core._backend(precision)[1]
+    r = tvid.d2c(theta, T, precision=precision)
+    assert r.status == getattr(lib, status) and r.valid == valid and not r.ok
+    row = as_row(r)
+    assert np.all(np.isfinite(row))
+    if not valid & 2:
+        assert r.Ke == 0 and r.Kedot == 0
+    if not valid & 4:
+        assert r.zeta == 0 and r.omega == 0
+
+
+def test_bad_sample_time():
+    assert tvid.d2c((-1.9, 0.92, 0.04, -0.04), 0.0).status == tvid.core._backend("double")[1].TVID_ERR_ARGUMENT
+    assert tvid.d2c((-1.9, 0.92, 0.04, -0.04), -0.01).valid == 0
