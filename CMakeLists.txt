@@ -67,4 +67,7 @@ if(TVID_BUILD_TESTS)
     tvid_add_library(tvid_f64 OFF STATIC)
     tvid_add_library(tvid_f32 ON STATIC)
     add_subdirectory(tests/c)
+    add_test(NAME cmake_package
+             COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                     -P ${PROJECT_SOURCE_DIR}/tests/cmake/package_test.cmake)
 endif()

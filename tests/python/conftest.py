@@ -1,0 +1,17 @@
+# SPDX-License-Identifier: MIT
+"""Shared simulated runs (deterministic seeds)."""
+import pytest
+
+from tvid import sim
+
+
+@pytest.fixture(scope="session")
+def tv12f_run():
+    """A full 8192-sample TV12F run (81.92 s, no run-in) with remnant 0.15."""
+    return sim.simulate(sim.Scenario("TV12F", run_in=0.0, seed=11), sim.PilotParams.default("TV12F"))
+
+
+@pytest.fixture(scope="session")
+def exact_arx_run():
+    """A constant pilot whose delay is (nk-1) T: an exact ARX(2,2,28) process."""
+    return sim.simulate(sim.Scenario("TI", seed=3), sim.PilotParams.constant(remnant_ratio=0.0))

@@ -1,0 +1,169 @@
+# SPDX-License-Identifier: MIT
+"""The libtvid pipeline through the binding: Eigen back-to-back, recovery, windup, bad input."""
+import numpy as np
+import pytest
+
+import tvid
+from tvid import _reference, sim
+
+PRECISIONS = ["double", "float"]
+
+
+def eigen_rls(e, u, cfg=tvid.Config()):
+    ffi = _reference.ffi
+    out = np.empty((e.size, 4))
+    rc = _reference.lib.tvid_ref_rls_run(
+        ffi.from_buffer("double[]", np.ascontiguousarray(e)), ffi.from_buffer("double[]", np.ascontiguousarray(u)),
+        e.size, cfg.nk, cfg.lam, list(cfg.theta0), cfg.p0, cfg.samples(cfg.t_start), ffi.from_buffer("double[]", out))
+    assert rc == 0
+    return out
+
+
+def test_against_eigen_reference_full_run(tv12f_run):
+    r = tv12f_run
+    assert r.e.size == 8192
+    res = tvid.Pipeline().run(r.e, r.u)
+    ref = eigen_rls(r.e, r.u)
+    # Relative to |theta| per sample: single coefficients pass through zero (a2 ~ 4e-5 here).
+    rel = np.linalg.norm(res.theta - ref, axis=1) / np.linalg.norm(ref, axis=1)
+    print(f"max relative theta difference libtvid vs Eigen: {rel.max():.3g}")
+    assert rel.max() <= 1e-9
+
+
+def test_eigen_reference_d2c_agrees(tv12f_run):
+    """Every 7th identified theta of a run through both d2c's: same verdict, same numbers."""
+    res = tvid.Pipeline().run(tv12f_run.e, tv12f_run.u)
+    ffi = _reference.ffi
+    compared = 0
+    for k in range(300, 8192, 7):
+        ct, pars = ffi.new("double[4]"), ffi.new("double[4]")
+        rc = _reference.lib.tvid_ref_d2c(list(res.theta[k]), 0.01, ct, pars)
+        assert (rc == 0) == bool(res.valid_nm[k]), (k, rc, res.theta[k])
+        if rc == 0:
+            np.testing.assert_allclose(list(pars), [res.Ke[k], res.Kedot[k], res.zeta[k], res.omega[k]],
+                                       rtol=1e-9)
+            compared += 1
+    assert compared > 500
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_noise_free_recovery(exact_arx_run, precision):
+    """All four parameters within 0.5 % at every sample from 10 s of estimation on
+    (t >= 13 s). Noise-free, the only error left is the forgotten prior, which decays
+    as lambda^k: x0.68 per second, so zeta (the slowest) is at 1.5 % at t = 10 s,
+    0.45 % at 13 s and 5e-6 at 30 s (measured here)."""
+    r = exact_arx_run
+    assert r.nk_true == 28
+    res = tvid.Pipeline(precision=precision).run(r.e, r.u)
+    late = r.t >= tvid.Config().t_start + 10.0
+    assert res.valid[late].all() and res.valid_nm[late].all()
+    worst = {}
+    for name, truth in (("Ke", r.ke), ("Kedot", r.kedot), ("zeta", r.zeta), ("omega", r.omega)):
+        err = np.abs(getattr(res, name)[late] - truth[late]) / truth[late]
+        worst[name] = err.max()
+    print(precision, {k: f"{v:.2e}" for k, v in worst.items()})
+    assert max(worst.values()) <= 0.005
+
+
+def test_remnant_bias_is_bounded():
+    """Remnant ratio 0.15: the equation-error ARX estimate is biased (the remnant is
+    coloured, not white through the ARX denominator). Measured here over 8 seeds
+    (median over t >= 10 s of the relative error per run, then the mean over runs):
+    Ke about -1 %, Kedot about -4 %, zeta about +17 %, omega about -10 %; the bounds
+    below leave 1.5-2x margin."""
+    bias = {k: [] for k in tvid.PARAMS}
+    for seed in range(8):
+        r = sim.simulate(sim.Scenario("TI", seed=100 + seed), sim.PilotParams.constant(remnant_ratio=0.15))
+        res = tvid.Pipeline().run(r.e, r.u)
+        late = (r.t >= 10.0) & res.valid_nm
+        for name, truth in (("Ke", r.ke), ("Kedot", r.kedot), ("zeta", r.zeta), ("omega", r.omega)):
+            bias[name].append(np.median(getattr(res, name)[late] / truth[late] - 1.0))
+    mean = {k: float(np.mean(v)) for k, v in bias.items()}
+    print("remnant 0.15 bias:", {k: f"{v:+.3f}" for k, v in mean.items()})
+    bounds = {"Ke": 0.05, "Kedot": 0.10, "zeta": 0.35, "omega": 0.20}
+    for k, b in bounds.items():
+        assert abs(mean[k]) <= b, (k, mean[k])
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_windup_30_minutes_released_stick(exact_arx_run, precision):
+    """30 min of e = u = 0, then tracking again: bounded P, invariants, re-convergence."""
+    r = exact_arx_run
+    pl = tvid.Pipeline(precision=precision)
+    before = pl.run(r.e, r.u)
+    ref = np.array([before.Ke[-1], before.Kedot[-1], before.zeta[-1], before.omega[-1]])
+    for _ in range(180):                       # 180 x 1000 samples = 30 min at 100 Hz
+        gap = pl.run(np.zeros(1000), np.zeros(1000))
+        assert pl.check() == 0
+        assert np.all(np.isfinite(gap.theta))
+    trace = np.trace(np.array(pl._ffi.unpack(pl._pl.rls.p, 4), dtype=object).tolist() and
+                     [[pl._pl.rls.p[i][j] for j in range(4)] for i in range(4)])
+    assert trace <= 4e4 * (1 + 1e-5)
+    assert pl._pl.rls.windup_holds > 100_000   # the guard, not luck, bounded P
+    after = pl.run(r.e, r.u)
+    assert pl.check() == 0
+    back = np.arange(after.t.size) >= 1000    # from 10 s after tracking resumes
+    est = np.column_stack([after.Ke, after.Kedot, after.zeta, after.omega])[back]
+    assert np.all(np.abs(est / ref - 1.0) <= 0.05)
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_bad_samples_rejected_state_untouched(tv12f_run, precision):
+    r = tv12f_run
+    n = 3000
+    clean = tvid.Pipeline(precision=precision).run(r.e[:n], r.u[:n])
+    rng = np.random.default_rng(5)
+    bad_at = np.sort(rng.choice(n, 40, replace=False))
+    bad_vals = [np.nan, np.inf, -np.inf, 1e30, -1e6, 2e4]
+    e, u, is_bad = [], [], []
+    for k in range(n):
+        if k in set(bad_at):
+            v = bad_vals[k % len(bad_vals)]
+            e.append(v if k % 2 else r.e[k]), u.append(r.u[k] if k % 2 else v), is_bad.append(True)
+        e.append(r.e[k]), u.append(r.u[k]), is_bad.append(False)
+    pl = tvid.Pipeline(precision=precision)
+    dirty = pl.run(np.array(e), np.array(u))
+    is_bad = np.array(is_bad)
+    assert pl.rejected == bad_at.size and pl.k == n and pl.check() == 0
+    assert np.all(dirty.status[is_bad] < 0) and np.all(dirty.status[~is_bad] == 0)
+    assert not dirty.valid[is_bad].any()
+    # Bit-identical to the run that never saw the bad samples.
+    np.testing.assert_array_equal(dirty.theta[~is_bad], clean.theta)
+    np.testing.assert_array_equal(dirty.Kedot[~is_bad], clean.Kedot)
+
+
+def test_step_matches_run(tv12f_run):
+    r = tv12f_run
+    batch = tvid.Pipeline().run(r.e[:600], r.u[:600])
+    pl = tvid.Pipeline()
+    steps = [pl.step(e, u) for e, u in zip(r.e[:600], r.u[:600])]
+    np.testing.assert_array_equal(np.array([s.theta for s in steps]), batch.theta)
+    assert [s.params.Ke for s in steps] == list(batch.Ke)
+    assert steps[299].estimating is False and steps[300].estimating is True
+
+
+def test_invalid_config_is_a_clear_error():
+    with pytest.raises(tvid.TvidError, match="invalid argument"):
+        tvid.Pipeline(tvid.Config(lam=1.5))
+    with pytest.raises(ValueError, match="unknown parameter"):
+        tvid.Pipeline(tvid.Config(detectors=[tvid.Detector(param="Kp")]))
+    with pytest.raises(ValueError, match="method"):
+        tvid.Pipeline(tvid.Config(detectors=[tvid.Detector(method="EWMA")]))
+    with pytest.raises(tvid.TvidError):
+        tvid.Pipeline(tvid.Config(nk=65))
+
+
+@pytest.mark.parametrize("precision", PRECISIONS)
+def test_tv12f_adaptation_is_detected(tv12f_run, precision):
+    """End to end on the sudden condition: the identified Kedot rises after the change
+    and a TICA detector centred on the pre-change value confirms after M."""
+    r = tv12f_run
+    cfg = tvid.Config(detectors=[tvid.Detector("Kedot", "TICA", 0.02, centre=0.036),
+                                 tvid.Detector("Kedot", "MA", 0.02)])
+    res = tvid.Pipeline(cfg, precision).run(r.e, r.u)
+    pre = (r.t > 20) & (r.t < r.t_change)
+    post = r.t > r.t_change + 15
+    assert np.median(res.Kedot[post & res.valid]) > np.median(res.Kedot[pre & res.valid]) + 0.02
+    tica = res.detections[0]
+    assert tica.confirmed and r.t_change < tica.onset_time < tica.confirmation_time < 60.0
+    assert tica.confirmation_time - tica.onset_time == pytest.approx(3.0)
