@@ -283,7 +283,18 @@ class Pipeline:
 
     @property
     def rejected(self) -> int:
+        """Input samples rejected (NaN/Inf or beyond input_limit) since construction."""
         return int(self._pl.rls.rejected)
+
+    @property
+    def windup_holds(self) -> int:
+        """Samples at which the windup guard suspended forgetting."""
+        return int(self._pl.rls.windup_holds)
+
+    @property
+    def P(self) -> np.ndarray:
+        """The estimator's current 4x4 covariance."""
+        return np.array([[self._pl.rls.p[i][j] for j in range(4)] for i in range(4)])
 
     @property
     def k(self) -> int:

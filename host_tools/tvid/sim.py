@@ -29,8 +29,9 @@ Time base and conditions
 Loop order at sample k (explicit, because the pilot acts on e no later than k - nk_true)::
 
     e(k) = ft(k) - y(k)
-    u(k) = -a1(k) u_p(k-1) - a2(k) u_p(k-2) + b0(k) e(k-nk) + b1(k) e(k-nk-1)   + n(k)
-           \\_____________________ u_p(k): linear pilot output _____________/
+    u(k) = -a1(k) u(k-1) - a2(k) u(k-2) + b0(k) e(k-nk) + b1(k) e(k-nk-1)
+           + c0 n_in(k-1) + c1 n_in(k-2)          remnant_at = "nm"   (default)
+    u(k) = u_p(k) + n_in(k)                       remnant_at = "stick", u_p = the ARX part alone
     CE state advanced from k to k+1 with u(k) held (ZOH) and Kc(t_k), wc(t_k) frozen.
 
 Controlled element
@@ -57,25 +58,42 @@ Synthetic pilot (the important convention)
     Initial conditions: all states and all past ``e``, ``u`` are zero at ``t = 0``.
 
 Remnant
-    ``n = Kn * w_f`` with ``w`` standard white noise (numpy ``default_rng(seed)``) through
+    ``n_in = Kn * w_f`` with ``w`` standard white noise (numpy ``default_rng(seed)``) through
     ``1/(0.2 s + 1)`` discretised by ZOH (noise sample held over each period:
     ``w_f(k) = p w_f(k-1) + (1 - p) w(k)``, ``p = exp(-T/0.2)``), started from its stationary
-    distribution (``w_f(0) = w(0) sqrt((1-p)/(1+p))``) so there is no start-up transient. ``n`` is added at the stick, after the
-    pilot's linear dynamics. **Scaling is analytic, not iterative:** the closed loop is linear
-    in (ft, n), so the run is simulated once with ``ft`` alone and once with unit-gain remnant
-    alone (both in the same per-sample loop); ``Kn`` is the positive root of
-    ``var(Kn n1) = r var(u_f + Kn u_n)`` and all signals are the superposition
-    ``x = x_f + Kn x_n``. The ratio is therefore met exactly (to rounding) on the window the
-    variances are taken over: the measurement window ``t >= run_in`` (variances about the mean).
-    A ratio the loop cannot reach (the remnant's own closed-loop share of var(u) too large)
-    raises ``ValueError``. ``remnant_ratio = 0`` gives a noise-free run (one loop only).
+    distribution (``w_f(0) = w(0) sqrt((1-p)/(1+p))``) so there is no start-up transient.
+    Injection point ``PilotParams.remnant_at``:
+
+    * ``"nm"`` (default): motor noise at the neuromuscular input. ``n_in`` is held and passes
+      through ``omega^2/(s^2 + 2 zeta omega s + omega^2)`` like the pilot's own command, i.e.
+      ``c0 n_in(k-1) + c1 n_in(k-2)`` enters the pilot's ARX recursion, ``(c0, c1)`` = ``(b0, b1)``
+      of ``pilot_theta(1, 0, zeta, omega)``. Why the default: with remnant at the stick, its
+      high-frequency power (not NM-filtered) dominates the one-step-ahead prediction at 100 Hz
+      and the equation-error ARX fit collapses onto the remnant filter's pole (zeta_nm ~3.5,
+      omega_nm ~32 rad/s already at r = 0.05), unlike identifications from human data; the
+      human remnant is mostly motor noise, which passes through the NM system. Injected at the
+      NM input the bias is moderate (r = 0.15: Ke -1 %, Kedot -11 %, zeta -49 %, omega -19 %).
+    * ``"stick"``: ``n_in`` added at the stick after the pilot's linear dynamics.
+
+    **Ratio**, both modes: ``r = var(n)/var(u)`` over the measurement window ``t >= run_in``
+    (variances about the mean), where ``n = SimResult.n`` is the remnant's total contribution to
+    the stick (closed-loop response included), i.e. the part of ``u`` not caused by ``ft``.
+    **Scaling is analytic, not iterative:** the closed loop is linear in (ft, w_f), so the run is
+    simulated once with ``ft`` alone and once with the unit remnant alone (both in the same
+    per-sample loop), giving ``u = u_f + Kn u_n1``; ``Kn`` is the positive root of the quadratic
+    ``Kn^2 var(u_n1) = r var(u_f + Kn u_n1)`` (it exists for every r in [0, 1)) and all signals
+    are the superposition ``x = x_f + Kn x_n1``, so the ratio is met exactly (to rounding).
+    ``remnant_ratio = 0`` gives a noise-free run (one loop only; both modes identical).
+    ``theta_true`` is the pilot's deterministic part in both modes: the ARX residual of ``u`` is
+    ``c0 n_in(k-1) + c1 n_in(k-2)`` ("nm") or ``n_in`` ("stick").
 
 Subjective detection
     ``t_button = t_change + button_lag`` (deterministic; defaults 2.0 s sudden, 6.0 s gradual).
 
 Units: time s, frequencies rad/s, ``ft``, ``e``, ``y`` in degrees, ``u`` in stick units such that
-``Kc`` maps it to degrees. Default pilot, remnant 0.15, measurement window: e RMS 0.66 (TI) to
-0.81 deg (TV12F), u RMS 0.085 (TI) to 0.16 (TV12F); ft RMS 1.5 deg.
+``Kc`` maps it to degrees. Default pilot (remnant 0.15 at the NM input), measurement window,
+mean of 8 seeds: e RMS 0.65 (TI), 0.69 (TV12S), 0.73 deg (TV12F); u RMS 0.080 (TI), 0.130
+(TV12S), 0.135 (TV12F); ft RMS 1.5 deg.
 
 Performance: one 96.92 s run (9692 samples) takes ~12 ms with remnant, ~6 ms without (one
 tight Python loop over plain floats carrying both superposed channels; everything else is
@@ -96,7 +114,7 @@ import numpy as np
 __all__ = [
     "FF_N", "FF_A", "FF_PHI", "FF_SHIFT", "TM", "WM",
     "KC_BEFORE", "KC_AFTER", "WC_BEFORE", "WC_AFTER", "G_FAST", "G_SLOW", "REMNANT_TAU",
-    "CONDITIONS",
+    "REMNANT_AT", "CONDITIONS",
     "forcing_function", "sigmoid", "pilot_theta", "ce_coefficients", "ce_matrices",
     "PilotParams", "Scenario", "SimResult", "simulate", "from_csv",
 ]
@@ -118,6 +136,7 @@ G_FAST, G_SLOW = 100.0, 0.5
 CONDITIONS = {"TV12F": G_FAST, "TV12S": G_SLOW, "TI": None}
 
 REMNANT_TAU = 0.2               # remnant filter time constant [s]: Kn/(0.2 s + 1)
+REMNANT_AT = ("nm", "stick")    # remnant injection point: NM input (motor noise) or the stick
 
 
 def forcing_function(t: ArrayLike) -> ArrayLike:
@@ -247,8 +266,10 @@ class PilotParams:
 
     ``ke``/``kedot`` go from ``*_before`` to ``*_after`` by a sigmoid of rate ``adapt_rate``
     [1/s] centred at ``t_change + adapt_lag`` [s]; ``tau`` [s] (rounded to whole samples),
-    ``zeta_nm`` [-], ``omega_nm`` [rad/s] are constant. ``remnant_ratio`` = var(n)/var(u) over
-    the measurement window (0 = no remnant). ``button_lag`` [s]: button press after t_change.
+    ``zeta_nm`` [-], ``omega_nm`` [rad/s] are constant. ``remnant_ratio`` = var(u_n)/var(u) over
+    the measurement window, ``u_n`` the part of ``u`` caused by the remnant (0 = no remnant).
+    ``remnant_at``: "nm" (motor noise at the neuromuscular input, default) or "stick" (added
+    after the pilot dynamics). ``button_lag`` [s]: button press after t_change.
     """
     ke_before: float = 0.09
     ke_after: float = 0.07
@@ -261,6 +282,7 @@ class PilotParams:
     adapt_rate: float = 6.0
     remnant_ratio: float = 0.15
     button_lag: float = 2.0
+    remnant_at: str = "nm"
 
     @classmethod
     def default(cls, condition: str = "TV12F", **overrides) -> "PilotParams":
@@ -273,12 +295,12 @@ class PilotParams:
     @classmethod
     def constant(cls, ke: float = 0.09, kedot: float = 0.036, tau: float = 0.27,
                  zeta_nm: float = 0.35, omega_nm: float = 11.25, remnant_ratio: float = 0.0,
-                 button_lag: float = 2.0) -> "PilotParams":
+                 button_lag: float = 2.0, remnant_at: str = "nm") -> "PilotParams":
         """Non-adapting pilot (before == after). Defaults: the DESIGN test vector with
         ``tau = 0.27`` (``nk_true = 28``) and no remnant, i.e. an exact ARX(2,2,28) process."""
         return cls(ke_before=ke, ke_after=ke, kedot_before=kedot, kedot_after=kedot, tau=tau,
                    zeta_nm=zeta_nm, omega_nm=omega_nm, remnant_ratio=remnant_ratio,
-                   button_lag=button_lag)
+                   button_lag=button_lag, remnant_at=remnant_at)
 
     @property
     def adapts(self) -> bool:
@@ -314,7 +336,9 @@ class SimResult:
     """Arrays have length N (float64). ``*_true`` traces are the pilot's parameters per sample.
 
     ``theta_true[k]`` = (a1 a2 b0 b1) that generated the linear pilot output at sample k with
-    delay ``nk_true`` (see module docstring). ``n`` = remnant at the stick (``u`` includes it).
+    delay ``nk_true`` (see module docstring). ``n_in`` = the remnant at its injection point
+    (``Kn w_f``: NM input or stick, per ``pilot.remnant_at``); ``n`` = its total contribution to
+    the stick, closed-loop response included (``u - n`` is the response to ``ft`` alone).
     ``remnant_gain`` = Kn, ``remnant_ratio`` = var(n)/var(u) achieved on t >= run_in.
     """
     t: np.ndarray
@@ -323,6 +347,7 @@ class SimResult:
     u: np.ndarray
     y: np.ndarray
     n: np.ndarray
+    n_in: np.ndarray
     ke: np.ndarray
     kedot: np.ndarray
     zeta: np.ndarray
@@ -368,11 +393,12 @@ def _check_condition(condition: str) -> str:
     return condition
 
 
-def _closed_loop(ft, noise, a1, a2, b0, b1, E, g, h1, h2, nk):
-    """Run the loop for two superposed channels: (ft, no remnant) and (no ft, remnant ``noise``).
+def _closed_loop(ft, inj, a1, a2, b0, b1, E, g, h1, h2, nk):
+    """Run the loop for two superposed channels: (ft, no remnant) and (no ft, unit remnant).
 
     All inputs are Python lists of floats (much faster per element than numpy scalars).
-    ``noise`` may be None (noise-free: one channel). Returns lists (y, e, u) per channel.
+    The unit remnant enters the second channel's ARX recursion (on its total stick output) as
+    ``inj[k]``; None gives a noise-free run (one channel). Returns lists (y, e, u) per channel.
     """
     n_s = len(ft)
     # e history, offset so that e(j) sits at index j + nk + 1 and e(j < 0) = 0.
@@ -380,7 +406,7 @@ def _closed_loop(ft, noise, a1, a2, b0, b1, E, g, h1, h2, nk):
     yf_out = [0.0] * n_s
     uf_out = [0.0] * n_s
     y = yd = up1 = up2 = 0.0
-    if noise is None:
+    if inj is None:
         for k in range(n_s):
             yf_out[k] = y
             ef[k + nk + 1] = ft[k] - y
@@ -393,7 +419,7 @@ def _closed_loop(ft, noise, a1, a2, b0, b1, E, g, h1, h2, nk):
     en = [0.0] * (n_s + nk + 1)
     yn_out = [0.0] * n_s
     un_out = [0.0] * n_s
-    z = zd = vp1 = vp2 = 0.0
+    z = zd = v1 = v2 = 0.0
     for k in range(n_s):
         A1 = a1[k]; A2 = a2[k]; B0 = b0[k]; B1 = b1[k]
         G = g[k]; EE = E[k]; H1 = h1[k]; H2 = h2[k]
@@ -408,26 +434,30 @@ def _closed_loop(ft, noise, a1, a2, b0, b1, E, g, h1, h2, nk):
         # channel n: unit remnant only (e = -y)
         yn_out[k] = z
         en[k + nk + 1] = -z
-        vp = B0 * en[k + 1] + B1 * en[k] - A1 * vp1 - A2 * vp2
-        vp2 = vp1
-        vp1 = vp
-        v = vp + noise[k]
+        v = B0 * en[k + 1] + B1 * en[k] - A1 * v1 - A2 * v2 + inj[k]
+        v2 = v1
+        v1 = v
         un_out[k] = v
         z, zd = z + G * zd + H2 * v, EE * zd + H1 * v
     return (yf_out, ef[nk + 1:], uf_out), (yn_out, en[nk + 1:], un_out)
 
 
-def _remnant_gain(uf: np.ndarray, un: np.ndarray, n1: np.ndarray, r: float) -> float:
-    """Positive root K of  K^2 var(n1) = r var(uf + K un)  (variances about the mean)."""
+def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
+    """Positive root K of  K^2 var(un) = r var(uf + K un)  (variances about the mean).
+
+    ``(1 - r) vn K^2 - 2 r c K - r vf = 0`` with ``vn = var(un) > 0``: for 0 <= r < 1 the
+    roots have opposite signs (or K = 0 at r = 0), so the positive one always exists.
+    """
     uf = uf - uf.mean()
     un = un - un.mean()
-    n1 = n1 - n1.mean()
-    vf, vn, c, vn1 = uf @ uf, un @ un, uf @ un, n1 @ n1
-    qa = vn1 - r * vn
+    vf, vn, c = uf @ uf, un @ un, uf @ un
+    qa = (1.0 - r) * vn
     if not qa > 0.0:
-        raise ValueError(f"remnant_ratio {r} unreachable in this loop "
-                         f"(max {vn1 / vn:.3g} for this pilot and scenario)")
-    return float((r * c + math.sqrt((r * c) ** 2 + qa * r * vf)) / qa)
+        raise ValueError(f"remnant_ratio {r}: the remnant channel has no variance on the "
+                         "measurement window")
+    sq = math.sqrt((r * c) ** 2 + qa * r * vf)
+    # the two algebraically equal forms of the positive root, each free of cancellation on its side
+    return float((r * c + sq) / qa if r * c >= 0.0 else r * vf / (sq - r * c))
 
 
 def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> SimResult:
@@ -439,6 +469,8 @@ def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
         raise ValueError("need tau >= 0, omega_nm > 0, zeta_nm >= 0")
     if not 0.0 <= pilot.remnant_ratio < 1.0:
         raise ValueError("remnant_ratio must be in [0, 1)")
+    if pilot.remnant_at not in REMNANT_AT:
+        raise ValueError(f"remnant_at must be one of {REMNANT_AT}, got {pilot.remnant_at!r}")
     fs = float(scenario.fs)
     T = 1.0 / fs
     n_s = scenario.n_samples
@@ -471,36 +503,53 @@ def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
 
     r = float(pilot.remnant_ratio)
     rng = np.random.default_rng(scenario.seed if seed is None else seed)
-    n1 = None
+    w_f = None
     if r > 0.0:
         p = math.exp(-T / REMNANT_TAU)
         w = rng.standard_normal(n_s)
         # Stationary start: var of the ZOH AR(1) = (1-p)^2/(1-p^2) = (1-p)/(1+p).
-        n1 = np.empty(n_s)
+        w_f = np.empty(n_s)
         acc = w[0] * math.sqrt((1.0 - p) / (1.0 + p))
-        n1[0] = acc
+        w_f[0] = acc
         for wk, k in zip(w[1:].tolist(), range(1, n_s)):   # plain floats: fast, numpy-only
             acc = p * acc + (1.0 - p) * wk
-            n1[k] = acc
+            w_f[k] = acc
+        # What the unit remnant adds to the ARX recursion of the total stick output v:
+        inj = np.zeros(n_s)
+        if pilot.remnant_at == "nm":
+            # ZOH of omega^2/(s^2 + 2 zeta omega s + omega^2), w_f held: c0 w_f(k-1) + c1 w_f(k-2)
+            c_nm = pilot_theta(1.0, 0.0, zeta, omega, T)
+            inj[1:] += c_nm[1:, 2] * w_f[:-1]
+            inj[2:] += c_nm[2:, 3] * w_f[:-2]
+        else:
+            # "stick": v = v_p + w_f, so v's recursion gains w_f(k) + a1 w_f(k-1) + a2 w_f(k-2)
+            inj += w_f
+            inj[1:] += theta[1:, 0] * w_f[:-1]
+            inj[2:] += theta[2:, 1] * w_f[:-2]
+        inj = inj.tolist()
+    else:
+        inj = None
 
     args = [a.tolist() for a in (theta[:, 0], theta[:, 1], theta[:, 2], theta[:, 3], E, g, h1, h2)]
-    chf, chn = _closed_loop(ft.tolist(), None if n1 is None else n1.tolist(), *args, nk)
+    chf, chn = _closed_loop(ft.tolist(), inj, *args, nk)
     y, e, u = (np.asarray(v, dtype=np.float64) for v in chf)
     meas = slice(int(round(scenario.run_in * fs)), n_s)
     if chn is None:
         kn = 0.0
         n = np.zeros(n_s)
+        n_in = np.zeros(n_s)
         ratio = 0.0
     else:
         yn, en, un = (np.asarray(v, dtype=np.float64) for v in chn)
-        kn = _remnant_gain(u[meas], un[meas], n1[meas], r)
+        kn = _remnant_gain(u[meas], un[meas], r)
         y = y + kn * yn
         e = e + kn * en
         u = u + kn * un
-        n = kn * n1
+        n = kn * un
+        n_in = kn * w_f
         ratio = float(np.var(n[meas]) / np.var(u[meas]))
 
-    return SimResult(t=t, ft=ft, e=e, u=u, y=y, n=n, ke=ke, kedot=kedot, zeta=zeta, omega=omega,
-                     tau=tau, kc=kc, wc=wc, theta_true=theta, nk_true=nk, t_change=t_change,
+    return SimResult(t=t, ft=ft, e=e, u=u, y=y, n=n, n_in=n_in, ke=ke, kedot=kedot, zeta=zeta,
+                     omega=omega, tau=tau, kc=kc, wc=wc, theta_true=theta, nk_true=nk, t_change=t_change,
                      t_button=t_button, remnant_gain=kn, remnant_ratio=ratio,
                      scenario=replace(scenario), pilot=replace(pilot))

@@ -247,8 +247,8 @@ def test_unwritable_output_exits_2(ti_run, tmp_path, capsys):
     assert main(["simulate", "--out", bad]) == 2
 
 
-def test_simulate_rejects_unreachable_remnant(tmp_path, capsys):
-    assert main(["simulate", "--remnant", "0.9", "--out", str(tmp_path / "x.csv")]) == 2
+def test_simulate_rejects_impossible_remnant(tmp_path, capsys):
+    assert main(["simulate", "--remnant", "1.0", "--out", str(tmp_path / "x.csv")]) == 2
     assert "remnant" in capsys.readouterr().err
 
 

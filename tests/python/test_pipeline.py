@@ -66,23 +66,27 @@ def test_noise_free_recovery(exact_arx_run, precision):
 
 
 def test_remnant_bias_is_bounded():
-    """Remnant ratio 0.15: the equation-error ARX estimate is biased (the remnant is
-    coloured, not white through the ARX denominator). Measured here over 8 seeds
-    (median over t >= 10 s of the relative error per run, then the mean over runs):
-    Ke about -1 %, Kedot about -4 %, zeta about +17 %, omega about -10 %; the bounds
-    below leave 1.5-2x margin."""
+    """Remnant ratio 0.15 (motor noise through the neuromuscular dynamics, the
+    simulator's default): the equation-error ARX estimate is biased, because the
+    remnant is coloured, not white through the ARX denominator. Measured here over
+    seeds 100-107 (median over t >= 10 s per run, then the mean over runs):
+    Ke -1.0 %, Kedot -10.6 %, zeta -49 %, omega -19 %. The gains that the detectors
+    use stay close; the neuromuscular parameters are pulled down. The bounds leave
+    about 1.5x margin over the measurement."""
     bias = {k: [] for k in tvid.PARAMS}
     for seed in range(8):
         r = sim.simulate(sim.Scenario("TI", seed=100 + seed), sim.PilotParams.constant(remnant_ratio=0.15))
         res = tvid.Pipeline().run(r.e, r.u)
         late = (r.t >= 10.0) & res.valid_nm
+        assert late.mean() > 0.8
         for name, truth in (("Ke", r.ke), ("Kedot", r.kedot), ("zeta", r.zeta), ("omega", r.omega)):
             bias[name].append(np.median(getattr(res, name)[late] / truth[late] - 1.0))
     mean = {k: float(np.mean(v)) for k, v in bias.items()}
     print("remnant 0.15 bias:", {k: f"{v:+.3f}" for k, v in mean.items()})
-    bounds = {"Ke": 0.05, "Kedot": 0.10, "zeta": 0.35, "omega": 0.20}
+    bounds = {"Ke": 0.05, "Kedot": 0.16, "zeta": 0.70, "omega": 0.30}
     for k, b in bounds.items():
         assert abs(mean[k]) <= b, (k, mean[k])
+    assert mean["zeta"] < 0 and mean["omega"] < 0     # the direction of the bias is part of the finding
 
 
 @pytest.mark.parametrize("precision", PRECISIONS)
@@ -96,10 +100,8 @@ def test_windup_30_minutes_released_stick(exact_arx_run, precision):
         gap = pl.run(np.zeros(1000), np.zeros(1000))
         assert pl.check() == 0
         assert np.all(np.isfinite(gap.theta))
-    trace = np.trace(np.array(pl._ffi.unpack(pl._pl.rls.p, 4), dtype=object).tolist() and
-                     [[pl._pl.rls.p[i][j] for j in range(4)] for i in range(4)])
-    assert trace <= 4e4 * (1 + 1e-5)
-    assert pl._pl.rls.windup_holds > 100_000   # the guard, not luck, bounded P
+    assert np.trace(pl.P) <= 4e4 * (1 + 1e-5)
+    assert pl.windup_holds > 100_000           # the guard, not luck, bounded P
     after = pl.run(r.e, r.u)
     assert pl.check() == 0
     back = np.arange(after.t.size) >= 1000    # from 10 s after tracking resumes

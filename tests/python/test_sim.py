@@ -131,7 +131,7 @@ def test_noise_free_constant_pilot_is_exact_arx_2_2_28():
         np.testing.assert_allclose(r.tau, 0.27, atol=1e-15)
         np.testing.assert_array_equal(r.theta_true, np.tile(r.theta_true[0], (len(r.t), 1)))
         np.testing.assert_allclose(r.theta_true[0], DESIGN_THETA, atol=1e-8)
-        assert np.all(r.n == 0) and r.remnant_gain == 0.0
+        assert np.all(r.n == 0) and np.all(r.n_in == 0) and r.remnant_gain == 0.0
         res = _arx_residual(r.u, r.e, r.theta_true[0], 28)
         assert np.max(np.abs(res)) < 1e-10
         assert np.std(r.u) > 0.03                # the test is not vacuous
@@ -162,13 +162,32 @@ def test_time_varying_pilot_follows_theta_true_and_rounds_delay():
     assert sim.simulate(sim.Scenario("TI"), sim.PilotParams.constant(tau=0.276)).nk_true == 29
 
 
-def test_with_remnant_loop_equations_hold():
-    # Superposition must still give one consistent closed loop: e = ft - y, u - n = TV-ARX(e).
-    pilot = sim.PilotParams.default("TV12S", remnant_ratio=0.2)
+def _nm_injection(r):
+    """c0 n_in(k-1) + c1 n_in(k-2): the held n_in through the ZOH of the NM filter."""
+    c = sim.pilot_theta(1.0, 0.0, r.zeta, r.omega)
+    inj = np.zeros_like(r.n_in)
+    inj[1:] += c[1:, 2] * r.n_in[:-1]
+    inj[2:] += c[2:, 3] * r.n_in[:-2]
+    return inj
+
+
+@pytest.mark.parametrize("at", ["nm", "stick"])
+def test_with_remnant_loop_equations_hold(at):
+    # Superposition must still give one consistent closed loop: e = ft - y and u = TV-ARX(e)
+    # plus the remnant at its injection point.
+    pilot = sim.PilotParams.default("TV12S", remnant_ratio=0.2, remnant_at=at)
     r = sim.simulate(sim.Scenario("TV12S", run_in=5.0, seed=6), pilot)
+    assert r.pilot.remnant_at == at
     np.testing.assert_allclose(r.e, r.ft - r.y, atol=1e-12)
-    res = _arx_residual(r.u - r.n, r.e, r.theta_true, r.nk_true)
-    assert np.max(np.abs(res)) < 1e-10
+    if at == "nm":
+        res = _arx_residual(r.u, r.e, r.theta_true, r.nk_true)
+        inj = _nm_injection(r)
+        np.testing.assert_allclose(res, inj, rtol=0, atol=1e-10)
+        assert np.std(inj) > 1e-4                # not vacuous
+        assert not np.allclose(r.n, r.n_in)      # n includes the NM filter and the loop
+    else:
+        res = _arx_residual(r.u - r.n_in, r.e, r.theta_true, r.nk_true)
+        assert np.max(np.abs(res)) < 1e-10
     # and y is the exact ZOH CE response to u (step the per-sample matrices)
     Ad, Bd = sim.ce_matrices(r.kc, r.wc, T)
     x = np.zeros(2)
@@ -177,6 +196,10 @@ def test_with_remnant_loop_equations_hold():
         y_ref[k] = x[0]
         x = Ad[k] @ x + Bd[k] * r.u[k]
     np.testing.assert_allclose(r.y, y_ref, rtol=0, atol=1e-9)
+    # n is the part of u not caused by ft: u - n is the remnant-free run
+    clean = sim.simulate(sim.Scenario("TV12S", run_in=5.0, seed=6),
+                         sim.PilotParams.default("TV12S", remnant_ratio=0.0))
+    np.testing.assert_allclose(r.u - r.n, clean.u, rtol=0, atol=1e-12)
 
 
 # --- controlled element ----------------------------------------------------------------------
@@ -232,38 +255,79 @@ def test_sigmoid_no_overflow_warning():
 
 # --- remnant ---------------------------------------------------------------------------------
 
+@pytest.mark.parametrize("at", ["nm", "stick"])
 @pytest.mark.parametrize("cond", ["TV12F", "TV12S", "TI"])
 @pytest.mark.parametrize("ratio", [0.05, 0.15, 0.25])
-def test_remnant_ratio_achieved(cond, ratio):
+def test_remnant_ratio_achieved(cond, ratio, at):
     sc = sim.Scenario(cond, run_in=5.0, seed=11)
-    r = sim.simulate(sc, sim.PilotParams.default(cond, remnant_ratio=ratio))
+    r = sim.simulate(sc, sim.PilotParams.default(cond, remnant_ratio=ratio, remnant_at=at))
     m = r.measurement()
     measured = np.var(r.n[m]) / np.var(r.u[m])
-    assert measured == pytest.approx(ratio, rel=0.10)
-    assert r.remnant_ratio == pytest.approx(measured, rel=1e-9)
+    assert measured == pytest.approx(ratio, rel=1e-9)
+    assert r.remnant_ratio == pytest.approx(measured, rel=1e-12)
     assert r.remnant_gain > 0
 
 
-def test_remnant_spectrum_is_first_order_lowpass():
+@pytest.mark.parametrize("at", ["nm", "stick"])
+def test_remnant_spectrum_is_first_order_lowpass(at):
     r = sim.simulate(sim.Scenario("TI", tm=800.0, seed=3),
-                     sim.PilotParams.default("TI", remnant_ratio=0.2))
-    n = r.n / r.remnant_gain
+                     sim.PilotParams.default("TI", remnant_ratio=0.2, remnant_at=at))
+    n = r.n_in / r.remnant_gain
     # lag-1 autocorrelation of the AR(1) = exp(-T/0.2); stationary variance (1-p)/(1+p)
     p = math.exp(-T / 0.2)
     rho = np.corrcoef(n[:-1], n[1:])[0, 1]
     assert rho == pytest.approx(p, abs=0.003)
     assert np.var(n) == pytest.approx((1 - p) / (1 + p), rel=0.1)
+    # the AR(1) innovation n(k) - p n(k-1) is white: (1 - p) w(k)
+    innov = n[1:] - p * n[:-1]
+    assert abs(np.corrcoef(innov[:-1], innov[1:])[0, 1]) < 0.02
+    assert np.std(innov) == pytest.approx(1 - p, rel=0.02)
+    # same noise sequence in both modes; the stick contribution differs
+    other = sim.simulate(sim.Scenario("TI", tm=800.0, seed=3),
+                         sim.PilotParams.default("TI", remnant_ratio=0.2,
+                                                 remnant_at="stick" if at == "nm" else "nm"))
+    np.testing.assert_allclose(other.n_in / other.remnant_gain, n, rtol=0, atol=1e-15)
 
 
-def test_unreachable_remnant_ratio_raises():
+@pytest.mark.parametrize("at", ["nm", "stick"])
+def test_any_remnant_ratio_below_one_is_reachable(at):
+    for ratio in (0.9, 0.99):
+        r = sim.simulate(sim.Scenario("TV12F"),
+                         sim.PilotParams.default(remnant_ratio=ratio, remnant_at=at))
+        assert r.remnant_ratio == pytest.approx(ratio, rel=1e-9)
+        assert np.all(np.isfinite(r.u))
+
+
+def test_invalid_remnant_settings_raise():
+    for bad in (1.0, -0.1):
+        with pytest.raises(ValueError):
+            sim.simulate(sim.Scenario("TI"), sim.PilotParams.default(remnant_ratio=bad))
     with pytest.raises(ValueError):
-        sim.simulate(sim.Scenario("TV12F"), sim.PilotParams.default(remnant_ratio=0.999))
+        sim.simulate(sim.Scenario("TI"), sim.PilotParams.default(remnant_at="input"))
+    with pytest.raises(ValueError):
+        sim.simulate(sim.Scenario("TI"), sim.PilotParams.constant(remnant_at="NM"))
+
+
+def test_remnant_default_and_modes_agree_without_remnant():
+    assert sim.PilotParams().remnant_at == "nm"
+    assert sim.PilotParams.default("TV12S").remnant_at == "nm"
+    assert sim.PilotParams.constant(remnant_at="stick").remnant_at == "stick"
+    sc = sim.Scenario("TV12F", run_in=5.0, seed=8)
+    a = sim.simulate(sc, sim.PilotParams.default(remnant_ratio=0.0, remnant_at="nm"))
+    b = sim.simulate(sc, sim.PilotParams.default(remnant_ratio=0.0, remnant_at="stick"))
+    for x, y in zip(_arrays(a), _arrays(b)):
+        assert np.array_equal(x, y)
+    assert np.all(a.n == 0) and np.all(a.n_in == 0) and a.remnant_gain == 0.0
+    # with remnant the modes differ (same seed, same ratio)
+    c = sim.simulate(sc, sim.PilotParams.default(remnant_at="nm"))
+    d = sim.simulate(sc, sim.PilotParams.default(remnant_at="stick"))
+    assert not np.allclose(c.u, d.u)
 
 
 # --- determinism, stability, magnitudes, API ------------------------------------------------
 
 def _arrays(r):
-    return [r.t, r.ft, r.e, r.u, r.y, r.n, r.ke, r.kedot, r.theta_true, r.kc, r.wc]
+    return [r.t, r.ft, r.e, r.u, r.y, r.n, r.n_in, r.ke, r.kedot, r.theta_true, r.kc, r.wc]
 
 
 def test_deterministic_by_seed():
@@ -337,7 +401,8 @@ def test_button_and_conditions():
     assert f.ke[-1] == pytest.approx(0.07) and f.kedot[-1] == pytest.approx(0.08)
     for r in (f, s, ti):
         assert r.theta_true.shape == (len(r.t), 4)
-        for x in (r.t, r.ft, r.e, r.u, r.y, r.ke, r.kedot, r.zeta, r.omega, r.tau, r.kc, r.wc):
+        for x in (r.t, r.ft, r.e, r.u, r.y, r.n, r.n_in, r.ke, r.kedot, r.zeta, r.omega, r.tau,
+                  r.kc, r.wc):
             assert x.dtype == np.float64 and x.shape == r.t.shape
     with pytest.raises(ValueError):
         sim.simulate(sim.Scenario("TV12X"), sim.PilotParams())
