@@ -6,6 +6,11 @@ option(TVID_REAL_FLOAT "Build libtvid with float (instead of double) as tvid_rea
 option(TVID_BUILD_TESTS "Build the C tests (ctest)" ${PROJECT_IS_TOP_LEVEL})
 option(TVID_WERROR "Treat warnings as errors" ON)
 
+# An unoptimised library would make every figure of the benchmark meaningless.
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+    set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
 include(GNUInstallDirs)
 include(CMakePackageConfigHelpers)
 
@@ -67,6 +72,7 @@ if(TVID_BUILD_TESTS)
     tvid_add_library(tvid_f64 OFF STATIC)
     tvid_add_library(tvid_f32 ON STATIC)
     add_subdirectory(tests/c)
+    add_subdirectory(bench)
     add_test(NAME cmake_package
              COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
                      -P ${PROJECT_SOURCE_DIR}/tests/cmake/package_test.cmake)

@@ -15,7 +15,7 @@ typedef enum {
     TVID_ERR_POLE_ZERO, TVID_ERR_INTEGRATOR, TVID_ERR_UNSTABLE_NM, TVID_ERR_INVARIANT, ...
 } tvid_status_t;
 typedef enum { TVID_PARAM_KE, TVID_PARAM_KEDOT, TVID_PARAM_ZETA, TVID_PARAM_OMEGA, ... } tvid_param_t;
-typedef enum { TVID_DETECT_TICA, TVID_DETECT_MA, ... } tvid_detect_kind_t;
+typedef enum { TVID_DETECT_TICA, TVID_DETECT_MA, TVID_DETECT_CUSUM, ... } tvid_detect_kind_t;
 typedef enum { TVID_SIDE_BOTH, TVID_SIDE_ABOVE, TVID_SIDE_BELOW, ... } tvid_side_t;
 
 const char *tvid_status_name(tvid_status_t status);
@@ -56,6 +56,7 @@ typedef struct {
     tvid_side_t side;
     tvid_real_t delta;
     tvid_real_t centre;
+    tvid_real_t threshold;
     uint32_t dwell;
     uint32_t ma_len;
 } tvid_detect_config_t;

@@ -24,7 +24,7 @@ PARAMS = ("Ke", "Kedot", "zeta", "omega")
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
                "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA"}
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
-_METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA"}
+_METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA", "CUSUM": "TVID_DETECT_CUSUM"}
 
 
 def _count(value, what: str) -> int:
@@ -42,6 +42,7 @@ def _fill_detect_config(lib, cdet, d: "Detector", T: float) -> None:
     cdet.side = getattr(lib, _SIDES[d.side])
     cdet.delta = d.delta
     cdet.centre = d.centre
+    cdet.threshold = d.h
     cdet.dwell = _count(int(round(d.dT / T)), "dT")
     cdet.ma_len = _count(d.n_s, "n_s")
 
@@ -101,8 +102,10 @@ def d2c(theta: Sequence[float], T: float = 0.01, precision: str = "double") -> D
 class Detector:
     """One detector of the bank: a band on one parameter (paper §2.4).
 
-    method "MA" (moving average of the trace's previous n_s valid samples) or
-    "TICA" (fixed centre); side "both", "above" or "below"; dT in seconds.
+    method "MA" (moving average of the trace's previous n_s valid samples),
+    "TICA" (fixed centre) or "CUSUM" (Page's CUSUM of the deviation from the moving
+    average: slack ``delta``, decision interval ``h``); side "both", "above" or
+    "below"; dT in seconds.
     """
     param: str = "Kedot"
     method: str = "MA"
@@ -111,6 +114,7 @@ class Detector:
     n_s: int = 1500
     centre: float = 0.0
     side: str = "both"
+    h: float = 0.0
 
     @property
     def name(self) -> str:

@@ -156,7 +156,8 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
         }
         else
         {
-            /* hn = m x/atanh(x), m = -a1/2, x = (z1 - z2)/(z1 + z2) in [0, 1). */
+            /* hn = m x/atanh(x), m = -a1/2, x = (z1 - z2)/(z1 + z2) in [0, 1);
+             * atanh(x) = log1p(|z1 - z2|/z_min)/2 keeps a pole near z = 0 exact. */
             const tvid_real_t x = sq / -a1;
             const tvid_real_t m = TVID_R(-0.5) * a1;
             if (is_zero(x))
@@ -165,7 +166,8 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
             }
             else
             {
-                const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P((TVID_R(2.0) * x) / (TVID_R(1.0) - x));
+                const tvid_real_t z_min = (z[0] < z[1]) ? z[0] : z[1];
+                const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P(sq / z_min);
                 pl->hn = (m * x) / atanh_x;
             }
             pl->q = ln_z[0] * ln_z[1];

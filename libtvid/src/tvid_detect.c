@@ -3,18 +3,25 @@
 
 #include "tvid_math.h"
 
+static bool uses_window(const tvid_detect_config_t *cfg)
+{
+    return cfg->kind != TVID_DETECT_TICA;
+}
+
 static bool config_valid(const tvid_detect_config_t *cfg)
 {
     bool ok = tvid_finite(cfg->delta) && (cfg->delta >= TVID_R(0.0)) && tvid_finite(cfg->centre);
     ok = ok && ((cfg->side == TVID_SIDE_BOTH) || (cfg->side == TVID_SIDE_ABOVE) ||
                 (cfg->side == TVID_SIDE_BELOW));
-    if (cfg->kind == TVID_DETECT_MA)
+    ok = ok && ((cfg->kind == TVID_DETECT_TICA) || (cfg->kind == TVID_DETECT_MA) ||
+                (cfg->kind == TVID_DETECT_CUSUM));
+    if (ok && uses_window(cfg))
     {
-        ok = ok && (cfg->ma_len >= 1U) && (cfg->ma_len <= (uint32_t)TVID_MA_LEN_MAX);
+        ok = (cfg->ma_len >= 1U) && (cfg->ma_len <= (uint32_t)TVID_MA_LEN_MAX);
     }
-    else
+    if (ok && (cfg->kind == TVID_DETECT_CUSUM))
     {
-        ok = ok && (cfg->kind == TVID_DETECT_TICA);
+        ok = tvid_finite(cfg->threshold) && (cfg->threshold >= TVID_R(0.0));
     }
     return ok;
 }
@@ -43,9 +50,14 @@ void tvid_detector_reset(tvid_detector_t *det)
         /* The ring needs no clearing: only its first `count` slots are ever read. */
         det->sum = TVID_R(0.0);
         det->sum_comp = TVID_R(0.0);
+        det->g_up = TVID_R(0.0);
+        det->g_down = TVID_R(0.0);
+        det->zero_up = 0U;
+        det->zero_down = 0U;
         det->head = 0U;
         det->count = 0U;
         det->k = 0U;
+        det->run_start = 0U;
         det->run_onset = 0U;
         det->onset = 0U;
         det->confirmation = 0U;
@@ -110,15 +122,47 @@ static bool outside_band(const tvid_detect_config_t *cfg, tvid_real_t dev)
     return out;
 }
 
+static tvid_real_t clamp_at_zero(tvid_real_t x)
+{
+    return (x > TVID_R(0.0)) ? x : TVID_R(0.0);
+}
+
+/* Page's CUSUM on dev; returns the raw decision and, in *change, the change-time
+ * estimate of the sum that decided (the sample after it was last zero). */
+static bool cusum_update(tvid_detector_t *det, tvid_real_t dev, uint32_t *change)
+{
+    const tvid_detect_config_t *cfg = &det->cfg;
+    det->g_up = clamp_at_zero((det->g_up + dev) - cfg->delta);
+    det->g_down = clamp_at_zero((det->g_down - dev) - cfg->delta);
+    if (!(det->g_up > TVID_R(0.0)))
+    {
+        det->zero_up = det->k;
+    }
+    if (!(det->g_down > TVID_R(0.0)))
+    {
+        det->zero_down = det->k;
+    }
+    const bool up = (cfg->side != TVID_SIDE_BELOW) && (det->g_up > cfg->threshold);
+    const bool down = (cfg->side != TVID_SIDE_ABOVE) && (det->g_down > cfg->threshold);
+    *change = (up ? det->zero_up : det->zero_down) + 1U;
+    return up || down;
+}
+
 void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_detection_t *out)
 {
     if (det != NULL)
     {
         const bool ok = valid && tvid_finite(p);
-        const bool is_ma = det->cfg.kind == TVID_DETECT_MA;
-        const tvid_real_t centre = is_ma ? window_mean(det) : det->cfg.centre;
-        const bool band_valid = ok && (!is_ma || (det->count == det->cfg.ma_len));
-        const bool raw = band_valid && outside_band(&det->cfg, p - centre);
+        const bool windowed = uses_window(&det->cfg);
+        const tvid_real_t centre = windowed ? window_mean(det) : det->cfg.centre;
+        const bool band_valid = ok && (!windowed || (det->count == det->cfg.ma_len));
+        uint32_t change = det->k;
+        bool raw = false;
+        if (band_valid)
+        {
+            raw = (det->cfg.kind == TVID_DETECT_CUSUM) ? cusum_update(det, p - centre, &change)
+                                                       : outside_band(&det->cfg, p - centre);
+        }
         bool now = false;
         if (ok)
         {
@@ -131,9 +175,10 @@ void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_de
                 if (!det->in_run)
                 {
                     det->in_run = true;
-                    det->run_onset = det->k;
+                    det->run_start = det->k;
+                    det->run_onset = change; /* k itself, except CUSUM's change-time estimate */
                 }
-                if (!det->confirmed && ((det->k - det->run_onset) >= det->cfg.dwell))
+                if (!det->confirmed && ((det->k - det->run_start) >= det->cfg.dwell))
                 {
                     det->confirmed = true;
                     det->onset = det->run_onset;
@@ -141,7 +186,7 @@ void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_de
                     now = true;
                 }
             }
-            if (is_ma)
+            if (windowed)
             {
                 window_push(det, p); /* after use: the band is built from previous samples */
             }
@@ -165,7 +210,7 @@ tvid_status_t tvid_detector_centre(const tvid_detector_t *det, tvid_real_t *mean
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if ((det != NULL) && (mean != NULL))
     {
-        if (det->cfg.kind == TVID_DETECT_MA)
+        if (uses_window(&det->cfg))
         {
             *mean = window_mean(det);
             status = (det->count == det->cfg.ma_len) ? TVID_OK : TVID_ERR_RANGE;
@@ -179,15 +224,23 @@ tvid_status_t tvid_detector_centre(const tvid_detector_t *det, tvid_real_t *mean
     return status;
 }
 
+/* confirmation - onset in modular arithmetic (the index wraps after 2^32
+ * samples): at least the dwell, and far below half the range. */
+static bool confirmation_span_ok(const tvid_detector_t *det)
+{
+    const uint32_t span = det->confirmation - det->onset;
+    return (span >= det->cfg.dwell) && (span < 0x80000000U);
+}
+
 tvid_status_t tvid_detector_check(const tvid_detector_t *det)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (det != NULL)
     {
-        const bool is_ma = det->cfg.kind == TVID_DETECT_MA;
-        bool ok = tvid_finite(det->sum) && tvid_finite(det->sum_comp) &&
-                  (!det->confirmed || ((det->onset <= det->confirmation) &&
-                                       ((det->confirmation - det->onset) >= det->cfg.dwell)));
+        const bool is_ma = uses_window(&det->cfg);
+        bool ok = tvid_finite(det->sum) && tvid_finite(det->sum_comp) && (det->g_up >= TVID_R(0.0)) &&
+                  (det->g_down >= TVID_R(0.0)) &&
+                  (!det->confirmed || confirmation_span_ok(det));
         if (is_ma)
         {
             ok = ok && (det->count <= det->cfg.ma_len) && (det->head < det->cfg.ma_len);

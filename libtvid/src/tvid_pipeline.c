@@ -141,6 +141,12 @@ tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t
         for (uint32_t i = 0U; i < TVID_DETECTORS_MAX; i++)
         {
             clear_detection(&o->det[i]);
+            if (i < pl->cfg.n_detectors)
+            {
+                o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
+                o->det[i].onset = pl->det[i].onset;
+                o->det[i].confirmation = pl->det[i].confirmation;
+            }
         }
         if (status == TVID_OK)
         {

@@ -81,6 +81,7 @@ void tvid_rls_reset(tvid_rls_t *rls)
         rls->updates = 0U;
         rls->windup_holds = 0U;
         rls->last_updated = false;
+        rls->started = false;
     }
 }
 
@@ -194,7 +195,9 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
             rls->filled++;
         }
         /* filled > nk + 1: e(k-nk-1), u(k-1) and u(k-2) are all from this stream. */
-        const bool ready = (rls->filled >= (rls->cfg.nk + 2U)) && (rls->k >= rls->cfg.start_sample);
+        /* started latches, so the index wrapping after 2^32 samples (497 days) cannot pause it. */
+        rls->started = rls->started || (rls->k >= rls->cfg.start_sample);
+        const bool ready = (rls->filled >= (rls->cfg.nk + 2U)) && rls->started;
         if (ready)
         {
             update(rls, u);
@@ -265,9 +268,8 @@ tvid_status_t tvid_rls_check(const tvid_rls_t *rls)
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (rls != NULL)
     {
-        const bool ok = covariance_ok(rls) && (rls->updates <= rls->k) &&
-                        (rls->windup_holds <= rls->updates) && (rls->e_head < TVID_RLS_DELAY_LEN) &&
-                        (rls->filled <= TVID_RLS_DELAY_LEN);
+        const bool ok = covariance_ok(rls) && (rls->e_head < TVID_RLS_DELAY_LEN) &&
+                        (rls->filled <= TVID_RLS_DELAY_LEN) && (rls->started || (rls->updates == 0U));
         status = ok ? TVID_OK : TVID_ERR_INVARIANT;
     }
     return status;

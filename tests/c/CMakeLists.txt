@@ -1,1 +1,37 @@
-# placeholder
+# SPDX-License-Identifier: MIT
+# C unit tests of libtvid (ctest). Every test source is built twice, against the
+# double (tvid_f64) and the float (tvid_f32) library, because both precisions
+# are shipped and their numerics differ; the tests pick their tolerances from
+# TVID_REAL_FLOAT, which the library target propagates.
+
+set(TVID_TEST_C_WARNINGS -Wall -Wextra -pedantic -Wshadow -Wstrict-prototypes
+    -Wmissing-prototypes -Wundef -Wvla -Werror)
+
+# tvid_c_test(<name>): tests/c/test_<name>.c -> executables and ctest tests
+# <name>_f64 and <name>_f32.
+function(tvid_c_test name)
+    foreach(prec f64 f32)
+        set(target test_${name}_${prec})
+        add_executable(${target} test_${name}.c)
+        target_link_libraries(${target} PRIVATE tvid_${prec})
+        find_library(TVID_TEST_LIBM m)
+        if(TVID_TEST_LIBM)
+            target_link_libraries(${target} PRIVATE m)
+        endif()
+        target_include_directories(${target} PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+        set_target_properties(${target} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON
+                                                   C_EXTENSIONS OFF)
+        if(CMAKE_C_COMPILER_ID MATCHES "GNU|Clang")
+            # -O2: the long-run tests (10^7 detector samples, 30 min of windup)
+            # stay well inside the time budget even in an unoptimised build tree.
+            target_compile_options(${target} PRIVATE ${TVID_TEST_C_WARNINGS} -O2)
+        endif()
+        add_test(NAME ${name}_${prec} COMMAND ${target})
+        set_tests_properties(${name}_${prec} PROPERTIES TIMEOUT 60 LABELS "unit;${prec}")
+    endforeach()
+endfunction()
+
+tvid_c_test(d2c)
+tvid_c_test(rls)
+tvid_c_test(detect)
+tvid_c_test(pipeline)

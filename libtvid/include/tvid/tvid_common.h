@@ -64,7 +64,7 @@ typedef float tvid_real_t;
 typedef double tvid_real_t;
 #endif
 
-/** 1 when the library was built with float as tvid_real_t (see tvid_real_is_float()). */
+/** 1 when the library was built with float as tvid_real_t (at run time: tvid_real_size()). */
 #define TVID_REAL_IS_FLOAT TVID_REAL_FLOAT
 
 /**

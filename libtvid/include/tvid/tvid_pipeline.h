@@ -87,8 +87,8 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl);
  * @param out  written in full when not NULL.
  * @return TVID_OK when the sample was accepted; TVID_ERR_NONFINITE or
  *         TVID_ERR_RANGE when rejected: nothing advances (k included), out->params
- *         and the detections are marked invalid/not raw, only the rejection
- *         counter moves; TVID_ERR_ARGUMENT for a null @p pl.
+ *         are invalid, the detections not raw (a latched confirmation is still
+ *         reported), only the rejection counter moves; TVID_ERR_ARGUMENT for a null @p pl.
  * Cost: one tvid_rls_step, one tvid_d2c while estimating, n_detectors
  * tvid_detector_step. O(1), no allocation.
  */
@@ -97,7 +97,9 @@ tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t
 
 /**
  * @brief Invariant check of every stage (see tvid_rls_check()) and of the
- * detectors' bookkeeping. @return TVID_OK or TVID_ERR_INVARIANT. Cost O(1).
+ * detectors' bookkeeping. @return TVID_OK or TVID_ERR_INVARIANT.
+ * Cost: O(n_detectors * ma_len) (each MA ring is re-summed), about 3000 adds
+ * with the defaults: call it from a background task, not every sample.
  */
 tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
 

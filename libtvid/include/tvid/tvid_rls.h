@@ -23,8 +23,9 @@
  *   and only the rejection counter moves.
  *
  * The instance owns the e/u delay line; call tvid_rls_step() once per sample.
- * Sample index k counts accepted samples from 0 (t = k T). theta is updated at
- * every sample k >= start_sample once the delay line holds nk + 2 inputs.
+ * Sample index k counts accepted samples from 0 (t = k T) and wraps after 2^32
+ * samples (497 days at 100 Hz) without effect on the estimate. theta is updated
+ * at every sample from k = start_sample on, once the delay line holds nk + 2 inputs.
  */
 #ifndef TVID_RLS_H
 #define TVID_RLS_H
@@ -66,6 +67,7 @@ typedef struct
     uint32_t rejected;                      /**< rejected samples since init (kept by reset) */
     uint32_t windup_holds;                  /**< samples where forgetting was suspended */
     bool last_updated;                      /**< the last accepted sample updated theta */
+    bool started;                           /**< k has reached start_sample since init/reset */
 } tvid_rls_t;
 
 /**
@@ -118,8 +120,8 @@ bool tvid_rls_estimating(const tvid_rls_t *rls);
 
 /**
  * @brief Run-time invariant check: theta and P finite, P exactly symmetric,
- * P positive definite (Cholesky), trace(P) within the windup cap, counters
- * consistent. @return TVID_OK or TVID_ERR_INVARIANT (TVID_ERR_ARGUMENT for null).
+ * P positive definite (Cholesky), trace(P) within the windup cap, ring
+ * indices in range, no update before the start sample. @return TVID_OK or TVID_ERR_INVARIANT (TVID_ERR_ARGUMENT for null).
  * Cost: O(1) (a 4x4 Cholesky). Never modifies the instance.
  */
 tvid_status_t tvid_rls_check(const tvid_rls_t *rls);

@@ -1,0 +1,646 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_detect.c - MA and TICA band detectors with dwell time (tvid_detect).
+ *
+ * Traces are constructed so that every answer is known exactly: onset and
+ * confirmation indices of a step for dwell 0, 1 and 300, a run broken one
+ * sample before confirmation, one-sided bands, invalid samples in the middle
+ * of a run. The moving average is compared at every sample of a 10^7-sample
+ * run against a long double reference that is re-summed exactly from its own
+ * copy of the window every 10007 samples, so neither side's drift can hide.
+ */
+#include "tvid_test.h"
+
+#include <stdlib.h>
+
+static tvid_detect_config_t tica_cfg(tvid_side_t side, double delta, double centre, uint32_t dwell)
+{
+    tvid_detect_config_t c;
+    memset(&c, 0, sizeof(c));
+    c.kind = TVID_DETECT_TICA;
+    c.side = side;
+    c.delta = (tvid_real_t)delta;
+    c.centre = (tvid_real_t)centre;
+    c.dwell = dwell;
+    c.ma_len = 0U; /* ignored by TICA */
+    return c;
+}
+
+static tvid_detect_config_t ma_cfg(tvid_side_t side, double delta, uint32_t dwell, uint32_t ma_len)
+{
+    tvid_detect_config_t c;
+    memset(&c, 0, sizeof(c));
+    c.kind = TVID_DETECT_MA;
+    c.side = side;
+    c.delta = (tvid_real_t)delta;
+    c.centre = (tvid_real_t)0;
+    c.dwell = dwell;
+    c.ma_len = ma_len;
+    return c;
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void test_config_validation(void)
+{
+    tvid_detector_t d;
+    tvid_detector_t before;
+    tvid_detection_t out;
+    const tvid_detect_config_t good = ma_cfg(TVID_SIDE_BOTH, 0.02, 300U, 100U);
+    CHECK_STATUS(tvid_detector_init(&d, &good), TVID_OK);
+    for (int k = 0; k < 250; k++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)(0.1 + (0.001 * (double)(k % 7))), true, &out);
+    }
+    memcpy(&before, &d, sizeof(d));
+
+    const tvid_real_t nan = (tvid_real_t)NAN;
+    const tvid_real_t inf = (tvid_real_t)INFINITY;
+    tvid_detect_config_t bad[20];
+    const char *why[20];
+    int n = 0;
+#define BAD(expr, text)                                                                                      \
+    do                                                                                                       \
+    {                                                                                                        \
+        bad[n] = good;                                                                                       \
+        tvid_detect_config_t *const c = &bad[n];                                                             \
+        expr;                                                                                                \
+        why[n] = (text);                                                                                     \
+        n++;                                                                                                 \
+    } while (0)
+    BAD(c->delta = (tvid_real_t)-0.01, "delta < 0");
+    BAD(c->delta = nan, "delta NaN");
+    BAD(c->delta = inf, "delta Inf");
+    BAD(c->centre = nan, "centre NaN");
+    BAD(c->centre = -inf, "centre -Inf");
+    BAD(c->ma_len = 0U, "MA ma_len 0");
+    BAD(c->ma_len = (uint32_t)TVID_MA_LEN_MAX + 1U, "MA ma_len > TVID_MA_LEN_MAX");
+    BAD(c->ma_len = 0xFFFFFFFFU, "MA ma_len huge");
+    BAD(c->kind = (tvid_detect_kind_t)3, "unknown kind 3");
+    BAD((c->kind = TVID_DETECT_CUSUM, c->threshold = (tvid_real_t)-1), "CUSUM threshold < 0");
+    BAD((c->kind = TVID_DETECT_CUSUM, c->threshold = nan), "CUSUM threshold NaN");
+    BAD(c->kind = (tvid_detect_kind_t)-1, "unknown kind -1");
+    BAD(c->side = (tvid_side_t)3, "unknown side 3");
+    BAD(c->side = (tvid_side_t)-1, "unknown side -1");
+    BAD((c->kind = TVID_DETECT_TICA, c->centre = nan), "TICA centre NaN");
+    BAD((c->kind = TVID_DETECT_TICA, c->side = (tvid_side_t)9), "TICA unknown side");
+#undef BAD
+    for (int i = 0; i < n; i++)
+    {
+        CHECK_MSG(tvid_detect_config_check(&bad[i]) == TVID_ERR_ARGUMENT, "config_check accepted: %s", why[i]);
+        CHECK_MSG(tvid_detector_init(&d, &bad[i]) == TVID_ERR_ARGUMENT, "init accepted: %s", why[i]);
+        CHECK_MSG(memcmp(&before, &d, sizeof(d)) == 0, "init with %s modified the detector", why[i]);
+    }
+    /* Valid edges: delta 0, ma_len 1 and TVID_MA_LEN_MAX, TICA ignores ma_len (0 or huge). */
+    tvid_detect_config_t ok = good;
+    ok.delta = (tvid_real_t)0;
+    CHECK_STATUS(tvid_detect_config_check(&ok), TVID_OK);
+    ok = good;
+    ok.ma_len = 1U;
+    CHECK_STATUS(tvid_detect_config_check(&ok), TVID_OK);
+    ok.ma_len = (uint32_t)TVID_MA_LEN_MAX;
+    CHECK_STATUS(tvid_detect_config_check(&ok), TVID_OK);
+    ok = tica_cfg(TVID_SIDE_BELOW, 0.06, 0.09, 300U);
+    CHECK_STATUS(tvid_detect_config_check(&ok), TVID_OK);
+    ok.ma_len = 0xFFFFFFFFU;
+    CHECK_STATUS(tvid_detect_config_check(&ok), TVID_OK);
+
+    /* Null pointers. */
+    CHECK_STATUS(tvid_detect_config_check(NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_detector_init(NULL, &good), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_detector_init(&d, NULL), TVID_ERR_ARGUMENT);
+    CHECK(memcmp(&before, &d, sizeof(d)) == 0);
+    tvid_real_t mean = (tvid_real_t)1;
+    CHECK_STATUS(tvid_detector_centre(NULL, &mean), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_detector_centre(&d, NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_detector_check(NULL), TVID_ERR_ARGUMENT);
+    tvid_detector_step(NULL, (tvid_real_t)1, true, &out); /* void: must not crash */
+    tvid_detector_reset(NULL);
+    tvid_detector_step(&d, (tvid_real_t)0.1, true, NULL); /* out may be NULL */
+    CHECK_EQ_INT(d.k, before.k + 1U);
+}
+
+/*
+ * A TICA step: p = centre for k < K0, centre + 2 delta from K0 on. Exact onset
+ * K0 and confirmation K0 + dwell for dwell 0, 1, 300; confirmed_now only there.
+ */
+static void test_tica_step(void)
+{
+    const uint32_t K0 = 1000U;
+    const uint32_t dwells[3] = {0U, 1U, 300U};
+    for (int t = 0; t < 3; t++)
+    {
+        const uint32_t dwell = dwells[t];
+        const tvid_detect_config_t c = tica_cfg(TVID_SIDE_BOTH, 0.02, 0.04, dwell);
+        tvid_detector_t d;
+        CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+        uint32_t n_now = 0U;
+        for (uint32_t k = 0U; k < 2000U; k++)
+        {
+            const double p = (k < K0) ? 0.04 : 0.08;
+            tvid_detection_t o;
+            memset(&o, 0xFF, sizeof(o));
+            tvid_detector_step(&d, (tvid_real_t)p, true, &o);
+            CHECK(o.band_valid);
+            CHECK_NEAR(o.centre, (tvid_real_t)0.04, 0.0);
+            CHECK_MSG(o.raw == (k >= K0), "dwell %u k %u: raw %d", dwell, k, (int)o.raw);
+            const bool conf = k >= (K0 + dwell);
+            CHECK_MSG(o.confirmed == conf, "dwell %u k %u: confirmed %d", dwell, k, (int)o.confirmed);
+            CHECK_MSG(o.confirmed_now == (k == (K0 + dwell)), "dwell %u k %u: confirmed_now", dwell, k);
+            n_now += o.confirmed_now ? 1U : 0U;
+            if (conf)
+            {
+                CHECK_EQ_INT(o.onset, K0);
+                CHECK_EQ_INT(o.confirmation, K0 + dwell);
+            }
+        }
+        CHECK_EQ_INT(n_now, 1U);
+        CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+        tvid_real_t mean;
+        CHECK_STATUS(tvid_detector_centre(&d, &mean), TVID_OK);
+        CHECK_NEAR(mean, (tvid_real_t)0.04, 0.0);
+    }
+}
+
+/*
+ * A run broken one sample before confirmation restarts: raw on K0 .. K0+dwell-1
+ * (dwell samples), not raw at K0+dwell, raw again from K0+dwell+1: the confirmed
+ * run is the second one. A later, longer run does not move the latch.
+ */
+static void test_interrupted_run(void)
+{
+    const uint32_t dwells[3] = {1U, 5U, 300U};
+    for (int t = 0; t < 3; t++)
+    {
+        const uint32_t dwell = dwells[t];
+        const uint32_t K0 = 500U;
+        const uint32_t K1 = K0 + dwell + 1U; /* restart */
+        const tvid_detect_config_t c = tica_cfg(TVID_SIDE_BOTH, 0.06, 0.09, dwell);
+        tvid_detector_t d;
+        CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+        for (uint32_t k = 0U; k < 3000U; k++)
+        {
+            double p = 0.09;
+            if (((k >= K0) && (k < (K0 + dwell))) || ((k >= K1) && (k < 2000U)) || (k >= 2100U))
+            {
+                p = (k & 1U) ? 0.20 : -0.02; /* outside on either side: still one run (BOTH) */
+            }
+            tvid_detection_t o;
+            tvid_detector_step(&d, (tvid_real_t)p, true, &o);
+            CHECK_MSG(o.confirmed == (k >= (K1 + dwell)), "dwell %u k %u: confirmed %d", dwell, k,
+                      (int)o.confirmed);
+            if (o.confirmed)
+            {
+                CHECK_EQ_INT(o.onset, K1);
+                CHECK_EQ_INT(o.confirmation, K1 + dwell);
+            }
+            /* raw keeps being reported after the confirmation */
+            if (k >= 2100U)
+            {
+                CHECK(o.raw);
+                CHECK(!o.confirmed_now);
+            }
+        }
+        CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    }
+}
+
+/* One-sided bands ignore the other side; the band edge itself is not a detection (strict >). */
+static void test_one_sided(void)
+{
+    const tvid_side_t sides[3] = {TVID_SIDE_BOTH, TVID_SIDE_ABOVE, TVID_SIDE_BELOW};
+    for (int s = 0; s < 3; s++)
+    {
+        const tvid_detect_config_t c = tica_cfg(sides[s], 0.5, 0.0, 0U);
+        tvid_detector_t d;
+        CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+        const tvid_real_t edge = (tvid_real_t)0.5; /* exact in binary: p - centre == delta */
+#if TVID_REAL_FLOAT
+        const tvid_real_t just_above = nextafterf(edge, 1.0f);
+#else
+        const tvid_real_t just_above = nextafter(edge, 1.0);
+#endif
+        const tvid_real_t ps[6] = {edge, -edge, just_above, -just_above, (tvid_real_t)3, (tvid_real_t)-3};
+        const bool up[6] = {false, false, true, false, true, false};
+        const bool down[6] = {false, false, false, true, false, true};
+        for (int i = 0; i < 6; i++)
+        {
+            tvid_detection_t o;
+            tvid_detector_step(&d, ps[i], true, &o);
+            const bool expect = (sides[s] == TVID_SIDE_BOTH)    ? (up[i] || down[i])
+                                : (sides[s] == TVID_SIDE_ABOVE) ? up[i]
+                                                                : down[i];
+            CHECK_MSG(o.raw == expect, "side %d p %.9g: raw %d", (int)sides[s], (double)ps[i], (int)o.raw);
+        }
+    }
+    /* A long excursion on the ignored side never confirms. */
+    const tvid_detect_config_t c = tica_cfg(TVID_SIDE_BELOW, 0.06, 0.09, 10U);
+    tvid_detector_t d;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    tvid_detection_t o;
+    for (uint32_t k = 0U; k < 1000U; k++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)0.5, true, &o);
+        CHECK(!o.raw);
+    }
+    CHECK(!o.confirmed);
+    /* An MA band is one-sided the same way. */
+    const tvid_detect_config_t cm = ma_cfg(TVID_SIDE_ABOVE, 0.02, 0U, 10U);
+    CHECK_STATUS(tvid_detector_init(&d, &cm), TVID_OK);
+    for (uint32_t k = 0U; k < 10U; k++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)0.04, true, &o);
+    }
+    tvid_detector_step(&d, (tvid_real_t)0.0, true, &o);
+    CHECK(o.band_valid);
+    CHECK(!o.raw);
+    tvid_detector_step(&d, (tvid_real_t)0.1, true, &o);
+    CHECK(o.raw);
+}
+
+/*
+ * Invalid samples (valid == false, or a non-finite p) neither break nor extend
+ * a run: the confirmation is still at onset + dwell; they are never raw and
+ * never start a run.
+ */
+static void test_invalid_samples_in_run(void)
+{
+    const uint32_t K0 = 200U;
+    const uint32_t dwell = 50U;
+    const tvid_detect_config_t c = tica_cfg(TVID_SIDE_BOTH, 0.02, 0.04, dwell);
+    tvid_detector_t d;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    for (uint32_t k = 0U; k < 400U; k++)
+    {
+        double p = (k >= K0) ? 0.5 : 0.04;
+        bool valid = true;
+        if ((k >= (K0 + 10U)) && (k < (K0 + 30U)))
+        {
+            valid = false; /* inside the run */
+            p = 0.04;      /* an in-band value that would break the run if it were used */
+        }
+        if ((k >= 100U) && (k < 120U))
+        {
+            valid = false; /* before the run: huge values that would start one */
+            p = 1e3;
+        }
+        if ((k == (K0 + 35U)) || (k == 130U))
+        {
+            p = (double)NAN; /* non-finite counts as invalid */
+        }
+        if (k == (K0 + 36U))
+        {
+            p = (double)INFINITY;
+        }
+        tvid_detection_t o;
+        tvid_detector_step(&d, (tvid_real_t)p, valid, &o);
+        const bool usable = valid && isfinite(p);
+        if (!usable)
+        {
+            CHECK_MSG(!o.raw && !o.band_valid, "k %u: invalid sample raw %d band_valid %d", k, (int)o.raw,
+                      (int)o.band_valid);
+            CHECK_NEAR(o.centre, 0.0, 0.0);
+        }
+        else
+        {
+            CHECK_MSG(o.raw == (k >= K0), "k %u: raw %d", k, (int)o.raw);
+        }
+        CHECK_MSG(o.confirmed == (k >= (K0 + dwell)), "k %u: confirmed %d", k, (int)o.confirmed);
+        if (o.confirmed)
+        {
+            CHECK_EQ_INT(o.onset, K0);
+            CHECK_EQ_INT(o.confirmation, K0 + dwell);
+        }
+    }
+}
+
+/*
+ * MA: no band until ma_len valid samples; the centre is the mean of the previous
+ * ma_len valid samples (p(k) itself excluded); invalid samples do not enter the
+ * window: a detector fed extra invalid garbage matches one that never saw it.
+ */
+static void test_ma_window(void)
+{
+    const uint32_t len = 10U;
+    const tvid_detect_config_t c = ma_cfg(TVID_SIDE_BOTH, 0.3, 0U, len);
+    tvid_detector_t d;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    tvid_real_t mean = (tvid_real_t)5;
+    CHECK_STATUS(tvid_detector_centre(&d, &mean), TVID_ERR_RANGE);
+    CHECK_NEAR(mean, 0.0, 0.0); /* empty: 0 */
+    /* Integers: every mean is exact in both precisions. */
+    double hist[64];
+    uint32_t n_valid = 0U;
+    for (uint32_t k = 0U; k < 40U; k++)
+    {
+        const double p = (double)((k * 7U) % 11U);
+        tvid_detection_t o;
+        tvid_detector_step(&d, (tvid_real_t)p, true, &o);
+        if (n_valid < len)
+        {
+            CHECK_MSG(!o.band_valid && !o.raw, "k %u: band valid with %u samples", k, n_valid);
+            tvid_real_t partial;
+            CHECK_STATUS(tvid_detector_centre(&d, &partial), (n_valid + 1U < len) ? TVID_ERR_RANGE : TVID_OK);
+        }
+        else
+        {
+            double ref = 0.0;
+            for (uint32_t i = n_valid - len; i < n_valid; i++)
+            {
+                ref += hist[i];
+            }
+            ref /= (double)len;
+            CHECK_MSG(o.band_valid, "k %u: no band with %u samples", k, n_valid);
+            CHECK_REL(o.centre, ref, TT_EPS);
+            CHECK_MSG(o.raw == (fabs(p - ref) > 0.3), "k %u: raw %d p %g centre %g", k, (int)o.raw, p, ref);
+        }
+        hist[n_valid] = p;
+        n_valid++;
+        CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    }
+    CHECK_STATUS(tvid_detector_centre(&d, &mean), TVID_OK);
+
+    /* Interleaved invalid samples change nothing but time. */
+    const tvid_detect_config_t c2 = ma_cfg(TVID_SIDE_BOTH, 0.01, 3U, 25U);
+    tvid_detector_t clean;
+    tvid_detector_t dirty;
+    CHECK_STATUS(tvid_detector_init(&clean, &c2), TVID_OK);
+    CHECK_STATUS(tvid_detector_init(&dirty, &c2), TVID_OK);
+    tt_rng_t r = {99ULL};
+    uint32_t k_clean = 0U;
+    for (uint32_t k = 0U; k < 5000U; k++)
+    {
+        const tvid_real_t p = (tvid_real_t)(0.1 + (0.02 * tt_rng_white(&r)));
+        while (tt_rng_uniform(&r) < 0.2)
+        {
+            tvid_detection_t od;
+            tvid_detector_step(&dirty, (tvid_real_t)1e6, false, &od);
+            CHECK(!od.raw && !od.band_valid);
+            tvid_detector_step(&dirty, (tvid_real_t)NAN, true, &od);
+            CHECK(!od.raw && !od.band_valid);
+        }
+        tvid_detection_t oc;
+        tvid_detection_t od;
+        tvid_detector_step(&clean, p, true, &oc);
+        tvid_detector_step(&dirty, p, true, &od);
+        k_clean++;
+        CHECK(oc.band_valid == od.band_valid);
+        CHECK(memcmp(&oc.centre, &od.centre, sizeof(tvid_real_t)) == 0);
+        CHECK(oc.raw == od.raw);
+        CHECK(oc.confirmed == od.confirmed);
+    }
+    CHECK_EQ_INT(clean.k, k_clean);
+    CHECK(dirty.k > clean.k);
+    CHECK_STATUS(tvid_detector_check(&dirty), TVID_OK);
+    /* ma_len = 1: the centre is the previous valid sample. */
+    const tvid_detect_config_t c1 = ma_cfg(TVID_SIDE_BOTH, 0.5, 0U, 1U);
+    CHECK_STATUS(tvid_detector_init(&d, &c1), TVID_OK);
+    tvid_detection_t o;
+    tvid_detector_step(&d, (tvid_real_t)3, true, &o);
+    CHECK(!o.band_valid);
+    tvid_detector_step(&d, (tvid_real_t)5, false, &o);
+    tvid_detector_step(&d, (tvid_real_t)4, true, &o);
+    CHECK(o.band_valid);
+    CHECK_NEAR(o.centre, 3.0, 0.0);
+    CHECK(o.raw);
+}
+
+/*
+ * The MA centre over 10^7 samples (28 hours at 100 Hz): values 0.1 + small
+ * noise, occasional outliers up to +-1000, 1% invalid samples. At every sample
+ * the centre must equal the mean of the previous ma_len valid samples to 1e-13
+ * relative (float: 1e-6) of the window's mean magnitude. The reference is a
+ * long double running sum, re-summed exactly from its own ring every 10007
+ * samples (and its drift in between is far below the bound).
+ */
+static void test_ma_exact_long_run(void)
+{
+    const uint32_t len = (uint32_t)TVID_MA_LEN_MAX < 1500U ? (uint32_t)TVID_MA_LEN_MAX : 1500U;
+    const tvid_detect_config_t c = ma_cfg(TVID_SIDE_BOTH, 0.05, 300U, len);
+    static tvid_detector_t d;
+    static long double ring[1500];
+    static long double ring_abs[1500];
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    const double rel_tol = TT_TOL(1e-13, 1e-6);
+    tt_rng_t r = {424242ULL};
+    long double sum = 0.0L;
+    long double sum_abs = 0.0L;
+    uint32_t head = 0U;
+    uint32_t count = 0U;
+    long bad_centre = 0;
+    long bad_raw = 0;
+    long bad_check = 0;
+    long bad_resum = 0;
+    double worst = 0.0;
+    long n_raw = 0;
+    const uint32_t n_samples = 10000000U;
+    for (uint32_t k = 0U; k < n_samples; k++)
+    {
+        double x = 0.1 + (1e-3 * tt_rng_white(&r));
+        const double u = tt_rng_uniform(&r);
+        if (u < 2e-4)
+        {
+            x = (tt_rng_uniform(&r) - 0.5) * 2000.0; /* outlier */
+        }
+        const bool valid = !((u > 0.5) && (u < 0.51));
+        const tvid_real_t p = (tvid_real_t)x;
+        tvid_detection_t o;
+        tvid_detector_step(&d, p, valid, &o);
+        if (!valid)
+        {
+            if (o.band_valid || o.raw)
+            {
+                bad_raw++;
+            }
+            continue;
+        }
+        if (count == len)
+        {
+            const long double mean = sum / (long double)len;
+            const long double mag = sum_abs / (long double)len;
+            const double err = (double)(fabsl((long double)o.centre - mean) / mag);
+            worst = (err > worst) ? err : worst;
+            if (!o.band_valid || !(err <= rel_tol))
+            {
+                bad_centre++;
+                CHECK_MSG(bad_centre > 3, "k %u: centre %.17g, exact mean %.17Lg, rel err %.3g", k, (double)o.centre,
+                          mean, err);
+            }
+            /* raw follows the exact mean, except within the tolerance of the band edge */
+            const long double dev = fabsl((long double)p - mean);
+            const long double slack = (long double)(4.0 * rel_tol) * mag + (long double)(4.0 * TT_EPS) * fabsl((long double)p);
+            if (((dev > ((long double)c.delta + slack)) && !o.raw) || ((dev < ((long double)c.delta - slack)) && o.raw))
+            {
+                bad_raw++;
+            }
+            n_raw += o.raw ? 1 : 0;
+            sum -= ring[head];
+            sum_abs -= ring_abs[head];
+            ring[head] = (long double)p;
+            ring_abs[head] = fabsl((long double)p);
+            sum += ring[head];
+            sum_abs += ring_abs[head];
+            head = (head + 1U == len) ? 0U : (head + 1U);
+        }
+        else
+        {
+            if (o.band_valid)
+            {
+                bad_centre++;
+            }
+            ring[count] = (long double)p;
+            ring_abs[count] = fabsl((long double)p);
+            sum += ring[count];
+            sum_abs += ring_abs[count];
+            count++;
+        }
+        if ((k % 10007U) == 0U)
+        {
+            /* Exact re-sum of the reference's own window, and the library's own check. */
+            long double s = 0.0L;
+            long double sa = 0.0L;
+            for (uint32_t i = 0U; i < count; i++)
+            {
+                s += ring[i];
+                sa += ring_abs[i];
+            }
+            if (fabsl(s - sum) > (1e-16L * sa))
+            {
+                bad_resum++;
+            }
+            sum = s;
+            sum_abs = sa;
+            if (tvid_detector_check(&d) != TVID_OK)
+            {
+                bad_check++;
+            }
+        }
+    }
+    CHECK_EQ_INT(bad_centre, 0);
+    CHECK_EQ_INT(bad_raw, 0);
+    CHECK_EQ_INT(bad_check, 0);
+    CHECK_EQ_INT(bad_resum, 0);
+    CHECK(n_raw > 1000);
+    CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    (void)printf("[%s]   MA over 10^7 samples: worst centre error %.3g of the mean magnitude (bound %.0e)\n", TT_PREC,
+                 worst, rel_tol);
+}
+
+/* tvid_detector_check: OK on real runs, INVARIANT on corrupted instances. */
+static void test_check_detects_corruption(void)
+{
+    const tvid_detect_config_t c = ma_cfg(TVID_SIDE_BOTH, 0.02, 5U, 50U);
+    tvid_detector_t d;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    tvid_detection_t o;
+    for (uint32_t k = 0U; k < 300U; k++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)((k < 200U) ? 0.1 : 0.5), true, &o);
+        CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    }
+    CHECK(o.confirmed);
+    tvid_detector_t x;
+    memcpy(&x, &d, sizeof(x));
+    x.sum = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    x.sum += (tvid_real_t)1.0; /* running sum disagrees with the ring */
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    x.head = c.ma_len;
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    x.count = c.ma_len + 1U;
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    x.onset = x.confirmation + 1U;
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    x.confirmation = x.onset + c.dwell - 1U; /* shorter than the dwell */
+    CHECK_STATUS(tvid_detector_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &d, sizeof(x));
+    (void)tvid_detector_check(&d);
+    CHECK(memcmp(&x, &d, sizeof(x)) == 0);
+}
+
+/* Reset forgets the trace and the detection, keeps the configuration. */
+static void test_reset(void)
+{
+    const tvid_detect_config_t c = ma_cfg(TVID_SIDE_BOTH, 0.02, 2U, 20U);
+    tvid_detector_t d;
+    tvid_detector_t fresh;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    CHECK_STATUS(tvid_detector_init(&fresh, &c), TVID_OK);
+    tvid_detection_t o;
+    for (uint32_t k = 0U; k < 100U; k++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)((k < 50U) ? 0.1 : 0.9), true, &o);
+    }
+    CHECK(o.confirmed);
+    tvid_detector_reset(&d);
+    CHECK(memcmp(&d.cfg, &c, sizeof(c)) == 0);
+    tvid_real_t mean;
+    CHECK_STATUS(tvid_detector_centre(&d, &mean), TVID_ERR_RANGE);
+    CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+    /* Same behaviour as a fresh detector from here on, sample for sample. */
+    tt_rng_t r = {5ULL};
+    for (uint32_t k = 0U; k < 500U; k++)
+    {
+        const tvid_real_t p = (tvid_real_t)(0.1 + ((k > 300U) ? 0.1 : 0.0) + (0.003 * tt_rng_white(&r)));
+        tvid_detection_t a;
+        tvid_detection_t b;
+        tvid_detector_step(&d, p, true, &a);
+        tvid_detector_step(&fresh, p, true, &b);
+        CHECK(a.band_valid == b.band_valid);
+        CHECK(a.raw == b.raw);
+        CHECK(a.confirmed == b.confirmed);
+        CHECK(a.confirmed_now == b.confirmed_now);
+        CHECK_EQ_INT(a.onset, b.onset);
+        CHECK_EQ_INT(a.confirmation, b.confirmation);
+        CHECK(memcmp(&a.centre, &b.centre, sizeof(tvid_real_t)) == 0);
+    }
+}
+
+/*
+ * Sample-index wrap (white box: k is preset as if the detector had run for
+ * 2^32 - 100 samples, 497 days at 100 Hz). A run that straddles the uint32
+ * wrap must still confirm after exactly dwell samples, and the invariant check
+ * must keep passing on the confirmed state.
+ */
+static void test_index_wrap(void)
+{
+    const tvid_detect_config_t c = tica_cfg(TVID_SIDE_BOTH, 0.02, 0.04, 300U);
+    tvid_detector_t d;
+    CHECK_STATUS(tvid_detector_init(&d, &c), TVID_OK);
+    d.k = 0xFFFFFFFFU - 99U;
+    tvid_detection_t o;
+    uint32_t confirmed_after = 0U;
+    for (uint32_t i = 0U; i < 500U; i++)
+    {
+        tvid_detector_step(&d, (tvid_real_t)0.5, true, &o);
+        if (o.confirmed_now)
+        {
+            confirmed_after = i;
+        }
+    }
+    CHECK(o.confirmed);
+    CHECK_EQ_INT(confirmed_after, 300U);
+    CHECK_EQ_INT(o.confirmation - o.onset, 300U);
+    CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
+}
+
+int main(void)
+{
+    TT_RUN(test_config_validation);
+    TT_RUN(test_tica_step);
+    TT_RUN(test_interrupted_run);
+    TT_RUN(test_one_sided);
+    TT_RUN(test_invalid_samples_in_run);
+    TT_RUN(test_ma_window);
+    TT_RUN(test_ma_exact_long_run);
+    TT_RUN(test_check_detects_corruption);
+    TT_RUN(test_reset);
+    TT_RUN(test_index_wrap);
+    TT_MAIN_END();
+}

@@ -1,0 +1,527 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_pipeline.c - the per-sample chain RLS -> inverse ZOH -> detectors.
+ *
+ * An ARX process with known pilot parameters (the DESIGN.md test vector, and
+ * pilots built from parameters with the tests' own forward ZOH) is run through
+ * the pipeline: after convergence the outputs must be the pilot's; outputs must
+ * be invalid where the contract says so (before start_sample, on a rejected
+ * sample); every detector must watch the parameter it was given, which is
+ * shown by changing one parameter at a time and seeing only its detector fire.
+ * tvid_pipeline_check runs after every sample.
+ */
+#include "tvid_test.h"
+#include "tvid_test_arx.h"
+#include "tvid_test_zoh.h"
+
+#define T_S 0.01
+
+/* The DESIGN.md test vector: Ke 0.09, Kedot 0.036, omega 11.25, zeta 0.35. */
+static const double theta_vec[4] = {-1.91211305, 0.92427096, 0.04427659, -0.04318238};
+/* Those 8 digits carry Ke to 1.7e-6 relative only (see test_d2c.c). */
+#define TV_KE 0.09
+#define TV_KEDOT 0.036
+#define TV_ZETA 0.35
+#define TV_OMEGA 11.25
+
+static tvid_pipeline_config_t cfg_default(void)
+{
+    tvid_pipeline_config_t c;
+    memset(&c, 0, sizeof(c));
+    tvid_pipeline_config_default(&c);
+    return c;
+}
+
+static int params_all_zero(const tvid_d2c_t *d)
+{
+    const tvid_real_t f[8] = {d->a1c, d->a2c, d->b0c, d->b1c, d->ke, d->kedot, d->zeta, d->omega};
+    for (int i = 0; i < 8; i++)
+    {
+        if (!((f[i] >= (tvid_real_t)0) && (f[i] <= (tvid_real_t)0)))
+        {
+            return 0;
+        }
+    }
+    return d->valid == 0U;
+}
+
+static int detection_cleared(const tvid_detection_t *d)
+{
+    return !d->band_valid && !d->raw && !d->confirmed_now && (d->centre >= (tvid_real_t)0) &&
+           (d->centre <= (tvid_real_t)0);
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void test_defaults(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    CHECK_REL(c.rls.lambda, 0.99609, TT_TOL(1e-15, 1e-7));
+    CHECK_EQ_INT(c.rls.nk, 28);
+    CHECK_EQ_INT(c.rls.start_sample, 300);
+    CHECK_REL(c.rls.p0, 1e4, 0.0);
+    CHECK_REL(c.rls.theta0[0], -1.85, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.rls.theta0[1], 0.85, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.rls.theta0[2], 0.08, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.rls.theta0[3], -0.08, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.t_s, 0.01, TT_TOL(1e-15, 1e-7));
+    CHECK_EQ_INT(c.detect_start, 0);
+    CHECK_EQ_INT(c.n_detectors, 2);
+    CHECK_EQ_INT(c.det_param[0], TVID_PARAM_KE);
+    CHECK_EQ_INT(c.det_param[1], TVID_PARAM_KEDOT);
+    for (int i = 0; i < 2; i++)
+    {
+        CHECK_EQ_INT(c.det[i].kind, TVID_DETECT_MA);
+        CHECK_EQ_INT(c.det[i].side, TVID_SIDE_BOTH);
+        CHECK_EQ_INT(c.det[i].dwell, 300);
+        CHECK_EQ_INT(c.det[i].ma_len, 1500);
+    }
+    CHECK_REL(c.det[0].delta, 0.06, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.det[1].delta, 0.02, TT_TOL(1e-15, 1e-7));
+    tvid_pipeline_config_default(NULL); /* must not crash */
+    static tvid_pipeline_t pl;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+}
+
+/*
+ * The paper's configuration on the test-vector pilot. Outputs are invalid (and
+ * zero) before start_sample, the pilot's parameters after convergence; the MA
+ * band appears exactly after 1500 valid samples of the watched parameter; the
+ * failure counter counts the estimating samples whose retrieval failed.
+ */
+static void test_arx_run(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    static tvid_pipeline_t pl;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 2024ULL);
+    uint32_t valid_gains = 0U; /* samples with valid Ke so far */
+    uint32_t d2c_failed = 0U;
+    long bad_check = 0;
+    long bad_band = 0;
+    long raw_late = 0;
+    for (uint32_t k = 0U; k < 12000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        tvid_pipeline_output_t o;
+        memset(&o, 0xA5, sizeof(o));
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        CHECK_EQ_INT(o.k, k);
+        if (tvid_pipeline_check(&pl) != TVID_OK)
+        {
+            bad_check++;
+        }
+        CHECK(memcmp(o.theta, pl.rls.theta, sizeof(o.theta)) == 0);
+        if (k < c.rls.start_sample)
+        {
+            CHECK_MSG(!o.estimating, "k %u: estimating before start_sample", k);
+            CHECK_MSG(params_all_zero(&o.params), "k %u: params not invalid/zero before start_sample", k);
+            CHECK_STATUS(o.d2c_status, TVID_OK);
+            CHECK(detection_cleared(&o.det[0]) && detection_cleared(&o.det[1]));
+        }
+        else
+        {
+            CHECK_MSG(o.estimating, "k %u: not estimating", k);
+            if (o.d2c_status != TVID_OK)
+            {
+                d2c_failed++;
+            }
+        }
+        /* MA band on Ke: valid exactly when 1500 valid Ke samples precede this one. */
+        const bool gains = (o.params.valid & TVID_D2C_VALID_GAINS) != 0U;
+        if (o.det[0].band_valid != (gains && (valid_gains >= 1500U)))
+        {
+            bad_band++;
+        }
+        valid_gains += gains ? 1U : 0U;
+        for (uint32_t i = 2U; i < TVID_DETECTORS_MAX; i++)
+        {
+            CHECK(detection_cleared(&o.det[i]) && !o.det[i].confirmed); /* unused slots */
+        }
+        if (k >= 4000U) /* from theta0 with P0 = 1e4 I the error falls ~40x per 10 s */
+        {
+            CHECK_EQ_INT(o.params.valid, TVID_D2C_VALID_ALL);
+            CHECK_REL(o.params.ke, TV_KE, TT_TOL(1e-5, 1e-3));
+            CHECK_REL(o.params.kedot, TV_KEDOT, TT_TOL(1e-5, 1e-3));
+            CHECK_REL(o.params.zeta, TV_ZETA, TT_TOL(1e-5, 1e-3));
+            CHECK_REL(o.params.omega, TV_OMEGA, TT_TOL(1e-5, 1e-3));
+        }
+        if ((k >= 5000U) && (o.det[0].raw || o.det[1].raw))
+        {
+            raw_late++; /* constant pilot, converged, band from converged samples only */
+        }
+    }
+    CHECK_EQ_INT(bad_check, 0);
+    CHECK_EQ_INT(bad_band, 0);
+    CHECK_EQ_INT(raw_late, 0);
+    CHECK_EQ_INT(pl.d2c_failures, d2c_failed);
+    CHECK_EQ_INT(pl.rls.k, 12000U);
+    /* The MA centres have converged onto the pilot. */
+    tvid_real_t mean;
+    CHECK_STATUS(tvid_detector_centre(&pl.det[0], &mean), TVID_OK);
+    CHECK_REL(mean, TV_KE, TT_TOL(1e-5, 1e-3));
+    CHECK_STATUS(tvid_detector_centre(&pl.det[1], &mean), TVID_OK);
+    CHECK_REL(mean, TV_KEDOT, TT_TOL(1e-5, 1e-3));
+    (void)printf("[%s]   %u of %u estimating samples had a failed retrieval (the theta0 transient)\n", TT_PREC,
+                 d2c_failed, 12000U - c.rls.start_sample);
+
+    /* out may be NULL. */
+    tvid_real_t e;
+    tvid_real_t u;
+    gen_next(&g, &e, &u);
+    CHECK_STATUS(tvid_pipeline_step(&pl, e, u, NULL), TVID_OK);
+    CHECK_EQ_INT(pl.rls.k, 12001U);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+}
+
+/*
+ * A rejected sample: the status of the estimator, k unchanged (the next accepted
+ * sample carries the same k), params invalid and zero, detections cleared, the
+ * pipeline bit-identical apart from the rejection counter.
+ */
+static void test_rejected_sample(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    static tvid_pipeline_t pl;
+    static tvid_pipeline_t before;
+    static tvid_pipeline_t tmp;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 77ULL);
+    tvid_pipeline_output_t o;
+    for (uint32_t k = 0U; k < 4000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+    }
+    CHECK(o.det[0].band_valid);
+    const struct
+    {
+        double e, u;
+        tvid_status_t expect;
+    } cases[4] = {{(double)NAN, 0.1, TVID_ERR_NONFINITE},
+                  {0.1, (double)INFINITY, TVID_ERR_NONFINITE},
+                  {2e4, 0.1, TVID_ERR_RANGE},
+                  {0.1, -1e30, TVID_ERR_RANGE}};
+    for (int i = 0; i < 4; i++)
+    {
+        memcpy(&before, &pl, sizeof(pl));
+        memset(&o, 0xA5, sizeof(o));
+        CHECK_STATUS(tvid_pipeline_step(&pl, (tvid_real_t)cases[i].e, (tvid_real_t)cases[i].u, &o), cases[i].expect);
+        CHECK_EQ_INT(o.k, 4000U);
+        CHECK(!o.estimating);
+        CHECK(params_all_zero(&o.params));
+        for (uint32_t d = 0U; d < TVID_DETECTORS_MAX; d++)
+        {
+            CHECK_MSG(detection_cleared(&o.det[d]), "case %d: detection %u not cleared", i, d);
+        }
+        CHECK_EQ_INT(pl.rls.rejected, before.rls.rejected + 1U);
+        memcpy(&tmp, &pl, sizeof(pl));
+        tmp.rls.rejected = before.rls.rejected;
+        CHECK_MSG(memcmp(&tmp, &before, sizeof(tmp)) == 0, "case %d: pipeline state changed by a rejected sample", i);
+        CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+    }
+    tvid_real_t e;
+    tvid_real_t u;
+    gen_next(&g, &e, &u);
+    CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+    CHECK_EQ_INT(o.k, 4000U); /* the rejected samples did not count */
+    CHECK(o.estimating);
+    CHECK_EQ_INT(o.params.valid, TVID_D2C_VALID_ALL);
+    CHECK(o.det[0].band_valid);
+
+    CHECK_STATUS(tvid_pipeline_step(NULL, e, u, &o), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_check(NULL), TVID_ERR_ARGUMENT);
+}
+
+/* Detectors ignore every sample before detect_start (their windows stay empty). */
+static void test_detect_start(void)
+{
+    tvid_pipeline_config_t c = cfg_default();
+    c.detect_start = 2500U;
+    c.det[0].ma_len = 200U;
+    c.det[1] = c.det[0];
+    c.det[1].delta = (tvid_real_t)0.02;
+    static tvid_pipeline_t pl;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 55ULL);
+    for (uint32_t k = 0U; k < 4000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        tvid_pipeline_output_t o;
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+        if (k < c.detect_start)
+        {
+            CHECK(detection_cleared(&o.det[0]) && detection_cleared(&o.det[1]));
+            CHECK(!o.det[0].confirmed && !o.det[1].confirmed);
+            CHECK_EQ_INT(pl.det[0].count, 0U);
+            if (k >= 1000U)
+            {
+                CHECK_EQ_INT(o.params.valid, TVID_D2C_VALID_ALL); /* params valid, detectors blind */
+            }
+        }
+        /* The band needs 200 watched samples: from detect_start + 200 on. */
+        CHECK_MSG(o.det[0].band_valid == (k >= (c.detect_start + 200U)), "k %u: band_valid %d", k,
+                  (int)o.det[0].band_valid);
+    }
+}
+
+/*
+ * A detector on each of the four parameters (TICA, centred on the pilot). Then,
+ * in four runs, one parameter at a time changes at 80 s: exactly that
+ * parameter's detector confirms, with onset after the change and confirmation
+ * = onset + dwell; the other three stay silent. The dwell is 25 s here, not the
+ * paper's 3 s: after a pilot change the RLS transient drags all four retrieved
+ * parameters through wide excursions for up to ~20 s (Ke is the most sensitive),
+ * which is estimator physics, not detector wiring.
+ */
+static void test_four_detectors(void)
+{
+    const double base[4] = {TV_KE, TV_KEDOT, TV_ZETA, TV_OMEGA};
+    const double changed[4] = {0.06, 0.07, 0.6, 16.0};
+    const double delta[4] = {0.01, 0.01, 0.1, 2.0};
+    const tvid_param_t which[4] = {TVID_PARAM_KE, TVID_PARAM_KEDOT, TVID_PARAM_ZETA, TVID_PARAM_OMEGA};
+    const uint32_t k_change = 8000U;
+    for (int run = 0; run < 4; run++)
+    {
+        tvid_pipeline_config_t c = cfg_default();
+        c.n_detectors = 4U;
+        c.detect_start = 2000U;
+        for (uint32_t i = 0U; i < 4U; i++)
+        {
+            c.det_param[i] = which[i];
+            c.det[i].kind = TVID_DETECT_TICA;
+            c.det[i].side = TVID_SIDE_BOTH;
+            c.det[i].centre = (tvid_real_t)base[i];
+            c.det[i].delta = (tvid_real_t)delta[i];
+            c.det[i].dwell = 2500U;
+            c.det[i].ma_len = 1U;
+        }
+        static tvid_pipeline_t pl;
+        CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+        double after[4];
+        memcpy(after, base, sizeof(after));
+        after[run] = changed[run];
+        const ct_t c_before = ct_of_pilot(base[0], base[1], base[2], base[3]);
+        const ct_t c_after = ct_of_pilot(after[0], after[1], after[2], after[3]);
+        double th_before[4];
+        double th_after[4];
+        zoh_forward(&c_before, T_S, th_before);
+        zoh_forward(&c_after, T_S, th_after);
+        arx_gen_t g;
+        gen_init(&g, th_before, c.rls.nk, 300ULL + (unsigned long long)run);
+        tvid_pipeline_output_t o;
+        long bad_check = 0;
+        for (uint32_t k = 0U; k < 16000U; k++)
+        {
+            if (k == k_change)
+            {
+                memcpy(g.theta, th_after, sizeof(g.theta)); /* the pilot adapts */
+            }
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+            CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+            bad_check += (tvid_pipeline_check(&pl) == TVID_OK) ? 0 : 1;
+            if ((k >= 3000U) && (k < k_change))
+            {
+                for (uint32_t i = 0U; i < 4U; i++)
+                {
+                    CHECK_MSG(o.det[i].band_valid && !o.det[i].raw, "run %d k %u det %u: raw before the change", run,
+                              k, i);
+                }
+            }
+        }
+        CHECK_EQ_INT(bad_check, 0);
+        for (uint32_t i = 0U; i < 4U; i++)
+        {
+            if ((int)i == run)
+            {
+                CHECK_MSG(o.det[i].confirmed, "run %d: detector on parameter %u did not confirm", run, i);
+                CHECK_MSG((o.det[i].onset >= k_change) && (o.det[i].onset < (k_change + 3000U)),
+                          "run %d: onset %u", run, o.det[i].onset);
+                CHECK_EQ_INT(o.det[i].confirmation, o.det[i].onset + 2500U);
+                CHECK(o.det[i].raw);
+            }
+            else
+            {
+                CHECK_MSG(!o.det[i].confirmed, "run %d: detector %u confirmed though its parameter is unchanged (onset %u)",
+                          run, i, o.det[i].onset);
+            }
+        }
+        /* And the pipeline's parameters are the adapted pilot's. */
+        CHECK_REL(o.params.ke, after[0], TT_TOL(1e-7, 1e-3));
+        CHECK_REL(o.params.kedot, after[1], TT_TOL(1e-7, 1e-3));
+        CHECK_REL(o.params.zeta, after[2], TT_TOL(1e-7, 1e-3));
+        CHECK_REL(o.params.omega, after[3], TT_TOL(1e-7, 1e-3));
+    }
+}
+
+/* Invalid configurations: TVID_ERR_ARGUMENT, the pipeline untouched (memcmp). */
+static void test_config_validation(void)
+{
+    const tvid_pipeline_config_t good = cfg_default();
+    static tvid_pipeline_t pl;
+    static tvid_pipeline_t before;
+    static tvid_pipeline_config_t bad[20];
+    CHECK_STATUS(tvid_pipeline_init(&pl, &good), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, good.rls.nk, 3ULL);
+    for (uint32_t k = 0U; k < 2000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        (void)tvid_pipeline_step(&pl, e, u, NULL);
+    }
+    memcpy(&before, &pl, sizeof(pl));
+    const char *why[20];
+    int n = 0;
+#define BAD(expr, text)                                                                                      \
+    do                                                                                                       \
+    {                                                                                                        \
+        bad[n] = good;                                                                                       \
+        tvid_pipeline_config_t *const c = &bad[n];                                                           \
+        expr;                                                                                                \
+        why[n] = (text);                                                                                     \
+        n++;                                                                                                 \
+    } while (0)
+    BAD(c->t_s = (tvid_real_t)0, "t_s 0");
+    BAD(c->t_s = (tvid_real_t)-0.01, "t_s < 0");
+    BAD(c->t_s = (tvid_real_t)NAN, "t_s NaN");
+    BAD(c->t_s = (tvid_real_t)INFINITY, "t_s Inf");
+    BAD(c->n_detectors = (uint32_t)TVID_DETECTORS_MAX + 1U, "n_detectors > TVID_DETECTORS_MAX");
+    BAD(c->det_param[1] = (tvid_param_t)4, "unknown parameter 4");
+    BAD(c->det_param[0] = (tvid_param_t)-1, "unknown parameter -1");
+    BAD(c->det[0].ma_len = 0U, "detector 0 ma_len 0");
+    BAD(c->det[1].delta = (tvid_real_t)-1, "detector 1 delta < 0");
+    BAD(c->det[1].kind = (tvid_detect_kind_t)5, "detector 1 unknown kind");
+    BAD(c->rls.lambda = (tvid_real_t)0, "rls lambda 0");
+    BAD(c->rls.nk = 0U, "rls nk 0");
+    BAD(c->rls.p0 = (tvid_real_t)NAN, "rls p0 NaN");
+    BAD((c->n_detectors = 4U, c->det[3].ma_len = 0U), "detector 3 of 4 invalid");
+#undef BAD
+    for (int i = 0; i < n; i++)
+    {
+        CHECK_MSG(tvid_pipeline_init(&pl, &bad[i]) == TVID_ERR_ARGUMENT, "init accepted: %s", why[i]);
+        CHECK_MSG(memcmp(&before, &pl, sizeof(pl)) == 0, "init with %s modified the pipeline", why[i]);
+    }
+    CHECK_STATUS(tvid_pipeline_init(NULL, &good), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_init(&pl, NULL), TVID_ERR_ARGUMENT);
+    CHECK(memcmp(&before, &pl, sizeof(pl)) == 0);
+    /* Valid: zero detectors; an invalid detector slot beyond n_detectors is ignored. */
+    tvid_pipeline_config_t ok = good;
+    ok.n_detectors = 0U;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &ok), TVID_OK);
+    ok = good;
+    ok.det[3].ma_len = 0U;
+    ok.det_param[3] = (tvid_param_t)99;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &ok), TVID_OK);
+    tvid_pipeline_output_t o;
+    CHECK_STATUS(tvid_pipeline_step(&pl, (tvid_real_t)0.1, (tvid_real_t)0.0, &o), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+}
+
+/* Reset: every stage back to the start, configuration and rejection count kept. */
+static void test_reset(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    static tvid_pipeline_t pl;
+    static tvid_pipeline_t fresh;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_init(&fresh, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 8ULL);
+    for (uint32_t k = 0U; k < 3000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        (void)tvid_pipeline_step(&pl, e, u, NULL);
+    }
+    CHECK_STATUS(tvid_pipeline_step(&pl, (tvid_real_t)NAN, (tvid_real_t)0, NULL), TVID_ERR_NONFINITE);
+    tvid_pipeline_reset(&pl);
+    tvid_pipeline_reset(NULL);
+    CHECK_EQ_INT(pl.rls.rejected, 1U);
+    CHECK_EQ_INT(pl.rls.k, 0U);
+    CHECK(memcmp(&pl.cfg, &c, sizeof(c)) == 0);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+    arx_gen_t g1;
+    arx_gen_t g2;
+    gen_init(&g1, theta_vec, c.rls.nk, 9ULL);
+    gen_init(&g2, theta_vec, c.rls.nk, 9ULL);
+    for (uint32_t k = 0U; k < 2000U; k++)
+    {
+        tvid_real_t e1;
+        tvid_real_t u1;
+        tvid_real_t e2;
+        tvid_real_t u2;
+        gen_next(&g1, &e1, &u1);
+        gen_next(&g2, &e2, &u2);
+        tvid_pipeline_output_t a;
+        tvid_pipeline_output_t b;
+        memset(&a, 0, sizeof(a));
+        memset(&b, 0, sizeof(b));
+        CHECK_STATUS(tvid_pipeline_step(&pl, e1, u1, &a), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_step(&fresh, e2, u2, &b), TVID_OK);
+        CHECK_EQ_INT(a.k, b.k);
+        CHECK(a.estimating == b.estimating);
+        CHECK(memcmp(a.theta, b.theta, sizeof(a.theta)) == 0);
+        CHECK(memcmp(&a.params.ke, &b.params.ke, sizeof(tvid_real_t)) == 0);
+        CHECK_EQ_INT(a.params.valid, b.params.valid);
+        CHECK(a.det[0].band_valid == b.det[0].band_valid);
+        CHECK(a.det[1].raw == b.det[1].raw);
+    }
+    CHECK_EQ_INT(pl.d2c_failures, fresh.d2c_failures);
+}
+
+/* The pipeline check notices a detector out of step with the estimator. */
+static void test_check_detects_corruption(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    static tvid_pipeline_t pl;
+    static tvid_pipeline_t x;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 10ULL);
+    for (uint32_t k = 0U; k < 2500U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        (void)tvid_pipeline_step(&pl, e, u, NULL);
+    }
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+    memcpy(&x, &pl, sizeof(x));
+    x.det[1].k++;
+    CHECK_STATUS(tvid_pipeline_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &pl, sizeof(x));
+    x.rls.p[0][1] = -x.rls.p[0][1];
+    CHECK_STATUS(tvid_pipeline_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &pl, sizeof(x));
+    x.det[0].sum = (tvid_real_t)INFINITY;
+    CHECK_STATUS(tvid_pipeline_check(&x), TVID_ERR_INVARIANT);
+}
+
+int main(void)
+{
+    TT_RUN(test_defaults);
+    TT_RUN(test_arx_run);
+    TT_RUN(test_rejected_sample);
+    TT_RUN(test_detect_start);
+    TT_RUN(test_four_detectors);
+    TT_RUN(test_config_validation);
+    TT_RUN(test_reset);
+    TT_RUN(test_check_detects_corruption);
+    TT_MAIN_END();
+}

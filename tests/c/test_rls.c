@@ -1,0 +1,829 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_rls.c - the RLS-ARX(2,2,nk) estimator (tvid_rls).
+ *
+ * The data are generated here from a known theta (the DESIGN.md test vector)
+ * by the ARX recursion itself, noise-free and driven by deterministic LCG white
+ * noise, so the estimator has an exact answer to converge to. Because the data
+ * are generated with the very nk under test, a wrong lag in the regressor
+ * (e(k-nk), e(k-nk-1)) shows up as a wrong theta. The state-preservation
+ * contracts (rejection, invalid configuration) are checked bit for bit with
+ * memcmp, and the windup guard over the full 30 minutes of a released stick.
+ */
+#include "tvid_test.h"
+#include "tvid_test_arx.h"
+
+#include <stdlib.h>
+
+/* The DESIGN.md test vector: Ke 0.09, Kedot 0.036, omega 11.25, zeta 0.35 at T = 0.01. */
+static const double theta_true[4] = {-1.91211305, 0.92427096, 0.04427659, -0.04318238};
+/* A second pilot (an "adapted" one): Ke lower, Kedot higher; poles still stable. */
+static const double theta_other[4] = {-1.80, 0.85, 0.09, -0.085};
+
+/* ------------------------------------------------------------------------ */
+/* Helpers. */
+
+static tvid_rls_config_t cfg_default(void)
+{
+    tvid_rls_config_t c;
+    memset(&c, 0, sizeof(c));
+    tvid_rls_config_default(&c);
+    return c;
+}
+
+static double max_rel_err(const tvid_real_t th[4], const double truth[4])
+{
+    double worst = 0.0;
+    for (int i = 0; i < 4; i++)
+    {
+        const double r = fabs((double)th[i] - truth[i]) / fabs(truth[i]);
+        worst = (r > worst) ? r : worst;
+    }
+    return worst;
+}
+
+static long double trace_of(const tvid_rls_t *r)
+{
+    long double t = 0.0L;
+    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    {
+        t += (long double)r->p[i][i];
+    }
+    return t;
+}
+
+/* Exact symmetry (bit patterns) and finiteness of P, checked by the test itself. */
+static int p_symmetric_finite(const tvid_rls_t *r)
+{
+    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    {
+        for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
+        {
+            if (!isfinite((double)r->p[i][j]) || (memcmp(&r->p[i][j], &r->p[j][i], sizeof(tvid_real_t)) != 0))
+            {
+                return 0;
+            }
+        }
+    }
+    return 1;
+}
+
+/* A byte-exact snapshot of an instance. */
+typedef struct
+{
+    unsigned char bytes[sizeof(tvid_rls_t)];
+} rls_snap_t;
+
+static void snap(rls_snap_t *s, const tvid_rls_t *r)
+{
+    memcpy(s->bytes, r, sizeof(*r));
+}
+
+/* Run n generated samples, checking the invariants after each one. */
+static void run_checked(tvid_rls_t *r, arx_gen_t *g, uint32_t n, long *bad_checks)
+{
+    for (uint32_t i = 0U; i < n; i++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(g, &e, &u);
+        CHECK_STATUS(tvid_rls_step(r, e, u), TVID_OK);
+        if ((tvid_rls_check(r) != TVID_OK) || !p_symmetric_finite(r))
+        {
+            (*bad_checks)++;
+        }
+    }
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void test_config_default(void)
+{
+    const tvid_rls_config_t c = cfg_default();
+    CHECK_REL(c.lambda, 0.99609, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.theta0[0], -1.85, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.theta0[1], 0.85, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.theta0[2], 0.08, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.theta0[3], -0.08, TT_TOL(1e-15, 1e-7));
+    CHECK_REL(c.p0, 1e4, 1e-15);
+    CHECK_REL(c.trace_max, 4e4, 1e-15);
+    CHECK_REL(c.input_limit, 1e4, 1e-15);
+    CHECK_EQ_INT(c.nk, 28);
+    CHECK_EQ_INT(c.start_sample, 300);
+    CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
+    tvid_rls_config_default(NULL); /* must not crash */
+
+    /* A fresh instance: theta0, P0 = p0 I, not estimating, invariants hold. */
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        CHECK(memcmp(&r.theta[i], &c.theta0[i], sizeof(tvid_real_t)) == 0);
+        for (uint32_t j = 0U; j < 4U; j++)
+        {
+            CHECK_NEAR(r.p[i][j], (i == j) ? 1e4 : 0.0, 0.0);
+        }
+    }
+    CHECK(!tvid_rls_estimating(&r));
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+}
+
+/* Every invalid configuration: TVID_ERR_ARGUMENT from check and init, instance untouched. */
+static void test_config_validation(void)
+{
+    const tvid_real_t nan = (tvid_real_t)NAN;
+    const tvid_real_t inf = (tvid_real_t)INFINITY;
+    tvid_rls_t r;
+    arx_gen_t g;
+    long bad = 0;
+    tvid_rls_config_t base = cfg_default();
+    base.start_sample = 0U;
+    memset(&r, 0x5A, sizeof(r));
+    CHECK_STATUS(tvid_rls_init(&r, &base), TVID_OK);
+    gen_init(&g, theta_true, base.nk, 1ULL);
+    run_checked(&r, &g, 200U, &bad); /* a used instance, not a fresh one */
+    CHECK_EQ_INT(bad, 0);
+    rls_snap_t before;
+    snap(&before, &r);
+
+    enum
+    {
+        N_BAD = 26
+    };
+    tvid_rls_config_t bad_cfg[N_BAD];
+    const char *why[N_BAD];
+    int n = 0;
+#define BAD(field_expr, text)                                                                                \
+    do                                                                                                       \
+    {                                                                                                        \
+        bad_cfg[n] = base;                                                                                   \
+        tvid_rls_config_t *const c = &bad_cfg[n];                                                            \
+        field_expr;                                                                                          \
+        why[n] = (text);                                                                                     \
+        n++;                                                                                                 \
+    } while (0)
+    BAD(c->lambda = (tvid_real_t)0, "lambda 0");
+    BAD(c->lambda = (tvid_real_t)-0.5, "lambda < 0");
+    BAD(c->lambda = (tvid_real_t)1.0001, "lambda > 1");
+    BAD(c->lambda = nan, "lambda NaN");
+    BAD(c->lambda = inf, "lambda Inf");
+    BAD(c->p0 = (tvid_real_t)0, "p0 0");
+    BAD(c->p0 = (tvid_real_t)-1, "p0 < 0");
+    BAD(c->p0 = nan, "p0 NaN");
+    BAD(c->p0 = inf, "p0 Inf");
+    BAD(c->trace_max = (tvid_real_t)(4.0 * (double)c->p0 * (1.0 - (4.0 * TT_EPS))), "trace_max < 4 p0");
+    BAD(c->trace_max = (tvid_real_t)(3.0 * (double)c->p0), "trace_max 3 p0");
+    BAD(c->trace_max = nan, "trace_max NaN");
+    BAD(c->trace_max = inf, "trace_max Inf");
+    BAD(c->input_limit = (tvid_real_t)0, "input_limit 0");
+    BAD(c->input_limit = (tvid_real_t)-1, "input_limit < 0");
+    BAD(c->input_limit = nan, "input_limit NaN");
+    BAD(c->input_limit = inf, "input_limit Inf");
+    BAD(c->nk = 0U, "nk 0");
+    BAD(c->nk = (uint32_t)TVID_NK_MAX + 1U, "nk > TVID_NK_MAX");
+    BAD(c->nk = 0xFFFFFFFFU, "nk huge");
+    BAD(c->theta0[0] = nan, "theta0[0] NaN");
+    BAD(c->theta0[1] = inf, "theta0[1] Inf");
+    BAD(c->theta0[2] = -inf, "theta0[2] -Inf");
+    BAD(c->theta0[3] = nan, "theta0[3] NaN");
+    BAD((c->p0 = (tvid_real_t)(TVID_REAL_FLOAT ? 1e38 : 1e308), c->trace_max = c->p0), "4 p0 overflows");
+    BAD(c->lambda = (tvid_real_t)-0.0, "lambda -0");
+#undef BAD
+    CHECK_EQ_INT(n, N_BAD);
+    for (int i = 0; i < n; i++)
+    {
+        CHECK_MSG(tvid_rls_config_check(&bad_cfg[i]) == TVID_ERR_ARGUMENT, "config_check accepted: %s", why[i]);
+        CHECK_MSG(tvid_rls_init(&r, &bad_cfg[i]) == TVID_ERR_ARGUMENT, "init accepted: %s", why[i]);
+        CHECK_MSG(memcmp(&before, &r, sizeof(r)) == 0, "init with %s modified the instance", why[i]);
+    }
+
+    /* Boundary values are valid. */
+    tvid_rls_config_t ok = base;
+    ok.lambda = (tvid_real_t)1.0;
+    CHECK_STATUS(tvid_rls_config_check(&ok), TVID_OK);
+    ok = base;
+    ok.trace_max = (tvid_real_t)4.0 * ok.p0;
+    CHECK_STATUS(tvid_rls_config_check(&ok), TVID_OK);
+    ok = base;
+    ok.nk = 1U;
+    CHECK_STATUS(tvid_rls_config_check(&ok), TVID_OK);
+    ok.nk = (uint32_t)TVID_NK_MAX;
+    CHECK_STATUS(tvid_rls_config_check(&ok), TVID_OK);
+    ok = base;
+    ok.lambda = (tvid_real_t)1e-3;
+    ok.input_limit = (tvid_real_t)1e-6;
+    CHECK_STATUS(tvid_rls_config_check(&ok), TVID_OK);
+
+    /* Null pointers. */
+    CHECK_STATUS(tvid_rls_config_check(NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_init(NULL, &base), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_init(&r, NULL), TVID_ERR_ARGUMENT);
+    CHECK(memcmp(&before, &r, sizeof(r)) == 0);
+    CHECK_STATUS(tvid_rls_step(NULL, (tvid_real_t)0, (tvid_real_t)0), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_check(NULL), TVID_ERR_ARGUMENT);
+    CHECK(!tvid_rls_estimating(NULL));
+    tvid_rls_reset(NULL); /* void functions: must not crash */
+    tvid_rls_flush(NULL);
+}
+
+/*
+ * Convergence to the true theta for nk = 1, 28, TVID_NK_MAX on data generated
+ * with that nk; an estimator whose nk is off by one on the same data does not
+ * converge: the regressor lags are exactly e(k-nk) and e(k-nk-1).
+ */
+static void test_convergence_and_nk(void)
+{
+    const uint32_t nks[3] = {1U, 28U, (uint32_t)TVID_NK_MAX};
+    for (int t = 0; t < 3; t++)
+    {
+        const uint32_t nk = nks[t];
+        tvid_rls_config_t c = cfg_default();
+        c.nk = nk;
+        c.start_sample = 0U;
+        tvid_rls_t r;
+        tvid_rls_t r_lo;
+        tvid_rls_t r_hi;
+        CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+        tvid_rls_config_t c_lo = c;
+        tvid_rls_config_t c_hi = c;
+        c_lo.nk = nk - 1U;
+        c_hi.nk = nk + 1U;
+        const int have_lo = (nk > 1U);
+        const int have_hi = (nk < (uint32_t)TVID_NK_MAX);
+        if (have_lo)
+        {
+            CHECK_STATUS(tvid_rls_init(&r_lo, &c_lo), TVID_OK);
+        }
+        if (have_hi)
+        {
+            CHECK_STATUS(tvid_rls_init(&r_hi, &c_hi), TVID_OK);
+        }
+        arx_gen_t g;
+        gen_init(&g, theta_true, nk, 1000ULL + nk);
+        long bad = 0;
+        uint32_t first_update = 0xFFFFFFFFU;
+        for (uint32_t k = 0U; k < 4000U; k++)
+        {
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+            CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+            if (tvid_rls_estimating(&r) && (first_update == 0xFFFFFFFFU))
+            {
+                first_update = k;
+            }
+            if (have_lo)
+            {
+                (void)tvid_rls_step(&r_lo, e, u);
+            }
+            if (have_hi)
+            {
+                (void)tvid_rls_step(&r_hi, e, u);
+            }
+            if ((tvid_rls_check(&r) != TVID_OK) || !p_symmetric_finite(&r))
+            {
+                bad++;
+            }
+        }
+        /* The first regressor that holds only real data is at k = nk + 1. */
+        CHECK_EQ_INT(first_update, nk + 1U);
+        CHECK_EQ_INT(bad, 0);
+        const double err = max_rel_err(r.theta, theta_true);
+        CHECK_MSG(err <= TT_TOL(1e-6, 2e-3), "nk %u: theta relative error %.3g", nk, err);
+        if (have_lo)
+        {
+            CHECK_MSG(max_rel_err(r_lo.theta, theta_true) > 0.05, "nk %u: estimator with nk-1 converged too", nk);
+        }
+        if (have_hi)
+        {
+            CHECK_MSG(max_rel_err(r_hi.theta, theta_true) > 0.05, "nk %u: estimator with nk+1 converged too", nk);
+        }
+        (void)printf("[%s]   nk %2u: theta error %.3g after 4000 samples\n", TT_PREC, nk, err);
+    }
+
+    /* No forgetting (lambda = 1) converges too. */
+    tvid_rls_config_t c = cfg_default();
+    c.lambda = (tvid_real_t)1.0;
+    c.start_sample = 0U;
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 5ULL);
+    long bad = 0;
+    run_checked(&r, &g, 20000U, &bad);
+    CHECK_EQ_INT(bad, 0);
+    /* Without forgetting the prior P0 = p0 I towards theta0 is never forgotten: a bias
+     * of order 1/(p0 sum phi phi') remains, hence the looser bound. */
+    const double err = max_rel_err(r.theta, theta_true);
+    CHECK_MSG(err <= TT_TOL(1e-5, 2e-3), "lambda 1: theta error %.3g", err);
+    (void)printf("[%s]   lambda 1: theta error %.3g after 20000 samples\n", TT_PREC, err);
+}
+
+/* start_sample: theta is theta0 (bit for bit) and not estimating before it. */
+static void test_start_sample(void)
+{
+    tvid_rls_config_t c = cfg_default(); /* start 300, nk 28 */
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 7ULL);
+    for (uint32_t k = 0U; k < 400U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+        if (k < 300U)
+        {
+            CHECK_MSG(!tvid_rls_estimating(&r), "estimating at k %u < start_sample", k);
+            CHECK_MSG(memcmp(r.theta, c.theta0, sizeof(r.theta)) == 0, "theta moved at k %u < start_sample", k);
+        }
+        else
+        {
+            CHECK_MSG(tvid_rls_estimating(&r), "not estimating at k %u >= start_sample", k);
+        }
+        if (k == 300U)
+        {
+            CHECK(memcmp(r.theta, c.theta0, sizeof(r.theta)) != 0);
+        }
+    }
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+
+    /* start_sample later than the delay line: the first update is exactly at start_sample;
+     * earlier than it (start 5 < nk + 1): exactly at nk + 1. */
+    const uint32_t starts[3] = {5U, 29U, 1000U};
+    const uint32_t expect[3] = {29U, 29U, 1000U};
+    for (int t = 0; t < 3; t++)
+    {
+        c.start_sample = starts[t];
+        CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+        gen_init(&g, theta_true, c.nk, 8ULL);
+        uint32_t first = 0xFFFFFFFFU;
+        for (uint32_t k = 0U; k < 1100U; k++)
+        {
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+            (void)tvid_rls_step(&r, e, u);
+            if (tvid_rls_estimating(&r) && (first == 0xFFFFFFFFU))
+            {
+                first = k;
+            }
+        }
+        CHECK_EQ_INT(first, expect[t]);
+    }
+}
+
+/* Rejected samples: right code, state bit-identical except the counter, counter + 1. */
+static void test_rejection(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    c.start_sample = 0U;
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 11ULL);
+    long bad = 0;
+    run_checked(&r, &g, 500U, &bad);
+
+    const tvid_real_t nan = (tvid_real_t)NAN;
+    const tvid_real_t inf = (tvid_real_t)INFINITY;
+    const tvid_real_t lim = c.input_limit;
+    const tvid_real_t above = (tvid_real_t)((double)lim * (1.0 + (4.0 * TT_EPS)));
+    const tvid_real_t huge = (tvid_real_t)(TVID_REAL_FLOAT ? 1e30 : 1e300);
+    struct
+    {
+        tvid_real_t e, u;
+        tvid_status_t expect;
+    } cases[] = {
+        {nan, (tvid_real_t)0.1, TVID_ERR_NONFINITE},  {(tvid_real_t)0.1, nan, TVID_ERR_NONFINITE},
+        {inf, (tvid_real_t)0.1, TVID_ERR_NONFINITE},  {(tvid_real_t)0.1, -inf, TVID_ERR_NONFINITE},
+        {-inf, inf, TVID_ERR_NONFINITE},              {nan, nan, TVID_ERR_NONFINITE},
+        {above, (tvid_real_t)0.1, TVID_ERR_RANGE},    {(tvid_real_t)0.1, -above, TVID_ERR_RANGE},
+        {huge, (tvid_real_t)0.1, TVID_ERR_RANGE},     {(tvid_real_t)0.1, -huge, TVID_ERR_RANGE},
+        {-huge, huge, TVID_ERR_RANGE},
+    };
+    const int n_cases = (int)(sizeof(cases) / sizeof(cases[0]));
+    for (int i = 0; i < n_cases; i++)
+    {
+        rls_snap_t before;
+        snap(&before, &r);
+        const uint32_t rejected = r.rejected;
+        CHECK_STATUS(tvid_rls_step(&r, cases[i].e, cases[i].u), cases[i].expect);
+        CHECK_EQ_INT(r.rejected, rejected + 1U);
+        /* Everything else bit-identical: compare with the counter put back. */
+        tvid_rls_t tmp;
+        memcpy(&tmp, &r, sizeof(tmp));
+        tmp.rejected = rejected;
+        CHECK_MSG(memcmp(&before, &tmp, sizeof(tmp)) == 0, "case %d: state changed by a rejected sample", i);
+    }
+    /* |x| == input_limit exactly is accepted (the limit is inclusive). */
+    const uint32_t rejected = r.rejected;
+    CHECK_STATUS(tvid_rls_step(&r, lim, -lim), TVID_OK);
+    CHECK_EQ_INT(r.rejected, rejected);
+
+    /* Rejections interleaved with a run do not disturb convergence (k does not advance,
+     * so the delay line stays contiguous). */
+    tvid_rls_t clean;
+    tvid_rls_t dirty;
+    CHECK_STATUS(tvid_rls_init(&clean, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_init(&dirty, &c), TVID_OK);
+    arx_gen_t g1;
+    gen_init(&g1, theta_true, c.nk, 12ULL);
+    uint32_t n_rej = 0U;
+    for (uint32_t k = 0U; k < 3000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g1, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&clean, e, u), TVID_OK);
+        if ((k % 37U) == 5U)
+        {
+            CHECK_STATUS(tvid_rls_step(&dirty, nan, u), TVID_ERR_NONFINITE);
+            CHECK_STATUS(tvid_rls_step(&dirty, e, huge), TVID_ERR_RANGE);
+            n_rej += 2U;
+        }
+        CHECK_STATUS(tvid_rls_step(&dirty, e, u), TVID_OK);
+    }
+    CHECK_EQ_INT(dirty.rejected, n_rej);
+    CHECK(memcmp(clean.theta, dirty.theta, sizeof(clean.theta)) == 0);
+    CHECK(memcmp(clean.p, dirty.p, sizeof(clean.p)) == 0);
+    CHECK_EQ_INT(clean.k, dirty.k);
+}
+
+/* tvid_rls_check detects corruption of P and theta. */
+static void test_check_detects_corruption(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    c.start_sample = 0U;
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 13ULL);
+    long bad = 0;
+    run_checked(&r, &g, 2000U, &bad);
+    CHECK_EQ_INT(bad, 0);
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+
+    tvid_rls_t x;
+    /* Asymmetric by one ulp. */
+    memcpy(&x, &r, sizeof(x));
+#if TVID_REAL_FLOAT
+    x.p[0][1] = nextafterf(r.p[0][1], 1e30f);
+#else
+    x.p[0][1] = nextafter(r.p[0][1], 1e300);
+#endif
+    CHECK(memcmp(&x.p[0][1], &r.p[0][1], sizeof(tvid_real_t)) != 0);
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+#if TVID_REAL_FLOAT
+    x.p[3][2] = nextafterf(r.p[3][2], -1e30f);
+#else
+    x.p[3][2] = nextafter(r.p[3][2], -1e300);
+#endif
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Negative diagonal. */
+    memcpy(&x, &r, sizeof(x));
+    x.p[2][2] = -x.p[2][2];
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Zero diagonal. */
+    memcpy(&x, &r, sizeof(x));
+    x.p[1][1] = (tvid_real_t)0;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* NaN / Inf in P, symmetric. */
+    memcpy(&x, &r, sizeof(x));
+    x.p[1][3] = (tvid_real_t)NAN;
+    x.p[3][1] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][0] = (tvid_real_t)INFINITY;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Symmetric, positive diagonal, but indefinite: |p01| > sqrt(p00 p11). */
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][1] = (tvid_real_t)(2.0 * sqrt((double)x.p[0][0] * (double)x.p[1][1]));
+    x.p[1][0] = x.p[0][1];
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Trace above the windup cap. */
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][0] = (tvid_real_t)(2.0 * (double)c.trace_max);
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Non-finite theta. */
+    memcpy(&x, &r, sizeof(x));
+    x.theta[2] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* Counters inconsistent: updates before the start sample was ever reached. */
+    memcpy(&x, &r, sizeof(x));
+    x.started = false;
+    x.updates = 1U;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* The check never modifies the instance. */
+    memcpy(&x, &r, sizeof(x));
+    (void)tvid_rls_check(&r);
+    CHECK(memcmp(&x, &r, sizeof(x)) == 0);
+}
+
+/*
+ * Windup: 30 minutes at 100 Hz of e = u = 0 after convergence. P may grow only
+ * up to the cap: trace(P) <= trace_max at every sample, invariants hold at every
+ * sample, nothing overflows. Then excitation returns: theta must stay sane with
+ * the same pilot, and track a changed pilot to within 5% in 10 s.
+ */
+static void windup_run(const double theta_after[4], const char *what)
+{
+    tvid_rls_config_t c = cfg_default();
+    c.start_sample = 0U;
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 17ULL);
+    long bad = 0;
+    run_checked(&r, &g, 3000U, &bad);
+    CHECK_EQ_INT(bad, 0);
+    CHECK(max_rel_err(r.theta, theta_true) <= TT_TOL(1e-6, 2e-3));
+    const double trace_conv = (double)trace_of(&r);
+
+    /* The stick is released: e = 0, and u rings down as the true ARX model says (data stay
+     * consistent, so theta must not move), until it is exactly 0 too. */
+    g.amplitude = 0.0;
+    run_checked(&r, &g, 3000U, &bad);
+    CHECK_EQ_INT(bad, 0);
+    CHECK(max_rel_err(r.theta, theta_true) <= TT_TOL(1e-6, 2e-3));
+
+    const long double cap = (long double)c.trace_max * (1.0L + (4.0L * (long double)TT_EPS));
+    long over_cap = 0;
+    long bad_check = 0;
+    long double worst_trace = 0.0L;
+    for (uint32_t k = 0U; k < 180000U; k++)
+    {
+        CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+        const long double tr = trace_of(&r);
+        worst_trace = (tr > worst_trace) ? tr : worst_trace;
+        if (!(tr <= cap))
+        {
+            over_cap++;
+        }
+        if ((tvid_rls_check(&r) != TVID_OK) || !p_symmetric_finite(&r))
+        {
+            bad_check++;
+        }
+    }
+    CHECK_EQ_INT(over_cap, 0);
+    CHECK_EQ_INT(bad_check, 0);
+    /* The guard did engage: P grew from its converged size to (nearly) the cap. */
+    CHECK((double)worst_trace > (0.5 * (double)c.trace_max));
+    CHECK(r.windup_holds > 0U);
+    CHECK(max_rel_err(r.theta, theta_true) <= TT_TOL(1e-6, 2e-3)); /* no excitation: theta still */
+    (void)printf("[%s]   windup (%s): trace(P) %.3g after convergence, max %.6g (cap %.6g) over 30 min\n", TT_PREC,
+                 what, trace_conv, (double)worst_trace, (double)c.trace_max);
+
+    /* Excitation again, from rest (consistent with the zeros just fed). */
+    gen_init(&g, theta_after, c.nk, 19ULL);
+    gen_zero_history(&g);
+    uint32_t within = 0xFFFFFFFFU;
+    double worst_err = 0.0;
+    for (uint32_t k = 0U; k < 1000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+        if ((tvid_rls_check(&r) != TVID_OK) || !p_symmetric_finite(&r))
+        {
+            bad_check++;
+        }
+        const double err = max_rel_err(r.theta, theta_after);
+        worst_err = (err > worst_err) ? err : worst_err;
+        if ((err <= 0.05) && (within == 0xFFFFFFFFU))
+        {
+            within = k;
+        }
+        if ((err > 0.05) && (within != 0xFFFFFFFFU))
+        {
+            within = 0xFFFFFFFFU; /* must stay within once there */
+        }
+    }
+    CHECK_EQ_INT(bad_check, 0);
+    CHECK_MSG(within < 1000U, "%s: theta not back within 5%% in 1000 samples (now %.3g)", what,
+              max_rel_err(r.theta, theta_after));
+    /* Tighter than the 5% requirement: what remains is the forgotten old pilot (lambda^1000). */
+    CHECK_MSG(max_rel_err(r.theta, theta_after) <= TT_TOL(1e-3, 5e-3), "%s: theta error %.3g after 10 s", what,
+              max_rel_err(r.theta, theta_after));
+    (void)printf("[%s]   recovery (%s): within 5%% from sample %u on, worst error during recovery %.3g\n", TT_PREC,
+                 what, within, worst_err);
+}
+
+static void test_windup(void)
+{
+    windup_run(theta_true, "same pilot");
+    windup_run(theta_other, "changed pilot");
+}
+
+/*
+ * Flush after a gap: updates pause until nk + 2 fresh samples (the first update
+ * is on the (nk+2)-th), theta and P are kept, and no regressor mixes the two sides
+ * of the gap. Without the flush the same gap disturbs theta.
+ */
+static void test_flush(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    c.start_sample = 0U;
+    for (int use_flush = 1; use_flush >= 0; use_flush--)
+    {
+        tvid_rls_t r;
+        CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+        arx_gen_t g;
+        gen_init(&g, theta_true, c.nk, 23ULL);
+        long bad = 0;
+        run_checked(&r, &g, 4000U, &bad);
+        CHECK(max_rel_err(r.theta, theta_true) <= TT_TOL(1e-6, 2e-3));
+        /* A gap: 57 samples are generated but never delivered. */
+        for (int i = 0; i < 57; i++)
+        {
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+        }
+        tvid_real_t theta_before[4];
+        tvid_real_t p_before[4][4];
+        memcpy(theta_before, r.theta, sizeof(theta_before));
+        memcpy(p_before, r.p, sizeof(p_before));
+        const uint32_t k_before = r.k;
+        if (use_flush)
+        {
+            tvid_rls_flush(&r);
+            CHECK(memcmp(theta_before, r.theta, sizeof(theta_before)) == 0);
+            CHECK(memcmp(p_before, r.p, sizeof(p_before)) == 0);
+            CHECK_EQ_INT(r.k, k_before);
+        }
+        double worst = 0.0;
+        for (uint32_t i = 0U; i < 300U; i++)
+        {
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+            CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+            if (use_flush)
+            {
+                if (i < (c.nk + 1U))
+                {
+                    CHECK_MSG(!tvid_rls_estimating(&r), "estimating %u samples after the flush", i + 1U);
+                    CHECK(memcmp(theta_before, r.theta, sizeof(theta_before)) == 0);
+                }
+                else
+                {
+                    CHECK_MSG(tvid_rls_estimating(&r), "not estimating %u samples after the flush", i + 1U);
+                }
+            }
+            const double err = max_rel_err(r.theta, theta_true);
+            worst = (err > worst) ? err : worst;
+        }
+        CHECK_EQ_INT(r.k, k_before + 300U); /* k kept counting */
+        if (use_flush)
+        {
+            CHECK_MSG(worst <= TT_TOL(1e-6, 2e-3), "flushed gap disturbed theta by %.3g", worst);
+        }
+        else
+        {
+            CHECK_MSG(worst > 1e-3, "unflushed gap did not disturb theta (%.3g): the test cannot tell", worst);
+        }
+        CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    }
+}
+
+/* Reset returns to the just-initialised state and keeps the rejection counter. */
+static void test_reset(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    c.start_sample = 50U;
+    tvid_rls_t fresh;
+    tvid_rls_t r;
+    memset(&fresh, 0, sizeof(fresh));
+    memset(&r, 0, sizeof(r));
+    CHECK_STATUS(tvid_rls_init(&fresh, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 29ULL);
+    long bad = 0;
+    run_checked(&r, &g, 1500U, &bad);
+    (void)tvid_rls_step(&r, (tvid_real_t)NAN, (tvid_real_t)0);
+    (void)tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)1e20);
+    CHECK_EQ_INT(r.rejected, 2);
+    tvid_rls_reset(&r);
+    CHECK_EQ_INT(r.rejected, 2);
+    CHECK(memcmp(r.theta, c.theta0, sizeof(r.theta)) == 0);
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        for (uint32_t j = 0U; j < 4U; j++)
+        {
+            CHECK_NEAR(r.p[i][j], (i == j) ? (double)c.p0 : 0.0, 0.0);
+        }
+    }
+    CHECK(!tvid_rls_estimating(&r));
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    /* Apart from the counter, a reset instance behaves exactly like a fresh one. */
+    arx_gen_t g1;
+    arx_gen_t g2;
+    gen_init(&g1, theta_other, c.nk, 31ULL);
+    gen_init(&g2, theta_other, c.nk, 31ULL);
+    for (uint32_t k = 0U; k < 1000U; k++)
+    {
+        tvid_real_t e1;
+        tvid_real_t u1;
+        tvid_real_t e2;
+        tvid_real_t u2;
+        gen_next(&g1, &e1, &u1);
+        gen_next(&g2, &e2, &u2);
+        (void)tvid_rls_step(&fresh, e1, u1);
+        (void)tvid_rls_step(&r, e2, u2);
+        CHECK(tvid_rls_estimating(&fresh) == tvid_rls_estimating(&r));
+    }
+    CHECK(memcmp(fresh.theta, r.theta, sizeof(r.theta)) == 0);
+    CHECK(memcmp(fresh.p, r.p, sizeof(r.p)) == 0);
+    CHECK_EQ_INT(fresh.k, r.k);
+    CHECK(max_rel_err(r.theta, theta_other) <= TT_TOL(1e-6, 2e-3));
+}
+
+/* Ten minutes of excitation: the invariants (exact symmetry, positive definiteness)
+ * hold at every sample in both precisions; theta stays on the truth. */
+static void test_long_run_invariants(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 37ULL);
+    long bad = 0;
+    double worst = 0.0;
+    for (uint32_t k = 0U; k < 60000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        /* Amplitude varies over four decades, as a pilot's stick activity does. */
+        g.amplitude = pow(10.0, 2.0 * sin((double)k * 2.0e-4)) * 0.1;
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+        if ((tvid_rls_check(&r) != TVID_OK) || !p_symmetric_finite(&r))
+        {
+            bad++;
+        }
+        if (k >= 5000U)
+        {
+            const double err = max_rel_err(r.theta, theta_true);
+            worst = (err > worst) ? err : worst;
+        }
+    }
+    CHECK_EQ_INT(bad, 0);
+    CHECK_MSG(worst <= TT_TOL(1e-9, 5e-3), "theta error %.3g during a 10-minute run", worst);
+    CHECK_EQ_INT(r.updates, r.k - 300U);
+    (void)printf("[%s]   10-minute run: worst theta error %.3g after 50 s\n", TT_PREC, worst);
+}
+
+/*
+ * Sample-index wrap (white box: k and the update counter are preset as if the
+ * estimator had run for 2^32 - 50 samples, 497 days at 100 Hz). Estimation
+ * must carry on through the uint32 wrap of k, and the invariant check must not
+ * start failing there.
+ */
+static void test_index_wrap(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 41ULL);
+    long bad = 0;
+    run_checked(&r, &g, 2000U, &bad);
+    CHECK_EQ_INT(bad, 0);
+    r.k = 0xFFFFFFFFU - 49U;
+    r.updates = r.k - c.start_sample;
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    long not_estimating = 0;
+    long bad_check = 0;
+    for (uint32_t i = 0U; i < 400U; i++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
+        not_estimating += tvid_rls_estimating(&r) ? 0 : 1;
+        bad_check += (tvid_rls_check(&r) == TVID_OK) ? 0 : 1;
+    }
+    CHECK_MSG(not_estimating == 0, "estimation paused for %ld samples after k wrapped", not_estimating);
+    CHECK_MSG(bad_check == 0, "tvid_rls_check failed on %ld samples after k wrapped", bad_check);
+}
+
+int main(void)
+{
+    TT_RUN(test_config_default);
+    TT_RUN(test_config_validation);
+    TT_RUN(test_convergence_and_nk);
+    TT_RUN(test_start_sample);
+    TT_RUN(test_rejection);
+    TT_RUN(test_check_detects_corruption);
+    TT_RUN(test_windup);
+    TT_RUN(test_flush);
+    TT_RUN(test_reset);
+    TT_RUN(test_long_run_invariants);
+    TT_RUN(test_index_wrap);
+    TT_MAIN_END();
+}
