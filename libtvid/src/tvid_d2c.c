@@ -19,6 +19,8 @@
 #define SERIES_Q_MAX TVID_R(0.25)
 #define SERIES_P_MAX TVID_R(4.0)
 #define SERIES_TERMS_MAX 60U
+/* The closed form of gn is used while |p| <= 16 |q|: its cancellation costs <= 4 bits. */
+#define GN_CLOSED_CANCEL_MAX TVID_R(16.0)
 
 static bool is_zero(tvid_real_t x)
 {
@@ -80,8 +82,10 @@ typedef struct
 {
     tvid_real_t q;  /* a2c T^2 */
     tvid_real_t hn; /* h(T)/T */
-    tvid_real_t rr; /* (1 + a1 + a2)/q */
+    tvid_real_t inv_rr;    /* q/(1 + a1 + a2) = 1/prod_i (1 - z_i)/ln z_i */
+    tvid_real_t ke_factor; /* 1/(1 + a1 + a2): Ke = (b0 + b1) ke_factor (0 for an integrator) */
     tvid_real_t gn_split; /* gn by partial fractions (real poles only, else 0) */
+    tvid_real_t c1;       /* 2 + a1 = (1 - z1) + (1 - z2) */
 } poles_t;
 
 /* Real poles as z_i = 1 - w_i, from w1 + w2 = 2 + a1 and w1 w2 = 1 + a1 + a2:
@@ -122,15 +126,17 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
     const bool near_one = c1 < -a1;
     const tvid_real_t disc = near_one ? ((c1 * c1) - (TVID_R(4.0) * dc)) : ((a1 * a1) - (TVID_R(4.0) * a2));
     pl->gn_split = TVID_R(0.0);
+    pl->c1 = c1;
     if (disc < TVID_R(0.0))
     {
-        /* Complex pair z = sqrt(a2) exp(+-i th), 0 < th < pi. */
+        /* Complex pair z = sqrt(a2) exp(+-i th), 0 < th < pi; atan where it suffices (cheaper). */
         const tvid_real_t w = TVID_SQRT(-disc);
-        const tvid_real_t th = TVID_ATAN2(w, -a1);
+        const tvid_real_t th = (a1 < TVID_R(0.0)) ? TVID_ATAN(w / -a1) : TVID_ATAN2(w, -a1);
         const tvid_real_t half_ln = TVID_R(0.5) * ln_a2;
         pl->q = (half_ln * half_ln) + (th * th);
         pl->hn = w / (TVID_R(2.0) * th);
-        pl->rr = dc / pl->q;
+        pl->ke_factor = TVID_R(1.0) / dc; /* dc = |1 - z|^2 > 0; off the atan's critical path */
+        pl->inv_rr = pl->q * pl->ke_factor;
     }
     else if (a1 >= TVID_R(0.0))
     {
@@ -171,7 +177,8 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
                 pl->hn = (m * x) / atanh_x;
             }
             pl->q = ln_z[0] * ln_z[1];
-            pl->rr = r[0] * r[1];
+            pl->inv_rr = TVID_R(1.0) / (r[0] * r[1]); /* finite at z = 1, where q = 0 */
+            pl->ke_factor = is_zero(pl->q) ? TVID_R(0.0) : (pl->inv_rr / pl->q);
             if (!is_zero(ln_z[0] - ln_z[1]))
             {
                 pl->gn_split = (r[1] - r[0]) / (ln_z[0] - ln_z[1]);
@@ -201,7 +208,7 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
         const tvid_real_t a2 = theta[1];
         const tvid_real_t b0 = theta[2];
         const tvid_real_t b1 = theta[3];
-        poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
+        poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
         if (is_zero(a2))
         {
             status = TVID_ERR_POLE_ZERO;
@@ -217,27 +224,32 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
             if (status == TVID_OK)
             {
                 const tvid_real_t p = -ln_a2;
+                const bool q_zero = is_zero(pl.q);
+                /* One division serves 1/q and 1/hn: 1/q = hn/(hn q), 1/hn = q/(hn q). */
+                const tvid_real_t inv_hq = q_zero ? TVID_R(0.0) : (TVID_R(1.0) / (pl.hn * pl.q));
+                const tvid_real_t inv_q = pl.hn * inv_hq;
                 tvid_real_t gn;
-                if ((TVID_FABS(pl.q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
+                if (!q_zero && (TVID_FABS(p) <= (GN_CLOSED_CANCEL_MAX * TVID_FABS(pl.q))))
                 {
-                    gn = step_integral_series(p, pl.q);
+                    /* e^{Ac T} = alpha I + h(T) Ac, g(T) = (1 - alpha)/a2c, and
+                     * 1 - alpha = (c1 - hn p)/2 with c1 exact: loses at most log2(16) bits. */
+                    gn = (TVID_R(0.5) * (pl.c1 - (pl.hn * p))) * inv_q;
                 }
-                else if (TVID_FABS(pl.q) <= SERIES_Q_MAX)
+                else if ((TVID_FABS(pl.q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
                 {
-                    gn = pl.gn_split; /* |p| > 4 with small q: real, well-separated poles */
+                    gn = step_integral_series(p, pl.q); /* slow poles */
                 }
                 else
                 {
-                    /* e^{Ac T} = alpha I + h(T) Ac, and g(T) = (1 - alpha)/a2c. */
-                    const tvid_real_t alpha = TVID_R(0.5) * ((pl.hn * p) - a1);
-                    gn = (TVID_R(1.0) - alpha) / pl.q;
+                    gn = pl.gn_split; /* one slow and one fast real pole */
                 }
-                const tvid_real_t t2 = t_s * t_s;
-                const tvid_real_t b1c = (b0 + b1) / (t2 * pl.rr);
-                out->a1c = p / t_s;
-                out->a2c = pl.q / t2;
-                out->b1c = b1c;
-                out->b0c = (b0 - (((b0 + b1) * gn) / pl.rr)) / (t_s * pl.hn);
+                const tvid_real_t inv_t = TVID_R(1.0) / t_s;
+                const tvid_real_t b1c_t2 = (b0 + b1) * pl.inv_rr; /* b1c T^2 */
+                const tvid_real_t r0 = b0 - (b1c_t2 * gn);          /* b0c h(T) = b0c T hn */
+                out->a1c = p * inv_t;
+                out->a2c = (pl.q * inv_t) * inv_t;
+                out->b1c = (b1c_t2 * inv_t) * inv_t;
+                out->b0c = q_zero ? ((r0 * inv_t) / pl.hn) : (((r0 * pl.q) * inv_hq) * inv_t);
                 out->valid = TVID_D2C_VALID_CT;
                 /* A pole at z = 1 to within rounding (theta0 is one) is an integrator. */
                 if (TVID_FABS(pl.q) <= ((TVID_R(4.0) * TVID_EPS) * TVID_FABS(p)))
@@ -246,13 +258,14 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
                 }
                 else
                 {
-                    out->ke = out->b1c / out->a2c;
-                    out->kedot = out->b0c / out->a2c;
+                    out->ke = (b0 + b1) * pl.ke_factor; /* b1c/a2c */
+                    out->kedot = (r0 * t_s) * inv_hq;    /* b0c/a2c */
                     out->valid |= TVID_D2C_VALID_GAINS;
-                    if (out->a2c > TVID_R(0.0))
+                    if (pl.q > TVID_R(0.0))
                     {
-                        out->omega = TVID_SQRT(out->a2c);
-                        out->zeta = out->a1c / (TVID_R(2.0) * out->omega);
+                        const tvid_real_t sqrt_q = TVID_SQRT(pl.q);
+                        out->omega = sqrt_q * inv_t;
+                        out->zeta = ((TVID_R(0.5) * p) * sqrt_q) * inv_q;
                         out->valid |= TVID_D2C_VALID_NM;
                     }
                     else

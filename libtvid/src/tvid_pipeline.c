@@ -138,24 +138,25 @@ tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t
         {
             o->params = no_params; /* theta0 or a frozen estimate is not an identification */
         }
+        const bool watch = k >= pl->cfg.detect_start;
         for (uint32_t i = 0U; i < TVID_DETECTORS_MAX; i++)
         {
-            clear_detection(&o->det[i]);
-            if (i < pl->cfg.n_detectors)
+            if (i >= pl->cfg.n_detectors)
             {
-                o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
-                o->det[i].onset = pl->det[i].onset;
-                o->det[i].confirmation = pl->det[i].confirmation;
+                clear_detection(&o->det[i]);
             }
-        }
-        if (status == TVID_OK)
-        {
-            const bool watch = k >= pl->cfg.detect_start;
-            for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+            else if (status == TVID_OK)
             {
                 bool valid = false;
                 const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
-                tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]);
+                tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]); /* writes all of it */
+            }
+            else
+            {
+                clear_detection(&o->det[i]);
+                o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
+                o->det[i].onset = pl->det[i].onset;
+                o->det[i].confirmation = pl->det[i].confirmation;
             }
         }
     }

@@ -50,6 +50,7 @@ tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg)
     if ((rls != NULL) && (cfg != NULL) && config_valid(cfg))
     {
         rls->cfg = *cfg;
+        rls->inv_lambda = TVID_R(1.0) / cfg->lambda;
         rls->rejected = 0U;
         tvid_rls_reset(rls);
         status = TVID_OK;
@@ -107,17 +108,17 @@ static tvid_real_t delayed_e(const tvid_rls_t *rls, uint32_t lag)
 
 static void update(tvid_rls_t *rls, tvid_real_t u)
 {
-    const tvid_real_t lambda = rls->cfg.lambda;
     tvid_real_t phi[N];
     tvid_real_t v[N]; /* P phi, equal to (phi' P)' because P is symmetric */
-    tvid_real_t q[N][N];
     phi[0] = -rls->u_prev[0];
     phi[1] = -rls->u_prev[1];
     phi[2] = delayed_e(rls, rls->cfg.nk);
     phi[3] = delayed_e(rls, rls->cfg.nk + 1U);
 
-    tvid_real_t denom = lambda;
+    tvid_real_t denom = rls->cfg.lambda;
     tvid_real_t pred = TVID_R(0.0);
+    tvid_real_t trace = TVID_R(0.0);
+    tvid_real_t vv = TVID_R(0.0);
     for (uint32_t i = 0U; i < N; i++)
     {
         tvid_real_t acc = TVID_R(0.0);
@@ -128,38 +129,28 @@ static void update(tvid_rls_t *rls, tvid_real_t u)
         v[i] = acc;
         denom += phi[i] * acc;
         pred += phi[i] * rls->theta[i];
+        trace += rls->p[i][i];
+        vv += acc * acc;
     }
     /* denom >= lambda > 0: P is positive definite, so no division by zero. */
     const tvid_real_t inv = TVID_R(1.0) / denom;
     const tvid_real_t err = u - pred;
-    for (uint32_t i = 0U; i < N; i++)
-    {
-        rls->theta[i] += (v[i] * inv) * err;
-    }
-
-    /* One triangle of P - v v' / denom, mirrored: exact symmetry by construction. */
-    tvid_real_t trace = TVID_R(0.0);
-    for (uint32_t i = 0U; i < N; i++)
-    {
-        const tvid_real_t ki = v[i] * inv;
-        for (uint32_t j = i; j < N; j++)
-        {
-            q[i][j] = rls->p[i][j] - (ki * v[j]);
-        }
-        trace += q[i][i];
-    }
-    /* Windup guard: forget only while the forgotten P stays under the cap. */
-    tvid_real_t scale = TVID_R(1.0) / lambda;
-    if ((trace * scale) > rls->cfg.trace_max)
+    /* Windup guard, decided before P is touched: trace(P - v v'/denom) = trace(P) - v'v/denom;
+     * forget only while the forgotten P stays under the cap. */
+    tvid_real_t scale = rls->inv_lambda;
+    if (((trace - (vv * inv)) * scale) > rls->cfg.trace_max)
     {
         scale = TVID_R(1.0);
         rls->windup_holds++;
     }
+    /* One triangle of (P - K v') scale, mirrored: exact symmetry by construction. */
     for (uint32_t i = 0U; i < N; i++)
     {
+        const tvid_real_t ki = v[i] * inv;
+        rls->theta[i] += ki * err;
         for (uint32_t j = i; j < N; j++)
         {
-            const tvid_real_t x = q[i][j] * scale;
+            const tvid_real_t x = (rls->p[i][j] - (ki * v[j])) * scale;
             rls->p[i][j] = x;
             rls->p[j][i] = x;
         }

@@ -56,6 +56,7 @@ typedef struct
 typedef struct
 {
     tvid_rls_config_t cfg;
+    tvid_real_t inv_lambda;                 /**< 1/lambda, so the hot path has one division */
     tvid_real_t theta[TVID_RLS_NPARAM];
     tvid_real_t p[TVID_RLS_NPARAM][TVID_RLS_NPARAM];
     tvid_real_t e_line[TVID_RLS_DELAY_LEN]; /**< ring buffer of past e */
