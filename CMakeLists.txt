@@ -20,6 +20,9 @@ set(TVID_SOURCES
     libtvid/src/tvid_d2c.c
     libtvid/src/tvid_detect.c
     libtvid/src/tvid_pipeline.c)
+if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
+    list(APPEND TVID_SOURCES libtvid/src/tvid_can.c) # CAN frame codec (pure, no OS)
+endif()
 
 # DESIGN.md §6: strict C99, and every warning that catches a numeric slip.
 set(TVID_C_WARNINGS
@@ -65,6 +68,11 @@ write_basic_package_version_file(${PROJECT_BINARY_DIR}/tvidConfigVersion.cmake
                                  COMPATIBILITY SameMinorVersion)
 install(FILES ${PROJECT_BINARY_DIR}/tvidConfig.cmake ${PROJECT_BINARY_DIR}/tvidConfigVersion.cmake
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tvid)
+
+option(TVID_BUILD_FIRMWARE "Build firmware_sim (tvid-fw, Linux only)" ${PROJECT_IS_TOP_LEVEL})
+if(TVID_BUILD_FIRMWARE AND CMAKE_SYSTEM_NAME STREQUAL "Linux" AND EXISTS ${PROJECT_SOURCE_DIR}/firmware_sim/CMakeLists.txt)
+    add_subdirectory(firmware_sim)
+endif()
 
 if(TVID_BUILD_TESTS)
     enable_testing()

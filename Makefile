@@ -12,12 +12,12 @@ LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*
 PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/reference/*.cpp host_tools/reference/*.h) \
                host_tools/tvid/_build.py host_tools/tvid/_cdef.h host_tools/pyproject.toml host_tools/setup.py
 
-.PHONY: demo test test-c test-python bench deps build clean
+.PHONY: demo test test-c test-python test-hil bench deps build clean
 
 demo: $(VENV)/.installed
 	$(VENV)/bin/tvid demo --out-dir out/demo
 
-test: test-c test-python
+test: test-c test-python test-hil
 
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
@@ -25,6 +25,11 @@ test-c: build
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
 test-python: $(VENV)/.installed
 	$(PY) -m pytest tests/python
+
+# HIL over real SocketCAN: natively where vcan exists, else inside a throwaway VM.
+test-hil: $(VENV)/.installed build
+	@if [ -f tests/hil/run_hil.py ]; then $(PY) tests/hil/run_hil.py --build-dir $(BUILD); \
+	else echo "tests/hil/run_hil.py missing: HIL tests cannot run"; exit 1; fi
 
 bench: $(VENV)/.installed build
 	$(VENV)/bin/tvid bench --build-dir $(BUILD)
