@@ -5,6 +5,9 @@
     tvid identify --in run.csv --out est.csv --method MA TICA --reference ti.csv
     tvid demo --out-dir tvid-demo
     tvid bench ...                       (tvid.bench)
+    tvid experiment --seed 1             (tvid.experiment: the paper's protocol, scoring, report)
+    tvid tune --train-seed 1 --test-seed 3   (tvid.tune: detector tuning, train/test)
+    tvid report --seed 3 --settings out/tune/tuned.json   (tvid.report)
 
 Exit status: 0 success, 2 unusable input or options (message on stderr, starting
 ``tvid: error:``), 1 an unexpected failure (with a traceback).
@@ -506,7 +509,27 @@ def build_parser() -> argparse.ArgumentParser:
 
     sub.add_parser("bench", help="benchmarks and experiment runs (tvid.bench; 'tvid bench --help')",
                    add_help=False)
+    for entry in SUBCOMMANDS:
+        _resolve(entry)(sub)
     return ap
+
+
+# Further subcommands, one line each: "module:function" (module relative to this package or
+# absolute); the function receives the argparse subparsers object, adds its parser and sets
+# ``func`` (a handler returning the exit status; raise CliError for unusable input -> exit 2).
+SUBCOMMANDS: List[str] = [
+    ".experiment:add_parser",      # tvid experiment
+    ".tune:add_parser",            # tvid tune
+    ".report:add_parser",          # tvid report
+]
+
+
+def _resolve(entry: str):
+    import importlib
+
+    mod, _, fn = entry.partition(":")
+    module = importlib.import_module(mod, __package__) if mod.startswith(".") else importlib.import_module(mod)
+    return getattr(module, fn)
 
 
 def _error(msg: str) -> None:

@@ -18,7 +18,8 @@ from typing import List, Mapping, Optional, Sequence, Tuple
 
 import numpy as np
 
-__all__ = ["plot_run", "raw_runs", "confirmed_run", "robust_limits"]
+__all__ = ["plot_run", "raw_runs", "confirmed_run", "robust_limits", "plot_average_traces",
+           "plot_lag_distributions"]
 
 _TRUE_KEYS = {"Ke": ("ke", "ke_true"), "Kedot": ("kedot", "kedot_true"),
               "zeta": ("zeta", "zeta_true"), "omega": ("omega", "omega_true")}
@@ -269,6 +270,128 @@ def plot_run(sim, run, path=None, *, params: Sequence[str] = ("Ke", "Kedot"),
     if title:
         fig.suptitle(title, fontsize=11, x=0.44, y=0.995 if run_in is not None else 0.985)
     fig.align_ylabels(axes)
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+# --- experiment figures (tvid experiment / tvid report): paper Figs. 5 and 8 -----------------
+
+_METHOD_COLOUR = {"SUBJ.": "tab:red", "TICA": "tab:blue", "MA": "tab:purple", "CUSUM": "tab:green"}
+
+
+def plot_average_traces(decs: Sequence[Mapping[str, np.ndarray]], path=None, *, m: float = 40.96,
+                        title: Optional[str] = None, dpi: int = 110):
+    """Paper Fig. 5: average tracking signals and identified parameters over many runs.
+
+    ``decs``: per run a mapping on a common measurement-window time grid ``t`` with ``ft``,
+    ``y``, ``u`` and the identified ``Ke``, ``Kedot``, ``zeta``, ``omega`` (NaN where invalid),
+    optionally ``ke_true`` ... (drawn black). Shaded: +-1 standard deviation across runs.
+    """
+    from matplotlib.figure import Figure
+
+    if not decs:
+        raise ValueError("no runs to average")
+    n = min(len(d["t"]) for d in decs)
+    t = np.asarray(decs[0]["t"][:n], dtype=float)
+
+    def stack(key):
+        return np.vstack([np.asarray(d[key][:n], dtype=float) for d in decs])
+
+    def mean_sd(key):
+        x = stack(key)
+        ok = np.isfinite(x)
+        cnt = ok.sum(axis=0)
+        xs = np.where(ok, x, 0.0)
+        mu = np.where(cnt > 0, xs.sum(axis=0) / np.maximum(cnt, 1), np.nan)
+        var = np.where(cnt > 1, ((np.where(ok, x - mu, 0.0)) ** 2).sum(axis=0) / np.maximum(cnt - 1, 1), np.nan)
+        return mu, np.sqrt(var)
+
+    panels = [("signals", r"$f_t$, $y$ [deg]"), ("u", r"$u$ [-]"), ("Ke", _LABEL["Ke"]),
+              ("Kedot", _LABEL["Kedot"]), ("zeta", _LABEL["zeta"]), ("omega", _LABEL["omega"])]
+    fig = Figure(figsize=(10.5, 12.0), dpi=dpi)
+    gs = fig.add_gridspec(len(panels), 1, hspace=0.12, left=0.1, right=0.97, top=0.95, bottom=0.05)
+    axes = []
+    for i, (key, lbl) in enumerate(panels):
+        ax = fig.add_subplot(gs[i], sharex=axes[0] if axes else None)
+        axes.append(ax)
+        ax.grid(True, lw=0.4, alpha=0.5)
+        if key == "signals":
+            ax.plot(t, stack("ft").mean(axis=0), color="0.5", lw=1.0, label=r"$f_t$")
+            ax.plot(t, stack("y").mean(axis=0), color="tab:blue", lw=1.0, label=r"$y$ (mean)")
+            ax.legend(loc="upper right", fontsize=8, ncol=2)
+        else:
+            mu, sd = mean_sd(key)
+            ax.fill_between(t, mu - sd, mu + sd, color=_C_ID, alpha=0.18, lw=0,
+                            label="±1 sd across runs")
+            ax.plot(t, mu, color=_C_ID, lw=1.0, label="mean" + (" identified" if key != "u" else ""))
+            tk = {"Ke": "ke_true", "Kedot": "kedot_true", "zeta": "zeta_true",
+                  "omega": "omega_true"}.get(key)
+            tr = None
+            if tk is not None and tk in decs[0]:
+                tr = stack(tk).mean(axis=0)
+                ax.plot(t, tr, color="k", lw=1.2, label="mean true")
+            lim = robust_limits(mu - sd, mu + sd, tr, lo=0.5, hi=99.5, pad=0.08)
+            if lim is not None:
+                ax.set_ylim(*lim)
+            ax.legend(loc="upper left", fontsize=8, ncol=3)
+        ax.axvline(m, color="k", ls="--", lw=1.0)
+        ax.set_ylabel(lbl)
+    for ax in axes[:-1]:
+        ax.tick_params(labelbottom=False)
+    axes[-1].set_xlim(t[0], t[-1])
+    axes[-1].set_xlabel("measurement-window time [s]")
+    fig.suptitle(title or f"average of {len(decs)} runs", fontsize=11)
+    fig.align_ylabels(axes)
+    if path is not None:
+        fig.savefig(path, dpi=dpi)
+    return fig
+
+
+def plot_lag_distributions(lags: Mapping[Tuple[str, str], Mapping[str, Sequence[float]]], path=None, *,
+                           title: Optional[str] = None, dpi: int = 110):
+    """Paper Fig. 8: distributions of TP detection lags beside the subjective lags.
+
+    ``lags[(condition, param)]`` maps a label ("SUBJ.", "TICA", "MA", "CUSUM") to lags [s]
+    after the CE change. One panel per (condition, param): box plots with the points jittered
+    on top and the count under each box.
+    """
+    from matplotlib.figure import Figure
+
+    keys = list(lags.keys())
+    conds = list(dict.fromkeys(k[0] for k in keys))
+    params = list(dict.fromkeys(k[1] for k in keys))
+    fig = Figure(figsize=(4.6 * len(conds), 3.6 * len(params)), dpi=dpi)
+    rng = np.random.default_rng(0)
+    for i, p in enumerate(params):
+        for j, c in enumerate(conds):
+            ax = fig.add_subplot(len(params), len(conds), i * len(conds) + j + 1)
+            groups = lags.get((c, p), {})
+            labels = list(groups.keys())
+            data = [np.asarray([x for x in groups[k] if x is not None and np.isfinite(x)], dtype=float)
+                    for k in labels]
+            pos = np.arange(1, len(labels) + 1)
+            nonempty = [k for k, d in enumerate(data) if d.size]
+            if nonempty:
+                bp = ax.boxplot([data[k] for k in nonempty], positions=pos[nonempty], widths=0.55,
+                                showfliers=False, patch_artist=True)
+                for patch, k in zip(bp["boxes"], nonempty):
+                    patch.set_facecolor(_METHOD_COLOUR.get(labels[k], "0.7"))
+                    patch.set_alpha(0.3)
+                for med in bp["medians"]:
+                    med.set_color("k")
+            for k, d in enumerate(data):
+                if d.size:
+                    ax.plot(pos[k] + rng.uniform(-0.15, 0.15, d.size), d, ".", ms=3,
+                            color=_METHOD_COLOUR.get(labels[k], "0.3"), alpha=0.7)
+            ax.set_xticks(pos)
+            ax.set_xticklabels([f"{lbl}\nn={d.size}" for lbl, d in zip(labels, data)], fontsize=8)
+            ax.set_title(f"{c}, {p}", fontsize=10)
+            ax.grid(True, axis="y", lw=0.4, alpha=0.5)
+            if j == 0:
+                ax.set_ylabel("lag after CE change [s]")
+    fig.suptitle(title or "lags of true-positive detections vs subjective detection", fontsize=11)
+    fig.tight_layout(rect=(0, 0, 1, 0.96))
     if path is not None:
         fig.savefig(path, dpi=dpi)
     return fig

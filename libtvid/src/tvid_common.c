@@ -3,7 +3,7 @@
 
 const char *tvid_status_name(tvid_status_t status)
 {
-    const char *name;
+    const char *name = "unknown status";
     switch (status)
     {
     case TVID_OK: name = "ok"; break;

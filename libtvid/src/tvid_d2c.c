@@ -47,7 +47,8 @@ static tvid_real_t step_integral_series(tvid_real_t p, tvid_real_t q)
     for (uint32_t n = 1U; (n < SERIES_TERMS_MAX) && !done; n++)
     {
         const tvid_real_t d_next = (-p * d_cur) - (q * d_prev);
-        inv_fact /= (tvid_real_t)(n + 2U);
+        const uint32_t n_plus_2 = n + 2U;
+        inv_fact /= (tvid_real_t)n_plus_2;
         const tvid_real_t term = d_next * inv_fact;
         sum += term;
         done = (TVID_FABS(term) + TVID_FABS(last_term)) <= (TVID_EPS * TVID_FABS(sum));
@@ -94,7 +95,12 @@ typedef struct
 static void real_poles_near_one(tvid_real_t c1, tvid_real_t dc, tvid_real_t sq, tvid_real_t z[2],
                                 tvid_real_t ln_z[2], tvid_real_t r[2])
 {
-    const tvid_real_t wa = TVID_R(0.5) * ((c1 >= TVID_R(0.0)) ? (c1 + sq) : (c1 - sq));
+    tvid_real_t c1_sq = c1 - sq; /* c1 + sign(c1) sq, without cancellation */
+    if (c1 >= TVID_R(0.0))
+    {
+        c1_sq = c1 + sq;
+    }
+    const tvid_real_t wa = TVID_R(0.5) * c1_sq;
     const tvid_real_t wb = is_zero(wa) ? TVID_R(0.0) : (dc / wa);
     z[0] = TVID_R(1.0) - wa;
     z[1] = TVID_R(1.0) - wb;
@@ -115,6 +121,54 @@ static void real_poles_direct(tvid_real_t a1, tvid_real_t a2, tvid_real_t sq, tv
         ln_z[i] = TVID_LOG(z[i]);
         r[i] = one_minus_over_log(TVID_R(1.0) - z[i], ln_z[i]);
     }
+}
+
+/* Real poles (disc >= 0, a1 < 0, a2 > 0): hn, q, 1/rr and gn by partial fractions. */
+static tvid_status_t analyse_real_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t dc, tvid_real_t disc,
+                                        bool near_one, poles_t *pl)
+{
+    tvid_status_t status = TVID_OK;
+    const tvid_real_t sq = TVID_SQRT(disc);
+    tvid_real_t z[2];
+    tvid_real_t ln_z[2];
+    tvid_real_t r[2];
+    if (near_one)
+    {
+        real_poles_near_one(pl->c1, dc, sq, z, ln_z, r);
+    }
+    else
+    {
+        real_poles_direct(a1, a2, sq, z, ln_z, r);
+    }
+    if ((z[0] <= TVID_R(0.0)) || (z[1] <= TVID_R(0.0)))
+    {
+        status = TVID_ERR_POLE_NEGATIVE; /* rounding at the edge of the domain */
+    }
+    else
+    {
+        /* hn = m x/atanh(x), m = -a1/2, x = (z1 - z2)/(z1 + z2) in [0, 1);
+         * atanh(x) = log1p(|z1 - z2|/z_min)/2 keeps a pole near z = 0 exact. */
+        const tvid_real_t x = sq / -a1;
+        const tvid_real_t m = TVID_R(-0.5) * a1;
+        if (is_zero(x))
+        {
+            pl->hn = m;
+        }
+        else
+        {
+            const tvid_real_t z_min = (z[0] < z[1]) ? z[0] : z[1];
+            const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P(sq / z_min);
+            pl->hn = (m * x) / atanh_x;
+        }
+        pl->q = ln_z[0] * ln_z[1];
+        pl->inv_rr = TVID_R(1.0) / (r[0] * r[1]); /* finite at z = 1, where q = 0 */
+        pl->ke_factor = is_zero(pl->q) ? TVID_R(0.0) : (pl->inv_rr / pl->q);
+        if (!is_zero(ln_z[0] - ln_z[1]))
+        {
+            pl->gn_split = (r[1] - r[0]) / (ln_z[0] - ln_z[1]);
+        }
+    }
+    return status;
 }
 
 static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t ln_a2, poles_t *pl)
@@ -144,46 +198,7 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
     }
     else
     {
-        const tvid_real_t sq = TVID_SQRT(disc);
-        tvid_real_t z[2];
-        tvid_real_t ln_z[2];
-        tvid_real_t r[2];
-        if (near_one)
-        {
-            real_poles_near_one(c1, dc, sq, z, ln_z, r);
-        }
-        else
-        {
-            real_poles_direct(a1, a2, sq, z, ln_z, r);
-        }
-        if ((z[0] <= TVID_R(0.0)) || (z[1] <= TVID_R(0.0)))
-        {
-            status = TVID_ERR_POLE_NEGATIVE; /* rounding at the edge of the domain */
-        }
-        else
-        {
-            /* hn = m x/atanh(x), m = -a1/2, x = (z1 - z2)/(z1 + z2) in [0, 1);
-             * atanh(x) = log1p(|z1 - z2|/z_min)/2 keeps a pole near z = 0 exact. */
-            const tvid_real_t x = sq / -a1;
-            const tvid_real_t m = TVID_R(-0.5) * a1;
-            if (is_zero(x))
-            {
-                pl->hn = m;
-            }
-            else
-            {
-                const tvid_real_t z_min = (z[0] < z[1]) ? z[0] : z[1];
-                const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P(sq / z_min);
-                pl->hn = (m * x) / atanh_x;
-            }
-            pl->q = ln_z[0] * ln_z[1];
-            pl->inv_rr = TVID_R(1.0) / (r[0] * r[1]); /* finite at z = 1, where q = 0 */
-            pl->ke_factor = is_zero(pl->q) ? TVID_R(0.0) : (pl->inv_rr / pl->q);
-            if (!is_zero(ln_z[0] - ln_z[1]))
-            {
-                pl->gn_split = (r[1] - r[0]) / (ln_z[0] - ln_z[1]);
-            }
-        }
+        status = analyse_real_poles(a1, a2, dc, disc, near_one, pl);
     }
     return status;
 }
@@ -195,6 +210,73 @@ static bool outputs_finite(const tvid_d2c_t *out)
            tvid_finite(out->zeta) && tvid_finite(out->omega);
 }
 
+/* gn = g(T)/T^2 in the form that has no cancellation for these poles (p = a1c T). */
+static tvid_real_t step_integral(const poles_t *pl, tvid_real_t p, tvid_real_t inv_q, bool q_zero)
+{
+    tvid_real_t gn = TVID_R(0.0);
+    if (!q_zero && (TVID_FABS(p) <= (GN_CLOSED_CANCEL_MAX * TVID_FABS(pl->q))))
+    {
+        /* e^{Ac T} = alpha I + h(T) Ac, g(T) = (1 - alpha)/a2c, and
+         * 1 - alpha = (c1 - hn p)/2 with c1 exact: loses at most log2(16) bits. */
+        gn = (TVID_R(0.5) * (pl->c1 - (pl->hn * p))) * inv_q;
+    }
+    else if ((TVID_FABS(pl->q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
+    {
+        gn = step_integral_series(p, pl->q); /* slow poles */
+    }
+    else
+    {
+        gn = pl->gn_split; /* one slow and one fast real pole */
+    }
+    return gn;
+}
+
+/* The continuous model and, where they exist, the pilot parameters of theta
+ * (a2 > 0, poles analysed in *pl, p = -ln a2). */
+static tvid_status_t continuous_model(const tvid_real_t theta[4], tvid_real_t t_s, tvid_real_t p,
+                                      const poles_t *pl, tvid_d2c_t *out)
+{
+    tvid_status_t status = TVID_OK;
+    const tvid_real_t b0 = theta[2];
+    const tvid_real_t b1 = theta[3];
+    const bool q_zero = is_zero(pl->q);
+    /* One division serves 1/q and 1/hn: 1/q = hn/(hn q), 1/hn = q/(hn q). */
+    const tvid_real_t inv_hq = q_zero ? TVID_R(0.0) : (TVID_R(1.0) / (pl->hn * pl->q));
+    const tvid_real_t inv_q = pl->hn * inv_hq;
+    const tvid_real_t gn = step_integral(pl, p, inv_q, q_zero);
+    const tvid_real_t inv_t = TVID_R(1.0) / t_s;
+    const tvid_real_t b1c_t2 = (b0 + b1) * pl->inv_rr; /* b1c T^2 */
+    const tvid_real_t r0 = b0 - (b1c_t2 * gn);          /* b0c h(T) = b0c T hn */
+    out->a1c = p * inv_t;
+    out->a2c = (pl->q * inv_t) * inv_t;
+    out->b1c = (b1c_t2 * inv_t) * inv_t;
+    out->b0c = q_zero ? ((r0 * inv_t) / pl->hn) : (((r0 * pl->q) * inv_hq) * inv_t);
+    out->valid = TVID_D2C_VALID_CT;
+    /* A pole at z = 1 to within rounding (theta0 is one) is an integrator. */
+    if (TVID_FABS(pl->q) <= ((TVID_R(4.0) * TVID_EPS) * TVID_FABS(p)))
+    {
+        status = TVID_ERR_INTEGRATOR;
+    }
+    else
+    {
+        out->ke = (b0 + b1) * pl->ke_factor; /* b1c/a2c */
+        out->kedot = (r0 * t_s) * inv_hq;    /* b0c/a2c */
+        out->valid |= TVID_D2C_VALID_GAINS;
+        if (pl->q > TVID_R(0.0))
+        {
+            const tvid_real_t sqrt_q = TVID_SQRT(pl->q);
+            out->omega = sqrt_q * inv_t;
+            out->zeta = ((TVID_R(0.5) * p) * sqrt_q) * inv_q;
+            out->valid |= TVID_D2C_VALID_NM;
+        }
+        else
+        {
+            status = TVID_ERR_UNSTABLE_NM;
+        }
+    }
+    return status;
+}
+
 tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *out)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
@@ -204,11 +286,7 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
     }
     if ((theta != NULL) && (out != NULL) && inputs_valid(theta, t_s))
     {
-        const tvid_real_t a1 = theta[0];
         const tvid_real_t a2 = theta[1];
-        const tvid_real_t b0 = theta[2];
-        const tvid_real_t b1 = theta[3];
-        poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
         if (is_zero(a2))
         {
             status = TVID_ERR_POLE_ZERO;
@@ -220,59 +298,11 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
         else
         {
             const tvid_real_t ln_a2 = TVID_LOG(a2);
-            status = analyse_poles(a1, a2, ln_a2, &pl);
+            poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
+            status = analyse_poles(theta[0], a2, ln_a2, &pl);
             if (status == TVID_OK)
             {
-                const tvid_real_t p = -ln_a2;
-                const bool q_zero = is_zero(pl.q);
-                /* One division serves 1/q and 1/hn: 1/q = hn/(hn q), 1/hn = q/(hn q). */
-                const tvid_real_t inv_hq = q_zero ? TVID_R(0.0) : (TVID_R(1.0) / (pl.hn * pl.q));
-                const tvid_real_t inv_q = pl.hn * inv_hq;
-                tvid_real_t gn;
-                if (!q_zero && (TVID_FABS(p) <= (GN_CLOSED_CANCEL_MAX * TVID_FABS(pl.q))))
-                {
-                    /* e^{Ac T} = alpha I + h(T) Ac, g(T) = (1 - alpha)/a2c, and
-                     * 1 - alpha = (c1 - hn p)/2 with c1 exact: loses at most log2(16) bits. */
-                    gn = (TVID_R(0.5) * (pl.c1 - (pl.hn * p))) * inv_q;
-                }
-                else if ((TVID_FABS(pl.q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
-                {
-                    gn = step_integral_series(p, pl.q); /* slow poles */
-                }
-                else
-                {
-                    gn = pl.gn_split; /* one slow and one fast real pole */
-                }
-                const tvid_real_t inv_t = TVID_R(1.0) / t_s;
-                const tvid_real_t b1c_t2 = (b0 + b1) * pl.inv_rr; /* b1c T^2 */
-                const tvid_real_t r0 = b0 - (b1c_t2 * gn);          /* b0c h(T) = b0c T hn */
-                out->a1c = p * inv_t;
-                out->a2c = (pl.q * inv_t) * inv_t;
-                out->b1c = (b1c_t2 * inv_t) * inv_t;
-                out->b0c = q_zero ? ((r0 * inv_t) / pl.hn) : (((r0 * pl.q) * inv_hq) * inv_t);
-                out->valid = TVID_D2C_VALID_CT;
-                /* A pole at z = 1 to within rounding (theta0 is one) is an integrator. */
-                if (TVID_FABS(pl.q) <= ((TVID_R(4.0) * TVID_EPS) * TVID_FABS(p)))
-                {
-                    status = TVID_ERR_INTEGRATOR;
-                }
-                else
-                {
-                    out->ke = (b0 + b1) * pl.ke_factor; /* b1c/a2c */
-                    out->kedot = (r0 * t_s) * inv_hq;    /* b0c/a2c */
-                    out->valid |= TVID_D2C_VALID_GAINS;
-                    if (pl.q > TVID_R(0.0))
-                    {
-                        const tvid_real_t sqrt_q = TVID_SQRT(pl.q);
-                        out->omega = sqrt_q * inv_t;
-                        out->zeta = ((TVID_R(0.5) * p) * sqrt_q) * inv_q;
-                        out->valid |= TVID_D2C_VALID_NM;
-                    }
-                    else
-                    {
-                        status = TVID_ERR_UNSTABLE_NM;
-                    }
-                }
+                status = continuous_model(theta, t_s, -ln_a2, &pl, out);
             }
         }
         if ((out->valid != 0U) && !outputs_finite(out))

@@ -8,7 +8,7 @@ static bool uses_window(const tvid_detect_config_t *cfg)
     return cfg->kind != TVID_DETECT_TICA;
 }
 
-static bool config_valid(const tvid_detect_config_t *cfg)
+static bool detect_config_valid(const tvid_detect_config_t *cfg)
 {
     bool ok = tvid_finite(cfg->delta) && (cfg->delta >= TVID_R(0.0)) && tvid_finite(cfg->centre);
     ok = ok && ((cfg->side == TVID_SIDE_BOTH) || (cfg->side == TVID_SIDE_ABOVE) ||
@@ -28,13 +28,13 @@ static bool config_valid(const tvid_detect_config_t *cfg)
 
 tvid_status_t tvid_detect_config_check(const tvid_detect_config_t *cfg)
 {
-    return ((cfg != NULL) && config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
+    return ((cfg != NULL) && detect_config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
 }
 
 tvid_status_t tvid_detector_init(tvid_detector_t *det, const tvid_detect_config_t *cfg)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
-    if ((det != NULL) && (cfg != NULL) && config_valid(cfg))
+    if ((det != NULL) && (cfg != NULL) && detect_config_valid(cfg))
     {
         det->cfg = *cfg;
         tvid_detector_reset(det);
@@ -89,7 +89,7 @@ static void window_push(tvid_detector_t *det, tvid_real_t p)
     {
         compensated_add(&det->sum, &det->sum_comp, -det->window[det->head]);
         det->window[det->head] = p;
-        det->head = (det->head + 1U == len) ? 0U : (det->head + 1U);
+        det->head = ((det->head + 1U) == len) ? 0U : (det->head + 1U);
     }
     else
     {
@@ -111,7 +111,7 @@ static tvid_real_t window_mean(const tvid_detector_t *det)
 
 static bool outside_band(const tvid_detect_config_t *cfg, tvid_real_t dev)
 {
-    bool out;
+    bool out = false;
     switch (cfg->side)
     {
     case TVID_SIDE_ABOVE: out = dev > cfg->delta; break;
@@ -132,6 +132,16 @@ static tvid_real_t clamp_at_zero(tvid_real_t x)
 static bool cusum_update(tvid_detector_t *det, tvid_real_t dev, uint32_t *change)
 {
     const tvid_detect_config_t *cfg = &det->cfg;
+    /* A sum that is zero now was last zero at the previous step at the latest (the
+     * first update included: the sums start from zero when the band appears). */
+    if (!(det->g_up > TVID_R(0.0)))
+    {
+        det->zero_up = det->k - 1U;
+    }
+    if (!(det->g_down > TVID_R(0.0)))
+    {
+        det->zero_down = det->k - 1U;
+    }
     det->g_up = clamp_at_zero((det->g_up + dev) - cfg->delta);
     det->g_down = clamp_at_zero((det->g_down - dev) - cfg->delta);
     if (!(det->g_up > TVID_R(0.0)))
@@ -146,6 +156,33 @@ static bool cusum_update(tvid_detector_t *det, tvid_real_t dev, uint32_t *change
     const bool down = (cfg->side != TVID_SIDE_ABOVE) && (det->g_down > cfg->threshold);
     *change = (up ? det->zero_up : det->zero_down) + 1U;
     return up || down;
+}
+
+/* Raw-run bookkeeping of one valid sample; true when this sample confirms the detection. */
+static bool track_run(tvid_detector_t *det, bool raw, uint32_t change)
+{
+    bool now = false;
+    if (!raw)
+    {
+        det->in_run = false;
+    }
+    else
+    {
+        if (!det->in_run)
+        {
+            det->in_run = true;
+            det->run_start = det->k;
+            det->run_onset = change; /* k itself, except CUSUM's change-time estimate */
+        }
+        if (!det->confirmed && ((det->k - det->run_start) >= det->cfg.dwell))
+        {
+            det->confirmed = true;
+            det->onset = det->run_onset;
+            det->confirmation = det->k;
+            now = true;
+        }
+    }
+    return now;
 }
 
 void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_detection_t *out)
@@ -166,26 +203,7 @@ void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_de
         bool now = false;
         if (ok)
         {
-            if (!raw)
-            {
-                det->in_run = false;
-            }
-            else
-            {
-                if (!det->in_run)
-                {
-                    det->in_run = true;
-                    det->run_start = det->k;
-                    det->run_onset = change; /* k itself, except CUSUM's change-time estimate */
-                }
-                if (!det->confirmed && ((det->k - det->run_start) >= det->cfg.dwell))
-                {
-                    det->confirmed = true;
-                    det->onset = det->run_onset;
-                    det->confirmation = det->k;
-                    now = true;
-                }
-            }
+            now = track_run(det, raw, change);
             if (windowed)
             {
                 window_push(det, p); /* after use: the band is built from previous samples */
@@ -257,7 +275,8 @@ tvid_status_t tvid_detector_check(const tvid_detector_t *det)
                 resum += det->window[idx];
                 magnitude += TVID_FABS(det->window[idx]);
             }
-            const tvid_real_t bound = (TVID_R(4.0) * (tvid_real_t)(det->count + 1U)) * TVID_EPS * magnitude;
+            const uint32_t terms = det->count + 1U;
+            const tvid_real_t bound = (TVID_R(4.0) * (tvid_real_t)terms) * TVID_EPS * magnitude;
             ok = ok && (TVID_FABS((det->sum + det->sum_comp) - resum) <= bound);
         }
         status = ok ? TVID_OK : TVID_ERR_INVARIANT;

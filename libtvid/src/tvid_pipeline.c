@@ -71,7 +71,7 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
 
 static tvid_real_t select_param(const tvid_d2c_t *d, tvid_param_t which, bool *valid)
 {
-    tvid_real_t v;
+    tvid_real_t v = TVID_R(0.0);
     switch (which)
     {
     case TVID_PARAM_KE:
@@ -95,9 +95,6 @@ static tvid_real_t select_param(const tvid_d2c_t *d, tvid_param_t which, bool *v
     return v;
 }
 
-static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
-                                     TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
-
 static void clear_detection(tvid_detection_t *d)
 {
     d->centre = TVID_R(0.0);
@@ -109,55 +106,70 @@ static void clear_detection(tvid_detection_t *d)
     d->confirmation = 0U;
 }
 
+/* tvid_pipeline_step() with a non-null output. */
+static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_pipeline_output_t *o)
+{
+    static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
+                                         TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
+    const uint32_t k = pl->rls.k;
+    const tvid_status_t status = tvid_rls_step(&pl->rls, e, u);
+    o->k = k;
+    o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
+    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    {
+        o->theta[i] = pl->rls.theta[i];
+    }
+    o->d2c_status = TVID_OK;
+    if (o->estimating)
+    {
+        o->d2c_status = tvid_d2c(pl->rls.theta, pl->cfg.t_s, &o->params);
+        if (o->d2c_status != TVID_OK)
+        {
+            pl->d2c_failures++;
+        }
+    }
+    else
+    {
+        o->params = no_params; /* theta0 or a frozen estimate is not an identification */
+    }
+    const bool watch = k >= pl->cfg.detect_start;
+    for (uint32_t i = 0U; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+    {
+        if (i >= pl->cfg.n_detectors)
+        {
+            clear_detection(&o->det[i]);
+        }
+        else if (status == TVID_OK)
+        {
+            bool valid = false;
+            const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
+            tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]); /* writes all of it */
+        }
+        else
+        {
+            clear_detection(&o->det[i]);
+            o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
+            o->det[i].onset = pl->det[i].onset;
+            o->det[i].confirmation = pl->det[i].confirmation;
+        }
+    }
+    return status;
+}
+
 tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
                                  tvid_pipeline_output_t *out)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (pl != NULL)
     {
-        tvid_pipeline_output_t scratch;
-        tvid_pipeline_output_t *o = (out != NULL) ? out : &scratch;
-        const uint32_t k = pl->rls.k;
-        status = tvid_rls_step(&pl->rls, e, u);
-        o->k = k;
-        o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
-        for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+        if (out != NULL)
         {
-            o->theta[i] = pl->rls.theta[i];
-        }
-        o->d2c_status = TVID_OK;
-        if (o->estimating)
-        {
-            o->d2c_status = tvid_d2c(pl->rls.theta, pl->cfg.t_s, &o->params);
-            if (o->d2c_status != TVID_OK)
-            {
-                pl->d2c_failures++;
-            }
+            status = step_into(pl, e, u, out);
         }
         else
         {
-            o->params = no_params; /* theta0 or a frozen estimate is not an identification */
-        }
-        const bool watch = k >= pl->cfg.detect_start;
-        for (uint32_t i = 0U; i < TVID_DETECTORS_MAX; i++)
-        {
-            if (i >= pl->cfg.n_detectors)
-            {
-                clear_detection(&o->det[i]);
-            }
-            else if (status == TVID_OK)
-            {
-                bool valid = false;
-                const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
-                tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]); /* writes all of it */
-            }
-            else
-            {
-                clear_detection(&o->det[i]);
-                o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
-                o->det[i].onset = pl->det[i].onset;
-                o->det[i].confirmation = pl->det[i].confirmation;
-            }
+            tvid_pipeline_output_t scratch; /* written in full by step_into */
+            status = step_into(pl, e, u, &scratch);
         }
     }
     return status;

@@ -5,7 +5,7 @@
 
 #define N TVID_RLS_NPARAM
 
-static bool config_valid(const tvid_rls_config_t *cfg);
+static bool rls_config_valid(const tvid_rls_config_t *cfg);
 
 void tvid_rls_config_default(tvid_rls_config_t *cfg)
 {
@@ -26,10 +26,10 @@ void tvid_rls_config_default(tvid_rls_config_t *cfg)
 
 tvid_status_t tvid_rls_config_check(const tvid_rls_config_t *cfg)
 {
-    return ((cfg != NULL) && config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
+    return ((cfg != NULL) && rls_config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
 }
 
-static bool config_valid(const tvid_rls_config_t *cfg)
+static bool rls_config_valid(const tvid_rls_config_t *cfg)
 {
     bool ok = tvid_finite(cfg->lambda) && tvid_finite(cfg->p0) && tvid_finite(cfg->trace_max) &&
               tvid_finite(cfg->input_limit);
@@ -47,7 +47,7 @@ static bool config_valid(const tvid_rls_config_t *cfg)
 tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
-    if ((rls != NULL) && (cfg != NULL) && config_valid(cfg))
+    if ((rls != NULL) && (cfg != NULL) && rls_config_valid(cfg))
     {
         rls->cfg = *cfg;
         rls->inv_lambda = TVID_R(1.0) / cfg->lambda;
@@ -228,7 +228,10 @@ static bool covariance_ok(const tvid_rls_t *rls)
     }
     ok = ok && (trace <= (rls->cfg.trace_max * (TVID_R(1.0) + (TVID_R(16.0) * TVID_EPS))));
     /* Cholesky of the 4x4: every pivot must be positive. */
-    tvid_real_t l[N][N] = {{TVID_R(0.0)}};
+    tvid_real_t l[N][N] = {{TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)},
+                           {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)},
+                           {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)},
+                           {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)}};
     for (uint32_t j = 0U; ok && (j < N); j++)
     {
         tvid_real_t d = rls->p[j][j];

@@ -35,3 +35,8 @@ tvid_c_test(d2c)
 tvid_c_test(rls)
 tvid_c_test(detect)
 tvid_c_test(pipeline)
+tvid_c_test(can)
+if(TARGET tvid-fw) # firmware_sim: app logic (test_asc.c) and the pipe-port run
+    include(${PROJECT_SOURCE_DIR}/firmware_sim/tests.cmake)
+endif()
+tvid_c_test(coverage)

@@ -9,6 +9,7 @@
  * - tvid_d2c.h      discrete -> continuous model, Ke Kedot zeta_nm omega_nm
  * - tvid_detect.h   MA and TICA band detectors with dwell time
  * - tvid_pipeline.h the per-sample chain of the three
+ * - tvid_can.h      CAN frame codec of the bus protocol (protocol/tvid.dbc)
  *
  * Fixed memory, no heap, no OS calls, no global state: every instance is
  * caller-owned and sized by the compile-time maxima in tvid_common.h.
@@ -16,6 +17,7 @@
 #ifndef TVID_H
 #define TVID_H
 
+#include "tvid_can.h"
 #include "tvid_common.h"
 #include "tvid_d2c.h"
 #include "tvid_detect.h"

@@ -65,6 +65,7 @@ typedef double tvid_real_t;
 #endif
 
 /** 1 when the library was built with float as tvid_real_t (at run time: tvid_real_size()). */
+/* cppcheck-suppress misra-c2012-2.5 ; deviation D1: public API macro, used by applications */
 #define TVID_REAL_IS_FLOAT TVID_REAL_FLOAT
 
 /**
@@ -93,6 +94,8 @@ typedef enum
     TVID_PARAM_OMEGA = 3
 } tvid_param_t;
 
+/** Number of tvid_param_t values. */
+/* cppcheck-suppress misra-c2012-2.5 ; deviation D1: public API macro, used by applications */
 #define TVID_PARAM_COUNT 4U
 
 /**

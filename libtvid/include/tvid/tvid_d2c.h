@@ -35,15 +35,21 @@ extern "C" {
 #define TVID_D2C_VALID_CT 0x01U    /**< a1c a2c b0c b1c hold a continuous model */
 #define TVID_D2C_VALID_GAINS 0x02U /**< ke and kedot are valid (a2c != 0) */
 #define TVID_D2C_VALID_NM 0x04U    /**< zeta and omega are valid (a2c > 0) */
-#define TVID_D2C_VALID_ALL 0x07U
+/* cppcheck-suppress misra-c2012-2.5 ; deviation D1: public API macro, used by applications */
+#define TVID_D2C_VALID_ALL 0x07U /**< all three: TVID_OK */
 
 /** Continuous-time model and pilot parameters of one identified theta. */
 typedef struct
 {
-    tvid_real_t a1c, a2c, b0c, b1c; /**< Hc(s) = (b0c s + b1c)/(s^2 + a1c s + a2c) */
-    tvid_real_t ke, kedot;          /**< pilot error and error-rate gains */
-    tvid_real_t zeta, omega;        /**< neuromuscular damping and frequency [rad/s] */
-    uint8_t valid;                  /**< TVID_D2C_VALID_* bits */
+    tvid_real_t a1c;   /**< Hc(s) = (b0c s + b1c)/(s^2 + a1c s + a2c) */
+    tvid_real_t a2c;
+    tvid_real_t b0c;
+    tvid_real_t b1c;
+    tvid_real_t ke;    /**< pilot error gain */
+    tvid_real_t kedot; /**< pilot error-rate gain */
+    tvid_real_t zeta;  /**< neuromuscular damping */
+    tvid_real_t omega; /**< neuromuscular frequency [rad/s] */
+    uint8_t valid;     /**< TVID_D2C_VALID_* bits */
 } tvid_d2c_t;
 
 /**

@@ -1,0 +1,15 @@
+# SPDX-License-Identifier: MIT
+# tvid-fw: the adaptive support computer as a Linux process (DESIGN.md §2, §5).
+# asc.c is the application (no OS calls); port_*.c are the buses; main.c the CLI.
+
+add_executable(tvid-fw main.c asc.c port_pipe.c port_socketcan.c)
+target_link_libraries(tvid-fw PRIVATE tvid::tvid)
+find_library(TVID_FW_LIBM m)
+if(TVID_FW_LIBM)
+    target_link_libraries(tvid-fw PRIVATE m)
+endif()
+# C99 plus POSIX.1-2008 (poll, sigaction, strtok_r, if_nametoindex, clock_gettime).
+target_compile_definitions(tvid-fw PRIVATE _POSIX_C_SOURCE=200809L)
+set_target_properties(tvid-fw PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF)
+target_compile_options(tvid-fw PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:${TVID_C_WARNINGS}>)
+install(TARGETS tvid-fw RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})

@@ -1,0 +1,609 @@
+/* SPDX-License-Identifier: MIT */
+/* tvid-fw: the adaptive support computer as a Linux process. */
+#include <errno.h>
+#include <getopt.h>
+#include <math.h>
+#include <signal.h>
+#include <stdio.h>
+#include <stdlib.h>
+#include <string.h>
+#include <unistd.h>
+
+#include "asc.h"
+#include "port.h"
+
+static volatile sig_atomic_t stop_signal = 0;
+
+static void on_signal(int sig)
+{
+    stop_signal = sig;
+}
+
+static const char usage_text[] =
+    "usage: tvid-fw [--bus pipe|IFNAME] [options]\n"
+    "\n"
+    "The libtvid adaptive support computer: receives e/u frames (protocol/tvid.dbc),\n"
+    "runs the identification pipeline and sends one burst of 6 output frames\n"
+    "(Ke, Kedot, zeta_nm, omega_nm, detection, health) per sample.\n"
+    "\n"
+    "bus:\n"
+    "  --bus pipe            candump -L lines on stdin, outputs as candump -L lines on\n"
+    "                        stdout (default; replay a log with: tvid-fw < log)\n"
+    "  --bus IFNAME          SocketCAN raw socket on IFNAME (e.g. vcan0)\n"
+    "protocol:\n"
+    "  --id-base N           identifier base (default 200: e N, u N+1, outputs N+10..N+15)\n"
+    "  --node-id N           our CANaerospace node-id (default 20)\n"
+    "  --plant-node N        node-id e/u frames must carry (default 10)\n"
+    "receive policy (protocol/README.md):\n"
+    "  --reorder N           reorder window in samples, 0..16 (default 0)\n"
+    "  --max-hold N          lost samples bridged by hold, 0..100 (default 2)\n"
+    "  --gap-timeout S       silence [s] that restarts the sequence, 0 = off (default 1.0)\n"
+    "estimator (defaults: the paper's, as tvid.Config):\n"
+    "  --lambda X            forgetting factor (0.99609)\n"
+    "  --theta0 A1,A2,B0,B1  initial estimate (-1.85,0.85,0.08,-0.08)\n"
+    "  --p0 X                initial covariance P0 = p0 I (1e4)\n"
+    "  --trace-max X         windup cap on trace(P) (4 p0)\n"
+    "  --nk N                input delay in samples (28)\n"
+    "  --t-start S           estimation starts at [s] (3.0)\n"
+    "  --t-s S               sample time [s] (0.01)\n"
+    "  --input-limit X       largest accepted |e|, |u| (1e4)\n"
+    "  --detect-from S       detectors ignore samples before [s] (0)\n"
+    "detectors (default: Ke,MA,delta=0.06 and Kedot,MA,delta=0.02):\n"
+    "  --det SPEC            add a detector; the first --det replaces the default bank.\n"
+    "                        SPEC = PARAM,METHOD[,delta=X][,dT=S][,n_s=N][,centre=X]\n"
+    "                               [,side=both|above|below][,h=X]\n"
+    "                        PARAM Ke|Kedot|zeta|omega, METHOD MA|TICA|CUSUM; defaults as\n"
+    "                        tvid.Detector: delta 0.02, dT 3, n_s 1500, centre 0, both, h 0\n"
+    "  --det none            an empty bank (parameters only, no detection)\n"
+    "  -q, --quiet           no start-up line on stderr\n"
+    "  -h, --help            this text\n"
+    "\n"
+    "SIGINT/SIGTERM (or the end of stdin with --bus pipe) stop it cleanly; the exact\n"
+    "counters are printed on stderr as one line 'tvid-fw: counters key=value ...'.\n"
+    "Exit status: 0 clean stop, 1 run-time error, 2 usage error.\n";
+
+static int usage_error(const char *fmt, const char *arg)
+{
+    (void)fprintf(stderr, "tvid-fw: error: ");
+    (void)fprintf(stderr, fmt, arg);
+    (void)fprintf(stderr, "\nTry 'tvid-fw --help'.\n");
+    return 2;
+}
+
+static int parse_u32(const char *s, unsigned long max, uint32_t *out)
+{
+    char *end = NULL;
+    errno = 0;
+    const unsigned long v = strtoul(s, &end, 0);
+    if ((errno != 0) || (end == s) || (*end != '\0') || (v > max) || (s[0] == '-'))
+    {
+        return -1;
+    }
+    *out = (uint32_t)v;
+    return 0;
+}
+
+static int parse_real(const char *s, double *out)
+{
+    char *end = NULL;
+    errno = 0;
+    const double v = strtod(s, &end);
+    if ((errno != 0) || (end == s) || (*end != '\0') || !isfinite(v))
+    {
+        return -1;
+    }
+    *out = v;
+    return 0;
+}
+
+/* Seconds -> samples as tvid.Config.samples(): round half to even (Python's round). */
+static int seconds_to_samples(double seconds, double t_s, uint32_t *out)
+{
+    const double n = rint(seconds / t_s);
+    if (!(n >= 0.0) || (n > 4294967295.0))
+    {
+        return -1;
+    }
+    *out = (uint32_t)n;
+    return 0;
+}
+
+typedef struct
+{
+    tvid_param_t param;
+    tvid_detect_config_t cfg;
+    double dT;
+} det_spec_t;
+
+static int parse_det(const char *spec, det_spec_t *d)
+{
+    char buf[256];
+    if (strlen(spec) >= sizeof buf)
+    {
+        return -1;
+    }
+    (void)strcpy(buf, spec);
+    d->cfg.kind = TVID_DETECT_MA;
+    d->cfg.side = TVID_SIDE_BOTH;
+    d->cfg.delta = (tvid_real_t)0.02;
+    d->cfg.centre = (tvid_real_t)0.0;
+    d->cfg.threshold = (tvid_real_t)0.0;
+    d->cfg.ma_len = 1500U;
+    d->dT = 3.0;
+    char *save = NULL;
+    char *tok = strtok_r(buf, ",", &save);
+    if (tok == NULL)
+    {
+        return -1;
+    }
+    if (strcmp(tok, "Ke") == 0)
+    {
+        d->param = TVID_PARAM_KE;
+    }
+    else if (strcmp(tok, "Kedot") == 0)
+    {
+        d->param = TVID_PARAM_KEDOT;
+    }
+    else if ((strcmp(tok, "zeta") == 0) || (strcmp(tok, "zeta_nm") == 0))
+    {
+        d->param = TVID_PARAM_ZETA;
+    }
+    else if ((strcmp(tok, "omega") == 0) || (strcmp(tok, "omega_nm") == 0))
+    {
+        d->param = TVID_PARAM_OMEGA;
+    }
+    else
+    {
+        return -1;
+    }
+    tok = strtok_r(NULL, ",", &save);
+    if (tok == NULL)
+    {
+        return -1;
+    }
+    if (strcmp(tok, "MA") == 0)
+    {
+        d->cfg.kind = TVID_DETECT_MA;
+    }
+    else if (strcmp(tok, "TICA") == 0)
+    {
+        d->cfg.kind = TVID_DETECT_TICA;
+    }
+    else if (strcmp(tok, "CUSUM") == 0)
+    {
+        d->cfg.kind = TVID_DETECT_CUSUM;
+    }
+    else
+    {
+        return -1;
+    }
+    while ((tok = strtok_r(NULL, ",", &save)) != NULL)
+    {
+        char *eq = strchr(tok, '=');
+        double v = 0.0;
+        if (eq == NULL)
+        {
+            return -1;
+        }
+        *eq = '\0';
+        const char *key = tok;
+        const char *val = eq + 1;
+        if (strcmp(key, "side") == 0)
+        {
+            if (strcmp(val, "both") == 0)
+            {
+                d->cfg.side = TVID_SIDE_BOTH;
+            }
+            else if (strcmp(val, "above") == 0)
+            {
+                d->cfg.side = TVID_SIDE_ABOVE;
+            }
+            else if (strcmp(val, "below") == 0)
+            {
+                d->cfg.side = TVID_SIDE_BELOW;
+            }
+            else
+            {
+                return -1;
+            }
+        }
+        else if (strcmp(key, "n_s") == 0)
+        {
+            if (parse_u32(val, 0xFFFFFFFFUL, &d->cfg.ma_len) != 0)
+            {
+                return -1;
+            }
+        }
+        else if (parse_real(val, &v) != 0)
+        {
+            return -1;
+        }
+        else if (strcmp(key, "delta") == 0)
+        {
+            d->cfg.delta = (tvid_real_t)v;
+        }
+        else if (strcmp(key, "dT") == 0)
+        {
+            d->dT = v;
+        }
+        else if (strcmp(key, "centre") == 0)
+        {
+            d->cfg.centre = (tvid_real_t)v;
+        }
+        else if (strcmp(key, "h") == 0)
+        {
+            d->cfg.threshold = (tvid_real_t)v;
+        }
+        else
+        {
+            return -1;
+        }
+    }
+    return 0;
+}
+
+static int parse_theta0(const char *s, tvid_real_t theta0[TVID_RLS_NPARAM])
+{
+    char buf[256];
+    double v[TVID_RLS_NPARAM];
+    uint32_t n = 0U;
+    char *save = NULL;
+    if (strlen(s) >= sizeof buf)
+    {
+        return -1;
+    }
+    (void)strcpy(buf, s);
+    for (char *tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save))
+    {
+        if ((n >= TVID_RLS_NPARAM) || (parse_real(tok, &v[n]) != 0))
+        {
+            return -1;
+        }
+        n++;
+    }
+    if (n != TVID_RLS_NPARAM)
+    {
+        return -1;
+    }
+    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    {
+        theta0[i] = (tvid_real_t)v[i];
+    }
+    return 0;
+}
+
+/* ---- output sink: asc -> port ---------------------------------------------- */
+
+typedef struct
+{
+    port_t *port;
+    bool gone; /* the output (stdout pipe) is closed */
+} sink_t;
+
+static void emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
+{
+    sink_t *s = ctx;
+    if (!s->gone && (s->port->send(s->port, frames, n) != 0))
+    {
+        s->gone = true;
+    }
+}
+
+static void print_counters(const asc_t *asc, const port_t *port)
+{
+    const asc_counters_t *c = asc_counters(asc);
+    (void)fprintf(stderr,
+                  "tvid-fw: counters frames=%llu foreign=%llu rejected=%llu rej_rtr=%llu "
+                  "rej_length=%llu rej_data_type=%llu rej_service=%llu rej_node=%llu "
+                  "rej_nonfinite=%llu duplicate=%llu late=%llu samples=%llu lost=%llu "
+                  "bridged=%llu gaps=%llu resyncs=%llu input_rejected=%llu bursts=%llu "
+                  "health_extra=%llu bad_lines=%llu tx_frames=%llu tx_errors=%llu\n",
+                  (unsigned long long)c->frames, (unsigned long long)c->foreign,
+                  (unsigned long long)c->rejected, (unsigned long long)c->rej_rtr,
+                  (unsigned long long)c->rej_length, (unsigned long long)c->rej_data_type,
+                  (unsigned long long)c->rej_service, (unsigned long long)c->rej_node,
+                  (unsigned long long)c->rej_nonfinite, (unsigned long long)c->duplicate,
+                  (unsigned long long)c->late, (unsigned long long)c->samples,
+                  (unsigned long long)c->lost, (unsigned long long)c->bridged,
+                  (unsigned long long)c->gaps, (unsigned long long)c->resyncs,
+                  (unsigned long long)c->input_rejected, (unsigned long long)c->bursts,
+                  (unsigned long long)c->health_extra, (unsigned long long)port->stats.bad_lines,
+                  (unsigned long long)port->stats.tx_frames, (unsigned long long)port->stats.tx_errors);
+}
+
+enum
+{
+    OPT_BUS = 256,
+    OPT_ID_BASE,
+    OPT_NODE_ID,
+    OPT_PLANT_NODE,
+    OPT_REORDER,
+    OPT_MAX_HOLD,
+    OPT_GAP_TIMEOUT,
+    OPT_LAMBDA,
+    OPT_P0,
+    OPT_TRACE_MAX,
+    OPT_NK,
+    OPT_T_START,
+    OPT_T_S,
+    OPT_INPUT_LIMIT,
+    OPT_DETECT_FROM,
+    OPT_DET,
+    OPT_THETA0
+};
+
+static asc_t asc; /* about 52 kB: static, not on the stack */
+
+int main(int argc, char **argv)
+{
+    static const struct option opts[] = {
+        {"bus", required_argument, NULL, OPT_BUS},
+        {"id-base", required_argument, NULL, OPT_ID_BASE},
+        {"node-id", required_argument, NULL, OPT_NODE_ID},
+        {"plant-node", required_argument, NULL, OPT_PLANT_NODE},
+        {"reorder", required_argument, NULL, OPT_REORDER},
+        {"max-hold", required_argument, NULL, OPT_MAX_HOLD},
+        {"gap-timeout", required_argument, NULL, OPT_GAP_TIMEOUT},
+        {"lambda", required_argument, NULL, OPT_LAMBDA},
+        {"p0", required_argument, NULL, OPT_P0},
+        {"trace-max", required_argument, NULL, OPT_TRACE_MAX},
+        {"nk", required_argument, NULL, OPT_NK},
+        {"t-start", required_argument, NULL, OPT_T_START},
+        {"t-s", required_argument, NULL, OPT_T_S},
+        {"input-limit", required_argument, NULL, OPT_INPUT_LIMIT},
+        {"detect-from", required_argument, NULL, OPT_DETECT_FROM},
+        {"det", required_argument, NULL, OPT_DET},
+        {"theta0", required_argument, NULL, OPT_THETA0},
+        {"quiet", no_argument, NULL, 'q'},
+        {"help", no_argument, NULL, 'h'},
+        {NULL, 0, NULL, 0}};
+    asc_config_t cfg;
+    const char *bus = "pipe";
+    double t_start = 3.0;
+    double t_s = 0.01;
+    double detect_from = 0.0;
+    double p0 = 1e4;
+    double trace_max = -1.0; /* < 0: 4 p0 */
+    bool quiet = false;
+    det_spec_t dets[TVID_DETECTORS_MAX];
+    uint32_t n_det = 0U;
+    bool det_given = false;
+    uint32_t u32 = 0U;
+    double v = 0.0;
+    int opt;
+
+    asc_config_default(&cfg);
+    while ((opt = getopt_long(argc, argv, "qh", opts, NULL)) != -1)
+    {
+        switch (opt)
+        {
+        case OPT_BUS:
+            bus = optarg;
+            break;
+        case OPT_ID_BASE:
+            if ((parse_u32(optarg, 0x7FFUL, &u32) != 0) || (tvid_can_base_check(u32) != TVID_CAN_OK))
+            {
+                return usage_error("--id-base: need 0..2032 (base + 15 must be an 11-bit identifier), got '%s'", optarg);
+            }
+            cfg.id_base = u32;
+            break;
+        case OPT_NODE_ID:
+        case OPT_PLANT_NODE:
+            if (parse_u32(optarg, 255UL, &u32) != 0)
+            {
+                return usage_error("node-id: need 0..255, got '%s'", optarg);
+            }
+            if (opt == OPT_NODE_ID)
+            {
+                cfg.node_id = (uint8_t)u32;
+            }
+            else
+            {
+                cfg.plant_node = (uint8_t)u32;
+            }
+            break;
+        case OPT_REORDER:
+            if (parse_u32(optarg, ASC_REORDER_MAX, &cfg.reorder) != 0)
+            {
+                return usage_error("--reorder: need 0..16, got '%s'", optarg);
+            }
+            break;
+        case OPT_MAX_HOLD:
+            if (parse_u32(optarg, ASC_HOLD_MAX, &cfg.max_hold) != 0)
+            {
+                return usage_error("--max-hold: need 0..100, got '%s'", optarg);
+            }
+            break;
+        case OPT_GAP_TIMEOUT:
+            if ((parse_real(optarg, &v) != 0) || (v < 0.0) || (v > 1e6))
+            {
+                return usage_error("--gap-timeout: need seconds >= 0, got '%s'", optarg);
+            }
+            cfg.gap_timeout_us = (uint64_t)llround(v * 1e6);
+            break;
+        case OPT_LAMBDA:
+            if (parse_real(optarg, &v) != 0)
+            {
+                return usage_error("--lambda: not a number: '%s'", optarg);
+            }
+            cfg.pipeline.rls.lambda = (tvid_real_t)v;
+            break;
+        case OPT_P0:
+            if (parse_real(optarg, &p0) != 0)
+            {
+                return usage_error("--p0: not a number: '%s'", optarg);
+            }
+            break;
+        case OPT_TRACE_MAX:
+            if (parse_real(optarg, &trace_max) != 0)
+            {
+                return usage_error("--trace-max: not a number: '%s'", optarg);
+            }
+            break;
+        case OPT_NK:
+            if (parse_u32(optarg, 0xFFFFFFFFUL, &cfg.pipeline.rls.nk) != 0)
+            {
+                return usage_error("--nk: not a count: '%s'", optarg);
+            }
+            break;
+        case OPT_T_START:
+            if (parse_real(optarg, &t_start) != 0)
+            {
+                return usage_error("--t-start: not a number: '%s'", optarg);
+            }
+            break;
+        case OPT_T_S:
+            if ((parse_real(optarg, &t_s) != 0) || !(t_s > 0.0))
+            {
+                return usage_error("--t-s: need seconds > 0, got '%s'", optarg);
+            }
+            break;
+        case OPT_INPUT_LIMIT:
+            if (parse_real(optarg, &v) != 0)
+            {
+                return usage_error("--input-limit: not a number: '%s'", optarg);
+            }
+            cfg.pipeline.rls.input_limit = (tvid_real_t)v;
+            break;
+        case OPT_DETECT_FROM:
+            if (parse_real(optarg, &detect_from) != 0)
+            {
+                return usage_error("--detect-from: not a number: '%s'", optarg);
+            }
+            break;
+        case OPT_DET:
+            det_given = true;
+            if (strcmp(optarg, "none") == 0)
+            {
+                break;
+            }
+            if (n_det >= (uint32_t)TVID_DETECTORS_MAX)
+            {
+                return usage_error("--det: too many detectors (TVID_DETECTORS_MAX), at '%s'", optarg);
+            }
+            if (parse_det(optarg, &dets[n_det]) != 0)
+            {
+                return usage_error("--det: bad SPEC '%s' (see --help)", optarg);
+            }
+            n_det++;
+            break;
+        case OPT_THETA0:
+            if (parse_theta0(optarg, cfg.pipeline.rls.theta0) != 0)
+            {
+                return usage_error("--theta0: need four numbers A1,A2,B0,B1, got '%s'", optarg);
+            }
+            break;
+        case 'q':
+            quiet = true;
+            break;
+        case 'h':
+            (void)fputs(usage_text, stdout);
+            return 0;
+        default:
+            (void)fprintf(stderr, "Try 'tvid-fw --help'.\n");
+            return 2;
+        }
+    }
+    if (optind < argc)
+    {
+        return usage_error("unexpected argument '%s'", argv[optind]);
+    }
+
+    /* Seconds -> samples exactly as tvid.Config does. */
+    cfg.pipeline.t_s = (tvid_real_t)t_s;
+    cfg.pipeline.rls.p0 = (tvid_real_t)p0;
+    cfg.pipeline.rls.trace_max = (tvid_real_t)((trace_max < 0.0) ? (4.0 * p0) : trace_max);
+    if ((seconds_to_samples(t_start, t_s, &cfg.pipeline.rls.start_sample) != 0) ||
+        (seconds_to_samples(detect_from, t_s, &cfg.pipeline.detect_start) != 0))
+    {
+        return usage_error("%s", "--t-start / --detect-from: need seconds >= 0");
+    }
+    if (det_given)
+    {
+        cfg.pipeline.n_detectors = n_det;
+        for (uint32_t i = 0U; i < n_det; i++)
+        {
+            cfg.pipeline.det_param[i] = dets[i].param;
+            cfg.pipeline.det[i] = dets[i].cfg;
+            if (seconds_to_samples(dets[i].dT, t_s, &cfg.pipeline.det[i].dwell) != 0)
+            {
+                return usage_error("%s", "--det: dT must be >= 0");
+            }
+        }
+    }
+
+    port_t port;
+    sink_t sink = {&port, false};
+    if (asc_init(&asc, &cfg, emit, &sink) != TVID_OK)
+    {
+        return usage_error("%s", "invalid configuration (tvid_pipeline_init refused it)");
+    }
+    const bool pipe_bus = strcmp(bus, "pipe") == 0;
+    if (pipe_bus)
+    {
+        (void)port_pipe_open(&port, STDIN_FILENO, STDOUT_FILENO);
+    }
+    else if (port_socketcan_open(&port, bus, tvid_can_id(cfg.id_base, TVID_CAN_MSG_E),
+                                 tvid_can_id(cfg.id_base, TVID_CAN_MSG_U)) != 0)
+    {
+        return 1;
+    }
+
+    struct sigaction sa;
+    (void)memset(&sa, 0, sizeof sa);
+    sa.sa_handler = on_signal; /* no SA_RESTART: a blocking call returns EINTR */
+    (void)sigemptyset(&sa.sa_mask);
+    (void)sigaction(SIGINT, &sa, NULL);
+    (void)sigaction(SIGTERM, &sa, NULL);
+    sa.sa_handler = SIG_IGN;
+    (void)sigaction(SIGPIPE, &sa, NULL); /* a closed stdout is seen as EPIPE */
+
+    if (!quiet)
+    {
+        (void)fprintf(stderr,
+                      "tvid-fw: bus %s, id-base %u (e 0x%03X, u 0x%03X, outputs 0x%03X..0x%03X), "
+                      "node-id %u, plant node %u, %u detector(s), reorder %u, max-hold %u\n",
+                      bus, (unsigned)cfg.id_base, (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_E),
+                      (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_U),
+                      (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_KE),
+                      (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_HEALTH), (unsigned)cfg.node_id,
+                      (unsigned)cfg.plant_node, (unsigned)cfg.pipeline.n_detectors,
+                      (unsigned)cfg.reorder, (unsigned)cfg.max_hold);
+    }
+
+    int status = 0;
+    while ((stop_signal == 0) && !sink.gone)
+    {
+        tvid_can_frame_t f;
+        uint64_t t_us = 0U;
+        const port_rc_t rc = port.recv(&port, &f, &t_us);
+        if (rc == PORT_FRAME)
+        {
+            asc_rx(&asc, &f, t_us);
+        }
+        else if (rc == PORT_EOF)
+        {
+            break;
+        }
+        else if (rc == PORT_ERROR)
+        {
+            status = 1;
+            break;
+        }
+        else
+        {
+            /* PORT_AGAIN: look at the stop flag */
+        }
+    }
+    if (stop_signal != 0)
+    {
+        (void)fprintf(stderr, "tvid-fw: stopped by signal %d\n", (int)stop_signal);
+    }
+    if (sink.gone)
+    {
+        (void)fprintf(stderr, "tvid-fw: output closed, stopping\n");
+    }
+    print_counters(&asc, &port);
+    port.close(&port);
+    return status;
+}

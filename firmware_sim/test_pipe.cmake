@@ -1,0 +1,55 @@
+# SPDX-License-Identifier: MIT
+# ctest fw_pipe: tvid-fw --bus pipe on testdata/small.log (4 samples, plus a python-can
+# " R" suffix, a comment, a blank line, a duplicate, a foreign id, a wrong length, a
+# malformed line and one lost sample). stdout must be exactly testdata/small.expected
+# (candump -L lines only), stderr must carry the exact counters. When can-utils is
+# installed, its log2long must read the output back (an independent parser).
+# Usage: cmake -DFW=<tvid-fw> -DDATA=<testdata dir> -DOUT=<scratch dir> -P test_pipe.cmake
+file(MAKE_DIRECTORY ${OUT})
+
+execute_process(COMMAND ${FW} --bus pipe
+                INPUT_FILE ${DATA}/small.log OUTPUT_FILE ${OUT}/small.out ERROR_FILE ${OUT}/small.err
+                RESULT_VARIABLE rc TIMEOUT 20)
+if(NOT rc EQUAL 0)
+    message(FATAL_ERROR "tvid-fw exited with ${rc}")
+endif()
+file(READ ${OUT}/small.out got)
+file(READ ${DATA}/small.expected want)
+if(NOT got STREQUAL want)
+    message(FATAL_ERROR "stdout differs from small.expected:\n--- got\n${got}--- want\n${want}")
+endif()
+file(READ ${OUT}/small.err err)
+set(counters "frames=11 foreign=1 rejected=1 rej_rtr=0 rej_length=1 rej_data_type=0 rej_service=0 rej_node=0 rej_nonfinite=0 duplicate=1 late=0 samples=4 lost=1 bridged=1 gaps=0 resyncs=0 input_rejected=0 bursts=4 health_extra=0 bad_lines=1 tx_frames=24 tx_errors=0")
+string(FIND "${err}" "tvid-fw: counters ${counters}\n" at)
+if(at LESS 0)
+    message(FATAL_ERROR "counters line missing or wrong in stderr:\n${err}")
+endif()
+string(FIND "${err}" "stdin line 10: not a classic candump -L frame" at)
+if(at LESS 0)
+    message(FATAL_ERROR "no diagnostic for the malformed line 10 in stderr:\n${err}")
+endif()
+
+find_program(LOG2LONG log2long)
+if(LOG2LONG)
+    execute_process(COMMAND ${LOG2LONG} INPUT_FILE ${OUT}/small.out OUTPUT_VARIABLE long
+                    RESULT_VARIABLE rc TIMEOUT 20)
+    string(REGEX MATCHALL "\\[8\\]" frames "${long}")
+    list(LENGTH frames n)
+    if(NOT rc EQUAL 0 OR NOT n EQUAL 24)
+        message(FATAL_ERROR "can-utils log2long could not read the output (rc ${rc}, ${n} frames):\n${long}")
+    endif()
+endif()
+
+# The command line: --help succeeds, a bad flag or value is a usage error (2).
+execute_process(COMMAND ${FW} --help OUTPUT_VARIABLE help RESULT_VARIABLE rc)
+string(FIND "${help}" "--bus pipe" at)
+if(NOT rc EQUAL 0 OR at LESS 0)
+    message(FATAL_ERROR "tvid-fw --help: rc ${rc}\n${help}")
+endif()
+foreach(bad "--no-such-flag" "--id-base;2033" "--det;Kedot,XX" "--max-hold;101" "--nk;0")
+    execute_process(COMMAND ${FW} ${bad} INPUT_FILE ${DATA}/small.log OUTPUT_QUIET ERROR_QUIET
+                    RESULT_VARIABLE rc TIMEOUT 20)
+    if(NOT rc EQUAL 2)
+        message(FATAL_ERROR "tvid-fw ${bad}: exit ${rc}, expected 2")
+    endif()
+endforeach()

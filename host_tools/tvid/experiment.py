@@ -1,0 +1,564 @@
+# SPDX-License-Identifier: MIT
+"""The paper's experiment on synthetic participants: protocol runs, identification, detection.
+
+``run_experiment(Cohort(seed))`` simulates the protocol of :mod:`tvid.cohort` (per participant
+``n_reference`` time-invariant reference runs, then TV12F and TV12S at run-in 5/10/15 s, 3
+repetitions each), identifies every run with *one* libtvid pipeline configuration
+(:func:`identification_config`: the paper's RLS settings), and keeps the identified ``Ke`` and
+``Kedot`` traces. The protocol runs carry the paper's four detectors in the pipeline itself
+(MA and TICA on Ke and Kedot, paper hyperparameters, TICA centred on the participant's reference
+runs); the reference runs carry the two MA detectors (TICA has no centre there yet).
+
+Every detector setting (the paper's, the CUSUM defaults, a tuned one) is then evaluated with
+:func:`evaluate`, which re-runs the libtvid detector on each stored trace
+(:class:`tvid.TraceDetector`: the same C code the pipeline runs, fed the same samples); the
+in-pipeline detections are checked to be reproduced exactly (:func:`check_pipeline_detections`).
+
+**Start-up transient.** The estimator starts at t = 3 s from ``theta0`` and ``P0 = 1e4 I``; its
+first seconds are a transient, not pilot behaviour. Protocol default: the detectors watch from
+``detect_from = 5 s`` after the start of the recording in *every* run (the start of the earliest
+measurement window, 2 s after estimation starts), one ``Config`` for all runs. A detection
+during the run-in (15 s and 10 s run-ins) is before M and so scores as an FP. The alternative
+``detect_from=None`` ("window") starts watching at the run's own measurement window
+(``detect_from = run_in``: the config then differs between the run-in levels in that one field).
+
+**TICA centres** (paper section 2.4): the mean of the valid identified Ke and Kedot over the
+measurement windows of the participant's reference runs, from t = 10 s on (the start-up
+transient excluded), never the true values (the identification is biased by the remnant: Kedot ~10 % low).
+
+Runs are spread over ``jobs`` worker processes (fork where available) with a tqdm progress bar
+on stderr.
+"""
+from __future__ import annotations
+
+import math
+import multiprocessing as mp
+import os
+import sys
+import time
+from dataclasses import asdict, dataclass, field, replace
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .cohort import CONDITIONS, Cohort, RunSpec
+from .core import Config, Detector, Pipeline, TraceDetector
+from .scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
+from .sim import simulate
+
+__all__ = ["METHODS", "PARAMS", "DEFAULT_DETECT_FROM", "Setting", "paper_setting",
+           "identification_config", "RunRecord", "ExperimentResult", "Evaluation",
+           "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask",
+           "check_pipeline_detections", "EXPECTED_SIDE"]
+
+METHODS = ("TICA", "MA", "CUSUM")
+PARAMS = ("Ke", "Kedot")
+EXPECTED_SIDE = {"Ke": "below", "Kedot": "above"}   # the expected adaptation (paper 2.4)
+DEFAULT_DETECT_FROM = 5.0
+DECIMATE = 10                                        # 10 Hz copies for the average-trace figure
+PAPER_DELTA = {"Ke": 0.06, "Kedot": 0.02}
+REF_FROM = 10.0                                      # [s] reference averages start (transient)
+
+
+# --- detector settings ------------------------------------------------------------------------
+
+@dataclass
+class Setting:
+    """One detector per (method, parameter): the hyperparameters under test.
+
+    TICA centres are not part of a setting: they are participant data (reference runs)."""
+    name: str
+    detectors: Dict[Tuple[str, str], Detector]
+
+    def detector(self, method: str, param: str, centre: float = 0.0) -> Detector:
+        d = self.detectors[(method, param)]
+        return replace(d, centre=centre) if method == "TICA" else replace(d, centre=0.0)
+
+    def keys(self) -> List[Tuple[str, str]]:
+        return [(m, p) for m in METHODS for p in PARAMS if (m, p) in self.detectors]
+
+    def to_json(self) -> dict:
+        return {"name": self.name,
+                "detectors": [{k: v for k, v in asdict(d).items() if k != "centre"}
+                              for _, d in sorted(self.detectors.items())]}
+
+    @classmethod
+    def from_json(cls, obj: dict) -> "Setting":
+        dets = {}
+        for d in obj["detectors"]:
+            det = Detector(**{k: v for k, v in d.items() if k in Detector.__dataclass_fields__})
+            dets[(det.method, det.param)] = det
+        return cls(obj.get("name", "loaded"), dets)
+
+    def describe(self, method: str, param: str) -> str:
+        d = self.detectors[(method, param)]
+        parts = [f"δ {d.delta:g}"]
+        if d.method == "CUSUM":
+            parts.append(f"h {d.h:g}")
+        parts.append(f"ΔT {d.dT:g} s")
+        if d.method != "TICA":
+            parts.append(f"n_s {d.n_s}")
+        parts.append({"both": "two-sided", "above": "above", "below": "below"}[d.side])
+        return ", ".join(parts)
+
+
+def paper_setting() -> Setting:
+    """The paper's hyperparameters (Table 1) for MA and TICA; CUSUM defaults derived a priori
+    from them: slack = half the paper's band (the smallest shift worth detecting is the band),
+    decision interval h = 50 x band, i.e. a sustained shift of one band width alarms after
+    ~1 s (h / (band - slack) = 100 samples), no dwell, the paper's n_s, two-sided."""
+    dets = {}
+    for p in PARAMS:
+        dl = PAPER_DELTA[p]
+        dets[("TICA", p)] = Detector(p, "TICA", delta=dl, dT=3.0)
+        dets[("MA", p)] = Detector(p, "MA", delta=dl, dT=3.0, n_s=1500)
+        dets[("CUSUM", p)] = Detector(p, "CUSUM", delta=dl / 2.0, dT=0.0, n_s=1500, h=50.0 * dl)
+    return Setting("default", dets)
+
+
+def identification_config(detect_from: Optional[float] = DEFAULT_DETECT_FROM) -> Config:
+    """The one pipeline configuration of the experiment: the paper's RLS-ARX settings
+    (lambda 0.99609, theta0, P0 1e4 I, nk 28, start 3 s) and the detection start."""
+    return Config(detect_from=0.0 if detect_from is None else float(detect_from), detectors=[])
+
+
+def _run_detect_from(detect_from: Optional[float], run_in: float) -> float:
+    return float(run_in) if detect_from is None else float(detect_from)
+
+
+# --- one run ----------------------------------------------------------------------------------
+
+@dataclass
+class RunRecord:
+    """What the experiment keeps of one identified run (times: recording seconds)."""
+    spec: RunSpec
+    run_in: float
+    t_change: float
+    t_button: float
+    T: float
+    Ke: np.ndarray
+    Kedot: np.ndarray
+    valid: np.ndarray                  # Ke/Kedot valid (bool)
+    pipeline: Dict[str, Optional[Tuple[int, int]]]   # in-pipeline detector -> (onset, confirmation)
+    remnant_ratio: float
+    rejected: int
+    check: int                         # tvid_pipeline_check() at the end (0 = invariants hold)
+    dec: Dict[str, np.ndarray]         # 10 Hz copies over the measurement window (Fig. 5)
+
+    @property
+    def condition(self) -> str:
+        return self.spec.condition
+
+    @property
+    def subjective_lag(self) -> float:
+        return self.t_button - self.t_change
+
+    @property
+    def n(self) -> int:
+        return self.Ke.size
+
+
+def _identify(job) -> Tuple[int, RunRecord]:
+    """Worker: simulate one run and identify it with the given pipeline config."""
+    idx, spec, config, precision = job
+    simr = simulate(spec.scenario(), spec.pilot())
+    pl = Pipeline(config, precision)
+    res = pl.run(simr.e, simr.u)
+    dets = {d.detector.name: ((d.onset, d.confirmation) if d.confirmed else None)
+            for d in res.detections}
+    m0 = int(round(spec.run_in / config.T))
+    sl = slice(m0, None, DECIMATE)
+    v, vnm = res.valid, res.valid_nm
+    dec = {"t": simr.t[sl] - spec.run_in, "ft": simr.ft[sl], "y": simr.y[sl], "u": simr.u[sl],
+           "e": simr.e[sl],
+           "Ke": np.where(v, res.Ke, np.nan)[sl], "Kedot": np.where(v, res.Kedot, np.nan)[sl],
+           "zeta": np.where(vnm, res.zeta, np.nan)[sl], "omega": np.where(vnm, res.omega, np.nan)[sl],
+           "ke_true": simr.ke[sl], "kedot_true": simr.kedot[sl],
+           "zeta_true": simr.zeta[sl], "omega_true": simr.omega[sl]}
+    rec = RunRecord(spec=spec, run_in=spec.run_in, t_change=simr.t_change, t_button=simr.t_button,
+                    T=config.T, Ke=res.Ke.copy(), Kedot=res.Kedot.copy(), valid=res.valid.copy(),
+                    pipeline=dets, remnant_ratio=simr.remnant_ratio, rejected=pl.rejected,
+                    check=pl.check(), dec=dec)
+    return idx, rec
+
+
+def _pool_context():
+    methods = mp.get_all_start_methods()
+    return mp.get_context("fork" if "fork" in methods else "spawn")
+
+
+def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Config]], jobs: int = 2, progress: bool = True,
+                  desc: str = "runs", precision: str = "double", pool=None, bar=None) -> List[RunRecord]:
+    """Simulate and identify runs (in order); ``jobs`` worker processes (1 = in-process)."""
+    work = [(i, spec, cfg, precision) for i, (spec, cfg) in enumerate(jobs_list)]
+    out: List[Optional[RunRecord]] = [None] * len(work)
+    own_bar = bar is None
+    if own_bar:
+        from tqdm import tqdm
+        bar = tqdm(total=len(work), desc=desc, unit="run", file=sys.stderr, disable=not progress,
+                   dynamic_ncols=True, leave=False)
+    try:
+        if pool is None and jobs <= 1:
+            it = map(_identify, work)
+        elif pool is None:
+            raise ValueError("jobs > 1 needs a pool (use run_experiment or pass one)")
+        else:
+            it = pool.imap_unordered(_identify, work, chunksize=2)
+        for i, rec in it:
+            out[i] = rec
+            bar.update(1)
+    finally:
+        if own_bar:
+            bar.close()
+    return out  # type: ignore[return-value]
+
+
+# --- TICA reference, watch mask ---------------------------------------------------------------
+
+def watch_mask(rec: RunRecord, detect_from: Optional[float]) -> np.ndarray:
+    """Samples the detectors see: valid retrieval and at or after the detection start."""
+    k0 = int(round(_run_detect_from(detect_from, rec.run_in) / rec.T))
+    w = rec.valid.copy()
+    w[:k0] = False
+    return w
+
+
+def tica_centres(refs: Sequence[RunRecord], detect_from: Optional[float]) -> Dict[int, Dict[str, float]]:
+    """Per participant: mean (and sd) of the valid identified Ke, Kedot over the measurement
+    windows of its reference runs (samples the detectors would watch there)."""
+    by: Dict[int, Dict[str, List[np.ndarray]]] = {}
+    for r in refs:
+        w = watch_mask(r, detect_from)
+        w[:int(round(max(r.run_in, REF_FROM) / r.T))] = False   # measurement window, t >= 10 s
+        d = by.setdefault(r.spec.participant.pid, {"Ke": [], "Kedot": []})
+        for p in PARAMS:
+            d[p].append(getattr(r, p)[w])
+    out = {}
+    for pid, d in by.items():
+        out[pid] = {}
+        for p in PARAMS:
+            x = np.concatenate(d[p])
+            if x.size == 0:
+                raise ValueError(f"participant {pid}: no valid reference samples for {p}")
+            out[pid][p] = float(np.mean(x))
+            out[pid][p + "_sd"] = float(np.std(x))
+    return out
+
+
+# --- evaluation -------------------------------------------------------------------------------
+
+@dataclass
+class Evaluation:
+    """Outcomes of one setting on the protocol runs: ``outcomes[(cond, method, param)]`` is a
+    list aligned with ``records`` of that condition."""
+    setting: Setting
+    on: str
+    outcomes: Dict[Tuple[str, str, str], List[Outcome]]
+    subjective: Dict[str, List[float]]
+
+    def table(self) -> Dict[Tuple[str, str, str], Confusion]:
+        return {k: confusion(v) for k, v in self.outcomes.items()}
+
+    def lags(self) -> Dict[Tuple[str, str, str], LagStats]:
+        return {k: lag_stats([o.lag for o in v if o.kind == "TP"], self.subjective[k[0]])
+                for k, v in self.outcomes.items()}
+
+    def keys(self) -> List[Tuple[str, str, str]]:
+        return list(self.outcomes.keys())
+
+
+def run_detector(rec: RunRecord, det: Detector, detect_from: Optional[float], precision: str = "double"):
+    p = getattr(rec, det.param)
+    return TraceDetector(det, rec.T, precision).run(p, watch_mask(rec, detect_from))
+
+
+def evaluate(records: Sequence[RunRecord], centres: Dict[int, Dict[str, float]], setting: Setting,
+             detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
+             precision: str = "double") -> Evaluation:
+    """Score ``setting`` on every record with the libtvid detectors (TraceDetector)."""
+    outcomes: Dict[Tuple[str, str, str], List[Outcome]] = {}
+    subj: Dict[str, List[float]] = {}
+    conds = [c for c in CONDITIONS if any(r.condition == c for r in records)]
+    for c in conds:
+        recs = [r for r in records if r.condition == c]
+        subj[c] = [r.subjective_lag for r in recs]
+        for (m, p) in setting.keys():
+            lst = []
+            for r in recs:
+                centre = centres[r.spec.participant.pid][p] if m == "TICA" else 0.0
+                d = run_detector(r, setting.detector(m, p, centre), detect_from, precision)
+                lst.append(score_run(d.onset_time, d.confirmation_time, r.run_in, on,
+                                     r.subjective_lag))
+            outcomes[(c, m, p)] = lst
+    return Evaluation(setting, on, outcomes, subj)
+
+
+def check_pipeline_detections(records: Sequence[RunRecord], centres, setting: Setting,
+                              detect_from: Optional[float], precision: str = "double") -> Tuple[int, int]:
+    """Re-run each in-pipeline detector with TraceDetector: (compared, mismatches)."""
+    n = bad = 0
+    for r in records:
+        for name, got in r.pipeline.items():
+            m, p = name.split("-", 1)
+            centre = centres[r.spec.participant.pid][p] if m == "TICA" else 0.0
+            d = run_detector(r, setting.detector(m, p, centre), detect_from, precision)
+            want = (d.onset, d.confirmation) if d.confirmed else None
+            n += 1
+            bad += int(want != got)
+    return n, bad
+
+
+# --- the whole experiment ---------------------------------------------------------------------
+
+@dataclass
+class ExperimentResult:
+    cohort: Cohort
+    detect_from: Optional[float]
+    config: Config
+    centres: Dict[int, Dict[str, float]]
+    refs: List[RunRecord]
+    records: List[RunRecord]
+    evaluations: Dict[str, Evaluation] = field(default_factory=dict)
+    timings: Dict[str, float] = field(default_factory=dict)
+    pipeline_check: Tuple[int, int] = (0, 0)
+    on: str = "confirmation"
+    precision: str = "double"
+    jobs: int = 1
+
+    @property
+    def n_runs(self) -> int:
+        return len(self.records) + len(self.refs)
+
+    def evaluate(self, setting: Setting, on: Optional[str] = None) -> Evaluation:
+        ev = evaluate(self.records, self.centres, setting, self.detect_from, on or self.on,
+                      self.precision)
+        self.evaluations[setting.name] = ev
+        return ev
+
+    def ti_false_alarms(self, setting: Setting) -> Dict[Tuple[str, str], int]:
+        """Detections on the reference (no-change) runs by the methods that need no reference
+        (MA, CUSUM): each is a false alarm by construction."""
+        out = {}
+        for (m, p) in setting.keys():
+            if m == "TICA":
+                continue
+            out[(m, p)] = sum(int(run_detector(r, setting.detector(m, p), self.detect_from,
+                                               self.precision).confirmed) for r in self.refs)
+        return out
+
+
+def run_experiment(cohort: Cohort, settings: Sequence[Setting] = (), jobs: int = 2,
+                   detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
+                   progress: bool = True, precision: str = "double") -> ExperimentResult:
+    """Reference runs -> TICA centres -> protocol runs (paper detectors in the pipeline) ->
+    evaluation of the paper setting and of each of ``settings``."""
+    t0 = time.perf_counter()
+    base = identification_config(detect_from)
+    paper = paper_setting()
+    refs_specs = cohort.references()
+    specs = cohort.runs()
+    jobs = max(1, int(jobs))
+
+    def cfg_for(spec: RunSpec, centres: Optional[Dict[str, float]]) -> Config:
+        df = _run_detect_from(detect_from, spec.run_in)
+        if centres is None:
+            dets = [paper.detector("MA", p) for p in PARAMS]
+        else:
+            dets = [paper.detector(m, p, centres[p] if m == "TICA" else 0.0)
+                    for m in ("MA", "TICA") for p in PARAMS]
+        return replace(base, detect_from=df, detectors=dets)
+
+    from tqdm import tqdm
+    bar = tqdm(total=len(refs_specs) + len(specs), desc=f"experiment (seed {cohort.seed})",
+               unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    pool = _pool_context().Pool(jobs) if jobs > 1 else None
+    try:
+        refs = identify_runs([(s, cfg_for(s, None)) for s in refs_specs], jobs, progress,
+                             precision=precision, pool=pool, bar=bar)
+        centres = tica_centres(refs, detect_from)
+        t1 = time.perf_counter()
+        records = identify_runs([(s, cfg_for(s, centres[s.participant.pid])) for s in specs], jobs,
+                                progress, precision=precision, pool=pool, bar=bar)
+    finally:
+        bar.close()
+        if pool is not None:
+            pool.close()
+            pool.join()
+    t2 = time.perf_counter()
+    res = ExperimentResult(cohort, detect_from, base, centres, refs, records, on=on,
+                           precision=precision, jobs=jobs)
+    res.pipeline_check = check_pipeline_detections(records + refs, centres, paper, detect_from,
+                                                   precision)
+    res.evaluate(paper)
+    for s in settings:
+        res.evaluate(s)
+    t3 = time.perf_counter()
+    res.timings = {"references": t1 - t0, "protocol": t2 - t1, "evaluation": t3 - t2,
+                   "identify_total": t2 - t0}
+    return res
+
+
+# --- command line: tvid experiment --------------------------------------------------------------
+
+def parse_detect_from(text: str) -> Optional[float]:
+    """``--detect-from``: seconds from the start of every recording, or "window" (run-in)."""
+    if text.strip().lower() == "window":
+        return None
+    try:
+        v = float(text)
+    except ValueError:
+        raise ValueError(f"--detect-from must be seconds or 'window', got {text!r}") from None
+    if not (v >= 0 and math.isfinite(v)):
+        raise ValueError(f"--detect-from must be a non-negative number of seconds, got {text!r}")
+    return v
+
+
+def load_setting(path: str, name: Optional[str] = None) -> Setting:
+    """A setting from JSON: ``tvid tune``'s tuned.json or a bare ``Setting.to_json()``."""
+    import json
+
+    with open(path, "r", encoding="utf-8") as fh:
+        obj = json.load(fh)
+    if isinstance(obj, dict) and "setting" in obj:
+        obj = obj["setting"]
+    s = Setting.from_json(obj)
+    for (m, p), d in s.detectors.items():
+        if m not in METHODS or p not in PARAMS:
+            raise ValueError(f"{path}: detector {m}-{p} is not one of the experiment's "
+                             f"{METHODS} x {PARAMS}")
+        TraceDetector(d)       # libtvid validates the hyperparameters (raises TvidError)
+    if name:
+        s.name = name
+    if s.name == "default":
+        s.name = "loaded"
+    return s
+
+
+def add_protocol_args(p, with_seed: bool = True) -> None:
+    g = p.add_argument_group("protocol")
+    if with_seed:
+        g.add_argument("--seed", type=int, default=1, help="cohort seed (default: %(default)s)")
+    g.add_argument("--participants", type=int, default=8, metavar="N",
+                   help="number of synthetic participants (default: %(default)s, the paper's 8)")
+    g.add_argument("--score-on", choices=("confirmation", "onset"), default="confirmation",
+                   help="t_d of the TP rule M < t_d < 60 s (default: %(default)s)")
+    g.add_argument("--detect-from", default=str(DEFAULT_DETECT_FROM), metavar="S|window",
+                   help="detectors watch from S seconds after the start of every recording, or "
+                        "'window' = from each run's measurement window (default: %(default)s)")
+    g.add_argument("--jobs", type=int, default=2, metavar="N",
+                   help="worker processes (default: %(default)s; 1 = in-process)")
+    g.add_argument("--precision", choices=("double", "float"), default="double",
+                   help="libtvid build (default: %(default)s)")
+    g.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
+
+
+def cohort_from_args(args, seed: Optional[int] = None) -> Cohort:
+    from .cli import CliError
+
+    if args.participants < 1:
+        raise CliError(f"--participants must be at least 1, got {args.participants}")
+    if args.jobs < 1:
+        raise CliError(f"--jobs must be at least 1, got {args.jobs}")
+    return Cohort(args.seed if seed is None else seed, n_participants=args.participants)
+
+
+def detect_from_args(args) -> Optional[float]:
+    from .cli import CliError
+
+    try:
+        return parse_detect_from(args.detect_from)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+
+
+def settings_from_args(args) -> List[Setting]:
+    from .cli import CliError
+    from .core import TvidError
+
+    out = []
+    for path in args.settings or ():
+        try:
+            out.append(load_setting(path))
+        except OSError as exc:
+            raise CliError(f"cannot read settings {path}: {exc.strerror or exc}") from None
+        except (ValueError, KeyError, TypeError, TvidError) as exc:
+            raise CliError(f"unusable settings file {path}: {exc}") from None
+    names = [s.name for s in out]
+    for i, s in enumerate(out):
+        if names.count(s.name) > 1:
+            s.name = f"{s.name}{i + 1}"
+    return out
+
+
+def command_line(prog: str, args, extra: Sequence[str] = ()) -> str:
+    parts = [f"tvid {prog}", f"--seed {args.seed}"]
+    if args.participants != 8:
+        parts.append(f"--participants {args.participants}")
+    if args.detect_from != str(DEFAULT_DETECT_FROM):
+        parts.append(f"--detect-from {args.detect_from}")
+    if args.score_on != "confirmation":
+        parts.append(f"--score-on {args.score_on}")
+    if getattr(args, "settings", None):
+        parts += [f"--settings {s}" for s in args.settings]
+    return " ".join(parts + list(extra))
+
+
+def _run_and_report(args, prog: str, verbose: bool) -> int:
+    from .cli import CliError
+    from .report import check_targets, text_tables, write_report
+
+    t0 = time.perf_counter()
+    cohort = cohort_from_args(args)
+    detect_from = detect_from_args(args)
+    settings = settings_from_args(args)
+    try:
+        os.makedirs(args.out_dir, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"cannot create output directory {args.out_dir}: {exc.strerror or exc}") from None
+    exp = run_experiment(cohort, settings, jobs=args.jobs, detect_from=detect_from, on=args.score_on,
+                         progress=not args.no_progress, precision=args.precision)
+    if verbose:
+        for name, ev in exp.evaluations.items():
+            print(text_tables(ev, f"\n{name} hyperparameters (cohort seed {cohort.seed}, "
+                                  f"t_d = {ev.on}; lags in s after the CE change):"))
+            if name != "default":
+                for t, ok, d in check_targets(ev):
+                    print(f"  [{'met' if ok else 'NOT met'}] {t}: {d}")
+        n, bad = exp.pipeline_check
+        print(f"\nin-pipeline detections re-run with TraceDetector: {n} compared, {bad} mismatches")
+    try:
+        files = write_report(exp, args.out_dir, command_line(prog, args), t_start=t0,
+                             plots=not args.no_plots)
+    except OSError as exc:
+        raise CliError(f"cannot write the report to {args.out_dir}: {exc.strerror or exc}") from None
+    wall = time.perf_counter() - t0
+    print(f"wrote {files[0]} (+ {len(files) - 1} files in {args.out_dir})")
+    print(f"{exp.n_runs} runs ({len(exp.records)} protocol + {len(exp.refs)} reference) in "
+          f"{wall:.2f} s wall time: {exp.n_runs / wall:.1f} runs/s ({exp.jobs} worker"
+          f"{'s' if exp.jobs > 1 else ''}; identification {exp.timings['identify_total']:.2f} s)")
+    return 0
+
+
+def _cmd_experiment(args) -> int:
+    return _run_and_report(args, "experiment", verbose=True)
+
+
+def add_parser(sub) -> None:
+    """Register ``tvid experiment`` on an argparse subparsers object."""
+    p = sub.add_parser(
+        "experiment", help="the paper's protocol on synthetic participants: score, lags, report",
+        description="Run the paper's experiment on 8 synthetic participants (cohort from --seed): "
+                    "time-invariant reference runs (TICA centres), then TV12F and TV12S at run-in "
+                    "5/10/15 s x 3 repetitions (144 runs), all identified with one libtvid "
+                    "pipeline configuration; score the paper's MA/TICA detectors and CUSUM (and "
+                    "any --settings, e.g. from 'tvid tune') exactly as the paper (TP when "
+                    "M < t_d < 60 s); print the Table-1-style confusion matrix beside the paper's, "
+                    "the lag statistics, and write the report directory (summary.md, results.json, "
+                    "Fig. 5-8 style PNGs). Ends with the wall time and runs per second.")
+    add_protocol_args(p)
+    p.add_argument("--settings", nargs="+", metavar="JSON",
+                   help="detector settings to evaluate beside the paper's (tvid tune's tuned.json)")
+    p.add_argument("--out-dir", default="out/experiment", metavar="DIR",
+                   help="report directory, created if needed (default: %(default)s)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures")
+    p.set_defaults(func=_cmd_experiment)

@@ -1,0 +1,606 @@
+# SPDX-License-Identifier: MIT
+"""Detector hyperparameter tuning (the paper's stated future work), train/test.
+
+``tune_setting(train)`` searches a **fixed grid** (:data:`GRID`: delta, dT, n_s for MA; delta, dT
+for TICA; slack delta, decision interval h, n_s, dT for CUSUM; each two-sided or one-sided on
+the expected side, Ke below / Kedot above) on the identified traces of a *training* cohort and
+picks, per method x parameter, the setting that maximises
+
+    J = sum over TV12F and TV12S of (TP - fp_weight * FP)          (default fp_weight = 2)
+
+subject, for the Kedot detectors, to a timeliness constraint: the median TP detection lag on
+TV12F must be at least ``lag_margin`` (default 1 s) earlier than the training cohort's median
+subjective (button-press) lag -- an adaptive support system that reacts after the pilot has
+noticed the change is of little use, and the margin absorbs cohort-to-cohort variation.
+Kedot carries the adaptation (about +100 %) and is the parameter the targets detect on; Ke
+changes by about -25 %, below the slow fluctuation of its identified trace, so its detectors need
+seconds of integration and are tuned on the counts alone (``lag_constraint``: "Kedot" default,
+"all" families, "none"). Ties are broken by the smaller median TP detection lag, then by grid
+order. One setting per method x
+parameter serves both conditions: an online system does not know whether a degradation is sudden
+or gradual. The search is exhaustive over the grid, so it is reproducible (no randomness) and
+its cost is bounded by the grid size times the number of runs; the time is printed. The chosen
+setting is then scored on a *test* cohort drawn from another seed (disjoint participants and
+noise), which is never used for selection.
+
+Fast path. The identification is done once per run (libtvid pipeline); the candidate detectors
+are then evaluated on the stored traces. The band centre of a moving-average family (MA and CUSUM
+with window n_s) does not depend on delta, h, dT or side, so it is computed once per run and n_s
+by the libtvid detector itself (:class:`tvid.TraceDetector`); the decision logic (raw = outside
+the band, or CUSUM sum above h; the first run of raw samples lasting dT; the CUSUM change-time
+estimate) is evaluated for all candidates at once in numpy, replicating tvid_detect.c sample for
+sample (invalid samples skipped, dwell counted in samples). The selected settings are re-scored
+with the C detectors (:func:`tvid.experiment.evaluate`) on both cohorts, and every reported
+number comes from that; :func:`crosscheck` compares the fast path with the C detector candidate
+by candidate (the test suite runs it).
+"""
+from __future__ import annotations
+
+import itertools
+import math
+import time
+import warnings
+from dataclasses import dataclass, field, replace
+from typing import Dict, List, Optional, Sequence, Tuple
+
+import numpy as np
+
+from .cohort import CONDITIONS
+from .core import Detector, TraceDetector
+from .experiment import (EXPECTED_SIDE, METHODS, PARAMS, ExperimentResult, RunRecord, Setting,
+                         watch_mask)
+from .scoring import M, TP_LIMIT
+
+__all__ = ["GRID", "candidates", "FastEvaluator", "TuneChoice", "TuneResult", "tune_setting",
+           "crosscheck", "LAG_CONSTRAINTS", "first_confirmations", "first_confirmations_2d", "grid_size"]
+
+# The search space (fixed: reproducible and bounded).
+_DT = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0)
+_DELTA_KE = (0.005, 0.0075, 0.01, 0.0125, 0.015, 0.0175, 0.02, 0.025, 0.03, 0.04, 0.06)
+_DELTA_KEDOT = (0.004, 0.006, 0.008, 0.01, 0.012, 0.014, 0.016, 0.02, 0.025, 0.03)
+GRID = {
+    "TICA": {"delta": {"Ke": _DELTA_KE, "Kedot": _DELTA_KEDOT}, "dT": _DT},
+    "MA": {"delta": {"Ke": _DELTA_KE, "Kedot": _DELTA_KEDOT}, "dT": _DT,
+           "n_s": (250, 500, 750, 1000, 1250, 1500)},       # n_s <= TVID_MA_LEN_MAX = 1500
+    "CUSUM": {
+        "delta": {"Ke": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03),
+                  "Kedot": (0.0025, 0.004, 0.005, 0.0075, 0.01, 0.015)},
+        "h": {"Ke": (0.5, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0, 8.0, 10.0, 12.0, 16.0, 20.0),
+              "Kedot": (0.1, 0.2, 0.3, 0.5, 0.75, 1.0, 1.5, 2.0, 3.0, 4.0, 6.0)},
+        "dT": (0.0, 0.25, 0.5, 1.0, 2.0, 3.0, 5.0),
+        "n_s": (500, 1000, 1500),
+    },
+}
+
+
+def _sides(param: str) -> Tuple[str, str]:
+    return ("both", EXPECTED_SIDE[param])
+
+
+def candidates(method: str, param: str, grid=GRID) -> List[Detector]:
+    """The grid's candidates for one method x parameter, in a fixed order."""
+    g = grid[method]
+    out = []
+    n_s = g.get("n_s", (1500,))
+    hs = g["h"][param] if "h" in g else (0.0,)
+    for ns, side, dl, h, dT in itertools.product(n_s, _sides(param), g["delta"][param], hs, g["dT"]):
+        out.append(Detector(param, method, delta=float(dl), dT=float(dT), n_s=int(ns), side=side,
+                            h=float(h)))
+    return out
+
+
+def grid_size(grid=GRID) -> int:
+    return sum(len(candidates(m, p, grid)) for m in METHODS for p in PARAMS)
+
+
+# --- the decision logic of tvid_detect.c, vectorised over candidates --------------------------
+
+def first_confirmations(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
+                        dwells: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """First confirmed run of ``raw`` (over the watched samples ``kv``) for each dwell.
+
+    A run is a maximal stretch of consecutive watched samples with raw set; it confirms at its
+    first sample ``k`` with ``k - k_start >= dwell``. Returns (onset, confirmation) sample
+    indices per dwell, -1 where none; the onset is ``onset_val`` at the run's first sample."""
+    nd = dwells.size
+    onset = np.full(nd, -1, dtype=np.int64)
+    conf = np.full(nd, -1, dtype=np.int64)
+    if raw.size == 0 or not raw.any():
+        return onset, conf
+    r = raw.view(np.int8) if raw.dtype == np.bool_ else raw.astype(np.int8)
+    d = np.diff(r, prepend=np.int8(0), append=np.int8(0))
+    starts = np.flatnonzero(d == 1)
+    ends = np.flatnonzero(d == -1) - 1
+    ks = kv[starts]
+    cm = np.maximum.accumulate(kv[ends] - ks)
+    i = np.searchsorted(cm, dwells, side="left")
+    ok = i < cm.size
+    ii = i[ok]
+    j = np.searchsorted(kv, ks[ii] + dwells[ok], side="left")
+    conf[ok] = kv[j]
+    onset[ok] = onset_val[starts[ii]]
+    return onset, conf
+
+
+def _lindley(x: np.ndarray) -> np.ndarray:
+    """g(k) = max(0, g(k-1) + x(k)), g(-1) = 0, without a Python loop."""
+    s = np.cumsum(x)
+    return s - np.minimum(np.minimum.accumulate(s), 0.0)
+
+
+def first_confirmations_2d(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
+                           dwells: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
+    """:func:`first_confirmations` for every row of ``raw`` (rows x watched samples) at once:
+    (onset, confirmation) arrays of shape (rows, dwells). ``onset_val`` is 1-D (shared) or 2-D."""
+    nr = raw.shape[0]
+    nd = dwells.size
+    onset = np.full((nr, nd), -1, dtype=np.int64)
+    conf = np.full((nr, nd), -1, dtype=np.int64)
+    if raw.size == 0:
+        return onset, conf
+    n = raw.shape[1]
+    pad = np.zeros((nr, n + 2), dtype=np.bool_)
+    pad[:, 1:-1] = raw
+    # Transitions alternate start, end within each row (the padding closes every run), and
+    # flatnonzero lists them row by row: even entries are starts, odd entries the ends.
+    tr = np.flatnonzero(pad[:, 1:] != pad[:, :-1])
+    if tr.size == 0:
+        return onset, conf
+    rs, cs = np.divmod(tr[0::2], n + 1)
+    ce = tr[1::2] - rs * (n + 1)
+    ks = kv[cs]
+    span = kv[ce - 1] - ks
+    big = int(kv[-1]) + 2                 # > any span: rows occupy disjoint key ranges
+    cm = np.maximum.accumulate(rs.astype(np.int64) * big + span)
+    rows = np.repeat(np.arange(nr, dtype=np.int64), nd)
+    dw = np.tile(dwells.astype(np.int64), nr)
+    i = np.searchsorted(cm, rows * big + dw, side="left")
+    ok = i < cm.size
+    ok[ok] = rs[i[ok]] == rows[ok]
+    ii = i[ok]
+    j = np.searchsorted(kv, ks[ii] + dw[ok], side="left")
+    flat_c = conf.reshape(-1)
+    flat_o = onset.reshape(-1)
+    flat_c[ok] = kv[j]
+    flat_o[ok] = onset_val[cs[ii]] if onset_val.ndim == 1 else onset_val[rs[ii], cs[ii]]
+    return onset, conf
+
+
+class FastEvaluator:
+    """Onset/confirmation indices of many candidate detectors on stored traces."""
+
+    def __init__(self, records: Sequence[RunRecord], centres: Dict[int, Dict[str, float]],
+                 detect_from: Optional[float]):
+        self.records = list(records)
+        self.centres = centres
+        self.detect_from = detect_from
+        self._watch = [watch_mask(r, detect_from) for r in self.records]
+
+    def _band(self, i: int, method: str, param: str, n_s: int):
+        """(kv, dev): band-valid watched sample indices and p - centre there."""
+        r = self.records[i]
+        p = getattr(r, param)
+        w = self._watch[i]
+        if method == "TICA":
+            kv = np.flatnonzero(w & np.isfinite(p))
+            return kv, p[kv] - self.centres[r.spec.participant.pid][param]
+        det = TraceDetector(Detector(param, "MA", delta=1e300, dT=0.0, n_s=int(n_s)), r.T).run(p, w)
+        kv = np.flatnonzero(np.isfinite(det.centre))
+        return kv, p[kv] - det.centre[kv]
+
+    def run(self, method: str, param: str, cands: Sequence[Detector]):
+        """(onset, confirmation) arrays of shape (len(cands), len(records)), -1 = none."""
+        nc, nr = len(cands), len(self.records)
+        onset = np.full((nc, nr), -1, dtype=np.int64)
+        conf = np.full((nc, nr), -1, dtype=np.int64)
+        T = self.records[0].T if self.records else 0.01
+        # Families sharing a band and a decision statistic: (n_s, side[, slack]); rows are
+        # delta (MA, TICA) or h (CUSUM), columns the dwell.
+        fam: Dict[tuple, Dict[str, list]] = {}
+        where: List[tuple] = []
+        for ci, d in enumerate(cands):
+            if d.method != method or d.param != param:
+                raise ValueError(f"candidate {ci} is {d.name}, expected {method}-{param}")
+            ns = d.n_s if method != "TICA" else 0
+            key = (ns, d.side, d.delta) if method == "CUSUM" else (ns, d.side)
+            f = fam.setdefault(key, {"rows": [], "dw": []})
+            row = d.h if method == "CUSUM" else d.delta
+            dw = int(round(d.dT / T))
+            if row not in f["rows"]:
+                f["rows"].append(row)
+            if dw not in f["dw"]:
+                f["dw"].append(dw)
+            where.append((key, row, dw))
+        idx = {key: ({r: i for i, r in enumerate(f["rows"])}, {w: i for i, w in enumerate(f["dw"])})
+               for key, f in fam.items()}
+        by_ns: Dict[int, List[tuple]] = {}
+        for key in fam:
+            by_ns.setdefault(key[0], []).append(key)
+        members: Dict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        for key in fam:
+            ci = np.array([c for c, w in enumerate(where) if w[0] == key], dtype=np.int64)
+            ri = np.array([idx[key][0][where[c][1]] for c in ci], dtype=np.int64)
+            di = np.array([idx[key][1][where[c][2]] for c in ci], dtype=np.int64)
+            members[key] = (ci, ri, di)
+        for ns, keys in by_ns.items():
+            for run in range(nr):
+                kv, dev = self._band(run, method, param, ns)
+                for key in keys:
+                    side = key[1]
+                    rows = np.asarray(fam[key]["rows"], dtype=np.float64)[:, None]
+                    dws = np.asarray(fam[key]["dw"], dtype=np.int64)
+                    if method == "CUSUM":
+                        sl = key[2]
+                        if side == "above":
+                            g = _lindley(dev - sl)
+                            raw = g[None, :] > rows
+                            ov = _excursion_start(g, kv)
+                        elif side == "below":
+                            g = _lindley(-dev - sl)
+                            raw = g[None, :] > rows
+                            ov = _excursion_start(g, kv)
+                        else:
+                            gu = _lindley(dev - sl)
+                            gd = _lindley(-dev - sl)
+                            up = gu[None, :] > rows
+                            raw = up | (gd[None, :] > rows)
+                            zu = _excursion_start(gu, kv)
+                            zd = _excursion_start(gd, kv)
+                            ov = np.where(up, zu[None, :], zd[None, :])
+                    else:
+                        s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
+                        raw = s[None, :] > rows
+                        ov = kv
+                    o, c = first_confirmations_2d(kv, raw, ov, dws)
+                    ci, ri, di = members[key]
+                    onset[ci, run] = o[ri, di]
+                    conf[ci, run] = c[ri, di]
+        return onset, conf
+
+
+def _excursion_start(g: np.ndarray, kv: np.ndarray) -> np.ndarray:
+    """Sample index at which the current positive excursion of the CUSUM sum g began
+    (libtvid's CUSUM onset: the first valid sample after the sum was last zero)."""
+    n = g.size
+    s = np.maximum.accumulate(np.where(g <= 0.0, np.arange(1, n + 1), 0))
+    return kv[np.minimum(s, n - 1)]
+
+
+# --- scoring of index arrays ------------------------------------------------------------------
+
+def _scores(idx: np.ndarray, records: Sequence[RunRecord]):
+    """Per candidate and condition: TP, FP counts and the median TP lag."""
+    T = records[0].T
+    run_in = np.array([r.run_in for r in records])
+    tw = np.where(idx >= 0, idx * T - run_in[None, :], np.nan)
+    tp = (tw > M) & (tw < TP_LIMIT)
+    fp = (idx >= 0) & ~tp
+    out = {}
+    for c in CONDITIONS:
+        sel = np.array([r.condition == c for r in records])
+        if not sel.any():
+            continue
+        lag = np.where(tp[:, sel], tw[:, sel] - M, np.nan)
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore", RuntimeWarning)      # all-NaN rows: no TP at all
+            med = np.nanmedian(lag, axis=1)
+        out[c] = (tp[:, sel].sum(axis=1), fp[:, sel].sum(axis=1), med)
+    return out
+
+
+@dataclass
+class TuneChoice:
+    method: str
+    param: str
+    detector: Detector
+    objective: float
+    train: Dict[str, Tuple[int, int, float]]     # condition -> (TP, FP, median lag) on train
+    n_candidates: int
+    feasible: bool = True                        # the lag constraint could be met
+    n_feasible: int = 0
+
+
+@dataclass
+class TuneResult:
+    setting: Setting
+    choices: Dict[Tuple[str, str], TuneChoice]
+    fp_weight: float
+    on: str
+    seconds: float
+    n_candidates: int
+    n_runs: int
+    lag_constraint: str = "Kedot"
+    subjective_median: Dict[str, float] = field(default_factory=dict)   # training cohort
+    lag_margin: float = 1.0
+
+
+LAG_CONSTRAINTS = ("Kedot", "all", "none")
+
+
+def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on: str = "confirmation",
+                 lag_constraint: str = "Kedot", lag_margin: float = 1.0, name: str = "tuned",
+                 progress: bool = False) -> TuneResult:
+    """Exhaustive grid search on the training cohort's stored traces.
+
+    Per method x parameter: maximise J = sum_c (TP_c - fp_weight FP_c); with the lag constraint,
+    only over the candidates whose median TP lag on TV12F is at least ``lag_margin`` seconds
+    earlier than the training cohort's median subjective TV12F lag. ``lag_constraint``: "Kedot" (the Kedot families only,
+    default), "all" (every family), "none". Ties: smaller summed median lag, then grid order. A
+    family with no feasible candidate falls back to the unconstrained optimum
+    (``TuneChoice.feasible`` False).
+    """
+    if lag_constraint not in LAG_CONSTRAINTS:
+        raise ValueError(f"lag_constraint must be one of {LAG_CONSTRAINTS}, got {lag_constraint!r}")
+    t0 = time.perf_counter()
+    fe = FastEvaluator(train.records, train.centres, train.detect_from)
+    subj = {c: float(np.median([r.subjective_lag for r in train.records if r.condition == c]))
+            for c in CONDITIONS if any(r.condition == c for r in train.records)}
+    sudden = [c for c in ("TV12F",) if c in subj]
+    choices: Dict[Tuple[str, str], TuneChoice] = {}
+    dets: Dict[Tuple[str, str], Detector] = {}
+    total = 0
+    keys = [(m, p) for m in METHODS for p in PARAMS]
+    bar = None
+    if progress:
+        import sys
+
+        from tqdm import tqdm
+        bar = tqdm(total=len(keys), desc="tune", unit="family", file=sys.stderr, dynamic_ncols=True,
+                   leave=False)
+    for m, p in keys:
+        cands = candidates(m, p, grid)
+        total += len(cands)
+        onset, conf = fe.run(m, p, cands)
+        sc = _scores(conf if on == "confirmation" else onset, train.records)
+        J = np.zeros(len(cands))
+        lag = np.zeros(len(cands))
+        feas = np.ones(len(cands), dtype=bool)
+        for c, (tp, fp, med) in sc.items():
+            J += tp - fp_weight * fp
+            lag += np.where(np.isnan(med), 1e3, med)
+            if c in sudden and (lag_constraint == "all" or (lag_constraint == "Kedot" and p == "Kedot")):
+                feas &= ~np.isnan(med) & (med <= subj[c] - lag_margin)
+        ok = bool(feas.any())
+        Jc = np.where(feas, J, -np.inf) if ok else J
+        order = np.lexsort((np.arange(len(cands)), lag, -Jc))     # J desc, lag asc, grid order
+        best = int(order[0])
+        dets[(m, p)] = cands[best]
+        choices[(m, p)] = TuneChoice(m, p, cands[best], float(J[best]),
+                                     {c: (int(v[0][best]), int(v[1][best]), float(v[2][best]))
+                                      for c, v in sc.items()}, len(cands), ok, int(feas.sum()))
+        if bar is not None:
+            bar.update(1)
+    if bar is not None:
+        bar.close()
+    return TuneResult(Setting(name, dets), choices, fp_weight, on, time.perf_counter() - t0, total,
+                      len(train.records), lag_constraint, subj, float(lag_margin))
+
+
+def crosscheck(result: ExperimentResult, method: str, param: str, cands: Sequence[Detector],
+               records: Optional[Sequence[RunRecord]] = None) -> Tuple[int, int]:
+    """Fast path against the C detector (TraceDetector) per candidate and run:
+    (compared, mismatches in onset or confirmation)."""
+    recs = list(result.records if records is None else records)
+    fe = FastEvaluator(recs, result.centres, result.detect_from)
+    onset, conf = fe.run(method, param, cands)
+    n = bad = 0
+    for ci, d in enumerate(cands):
+        for ri, r in enumerate(recs):
+            centre = result.centres[r.spec.participant.pid][param] if method == "TICA" else 0.0
+            det = TraceDetector(replace(d, centre=centre), r.T).run(getattr(r, param),
+                                                                    watch_mask(r, result.detect_from))
+            want = (det.onset, det.confirmation) if det.confirmed else (-1, -1)
+            n += 1
+            bad += int(want != (int(onset[ci, ri]), int(conf[ci, ri])))
+    return n, bad
+
+
+# --- train/test tables and the command line: tvid tune ------------------------------------------
+
+def fast_path_agrees(tres: TuneResult, train: ExperimentResult) -> Tuple[int, int]:
+    """Selected settings: fast-path (TP, FP) on train against the C re-score: (compared, differing)."""
+    tab = train.evaluations[tres.setting.name].table()
+    n = bad = 0
+    for (m, p), ch in tres.choices.items():
+        for c, (tp, fp, _) in ch.train.items():
+            cf = tab[(c, m, p)]
+            n += 1
+            bad += int((cf.TP, cf.FP) != (tp, fp))
+    return n, bad
+
+
+def _cell(cf) -> str:
+    return f"{cf.TP}/{cf.FP}/{cf.FN}"
+
+
+def combined_rows(train: ExperimentResult, test: ExperimentResult, tuned: str) -> List[list]:
+    from .report import PAPER_TABLE1, _f
+
+    dtr, dte = train.evaluations["default"].table(), test.evaluations["default"].table()
+    ttr, tte = train.evaluations[tuned].table(), test.evaluations[tuned].table()
+    ltr, lte = train.evaluations[tuned].lags(), test.evaluations[tuned].lags()
+    rows = []
+    for k in ttr:
+        pt = PAPER_TABLE1.get(k)
+        rows.append([k[0], k[1], k[2], "/".join(str(pt[i]) for i in (0, 1, 3)) if pt else "-",
+                     _cell(dtr[k]) if k in dtr else "-", _cell(dte[k]) if k in dte else "-",
+                     _cell(ttr[k]), _cell(tte[k]), _f(ltr[k].median), _f(lte[k].median),
+                     _f(lte[k].median_subj)])
+    return rows
+
+
+COMBINED_HEADER = ["condition", "method", "param", "paper TP/FP/FN", "default train",
+                   "default test", "tuned train", "tuned test", "tuned med lag train",
+                   "tuned med lag test", "test med subj"]
+
+
+def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentResult,
+                  command: str, wall: float, agree: Tuple[int, int]) -> str:
+    from .report import md_table, targets_markdown
+
+    ev = test.evaluations[tres.setting.name]
+    L = [f"# Detector tuning: train cohort seed {train.cohort.seed}, test cohort seed {test.cohort.seed}\n",
+         f"Regenerate: `{command}`\n",
+         "## Method\n",
+         f"- Exhaustive search of a fixed grid ({tres.n_candidates} candidates over the 6 method × "
+         f"parameter families) on the {tres.n_runs} protocol runs of the training cohort; "
+         f"objective J = Σ over TV12F, TV12S of (TP − {tres.fp_weight:g} FP), t_d = {tres.on}; "
+         f"lag constraint `{tres.lag_constraint}` (Kedot: the Kedot families; all; none): median "
+         f"TP lag on TV12F ≤ the training cohort's median subjective TV12F lag − "
+         f"{tres.lag_margin:g} s ("
+         + ", ".join(f"{c} {v:.2f} s" for c, v in tres.subjective_median.items()) + "); ties: "
+         "smaller median lag, then grid order. One setting per family serves both conditions.",
+         f"- The test cohort (seed {test.cohort.seed}: other participants, other noise) is never "
+         f"used for selection. Search time {tres.seconds:.2f} s; whole command {wall:.1f} s.",
+         f"- Fast path vs the C detector: the selected settings' train counts re-scored by libtvid "
+         f"(TraceDetector): {agree[0]} compared, {agree[1]} differing.\n",
+         "## Chosen hyperparameters\n"]
+    rows = []
+    for (m, p), ch in tres.choices.items():
+        rows.append([m, p, tres.setting.describe(m, p), f"{ch.objective:g}",
+                     "yes" if ch.feasible else "**no** (unconstrained optimum)",
+                     f"{ch.n_feasible}/{ch.n_candidates}"])
+    L.append(md_table(rows, ["Method", "Parameter", "chosen", "J (train)", "lag constraint met",
+                             "feasible candidates"]) + "\n")
+    L.append("## Default vs tuned, train vs test (TP/FP/FN of 72 runs per condition; TN = 0)\n")
+    L.append(md_table(combined_rows(train, test, tres.setting.name), COMBINED_HEADER,
+                      "lllrrrrrrrr") + "\n")
+    L.append("## Targets on the test cohort\n")
+    L.append(targets_markdown(ev) + "\n")
+    L.append("Full reports (Table 1 layout beside the paper, lag statistics, figures): `train/` and "
+             "`test/` beside this file.\n")
+    return "\n".join(L)
+
+
+def tune_json(tres: TuneResult, train: ExperimentResult, test: ExperimentResult) -> dict:
+    from .report import _eval_dict
+
+    grid = {m: {k: (dict(v) if isinstance(v, dict) else list(v)) for k, v in g.items()}
+            for m, g in GRID.items()}
+    return {
+        "setting": tres.setting.to_json(),
+        "tuning": {"train_seed": train.cohort.seed, "test_seed": test.cohort.seed,
+                   "fp_weight": tres.fp_weight, "score_on": tres.on,
+                   "lag_constraint": tres.lag_constraint, "lag_margin": tres.lag_margin,
+                   "subjective_median_train": tres.subjective_median,
+                   "detect_from": "window" if train.detect_from is None else train.detect_from,
+                   "n_candidates": tres.n_candidates, "seconds": tres.seconds, "grid": grid,
+                   "choices": [{"method": m, "param": p, "objective": ch.objective,
+                                "feasible": ch.feasible, "n_feasible": ch.n_feasible,
+                                "train": {c: {"TP": v[0], "FP": v[1], "median_lag": v[2]}
+                                          for c, v in ch.train.items()}}
+                               for (m, p), ch in tres.choices.items()]},
+        "train": {n: _eval_dict(e) for n, e in train.evaluations.items()},
+        "test": {n: _eval_dict(e) for n, e in test.evaluations.items()},
+    }
+
+
+def _cmd_tune(args) -> int:
+    import json
+    import os
+
+    from .cli import CliError
+    from .experiment import cohort_from_args, detect_from_args, run_experiment
+    from .report import _txt_table, check_targets, write_report
+
+    t0 = time.perf_counter()
+    if args.train_seed == args.test_seed:
+        raise CliError("--train-seed and --test-seed must differ (the test cohort must be disjoint)")
+    if not (args.fp_weight >= 0 and math.isfinite(args.fp_weight)):
+        raise CliError(f"--fp-weight must be a non-negative number, got {args.fp_weight}")
+    if not math.isfinite(args.lag_margin):
+        raise CliError(f"--lag-margin must be a number of seconds, got {args.lag_margin}")
+    detect_from = detect_from_args(args)
+    try:
+        os.makedirs(args.out_dir, exist_ok=True)
+    except OSError as exc:
+        raise CliError(f"cannot create output directory {args.out_dir}: {exc.strerror or exc}") from None
+    kw = dict(jobs=args.jobs, detect_from=detect_from, on=args.score_on,
+              progress=not args.no_progress, precision=args.precision)
+    train = run_experiment(cohort_from_args(args, args.train_seed), **kw)
+    test = run_experiment(cohort_from_args(args, args.test_seed), **kw)
+    tres = tune_setting(train, fp_weight=args.fp_weight, on=args.score_on,
+                        lag_constraint=args.lag_constraint, lag_margin=args.lag_margin,
+                        progress=not args.no_progress)
+    train.evaluate(tres.setting)
+    test.evaluate(tres.setting)
+    agree = fast_path_agrees(tres, train)
+
+    print(f"tuned on cohort seed {args.train_seed} ({tres.n_runs} runs), tested on seed "
+          f"{args.test_seed}: {tres.n_candidates} candidates searched in {tres.seconds:.2f} s; "
+          f"J = TP - {args.fp_weight:g} FP, lag constraint {args.lag_constraint} "
+          f"(margin {args.lag_margin:g} s)")
+    for (m, p), ch in tres.choices.items():
+        print(f"  {m:5s} {p:5s}  {tres.setting.describe(m, p)}"
+              + ("" if ch.feasible else "   (lag constraint not met: unconstrained optimum)"))
+    print("\nTP/FP/FN of 72 runs per condition (TN = 0); lags in s after the CE change:")
+    print(_txt_table(combined_rows(train, test, tres.setting.name), COMBINED_HEADER))
+    print("\ntargets on the test cohort:")
+    for t, ok, d in check_targets(test.evaluations[tres.setting.name]):
+        print(f"  [{'met' if ok else 'NOT met'}] {t}: {d}")
+    print(f"fast path vs libtvid re-score of the chosen settings on train: {agree[0]} compared, "
+          f"{agree[1]} differing")
+
+    cmd = (f"tvid tune --train-seed {args.train_seed} --test-seed {args.test_seed} "
+           f"--fp-weight {args.fp_weight:g} --lag-constraint {args.lag_constraint} "
+           f"--lag-margin {args.lag_margin:g}"
+           + (f" --participants {args.participants}" if args.participants != 8 else "")
+           + (f" --detect-from {args.detect_from}" if detect_from != 5.0 else "")
+           + (f" --score-on {args.score_on}" if args.score_on != "confirmation" else ""))
+    p_json = os.path.join(args.out_dir, "tuned.json")
+    try:
+        with open(p_json, "w", encoding="utf-8") as fh:
+            json.dump(tune_json(tres, train, test), fh, indent=1, default=float)
+            fh.write("\n")
+        files = [p_json]
+        if not args.no_reports:
+            for name, exp in (("train", train), ("test", test)):
+                out = write_report(exp, os.path.join(args.out_dir, name),
+                                   f"tvid experiment --seed {exp.cohort.seed} --settings {p_json}",
+                                   plots=not args.no_plots)
+                files.append(out[0])
+        wall = time.perf_counter() - t0
+        p_md = os.path.join(args.out_dir, "tune.md")
+        with open(p_md, "w", encoding="utf-8") as fh:
+            fh.write(tune_markdown(tres, train, test, cmd, wall, agree))
+        files.insert(0, p_md)
+    except OSError as exc:
+        raise CliError(f"cannot write to {args.out_dir}: {exc.strerror or exc}") from None
+    print(f"wrote {', '.join(files)}")
+    print(f"tvid tune: {train.n_runs + test.n_runs} runs identified, {tres.n_candidates} candidates, "
+          f"{time.perf_counter() - t0:.1f} s wall time")
+    return 0
+
+
+def add_parser(sub) -> None:
+    """Register ``tvid tune`` on an argparse subparsers object."""
+    from .experiment import add_protocol_args
+
+    p = sub.add_parser(
+        "tune", help="tune the detector hyperparameters on a training cohort, test on another",
+        description="Search the detector hyperparameters (MA: delta, dT, n_s; TICA: delta, dT; "
+                    "CUSUM: slack, h, n_s, dT; each one- or two-sided) over a fixed grid on the "
+                    "training cohort's identified traces, maximising TP - w FP (both conditions, "
+                    "one setting per method x parameter) with the Kedot detectors' median TP lag "
+                    "on TV12F a margin earlier than the median subjective lag; then score the chosen setting on a disjoint "
+                    "test cohort (another seed) and print default vs tuned, train vs test. Writes "
+                    "tuned.json (for 'tvid experiment --settings'), tune.md and full train/ and "
+                    "test/ reports.")
+    add_protocol_args(p, with_seed=False)
+    p.add_argument("--train-seed", type=int, default=1, help="training cohort seed (default: %(default)s)")
+    p.add_argument("--test-seed", type=int, default=3,
+                   help="test cohort seed (default: %(default)s; seed 2 was the validation cohort "
+                        "on which the objective and grid were designed)")
+    p.add_argument("--fp-weight", type=float, default=2.0, metavar="W",
+                   help="objective J = TP - W FP (default: %(default)s)")
+    p.add_argument("--lag-constraint", choices=LAG_CONSTRAINTS, default="Kedot",
+                   help="require the median TP lag on TV12F <= the training cohort's median "
+                        "subjective TV12F lag for the Kedot detectors, for all detectors, or none "
+                        "(default: %(default)s)")
+    p.add_argument("--lag-margin", type=float, default=1.0, metavar="S",
+                   help="... at least S seconds earlier than the subjective median (default: %(default)s)")
+    p.add_argument("--out-dir", default="out/tune", metavar="DIR",
+                   help="output directory (default: %(default)s)")
+    p.add_argument("--no-plots", action="store_true", help="skip the PNG figures of the reports")
+    p.add_argument("--no-reports", action="store_true", help="skip the train/ and test/ reports")
+    p.set_defaults(func=_cmd_tune)

@@ -1,0 +1,770 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * test_asc.c - the support-computer application (firmware_sim/asc.c) with a
+ * fake port: frames go in through asc_rx(), every emitted frame is captured.
+ *
+ * The oracle is a plain tvid_pipeline_t stepped by the test itself with what
+ * the documented policy (protocol/README.md) says it must see: the received
+ * float samples converted to tvid_real_t, held samples for a bridged gap, a
+ * tvid_rls_flush() after a long gap. Outputs must be bit-identical to it.
+ * Counters are checked exactly, and the health frames are unwrapped the way a
+ * host would unwrap them.
+ */
+#include "tvid_test.h"
+
+#include "asc.h"
+
+#define MAX_FRAMES 40000U
+#define BASE TVID_CAN_ID_BASE_DEFAULT
+#define PLANT ((uint8_t)TVID_CAN_NODE_PLANT_DEFAULT)
+#define NODE ((uint8_t)TVID_CAN_NODE_ASC_DEFAULT)
+#define T_US 10000U /* 100 Hz */
+
+/* ---- fake port ----------------------------------------------------------- */
+
+typedef struct
+{
+    tvid_can_frame_t f[MAX_FRAMES];
+    size_t n;
+    size_t calls;
+    size_t bursts;
+    size_t singles;
+} capture_t;
+
+static capture_t cap;
+
+static void capture(void *ctx, const tvid_can_frame_t *frames, size_t n)
+{
+    capture_t *c = ctx;
+    c->calls++;
+    if (n == ASC_BURST_LEN)
+    {
+        c->bursts++;
+    }
+    else
+    {
+        c->singles++;
+    }
+    for (size_t i = 0U; (i < n) && (c->n < MAX_FRAMES); i++)
+    {
+        c->f[c->n] = frames[i];
+        c->n++;
+    }
+}
+
+static asc_t asc;
+
+static void start(const asc_config_t *cfg)
+{
+    (void)memset(&cap, 0, sizeof cap);
+    CHECK_STATUS(asc_init(&asc, cfg, capture, &cap), TVID_OK);
+}
+
+static asc_config_t defaults(void)
+{
+    asc_config_t c;
+    asc_config_default(&c);
+    return c;
+}
+
+static void rx_float(tvid_can_msg_t msg, uint8_t code, float v, uint64_t t)
+{
+    tvid_can_frame_t f;
+    CHECK_EQ_INT(tvid_can_encode_float(&f, BASE, msg, PLANT, code, v), TVID_CAN_OK);
+    asc_rx(&asc, &f, t);
+}
+
+static void rx_e(uint8_t code, float v, uint64_t t)
+{
+    rx_float(TVID_CAN_MSG_E, code, v, t);
+}
+
+static void rx_u(uint8_t code, float v, uint64_t t)
+{
+    rx_float(TVID_CAN_MSG_U, code, v, t);
+}
+
+static void rx_raw(uint32_t id, uint8_t len, const uint8_t d[8], uint64_t t)
+{
+    tvid_can_frame_t f;
+    f.id = id;
+    f.len = len;
+    (void)memcpy(f.data, d, 8U);
+    asc_rx(&asc, &f, t);
+}
+
+/* ---- input data: an ARX(2,2,28) pilot driven by white noise, as float ----------- */
+
+#define NS 4000U
+static float in_e[NS];
+static float in_u[NS];
+
+static void make_inputs(void)
+{
+    /* Ke 0.09, Kedot 0.036, omega 11.25, zeta 0.35 (DESIGN.md test vector) */
+    const double th[4] = {-1.91211305, 0.92427096, 0.04427659, -0.04318238};
+    tt_rng_t rng = {12345ULL};
+    for (uint32_t k = 0U; k < NS; k++)
+    {
+        in_e[k] = (float)tt_rng_white(&rng);
+        double u = 0.01 * tt_rng_white(&rng);
+        if (k >= 2U)
+        {
+            u += -th[0] * (double)in_u[k - 1U] - th[1] * (double)in_u[k - 2U];
+        }
+        if (k >= 29U)
+        {
+            u += th[2] * (double)in_e[k - 28U] + th[3] * (double)in_e[k - 29U];
+        }
+        in_u[k] = (float)u;
+    }
+}
+
+/* ---- the oracle ------------------------------------------------------------------ */
+
+typedef struct
+{
+    tvid_pipeline_t pl;
+    uint32_t refill;
+} oracle_t;
+
+static oracle_t ora;
+
+static void oracle_init(const asc_config_t *cfg)
+{
+    CHECK_STATUS(tvid_pipeline_init(&ora.pl, &cfg->pipeline), TVID_OK);
+    ora.refill = 0U;
+}
+
+static tvid_status_t oracle_step(float e, float u, tvid_pipeline_output_t *o)
+{
+    const tvid_status_t s = tvid_pipeline_step(&ora.pl, (tvid_real_t)e, (tvid_real_t)u, o);
+    if ((s == TVID_OK) && (ora.refill > 0U))
+    {
+        ora.refill--;
+    }
+    return s;
+}
+
+static void oracle_flush(void)
+{
+    tvid_rls_flush(&ora.pl.rls);
+    ora.refill = ora.pl.cfg.rls.nk + 2U;
+}
+
+static uint32_t f32_bits(float f)
+{
+    uint32_t b;
+    (void)memcpy(&b, &f, sizeof b);
+    return b;
+}
+
+/* Check the burst starting at cap.f[at] against oracle output @p o; @return the flags byte. */
+static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t *o, tvid_status_t st)
+{
+    const tvid_real_t vals[4] = {o->params.ke, o->params.kedot, o->params.zeta, o->params.omega};
+    uint8_t flags = 0U;
+    CHECK_MSG(cap.n >= (at + ASC_BURST_LEN), "burst at %zu missing (have %zu frames)", at, cap.n);
+    if (cap.n < (at + ASC_BURST_LEN))
+    {
+        return 0U;
+    }
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        tvid_can_msg_t m = TVID_CAN_MSG_E;
+        uint8_t c = 0U;
+        float v = 0.0F;
+        CHECK_EQ_INT(tvid_can_decode_float(&cap.f[at + i], BASE, NODE, &m, &c, &v), TVID_CAN_OK);
+        CHECK_EQ_INT(m, TVID_CAN_MSG_KE + (int)i);
+        CHECK_EQ_INT(c, code);
+        CHECK_MSG(f32_bits(v) == f32_bits((float)vals[i]), "code %u param %u: %.9g vs %.9g", code, i,
+                  (double)v, (double)vals[i]);
+    }
+    tvid_can_detection_t d;
+    uint8_t c = 0U;
+    CHECK_EQ_INT(tvid_can_decode_detection(&cap.f[at + 4U], BASE, NODE, &c, &d), TVID_CAN_OK);
+    CHECK_EQ_INT(c, code);
+    for (uint32_t i = 0U; i < ora.pl.cfg.n_detectors; i++)
+    {
+        CHECK_EQ_INT((d.raw >> i) & 1U, o->det[i].raw ? 1 : 0);
+        CHECK_EQ_INT((d.confirmed >> i) & 1U, o->det[i].confirmed ? 1 : 0);
+        CHECK_EQ_INT((d.band_valid >> i) & 1U, o->det[i].band_valid ? 1 : 0);
+    }
+    CHECK_EQ_INT(d.raw >> ora.pl.cfg.n_detectors, 0);
+    CHECK_EQ_INT(d.flags & 0x07U, o->params.valid); /* CT, GAINS, NM bits line up with TVID_D2C_VALID_* */
+    CHECK_EQ_INT((d.flags & TVID_CAN_DET_ESTIMATING) != 0U, o->estimating);
+    CHECK_EQ_INT((d.flags & TVID_CAN_DET_INPUT_REJECTED) != 0U, st != TVID_OK);
+    CHECK_EQ_INT((d.flags & TVID_CAN_DET_STALE) != 0U, ora.refill > 0U);
+    flags = d.flags;
+    tvid_can_health_t h;
+    CHECK_EQ_INT(tvid_can_decode_health(&cap.f[at + 5U], BASE, NODE, &c, &h), TVID_CAN_OK);
+    CHECK_EQ_INT(c, code);
+    const uint8_t want_state = (ora.refill > 0U)  ? (uint8_t)TVID_CAN_STATE_STALE
+                               : (st != TVID_OK) ? (uint8_t)TVID_CAN_STATE_INPUT_REJECTED
+                               : o->estimating   ? (uint8_t)TVID_CAN_STATE_ESTIMATING
+                                                 : (uint8_t)TVID_CAN_STATE_WAITING;
+    CHECK_EQ_INT(h.state, want_state);
+    const asc_counters_t *k = asc_counters(&asc);
+    CHECK_EQ_INT(h.rejected, k->rejected & 0xFFU);
+    CHECK_EQ_INT(h.lost, k->lost & 0xFFU);
+    CHECK_EQ_INT(h.duplicate, (k->duplicate + k->late) & 0xFFU);
+    return flags;
+}
+
+/* Feed sample k in order (e then u) and check its burst against the oracle. @return flags. */
+static uint8_t sample(uint32_t k, bool u_first)
+{
+    const size_t at = cap.n;
+    const uint8_t code = (uint8_t)(k & 0xFFU);
+    const uint64_t t = (uint64_t)k * T_US;
+    if (u_first)
+    {
+        rx_u(code, in_u[k], t);
+    }
+    else
+    {
+        rx_e(code, in_e[k], t);
+    }
+    CHECK_EQ_INT(cap.n, at); /* half a pair: nothing yet */
+    if (u_first)
+    {
+        rx_e(code, in_e[k], t);
+    }
+    else
+    {
+        rx_u(code, in_u[k], t);
+    }
+    CHECK_EQ_INT(cap.n, at + ASC_BURST_LEN); /* the completing frame: exactly one burst, at once */
+    tvid_pipeline_output_t o;
+    const tvid_status_t st = oracle_step(in_e[k], in_u[k], &o);
+    return check_burst(at, code, &o, st);
+}
+
+static void check_counts(uint64_t samples, uint64_t lost, uint64_t bridged, uint64_t gaps,
+                         uint64_t dup, uint64_t late, uint64_t rejected)
+{
+    const asc_counters_t *k = asc_counters(&asc);
+    CHECK_EQ_INT(k->samples, samples);
+    CHECK_EQ_INT(k->bursts, samples);
+    CHECK_EQ_INT(k->lost, lost);
+    CHECK_EQ_INT(k->bridged, bridged);
+    CHECK_EQ_INT(k->gaps, gaps);
+    CHECK_EQ_INT(k->duplicate, dup);
+    CHECK_EQ_INT(k->late, late);
+    CHECK_EQ_INT(k->rejected, rejected);
+}
+
+/* ------------------------------------------------------------------------ */
+
+static void test_config(void)
+{
+    asc_config_t c = defaults();
+    CHECK_EQ_INT(c.id_base, 200);
+    CHECK_EQ_INT(c.plant_node, 10);
+    CHECK_EQ_INT(c.node_id, 20);
+    CHECK_EQ_INT(c.reorder, 0);
+    CHECK_EQ_INT(c.max_hold, 2);
+    CHECK_EQ_INT(c.gap_timeout_us, 1000000);
+    CHECK_STATUS(asc_init(&asc, &c, NULL, NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(asc_init(NULL, &c, capture, &cap), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(asc_init(&asc, NULL, capture, &cap), TVID_ERR_ARGUMENT);
+    c.id_base = 0x7F1U;
+    CHECK_STATUS(asc_init(&asc, &c, capture, &cap), TVID_ERR_ARGUMENT);
+    c = defaults();
+    c.reorder = ASC_REORDER_MAX + 1U;
+    CHECK_STATUS(asc_init(&asc, &c, capture, &cap), TVID_ERR_ARGUMENT);
+    c = defaults();
+    c.max_hold = ASC_HOLD_MAX + 1U;
+    CHECK_STATUS(asc_init(&asc, &c, capture, &cap), TVID_ERR_ARGUMENT);
+    c = defaults();
+    c.pipeline.rls.nk = 0U;
+    CHECK_STATUS(asc_init(&asc, &c, capture, &cap), TVID_ERR_ARGUMENT);
+    c = defaults();
+    CHECK_STATUS(asc_init(&asc, &c, capture, &cap), TVID_OK);
+}
+
+/* No loss: bit-identical to the offline pipeline, whatever the order inside and across samples. */
+static void test_equivalence_in_order(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    uint32_t estimating = 0U;
+    for (uint32_t k = 0U; k < NS; k++)
+    {
+        const uint8_t flags = sample(k, (k % 3U) == 1U);
+        estimating += ((flags & TVID_CAN_DET_ESTIMATING) != 0U) ? 1U : 0U;
+        CHECK_EQ_INT(flags & (TVID_CAN_DET_STALE | TVID_CAN_DET_BRIDGED), 0);
+    }
+    CHECK_EQ_INT(estimating, NS - 300U); /* from t = 3 s on */
+    check_counts(NS, 0U, 0U, 0U, 0U, 0U, 0U);
+    CHECK_EQ_INT(asc_counters(&asc)->frames, 2U * NS);
+    CHECK_EQ_INT(cap.singles, 0U);
+    CHECK_STATUS(tvid_pipeline_check(&asc.pl), TVID_OK);
+    /* the outputs are the identified pilot, through float32 */
+    tvid_can_msg_t m = TVID_CAN_MSG_E;
+    uint8_t code = 0U;
+    float ke = 0.0F;
+    CHECK_EQ_INT(tvid_can_decode_float(&cap.f[cap.n - 6U], BASE, NODE, &m, &code, &ke), TVID_CAN_OK);
+    CHECK_NEAR(ke, 0.09, 0.01);
+}
+
+/* e(k+1) before u(k): pairs still complete in code order, nothing is lost. */
+static void test_interleaved(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    rx_e(0U, in_e[0], 0U);
+    for (uint32_t k = 0U; k + 1U < 600U; k++)
+    {
+        const size_t at = cap.n;
+        rx_e((uint8_t)(k + 1U), in_e[k + 1U], (k + 1U) * T_US);
+        CHECK_EQ_INT(cap.n, at);
+        rx_u((uint8_t)k, in_u[k], (k + 1U) * T_US);
+        tvid_pipeline_output_t o;
+        const tvid_status_t st = oracle_step(in_e[k], in_u[k], &o);
+        (void)check_burst(at, (uint8_t)k, &o, st);
+    }
+    check_counts(599U, 0U, 0U, 0U, 0U, 0U, 0U);
+}
+
+static void test_duplicates(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 400U; k++)
+    {
+        if (k == 100U)
+        {
+            /* a second e with another value before the pair completes: the first is kept */
+            rx_e((uint8_t)k, in_e[k], k * T_US);
+            rx_e((uint8_t)k, 1234.0F, k * T_US);
+            const size_t at = cap.n;
+            rx_u((uint8_t)k, in_u[k], k * T_US);
+            tvid_pipeline_output_t o;
+            const tvid_status_t st = oracle_step(in_e[k], in_u[k], &o);
+            (void)check_burst(at, (uint8_t)k, &o, st);
+            /* and both again after it was processed */
+            rx_e((uint8_t)k, in_e[k], k * T_US);
+            rx_u((uint8_t)k, in_u[k], k * T_US);
+            CHECK_EQ_INT(cap.n, at + ASC_BURST_LEN);
+        }
+        else
+        {
+            (void)sample(k, false);
+        }
+    }
+    check_counts(400U, 0U, 0U, 0U, 3U, 0U, 0U);
+}
+
+/* Lost samples: up to max_hold bridged by hold, more flush the estimator (stale until refilled). */
+static void test_loss_bridge_and_gap(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    uint32_t k = 0U;
+    float hold_e = 0.0F;
+    float hold_u = 0.0F;
+    uint64_t lost = 0U;
+    uint64_t bridged = 0U;
+    uint64_t gaps = 0U;
+    uint64_t samples = 0U;
+    /* runs of 1, 2 (bridged), 3, 40 (gap) lost samples, each after 500 good ones */
+    static const uint32_t runs[4] = {1U, 2U, 3U, 40U};
+    for (uint32_t r = 0U; r < 4U; r++)
+    {
+        for (uint32_t i = 0U; i < 500U; i++, k++)
+        {
+            const uint8_t flags = sample(k, false);
+            samples++;
+            hold_e = in_e[k];
+            hold_u = in_u[k];
+            CHECK_EQ_INT((flags & TVID_CAN_DET_STALE) != 0U, ora.refill > 0U);
+            CHECK_EQ_INT(asc_stale(&asc), ora.refill > 0U);
+        }
+        /* lose the run: the first sample only gets its e, the rest nothing */
+        rx_e((uint8_t)k, in_e[k], k * T_US);
+        k += runs[r];
+        lost += runs[r];
+        const bool bridge = runs[r] <= c.max_hold;
+        if (bridge)
+        {
+            for (uint32_t i = 0U; i < runs[r]; i++)
+            {
+                tvid_pipeline_output_t o;
+                (void)oracle_step(hold_e, hold_u, &o);
+            }
+            bridged += runs[r];
+        }
+        else
+        {
+            oracle_flush();
+            gaps++;
+        }
+        const uint8_t flags = sample(k, false);
+        k++;
+        samples++;
+        CHECK_EQ_INT((flags & TVID_CAN_DET_BRIDGED) != 0U, bridge);
+        CHECK_EQ_INT((flags & TVID_CAN_DET_STALE) != 0U, !bridge);
+        CHECK_EQ_INT((flags & TVID_CAN_DET_ESTIMATING) != 0U, bridge);
+        check_counts(samples, lost, bridged, gaps, 0U, 0U, 0U);
+    }
+    /* stale for exactly nk + 1 samples after the gap sample, then estimating again */
+    uint32_t stale_samples = 1U;
+    for (uint32_t i = 0U; i < 100U; i++, k++)
+    {
+        const uint8_t flags = sample(k, false);
+        stale_samples += ((flags & TVID_CAN_DET_STALE) != 0U) ? 1U : 0U;
+        if ((flags & TVID_CAN_DET_STALE) == 0U)
+        {
+            CHECK((flags & TVID_CAN_DET_ESTIMATING) != 0U);
+        }
+    }
+    CHECK_EQ_INT(stale_samples, c.pipeline.rls.nk + 1U);
+    CHECK_STATUS(tvid_pipeline_check(&asc.pl), TVID_OK);
+}
+
+/* R = 0: a sample completing late is given up (lost, then its frame is late); R = 2 waits. */
+static void test_reorder(void)
+{
+    asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 50U; k++)
+    {
+        (void)sample(k, false);
+    }
+    rx_e(50U, in_e[50], 50U * T_US);
+    rx_e(51U, in_e[51], 51U * T_US);
+    size_t at = cap.n;
+    rx_u(51U, in_u[51], 51U * T_US); /* 51 completes first: 50 is given up and bridged */
+    CHECK_EQ_INT(cap.n, at + ASC_BURST_LEN);
+    tvid_pipeline_output_t o;
+    (void)oracle_step(in_e[49], in_u[49], &o); /* hold of 49 for 50 */
+    tvid_status_t st = oracle_step(in_e[51], in_u[51], &o);
+    const uint8_t flags = check_burst(at, 51U, &o, st);
+    CHECK((flags & TVID_CAN_DET_BRIDGED) != 0U);
+    rx_u(50U, in_u[50], 51U * T_US); /* too late */
+    CHECK_EQ_INT(cap.n, at + ASC_BURST_LEN);
+    check_counts(51U, 1U, 1U, 0U, 0U, 1U, 0U);
+
+    c.reorder = 2U;
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 50U; k++)
+    {
+        (void)sample(k, false);
+    }
+    rx_e(50U, in_e[50], 50U * T_US);
+    rx_e(51U, in_e[51], 51U * T_US);
+    rx_e(52U, in_e[52], 52U * T_US);
+    at = cap.n;
+    rx_u(52U, in_u[52], 52U * T_US);
+    rx_u(51U, in_u[51], 52U * T_US);
+    CHECK_EQ_INT(cap.n, at); /* both wait for 50 */
+    rx_u(50U, in_u[50], 52U * T_US);
+    CHECK_EQ_INT(cap.n, at + 3U * ASC_BURST_LEN); /* three bursts in code order */
+    for (uint32_t k = 50U; k <= 52U; k++)
+    {
+        st = oracle_step(in_e[k], in_u[k], &o);
+        (void)check_burst(at + (k - 50U) * ASC_BURST_LEN, (uint8_t)k, &o, st);
+    }
+    /* beyond the window: 53 incomplete, 56 completes (3 ahead > R): 53 lost, 54, 55 lost too */
+    rx_e(53U, in_e[53], 53U * T_US);
+    rx_e(56U, in_e[56], 56U * T_US);
+    at = cap.n;
+    rx_u(56U, in_u[56], 56U * T_US);
+    CHECK_EQ_INT(cap.n, at); /* 56 is 3 ahead of 53: give up 53 only, then wait for 54, 55 */
+    rx_e(57U, in_e[57], 57U * T_US);
+    rx_u(57U, in_u[57], 57U * T_US); /* 4 ahead of 53: 53, 54 given up; 55 still in the window */
+    CHECK_EQ_INT(cap.n, at);
+    rx_e(58U, in_e[58], 58U * T_US);
+    rx_u(58U, in_u[58], 58U * T_US); /* 55 given up; 56, 57, 58 processed after a 3-sample gap */
+    CHECK_EQ_INT(cap.n, at + 3U * ASC_BURST_LEN);
+    oracle_flush();
+    for (uint32_t k = 56U; k <= 58U; k++)
+    {
+        st = oracle_step(in_e[k], in_u[k], &o);
+        (void)check_burst(at + (k - 56U) * ASC_BURST_LEN, (uint8_t)k, &o, st);
+    }
+    check_counts(56U, 3U, 0U, 1U, 0U, 0U, 0U);
+}
+
+static void test_rejects_and_foreign(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 10U; k++)
+    {
+        (void)sample(k, false);
+    }
+    const uint8_t good[8] = {PLANT, 2U, 0U, 10U, 0x3F, 0x80, 0x00, 0x00};
+    uint8_t b[8];
+    const size_t at = cap.n;
+    rx_raw(200U, 7U, good, 0U); /* length */
+    rx_raw(200U, 0U, good, 0U);
+    rx_raw(201U | TVID_CAN_FLAG_RTR, 8U, good, 0U); /* remote */
+    (void)memcpy(b, good, 8U);
+    b[1] = 16U;
+    rx_raw(200U, 8U, b, 0U); /* data type */
+    (void)memcpy(b, good, 8U);
+    b[2] = 2U;
+    rx_raw(201U, 8U, b, 0U); /* service code */
+    (void)memcpy(b, good, 8U);
+    b[0] = NODE;
+    rx_raw(200U, 8U, b, 0U); /* node-id */
+    (void)memcpy(b, good, 8U);
+    b[4] = 0x7FU;
+    b[5] = 0xC0U;
+    rx_raw(200U, 8U, b, 0U); /* NaN */
+    b[5] = 0x80U;
+    rx_raw(201U, 8U, b, 0U); /* +Inf */
+    b[4] = 0xFFU;
+    rx_raw(201U, 8U, b, 0U); /* -Inf */
+    /* foreign: our own outputs, unassigned, other ids, extended */
+    rx_raw(210U, 8U, good, 0U);
+    rx_raw(215U, 8U, good, 0U);
+    rx_raw(205U, 8U, good, 0U);
+    rx_raw(0x123U, 8U, good, 0U);
+    rx_raw(200U | TVID_CAN_FLAG_EXT, 8U, good, 0U);
+    CHECK_EQ_INT(cap.n, at); /* nothing sent */
+    const asc_counters_t *k = asc_counters(&asc);
+    CHECK_EQ_INT(k->rejected, 9U);
+    CHECK_EQ_INT(k->rej_length, 2U);
+    CHECK_EQ_INT(k->rej_rtr, 1U);
+    CHECK_EQ_INT(k->rej_data_type, 1U);
+    CHECK_EQ_INT(k->rej_service, 1U);
+    CHECK_EQ_INT(k->rej_node, 1U);
+    CHECK_EQ_INT(k->rej_nonfinite, 3U);
+    CHECK_EQ_INT(k->foreign, 5U);
+    /* nothing of it touched the sample stream */
+    for (uint32_t s = 10U; s < 20U; s++)
+    {
+        (void)sample(s, false);
+    }
+    check_counts(20U, 0U, 0U, 0U, 0U, 0U, 9U);
+    CHECK_EQ_INT(k->frames, 40U + 9U + 5U);
+}
+
+static void test_input_rejected(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 600U; k++)
+    {
+        if ((k == 400U) || (k == 401U))
+        {
+            in_e[k] = (k == 400U) ? 2.0e4F : in_e[k];
+            in_u[k] = (k == 401U) ? -1.0e5F : in_u[k];
+        }
+        const uint8_t flags = sample(k, false);
+        CHECK_EQ_INT((flags & TVID_CAN_DET_INPUT_REJECTED) != 0U, (k == 400U) || (k == 401U));
+    }
+    CHECK_EQ_INT(asc_counters(&asc)->input_rejected, 2U);
+    check_counts(600U, 0U, 0U, 0U, 0U, 0U, 0U);
+    make_inputs(); /* restore */
+}
+
+/* A silence longer than the timeout, with the code sequence looking continuous (256 samples). */
+static void test_timeout_resync(void)
+{
+    asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 500U; k++)
+    {
+        (void)sample(k, false);
+    }
+    /* the next sample, 256 samples (2.56 s) later, has the code that was expected anyway */
+    const uint32_t k2 = 500U + 256U;
+    const size_t at = cap.n;
+    rx_e((uint8_t)k2, in_e[500], (uint64_t)k2 * T_US);
+    rx_u((uint8_t)k2, in_u[500], (uint64_t)k2 * T_US);
+    oracle_flush();
+    tvid_pipeline_output_t o;
+    const tvid_status_t st = oracle_step(in_e[500], in_u[500], &o);
+    const uint8_t flags = check_burst(at, (uint8_t)k2, &o, st);
+    CHECK((flags & TVID_CAN_DET_STALE) != 0U);
+    CHECK_EQ_INT(asc_counters(&asc)->resyncs, 1U);
+    CHECK_EQ_INT(asc_counters(&asc)->gaps, 1U);
+    CHECK_EQ_INT(asc_counters(&asc)->lost, 0U); /* unknowable from the codes: not counted */
+
+    /* with the timeout off the same silence goes unnoticed */
+    c.gap_timeout_us = 0U;
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 500U; k++)
+    {
+        (void)sample(k, false);
+    }
+    rx_e((uint8_t)k2, in_e[500], (uint64_t)k2 * T_US);
+    rx_u((uint8_t)k2, in_u[500], (uint64_t)k2 * T_US);
+    CHECK_EQ_INT(asc_counters(&asc)->resyncs, 0U);
+    CHECK_EQ_INT(asc_counters(&asc)->gaps, 0U);
+
+    /* an incomplete sample pending at the timeout is lost */
+    c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 100U; k++)
+    {
+        (void)sample(k, false);
+    }
+    rx_e(100U, in_e[100], 100U * T_US);
+    rx_e(101U, in_e[101], 100U * T_US + 2000000U);
+    CHECK_EQ_INT(asc_counters(&asc)->lost, 1U);
+    CHECK_EQ_INT(asc_counters(&asc)->resyncs, 1U);
+}
+
+/* A restarted plant node: codes jump into the past; after ASC_PAST_RESYNC frames the sequence restarts. */
+static void test_past_resync(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    for (uint32_t k = 0U; k < 200U; k++) /* codes 0..199; next expected 200 */
+    {
+        (void)sample(k, false);
+    }
+    /* the node restarts at code 100 (100 behind: the past). Frames 1..7 are discarded, the 8th restarts. */
+    uint64_t t = 200U * T_US;
+    for (uint32_t i = 0U; i < ASC_PAST_RESYNC - 1U; i++)
+    {
+        const uint32_t k = 100U + (i / 2U);
+        if ((i & 1U) == 0U)
+        {
+            rx_e((uint8_t)k, in_e[k], t);
+        }
+        else
+        {
+            rx_u((uint8_t)k, in_u[k], t);
+        }
+        t += T_US / 2U;
+    }
+    /* codes 100..102 were processed before: duplicates; 103's e (frame 7) too */
+    const asc_counters_t *k = asc_counters(&asc);
+    CHECK_EQ_INT(k->duplicate, ASC_PAST_RESYNC - 1U);
+    CHECK_EQ_INT(k->resyncs, 0U);
+    const size_t at = cap.n;
+    rx_u(103U, in_u[103], t); /* 8th: restart at 103, waits for its e */
+    CHECK_EQ_INT(k->resyncs, 1U);
+    CHECK_EQ_INT(cap.n, at);
+    rx_e(103U, in_e[103], t);
+    CHECK_EQ_INT(cap.n, at + ASC_BURST_LEN);
+    oracle_flush();
+    tvid_pipeline_output_t o;
+    const tvid_status_t st = oracle_step(in_e[103], in_u[103], &o);
+    (void)check_burst(at, 103U, &o, st);
+    CHECK_EQ_INT(k->gaps, 1U);
+}
+
+/* Exact counts through rolling 8-bit counters: unwrap every health frame, as a host would. */
+static void test_health_unwrap(void)
+{
+    const asc_config_t c = defaults();
+    start(&c);
+    oracle_init(&c);
+    const uint8_t bad[8] = {PLANT, 2U, 1U, 0U, 0U, 0U, 0U, 0U}; /* service code 1 */
+    uint32_t k = 0U;
+    for (uint32_t round = 0U; round < 6U; round++)
+    {
+        for (uint32_t i = 0U; i < 50U; i++, k++)
+        {
+            rx_e((uint8_t)k, in_e[k], k * T_US);
+            rx_u((uint8_t)k, in_u[k], k * T_US);
+        }
+        /* a flood of rejected frames and duplicates of a pending sample ... */
+        rx_e((uint8_t)k, in_e[k], k * T_US);
+        for (uint32_t i = 0U; i < 700U + 97U * round; i++)
+        {
+            rx_raw(200U, 8U, bad, k * T_US);
+            rx_e((uint8_t)k, 0.0F, k * T_US);
+        }
+        rx_u((uint8_t)k, in_u[k], k * T_US);
+        k++;
+        /* ... and a jump of 127 lost samples */
+        rx_e((uint8_t)(k + 127U), in_e[k], k * T_US);
+        rx_u((uint8_t)(k + 127U), in_u[k], k * T_US);
+        k += 128U;
+    }
+    uint64_t rej = 0U;
+    uint64_t lost = 0U;
+    uint64_t dup = 0U;
+    uint8_t prev[3] = {0U, 0U, 0U};
+    size_t health_frames = 0U;
+    for (size_t i = 0U; i < cap.n; i++)
+    {
+        tvid_can_health_t h;
+        uint8_t code = 0U;
+        if (tvid_can_decode_health(&cap.f[i], BASE, NODE, &code, &h) == TVID_CAN_OK)
+        {
+            rej += tvid_can_code_delta(h.rejected, prev[0]);
+            lost += tvid_can_code_delta(h.lost, prev[1]);
+            dup += tvid_can_code_delta(h.duplicate, prev[2]);
+            prev[0] = h.rejected;
+            prev[1] = h.lost;
+            prev[2] = h.duplicate;
+            health_frames++;
+        }
+    }
+    const asc_counters_t *n = asc_counters(&asc);
+    CHECK(n->health_extra > 0U);
+    CHECK_EQ_INT(health_frames, n->bursts + n->health_extra);
+    CHECK_EQ_INT(cap.singles, n->health_extra);
+    CHECK_EQ_INT(rej, n->rejected);
+    CHECK_EQ_INT(lost, n->lost);
+    CHECK_EQ_INT(dup, n->duplicate + n->late);
+    CHECK_EQ_INT(n->lost, 6U * 127U);
+    CHECK(n->rejected > 4000U);
+}
+
+static void test_id_base_and_nodes(void)
+{
+    asc_config_t c = defaults();
+    c.id_base = 1000U;
+    c.plant_node = 1U;
+    c.node_id = 2U;
+    start(&c);
+    tvid_can_frame_t f;
+    /* frames at the default base and node are foreign / rejected now */
+    (void)tvid_can_encode_float(&f, 200U, TVID_CAN_MSG_E, 1U, 0U, 1.0F);
+    asc_rx(&asc, &f, 0U);
+    (void)tvid_can_encode_float(&f, 1000U, TVID_CAN_MSG_E, PLANT, 0U, 1.0F);
+    asc_rx(&asc, &f, 0U);
+    CHECK_EQ_INT(asc_counters(&asc)->foreign, 1U);
+    CHECK_EQ_INT(asc_counters(&asc)->rej_node, 1U);
+    (void)tvid_can_encode_float(&f, 1000U, TVID_CAN_MSG_E, 1U, 0U, 1.0F);
+    asc_rx(&asc, &f, 0U);
+    (void)tvid_can_encode_float(&f, 1000U, TVID_CAN_MSG_U, 1U, 0U, 0.5F);
+    asc_rx(&asc, &f, 0U);
+    CHECK_EQ_INT(cap.n, ASC_BURST_LEN);
+    for (uint32_t i = 0U; i < ASC_BURST_LEN; i++)
+    {
+        CHECK_EQ_INT(cap.f[i].id, 1010U + i);
+        CHECK_EQ_INT(cap.f[i].data[0], 2U);
+        CHECK_EQ_INT(cap.f[i].len, 8U);
+    }
+}
+
+int main(void)
+{
+    make_inputs();
+    TT_RUN(test_config);
+    TT_RUN(test_equivalence_in_order);
+    TT_RUN(test_interleaved);
+    TT_RUN(test_duplicates);
+    TT_RUN(test_loss_bridge_and_gap);
+    TT_RUN(test_reorder);
+    TT_RUN(test_rejects_and_foreign);
+    TT_RUN(test_input_rejected);
+    TT_RUN(test_timeout_resync);
+    TT_RUN(test_past_resync);
+    TT_RUN(test_health_unwrap);
+    TT_RUN(test_id_base_and_nodes);
+    TT_MAIN_END();
+}

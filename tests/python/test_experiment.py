@@ -1,0 +1,320 @@
+# SPDX-License-Identifier: MIT
+"""Tests of the experiment replication: scoring (tvid.scoring), the synthetic cohort
+(tvid.cohort), the experiment runner (tvid.experiment), tuning (tvid.tune), the report
+(tvid.report) and the experiment/tune/report subcommands.
+
+Small cohorts only (2 participants, one run-in level, one repetition: 4 protocol runs), so the
+whole file runs in a few seconds.
+"""
+import json
+import math
+import os
+
+import numpy as np
+import pytest
+from scipy import stats
+
+tvid = pytest.importorskip("tvid")
+from tvid import cohort as co  # noqa: E402
+from tvid import experiment as ex  # noqa: E402
+from tvid import report, scoring, tune  # noqa: E402
+from tvid.cli import main  # noqa: E402
+from tvid.core import Detector, TraceDetector  # noqa: E402
+
+M = scoring.M
+
+
+# --- scoring on hand-made cases ----------------------------------------------------------------
+
+@pytest.mark.parametrize("t_d, kind", [
+    (None, "FN"), (math.nan, "FN"),
+    (M, "FP"),                      # the bounds are strict: exactly at M is not after it
+    (np.nextafter(M, 100.0), "TP"),
+    (M + 0.01, "TP"), (50.0, "TP"), (59.99, "TP"),
+    (60.0, "FP"),                   # exactly at the 60 s limit: outside
+    (60.01, "FP"), (81.0, "FP"),
+    (40.0, "FP"), (0.0, "FP"), (-3.0, "FP"),   # before M, and during the run-in
+])
+def test_classify_boundaries(t_d, kind):
+    assert scoring.classify(t_d) == kind
+
+
+def test_score_run_uses_measurement_window_time():
+    run_in = 15.0
+    # confirmation at recording time 15 + 45 = 60 s -> window time 45 s: TP, lag 4.04 s
+    o = scoring.score_run(run_in + 44.0, run_in + 45.0, run_in, subjective_lag=4.5)
+    assert o.kind == "TP" and o.t_d == pytest.approx(45.0) and o.lag == pytest.approx(45.0 - M)
+    assert o.onset == pytest.approx(44.0) and o.subjective_lag == 4.5
+    # the same recording time with run-in 0 would be past 60 s: FP
+    assert scoring.score_run(59.0, 60.0, 0.0).kind == "FP"
+    # a detection during the run-in: negative window time, FP
+    o = scoring.score_run(8.0, 11.0, run_in)
+    assert o.kind == "FP" and o.t_d == pytest.approx(-4.0)
+    # no detection
+    o = scoring.score_run(None, None, run_in)
+    assert o.kind == "FN" and o.t_d is None and o.lag is None
+
+
+def test_score_on_onset_versus_confirmation():
+    run_in = 10.0
+    onset, conf = run_in + 39.0, run_in + 42.0          # onset before M, confirmed after it
+    assert scoring.score_run(onset, conf, run_in, on="confirmation").kind == "TP"
+    assert scoring.score_run(onset, conf, run_in, on="onset").kind == "FP"
+    onset, conf = run_in + 58.0, run_in + 61.0          # onset inside, confirmation past 60 s
+    assert scoring.score_run(onset, conf, run_in, on="confirmation").kind == "FP"
+    assert scoring.score_run(onset, conf, run_in, on="onset").kind == "TP"
+    with pytest.raises(ValueError):
+        scoring.score_run(1.0, 2.0, 0.0, on="middle")
+    with pytest.raises(ValueError):
+        scoring.score_run(1.0, None, 0.0)
+
+
+def test_confusion_counts_and_lags():
+    outs = [scoring.score_run(None if t is None else t - 1.0, t, 5.0)
+            for t in (None, 50.0, 52.0, 44.0, 70.0, 5.0 + 46.0, None)]
+    # window times: -, 45 (TP), 47 (TP), 39 (FP), 65 (FP), 46 (TP), -
+    c = scoring.confusion(outs)
+    assert (c.TP, c.FP, c.TN, c.FN, c.n) == (3, 2, 0, 2, 7)
+    assert sorted(c.tp_lags) == pytest.approx(sorted([45.0 - M, 47.0 - M, 46.0 - M]))
+
+
+def test_welch_against_scipy():
+    rng = np.random.default_rng(4)
+    a = rng.normal(4.0, 1.0, 40)
+    b = rng.normal(4.5, 2.0, 72)
+    t, df, p = scoring.welch(a, b)
+    ref = stats.ttest_ind(a, b, equal_var=False)
+    assert t == pytest.approx(ref.statistic) and p == pytest.approx(ref.pvalue)
+    if hasattr(ref, "df"):                       # scipy >= 1.11 reports the Welch df
+        assert df == pytest.approx(float(ref.df))
+    ls = scoring.lag_stats(list(a) + [None, math.nan], b)
+    assert ls.n == 40 and ls.median == pytest.approx(np.median(a)) and ls.n_subj == 72
+    assert ls.sd == pytest.approx(np.std(a, ddof=1))
+    assert math.isnan(scoring.welch([1.0], b)[0])
+
+
+# --- the cohort ----------------------------------------------------------------------------------
+
+def test_cohort_is_deterministic_and_seeds_are_disjoint():
+    a, b, c = co.Cohort(5), co.Cohort(5), co.Cohort(6)
+    assert a.participants == b.participants
+    assert [r.seed for r in a.runs()] == [r.seed for r in b.runs()]
+    assert [r.pilot() for r in a.runs()[:6]] == [r.pilot() for r in b.runs()[:6]]
+    seeds_a = {r.seed for r in a.runs() + a.references()}
+    seeds_c = {r.seed for r in c.runs() + c.references()}
+    assert len(seeds_a) == 144 + 24 and not seeds_a & seeds_c
+    pa = {tuple(sorted(p.as_dict().items() - {("pid", p.pid), ("cohort_seed", p.cohort_seed)}))
+          for p in a}
+    pc = {tuple(sorted(p.as_dict().items() - {("pid", p.pid), ("cohort_seed", p.cohort_seed)}))
+          for p in c}
+    assert not pa & pc
+    # participant i does not depend on how many follow it
+    assert co.Cohort(5, n_participants=3).participants == a.participants[:3]
+
+
+def test_cohort_protocol_and_spread():
+    c = co.Cohort(1)
+    runs = c.runs()
+    assert len(runs) == 144 and len(c.references()) == 24
+    for cond in co.CONDITIONS:
+        rs = [r for r in runs if r.condition == cond]
+        assert len(rs) == 72
+        assert sorted({r.run_in for r in rs}) == [5.0, 10.0, 15.0]
+        assert sorted({r.rep for r in rs}) == [0, 1, 2]
+    assert {r.condition for r in c.references()} == {"TI"}
+    for p in c:
+        for k, (_, _, lo, hi) in co.SPREAD.items():
+            if k in ("tl_before", "tl_after"):
+                continue
+            assert lo <= getattr(p, k) <= hi, k
+        assert 0.35 * p.ke_before <= p.kedot_before <= 0.51 * p.ke_before
+        for k, (lo, hi) in co.UNIFORM.items():
+            assert lo <= getattr(p, k) <= hi, k
+        assert p.ke_after < p.ke_before and p.kedot_after > p.kedot_before
+    # button press later for the gradual change, per participant and on average per run
+    for p in c:
+        assert p.pilot("TV12S").button_lag > p.pilot("TV12F").button_lag
+    lag = {cond: np.mean([r.pilot().button_lag for r in runs if r.condition == cond])
+           for cond in co.CONDITIONS}
+    assert lag["TV12S"] - lag["TV12F"] > 3.0
+    # repetitions differ (jitter), the same spec does not
+    r0, r1 = runs[0], runs[1]
+    assert r0.pilot() == runs[0].pilot() and r0.pilot().adapt_lag != r1.pilot().adapt_lag
+    with pytest.raises(ValueError):
+        co.Cohort(1, conditions=("TI",))
+
+
+# --- a small experiment ------------------------------------------------------------------------
+
+def _small(seed):
+    return co.Cohort(seed, n_participants=2, run_ins=(10.0,), repetitions=1, n_reference=1)
+
+
+@pytest.fixture(scope="module")
+def small_exp():
+    tuned = ex.paper_setting()
+    tuned.name = "alt"
+    tuned.detectors[("MA", "Kedot")] = Detector("Kedot", "MA", 0.016, 1.0, 1500, side="above")
+    return ex.run_experiment(_small(11), [tuned], jobs=1, progress=False)
+
+
+def test_small_experiment_runs_and_reproduces_pipeline(small_exp):
+    e = small_exp
+    assert len(e.records) == 4 and len(e.refs) == 2
+    assert e.pipeline_check == (4 * 4 + 2 * 2, 0)      # MA+TICA x 2 per run, MA x 2 per reference
+    assert all(r.rejected == 0 and r.check == 0 for r in e.records + e.refs)
+    # TICA centres come from the identified reference runs, not the true values
+    for p in e.cohort:
+        c = e.centres[p.pid]
+        assert abs(c["Ke"] - p.ke_before) < 0.3 * p.ke_before
+        assert c["Kedot"] != pytest.approx(p.kedot_before, rel=1e-3)
+    tab = e.evaluations["default"].table()
+    assert set(tab) == {(c, m, p) for c in co.CONDITIONS for m in ex.METHODS for p in ex.PARAMS}
+    assert all(cf.n == 2 and cf.TN == 0 for cf in tab.values())
+    # deterministic: the same cohort again gives the same traces and outcomes
+    again = ex.run_experiment(_small(11), jobs=2, progress=False)      # worker processes
+    np.testing.assert_array_equal(again.records[0].Kedot, e.records[0].Kedot)
+    assert again.evaluations["default"].outcomes == e.evaluations["default"].outcomes
+
+
+def test_watch_mask_and_detect_from(small_exp):
+    r = small_exp.records[0]
+    w = ex.watch_mask(r, 5.0)
+    assert not w[:500].any() and (w[500:] == r.valid[500:]).all()
+    ww = ex.watch_mask(r, None)                # each run's own measurement window
+    k0 = int(round(r.run_in / r.T))
+    assert not ww[:k0].any() and (ww[k0:] == r.valid[k0:]).all()
+
+
+def test_first_confirmations_hand_made():
+    kv = np.array([10, 11, 12, 13, 20, 21, 22, 23, 24, 25])     # watched samples (gap 14..19)
+    raw = np.array([1, 1, 0, 1, 1, 1, 1, 0, 1, 1], dtype=bool)
+    dw = np.array([0, 1, 2, 8, 9, 10, 11])
+    onset, conf = tune.first_confirmations(kv, raw, kv, dw)
+    # runs: [10, 11] span 1; [13, 20, 21, 22] span 9 (the gap of unwatched samples does not end
+    # it); [24, 25] span 1
+    assert onset.tolist() == [10, 10, 13, 13, 13, -1, -1]
+    assert conf.tolist() == [10, 11, 20, 21, 22, -1, -1]
+    o2, c2 = tune.first_confirmations_2d(kv, np.vstack([raw, ~raw, np.zeros_like(raw)]), kv, dw)
+    assert o2[0].tolist() == onset.tolist() and c2[0].tolist() == conf.tolist()
+    assert o2[1].tolist() == [12, -1, -1, -1, -1, -1, -1] and c2[1].tolist() == [12, -1, -1, -1, -1, -1, -1]
+    assert (o2[2] == -1).all() and (c2[2] == -1).all()
+    # the same with the C detector on a synthetic trace (TICA at 0: raw where p > 0.5)
+    p = np.full(30, np.nan)
+    p[kv] = np.where(raw, 1.0, 0.0)
+    for d, want in zip(dw, conf):
+        det = TraceDetector(Detector("Ke", "TICA", 0.5, dT=d * 0.01)).run(p)
+        assert (det.confirmation if det.confirmed else -1) == want
+
+
+@pytest.mark.parametrize("method", ex.METHODS)
+def test_fast_path_matches_libtvid_detector(small_exp, method):
+    rng = np.random.default_rng(3)
+    for p in ex.PARAMS:
+        cands = tune.candidates(method, p)
+        pick = [cands[i] for i in rng.choice(len(cands), 30, replace=False)]
+        n, bad = tune.crosscheck(small_exp, method, p, pick)
+        assert n == 30 * 4 and bad == 0
+
+
+def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
+    a = tune.tune_setting(small_exp)
+    b = tune.tune_setting(small_exp)
+    assert a.setting.detectors == b.setting.detectors
+    assert a.n_candidates == tune.grid_size() and a.n_runs == 4
+    small_exp.evaluate(a.setting)
+    assert tune.fast_path_agrees(a, small_exp) == (12, 0)
+    for (m, p), d in a.setting.detectors.items():
+        assert d.method == m and d.param == p
+        TraceDetector(d)                                    # libtvid accepts it
+    with pytest.raises(ValueError):
+        tune.tune_setting(small_exp, lag_constraint="TV12X")
+
+
+def test_setting_json_round_trip(tmp_path):
+    s = ex.paper_setting()
+    s.name = "x"
+    back = ex.Setting.from_json(json.loads(json.dumps(s.to_json())))
+    assert back.detectors == s.detectors
+    path = tmp_path / "tuned.json"
+    path.write_text(json.dumps({"setting": s.to_json(), "tuning": {}}))
+    assert ex.load_setting(str(path)).detectors == s.detectors
+    bad = s.to_json()
+    i = [d["method"] for d in bad["detectors"]].index("MA")
+    bad["detectors"][i]["n_s"] = 5000                       # beyond TVID_MA_LEN_MAX
+    path.write_text(json.dumps(bad))
+    with pytest.raises(tvid.TvidError):
+        ex.load_setting(str(path))
+
+
+def test_report_builds_from_small_cohort(small_exp, tmp_path):
+    files = report.write_report(small_exp, str(tmp_path / "rep"), command="tvid experiment", wall=1.0)
+    names = {os.path.basename(f) for f in files}
+    for want in ("summary.md", "results.json", "fig5_average_TV12F.png", "fig6_tica_default.png",
+                 "fig7_ma_default.png", "fig7c_cusum_default.png", "fig8_lags_default.png",
+                 "fig7_ma_alt.png", "fig8_lags_alt.png"):
+        assert want in names, want
+    for f in files:
+        assert os.path.getsize(f) > 1000, f
+    md = (tmp_path / "rep" / "summary.md").read_text()
+    assert "paper TP" in md and "| TV12F | TICA | Kedot |" in md and "Welch" in md
+    assert "Targets" in md                                   # the non-default setting
+    res = json.loads((tmp_path / "rep" / "results.json").read_text())
+    rows = res["evaluations"]["default"]["rows"]
+    assert len(rows) == 12 and all(r["TP"] + r["FP"] + r["TN"] + r["FN"] == 2 for r in rows)
+    assert {r["paper"]["TP"] for r in rows if r["method"] == "TICA" and r["param"] == "Kedot"} == {41}
+    assert res["pipeline_check"]["mismatches"] == 0
+
+
+def test_check_targets_rules(small_exp):
+    ev = small_exp.evaluations["alt"]
+    out = report.check_targets(ev)
+    assert any(t.startswith("TV12F: MA on Kedot") for t, _, _ in out)
+    assert all(isinstance(ok, bool) for _, ok, _ in out)
+
+
+# --- command line ------------------------------------------------------------------------------
+
+def test_cli_experiment_small(tmp_path, capsys):
+    out = tmp_path / "exp"
+    rc = main(["experiment", "--participants", "1", "--jobs", "2", "--no-plots", "--no-progress",
+               "--out-dir", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "runs/s" in text and "wall time" in text and "21 runs (18 protocol + 3 reference)" in text
+    assert (out / "summary.md").is_file() and (out / "results.json").is_file()
+
+
+@pytest.mark.parametrize("argv", [
+    ["tune", "--train-seed", "4", "--test-seed", "4", "--no-progress"],
+    ["experiment", "--settings", "/nonexistent/tuned.json", "--no-progress"],
+    ["experiment", "--detect-from", "soon", "--no-progress"],
+    ["experiment", "--participants", "0", "--no-progress"],
+    ["report", "--jobs", "0", "--no-progress"],
+])
+def test_cli_unusable_options_exit_2(argv, tmp_path, capsys):
+    assert main(argv + ["--out-dir", str(tmp_path / "o")]) == 2
+    assert "tvid: error:" in capsys.readouterr().err
+
+
+def test_cli_tune_small(tmp_path, capsys):
+    out = tmp_path / "tune"
+    rc = main(["tune", "--participants", "1", "--jobs", "1", "--no-progress", "--no-reports",
+               "--out-dir", str(out)])
+    assert rc == 0
+    text = capsys.readouterr().out
+    assert "candidates searched" in text and "targets on the test cohort" in text
+    obj = json.loads((out / "tuned.json").read_text())
+    assert obj["tuning"]["train_seed"] == 1 and obj["tuning"]["test_seed"] == 3
+    s = ex.load_setting(str(out / "tuned.json"))
+    assert len(s.detectors) == 6
+    assert (out / "tune.md").is_file()
+
+
+def test_cli_help_lists_commands(capsys):
+    assert main(["--help"]) == 0
+    text = capsys.readouterr().out
+    for c in ("experiment", "tune", "report", "simulate", "identify", "demo", "bench"):
+        assert c in text
+    for c in ("experiment", "tune", "report"):
+        assert main([c, "--help"]) == 0
