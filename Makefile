@@ -23,7 +23,7 @@ test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
 
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
-test-python: $(VENV)/.installed
+test-python: $(VENV)/.installed build
 	$(PY) -m pytest tests/python
 
 # HIL over real SocketCAN: natively where vcan exists, else inside a throwaway VM.

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 /* SocketCAN port: one CAN_RAW socket bound to one interface, kernel-filtered to e and u. */
 #include <errno.h>
+#include <stdbool.h>
 #include <net/if.h>
 #include <poll.h>
 #include <stdio.h>
@@ -21,6 +22,7 @@
 typedef struct
 {
     int fd;
+    bool down_reported; /* "interface down" was said once for the current outage */
 } socketcan_impl_t;
 
 static socketcan_impl_t socketcan_state; /* one socket port per process */
@@ -48,10 +50,27 @@ static port_rc_t sc_recv(port_t *p, tvid_can_frame_t *f, uint64_t *t_us)
     }
     struct can_frame cf;
     const ssize_t r = read(s->fd, &cf, sizeof cf);
+    if (r >= 0)
+    {
+        s->down_reported = false;
+    }
     if (r < 0)
     {
         if ((errno == EINTR) || (errno == EAGAIN))
         {
+            return PORT_AGAIN;
+        }
+        if (errno == ENETDOWN)
+        {
+            /* The interface went down (ip link set ... down): keep the socket, wait for it to
+             * come back up; the silence is then handled as a gap by the application. */
+            if (!s->down_reported)
+            {
+                (void)fprintf(stderr, "tvid-fw: interface down, waiting\n");
+                s->down_reported = true;
+            }
+            const struct timespec pause = {0, (long)POLL_MS * 1000000L};
+            (void)nanosleep(&pause, NULL);
             return PORT_AGAIN;
         }
         perror("tvid-fw: read(can)");

@@ -521,6 +521,7 @@ SUBCOMMANDS: List[str] = [
     ".experiment:add_parser",      # tvid experiment
     ".tune:add_parser",            # tvid tune
     ".report:add_parser",          # tvid report
+    ".hil:add_parsers",            # tvid hil, tvid hil-bench, tvid monitor
 ]
 
 

@@ -619,8 +619,8 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
     ap.add_argument("--mode", choices=("auto", "native", "vm"),
                     default=os.environ.get("TVID_HIL_MODE", "auto"),
                     help="auto (default): native when the host has vcan, else VM")
-    ap.add_argument("--timeout", type=float, default=900.0,
-                    help="bound on the whole VM (or native pytest) run, seconds; default 900")
+    ap.add_argument("--timeout", type=float, default=1800.0,
+                    help="bound on the whole VM (or native pytest) run, seconds; default 1800")
     ap.add_argument("--cpus", type=int, default=2, help="guest vCPUs (default 2)")
     ap.add_argument("--memory", default="1G", help="guest memory (default 1G)")
     ap.add_argument("--kernel", help="boot this kernel image instead of the cached Debian one "

@@ -1,0 +1,293 @@
+# SPDX-License-Identifier: MIT
+"""HIL over real SocketCAN (vcan0): the same checks as tests/python/test_hil_pipe.py.
+
+tvid-fw runs as ``tvid-fw --bus vcan0`` (spawned per test, stopped with SIGTERM so it prints
+its exact counters); the host side is python-can's ``socketcan`` interface. Run through
+``tests/hil/run_hil.py`` (natively where vcan0 exists, else in its QEMU guest). Over SocketCAN
+the firmware's kernel receive filter passes only the two input identifiers, so foreign frames
+never reach the application (its ``foreign`` counter stays 0) -- the model knows that.
+
+Full TV12F and TV12S runs (8192 samples) for the equivalence; the fault runs use the first
+N_FAULT samples so the whole file fits the emulated VM's time budget. Every wait is bounded.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import re
+import subprocess
+import sys
+import threading
+import time
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from tvid import hil, hilbench
+from tvid.protocol import to_wire_bits
+
+pytestmark = pytest.mark.vcan
+
+REPO = Path(__file__).resolve().parents[2]
+DBC = REPO / "protocol" / "tvid.dbc"
+N_FULL = 8192
+N_FAULT = 2000
+
+
+@pytest.fixture(scope="module")
+def fwp(tvid_fw) -> str:
+    return str(tvid_fw)
+
+
+@pytest.fixture(scope="module")
+def clean(vcan_channel, fwp):
+    """A fault-free N_FAULT-sample TV12F run over vcan and its offline reference."""
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp)
+    res, conf = hil.offline_reference(h.e32, h.u32)
+    return h, res, conf
+
+
+def _check_common(h: hil.HilRun):
+    st = h.stream
+    assert not st.stalled, f"{st.events}; tvid-fw stderr: {st.stderr[-4:]}"
+    bad = st.mismatches()
+    assert not bad, f"{len(bad)} frames differ from the receiver model, first at {bad[0]}: {st.events}"
+    assert st.counter_mismatches() == []
+    last = st.fw_counters[-1]
+    assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
+    assert last["tx_errors"] == 0
+    assert last["tx_frames"] == 6 * last["bursts"] + last["health_extra"]
+    assert last["foreign"] == 0            # the kernel filter keeps everything else away
+    tot = st.model_total()
+    hc = st.health_counts
+    assert (hc["rejected"], hc["lost"], hc["duplicates"]) == (tot["rejected"], tot["lost"], tot["duplicate"] + tot["late"])
+    assert h.decoded.stray == 0 and h.decoded.bursts == tot["bursts"]
+
+
+def _same_as_offline(h, res, conf, samples=slice(None)):
+    dec = h.decoded
+    idx = np.arange(dec.n)[samples]
+    assert dec.have[idx].all()
+    for name in ("Ke", "Kedot", "zeta", "omega"):
+        bad = np.flatnonzero(dec.bits[name][idx] != to_wire_bits(getattr(res, name))[idx])
+        assert bad.size == 0, f"{name}: {bad.size} samples differ, first {idx[bad[0]]}"
+    for i, d in enumerate(res.detections):
+        assert np.array_equal(((dec.raw[idx] >> i) & 1) == 1, d.raw[idx])
+        assert np.array_equal(((dec.confirmed[idx] >> i) & 1) == 1, conf[idx, i])
+    assert np.array_equal(dec.gains_valid[idx], res.valid[idx])
+
+
+def _in_order_expectation(h, max_hold: int = 2):
+    n = h.decoded.n
+    ge, gu = np.zeros(n, bool), np.zeros(n, bool)
+    first = None
+    for f, t in zip(h.stream.tx_frames, h.stream.tx_times):
+        if t is None or f.kind not in ("e", "u"):
+            continue
+        (ge if f.kind == "e" else gu)[f.sample] = True
+        first = f.sample if first is None else first
+    done = ge & gu
+    proc = np.flatnonzero(done)
+    lost = bridged = gaps = run = 0
+    seen = False
+    for k in range(first, int(proc[-1]) + 1):
+        if done[k]:
+            if run and seen:
+                bridged, gaps = (bridged + run, gaps) if run <= max_hold else (bridged, gaps + 1)
+            run, seen = 0, True
+        else:
+            lost, run = lost + 1, run + 1
+    return {"samples": int(proc.size), "lost": lost, "bridged": bridged, "gaps": gaps, "done": done}
+
+
+def _kinds(h):
+    out = {}
+    for f in h.stream.tx_frames:
+        out[f.kind] = out.get(f.kind, 0) + 1
+    return out
+
+
+@pytest.mark.parametrize("condition,seed", [("TV12F", 1), ("TV12S", 2)])
+def test_vcan_full_run_bit_identical_to_offline_pipeline(vcan_channel, fwp, condition, seed, record_property):
+    h = hil.run(vcan_channel, condition=condition, seed=seed, fw=fwp)
+    assert h.decoded.n == N_FULL
+    _check_common(h)
+    res, conf = hil.offline_reference(h.e32, h.u32)
+    _same_as_offline(h, res, conf)
+    assert h.offline["identical"]
+    c = h.stream.fw_counters[0]
+    assert (c["frames"], c["samples"], c["lost"], c["rejected"], c["duplicate"]) == (2 * N_FULL, N_FULL, 0, 0, 0)
+    for i, d in enumerate(res.detections):
+        assert h.decoded.detection(i) == ((d.onset, d.confirmation) if d.confirmed else (None, None))
+    record_property("lockstep_samples_per_s", round(N_FULL / h.stream.wall))
+
+
+def test_vcan_fault_loss(vcan_channel, fwp):
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("loss=0.05")], fault_seed=11)
+    _check_common(h)
+    c, x = h.stream.fw_counters[0], _in_order_expectation(h)
+    assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
+    assert c["lost"] > 0 and c["rejected"] == c["duplicate"] == c["late"] == 0
+    assert np.array_equal(h.decoded.have, x["done"])
+
+
+def test_vcan_fault_duplicates_swaps_reorder_window(vcan_channel, fwp, clean):
+    _, res, conf = clean
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, reorder=1, fault_seed=12,
+                faults=[hil.parse_fault("dup=0.1"), hil.parse_fault("swap=0.5"), hil.parse_fault("reorder=0.02")])
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    assert c["duplicate"] == _kinds(h)["dup"] > 0
+    assert c["lost"] == c["late"] == 0 and c["samples"] == N_FAULT
+    _same_as_offline(h, res, conf)
+
+
+def test_vcan_fault_reordered_pairs_without_window(vcan_channel, fwp):
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    seen, sw = set(), set()
+    for f in h.stream.tx_frames:
+        if f.kind in ("e", "u"):
+            if f.sample not in seen and f.sample + 1 in seen:
+                sw.add(f.sample)
+            seen.add(f.sample)
+    s, at0 = len(sw), int(0 in sw)
+    assert s > 0
+    assert (c["lost"], c["late"], c["bridged"]) == (s - at0, 2 * s, s - at0)
+
+
+@pytest.mark.parametrize("faults", [("length", "type", "node", "service"), ("nan", "inf")])
+def test_vcan_fault_rejected_frames(vcan_channel, fwp, faults):
+    reason = {"length": "rej_length", "type": "rej_data_type", "node": "rej_node",
+              "service": "rej_service", "nan": "rej_nonfinite", "inf": "rej_nonfinite"}
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, fault_seed=15,
+                faults=[hil.parse_fault(f"{f}=0.01") for f in faults])
+    _check_common(h)
+    c, x = h.stream.fw_counters[0], _in_order_expectation(h)
+    bad = [f for f in h.stream.tx_frames if f.kind == "bad"]
+    assert c["rejected"] == len(bad) > 0
+    for f in faults:
+        n = sum(1 for b in bad if reason[b.fault] == reason[f])
+        assert n > 0 and c[reason[f]] == n, f
+    assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
+
+
+def test_vcan_fault_flood_of_100000_foreign_frames(vcan_channel, fwp, clean, record_property):
+    _, res, conf = clean
+    t = time.monotonic()
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("flood=100000")],
+                fault_seed=17, timeout=10.0)
+    record_property("flood_run_s", round(time.monotonic() - t, 1))
+    _check_common(h)
+    sent_foreign = sum(1 for f, tt in zip(h.stream.tx_frames, h.stream.tx_times) if f.kind == "foreign" and tt is not None)
+    assert sent_foreign == 100000
+    c = h.stream.fw_counters[0]
+    assert c["frames"] == 2 * N_FAULT and c["foreign"] == 0
+    _same_as_offline(h, res, conf)
+
+
+def test_vcan_fault_firmware_killed_and_restarted(vcan_channel, fwp):
+    K, N = 1000, 3000
+    h = hil.run(vcan_channel, seed=1, samples=N, fw=fwp, faults=[hil.parse_fault(f"kill={K}")])
+    _check_common(h)
+    st = h.stream
+    assert st.lifetimes == 2 and st.fw_counters[0] is None
+    c = st.fw_counters[1]
+    assert (c["frames"], c["samples"]) == (2 * (N - K), N - K)
+    res, conf = hil.offline_reference(h.e32, h.u32)
+    _same_as_offline(h, res, conf, slice(0, K))
+    res2, _ = hil.offline_reference(h.e32[K:], h.u32[K:])
+    for name in ("Ke", "Kedot", "zeta", "omega"):
+        assert np.array_equal(h.decoded.bits[name][K:], to_wire_bits(getattr(res2, name)))
+    tail = slice(N - 500, N)
+    for name in ("Ke", "Kedot"):
+        assert np.max(np.abs(h.decoded.value(name)[tail] - getattr(res, name)[tail])) < 1e-3, name
+
+
+def test_vcan_interface_down_and_up(vcan_channel, fwp):
+    K, N = 1000, 20                       # 20 slots with the interface down
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault(f"down={K}:{N}")])
+    st = h.stream
+    unsent = [f for f, t in zip(st.tx_frames, st.tx_times) if t is None]
+    assert len(unsent) == 2 * N and {f.sample for f in unsent} == set(range(K, K + N))
+    assert not st.stalled, f"{st.events}; tvid-fw stderr: {st.stderr[-4:]}"
+    _check_common(h)                      # tvid-fw survived (it printed its counters at the end)
+    c = st.fw_counters[0]
+    assert (c["lost"], c["gaps"], c["samples"]) == (N, 1, N_FAULT - N)
+
+
+def test_vcan_realtime_100hz_latency(vcan_channel, fwp, hil_where, record_property):
+    r = hilbench.bench_latency(vcan_channel, 500, fwp)
+    assert r["n"] == 500, r
+    for k in ("p50_ms", "p99_ms", "max_ms"):
+        record_property(f"vcan_latency_{k}", round(r[k], 4))
+    record_property("vcan_latency_host_clock_ms", r.get("host_clock_ms"))
+    record_property("where", r["where"])
+    assert r["model_identical"] and r["n"] == 500
+    assert r["clock"].startswith("kernel")
+    if hil_where == "native":
+        assert r["p99_ms"] <= 1.0, r            # the target holds on a native Linux host
+    else:
+        assert r["p99_ms"] < 100.0, r           # emulated: recorded, only sanity-bounded
+
+
+def test_vcan_lockstep_throughput(vcan_channel, fwp, record_property):
+    for w in (1, 16):
+        r = hilbench.bench_throughput(vcan_channel, w, 1000, fwp, repeat=1)
+        assert r["model_identical"]
+        record_property(f"vcan_lockstep_w{w}_samples_per_s", round(r["samples_per_s"]))
+
+
+def test_vcan_log_python_can_and_cantools(vcan_channel, fwp, tmp_path):
+    log = tmp_path / "vcan.log"
+    h = hil.run(vcan_channel, seed=4, samples=400, fw=fwp, log_path=str(log),
+                faults=[hil.parse_fault("flood=200"), hil.parse_fault("length=0.01")], fault_seed=3)
+    _check_common(h)
+    st = h.stream
+    sent = [(f.arbitration_id, f.data, f.extended) for f, t in zip(st.tx_frames, st.tx_times) if t is not None]
+    recvd = [(r.arbitration_id, r.data, r.extended) for r in st.rx]
+    msgs = list(can.LogReader(str(log)))
+    frames = [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in msgs]
+    assert sorted(frames) == sorted(sent + recvd)
+    assert all(m.channel == vcan_channel for m in msgs)
+    r = subprocess.run([sys.executable, "-m", "cantools", "decode", "-s", str(DBC)], stdin=open(log),
+                       capture_output=True, text=True, timeout=300)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert len(lines) == len(msgs)
+    n_ke = 0
+    for line, (ident, data, ext) in zip(lines, frames):
+        if ident == 210 and not ext and len(data) == 8 and data[0] == 20:
+            v = float(re.search(r"Ke: (\S+)", line).group(1))
+            assert v == float(np.frombuffer(data[4:], ">f4")[0])
+            n_ke += 1
+    assert n_ke == h.decoded.bursts
+
+
+def test_vcan_monitor_shows_live_parameters(vcan_channel, fwp):
+    from tvid.hil import add_parsers
+    ap = argparse.ArgumentParser(prog="tvid")
+    add_parsers(ap.add_subparsers(dest="command"))
+    args = ap.parse_args(["monitor", "--bus", vcan_channel, "--count", "200", "--lines", "--interval", "0",
+                          "--duration", "120"])
+    buf = io.StringIO()
+    rc = {}
+
+    def mon():
+        with redirect_stdout(buf):
+            rc["rc"] = args.func(args)
+
+    th = threading.Thread(target=mon, daemon=True)
+    th.start()
+    time.sleep(0.5)                         # the monitor's socket is bound
+    h = hil.run(vcan_channel, seed=1, samples=600, fw=fwp)
+    th.join(60.0)
+    assert not th.is_alive(), "monitor did not stop after --count bursts"
+    assert rc["rc"] == 0
+    lines = buf.getvalue().strip().splitlines()
+    assert len(lines) >= 200 and "200 bursts" in lines[-1] and "Kedot" in lines[-1]
+    _check_common(h)

@@ -1,0 +1,602 @@
+# SPDX-License-Identifier: MIT
+"""HIL over the pipe bus: tvid-fw --bus pipe behind python-can's "tvid-pipe" interface.
+
+Equivalence on full TV12F and TV12S runs (bit for bit against the offline tvid.Pipeline on the
+float32 inputs), every fault with exact counters (the firmware's own report, the health frames
+unwrapped, the receiver model and, where the fault allows, a count made here from the stream),
+kill/restart, the log read back by python-can and by ``cantools decode``, the CLI. Deterministic
+seeds; every wait bounded. A missing tvid-fw is a failure, not a skip.
+"""
+from __future__ import annotations
+
+import argparse
+import io
+import os
+import re
+import signal
+import subprocess
+import sys
+import time
+from contextlib import redirect_stdout
+from pathlib import Path
+
+import can
+import numpy as np
+import pytest
+
+from tvid import hil
+from tvid.canbus import FirmwareExited, PipeBus, find_firmware, format_line, parse_line
+from tvid.core import Config
+from tvid.protocol import COUNTER_NAMES, Protocol, to_wire_bits
+
+REPO = Path(__file__).resolve().parents[2]
+DBC = REPO / "protocol" / "tvid.dbc"
+N_FULL = 8192          # a full run: the 81.92 s measurement window at 100 Hz, no run-in
+
+
+@pytest.fixture(scope="module")
+def fw() -> str:
+    try:
+        return str(find_firmware())
+    except FileNotFoundError as exc:
+        pytest.fail(f"tvid-fw is not built: {exc}")
+
+
+@pytest.fixture(scope="module")
+def proto() -> Protocol:
+    assert DBC.is_file(), f"{DBC} missing"
+    return Protocol()
+
+
+@pytest.fixture(scope="module")
+def clean_tv12f(fw):
+    """A fault-free full TV12F run and its offline reference (shared by the fault tests)."""
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw)
+    res, conf = hil.offline_reference(h.e32, h.u32)
+    return h, res, conf
+
+
+def _check_common(h: hil.HilRun):
+    """What every run must satisfy: frames as the model predicts, counters exact, health
+    counters equal to the firmware's, no stall, no stray output, no bad lines."""
+    st = h.stream
+    bad = st.mismatches()
+    assert not st.stalled, st.events
+    assert not bad, f"{len(bad)} frames differ from the receiver model, first at {bad[0]}"
+    assert st.counter_mismatches() == []
+    last = st.fw_counters[-1]
+    assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
+    assert last["bad_lines"] == 0 and last["tx_errors"] == 0
+    assert last["tx_frames"] == 6 * last["bursts"] + last["health_extra"]
+    tot = st.model_total()
+    hc = st.health_counts
+    assert hc["rejected"] == tot["rejected"]
+    assert hc["lost"] == tot["lost"]
+    assert hc["duplicates"] == tot["duplicate"] + tot["late"]
+    assert h.decoded.stray == 0
+    assert h.decoded.bursts == tot["bursts"]
+
+
+def _same_as_offline(h: hil.HilRun, res, conf, samples=slice(None)):
+    dec = h.decoded
+    idx = np.arange(dec.n)[samples]
+    assert dec.have[idx].all()
+    for name in ("Ke", "Kedot", "zeta", "omega"):
+        want = to_wire_bits(getattr(res, name))[idx]
+        got = dec.bits[name][idx]
+        bad = np.flatnonzero(got != want)
+        assert bad.size == 0, f"{name}: {bad.size} samples differ, first {idx[bad[0]]}"
+    for i, d in enumerate(res.detections):
+        assert np.array_equal(((dec.raw[idx] >> i) & 1) == 1, d.raw[idx]), d.detector.name
+        assert np.array_equal(((dec.confirmed[idx] >> i) & 1) == 1, conf[idx, i]), d.detector.name
+    assert np.array_equal(dec.gains_valid[idx], res.valid[idx])
+    assert np.array_equal(dec.nm_valid[idx], res.valid_nm[idx])
+
+
+def _in_order_expectation(h: hil.HilRun, max_hold: int = 2) -> dict:
+    """Counters of an in-order stream (no reordering, no timeouts), counted here from what was
+    sent, independently of the receiver model: a sample is processed when both its e and u
+    arrived intact; the samples between the first synchronised code and the last processed one
+    that were not are lost; a run of lost samples after a processed one is bridged (<= H) or
+    a gap (> H)."""
+    n = h.decoded.n
+    got_e = np.zeros(n, bool)
+    got_u = np.zeros(n, bool)
+    first = None
+    for f, t in zip(h.stream.tx_frames, h.stream.tx_times):
+        if t is None or f.kind not in ("e", "u"):
+            continue
+        (got_e if f.kind == "e" else got_u)[f.sample] = True
+        first = f.sample if first is None else first
+    done = got_e & got_u
+    proc = np.flatnonzero(done)
+    lost = bridged = gaps = 0
+    run = 0
+    seen = False
+    for k in range(first, int(proc[-1]) + 1):
+        if done[k]:
+            if run and seen:
+                if run <= max_hold:
+                    bridged += run
+                else:
+                    gaps += 1
+            run = 0
+            seen = True
+        else:
+            lost += 1
+            run += 1
+    return {"samples": int(proc.size), "lost": lost, "bridged": bridged, "gaps": gaps, "done": done}
+
+
+def _kinds(h):
+    out = {}
+    for f in h.stream.tx_frames:
+        out[f.kind] = out.get(f.kind, 0) + 1
+    return out
+
+
+# ---------------------------------------------------------------------------------------------
+# python-can plugin, PipeBus mechanics, codec fast paths
+# ---------------------------------------------------------------------------------------------
+
+def test_pipebus_is_the_tvid_pipe_python_can_interface(fw, proto):
+    bus = can.Bus(interface="tvid-pipe", channel=fw)
+    try:
+        assert isinstance(bus, PipeBus) and bus.alive()
+        fe, fu = proto.sample_frames(7, 0.5, -0.25)
+        bus.send(can.Message(arbitration_id=proto.e_id, is_extended_id=False, data=fe))
+        bus.send(can.Message(arbitration_id=proto.u_id, is_extended_id=False, data=fu))
+        got = [bus.recv(timeout=5.0) for _ in range(6)]
+        assert all(m is not None for m in got)
+        assert [m.arbitration_id for m in got] == list(proto.output_ids)
+        assert all(m.data[3] == 7 and m.dlc == 8 and not m.is_extended_id for m in got)
+        assert bus.recv(timeout=0.05) is None
+        assert bus.close_input(timeout=5.0) == 0
+    finally:
+        bus.shutdown()
+    c = hil.parse_fw_counters(bus.stderr_lines)
+    assert c["frames"] == 2 and c["samples"] == 1 and c["bursts"] == 1
+    assert bus.returncode == 0
+
+
+def test_pipebus_firmware_death_is_an_error_not_a_hang(fw, proto):
+    bus = PipeBus(fw)
+    try:
+        bus.kill(signal.SIGKILL)
+        bus.start()                     # restartable
+        assert bus.alive() and bus.starts == 2
+        os.kill(bus.pid, signal.SIGKILL)
+        t = time.monotonic()
+        with pytest.raises(FirmwareExited) as ei:
+            bus.recv(timeout=5.0)
+        assert time.monotonic() - t < 5.0
+        assert ei.value.returncode == -signal.SIGKILL
+        with pytest.raises(can.CanOperationError):
+            bus.send(can.Message(arbitration_id=proto.e_id, is_extended_id=False, data=bytes(8)))
+    finally:
+        bus.shutdown()
+
+
+def test_pipebus_send_is_bounded_when_the_firmware_stops_reading(fw):
+    bus = PipeBus(fw)
+    try:
+        os.kill(bus.pid, signal.SIGSTOP)
+        big = b"(1.000000) vcan0 123#00\n" * 200000          # far beyond a pipe buffer
+        t = time.monotonic()
+        with pytest.raises(can.CanOperationError):
+            bus.send_lines(big, timeout=0.5)
+        assert time.monotonic() - t < 3.0
+        os.kill(bus.pid, signal.SIGCONT)
+    finally:
+        bus.shutdown()
+    assert bus.returncode is not None
+
+
+def test_candump_line_parser_is_strict():
+    m = parse_line(b"(1436509053.249713) vcan0 0C8#0A02000542280000")
+    assert (m.arbitration_id, m.is_extended_id, bytes(m.data), m.channel) == (0xC8, False, bytes.fromhex("0A02000542280000"), "vcan0")
+    assert m.timestamp == pytest.approx(1436509053.249713)
+    assert parse_line(b"(1.0) vcan0 12345678#01 T").is_extended_id
+    for bad in (b"", b"garbage", b"(1.0) vcan0 0C8#0A0", b"(1.0) vcan0 0C8#" + b"00" * 9,
+                b"(1.0) vcan0 C8#00", b"(1.0) vcan0 0C8##100", b"(1.0) vcan0 0C8#R", b"1.0 vcan0 0C8#00"):
+        assert parse_line(bad) is None, bad
+    line = format_line(can.Message(timestamp=2.5, arbitration_id=0x0D7, is_extended_id=False, data=b"\x01\xab"))
+    assert line == "(2.500000) vcan0 0D7#01AB\n"
+
+
+def test_fast_codec_matches_cantools(proto, clean_tv12f):
+    db = proto.db
+    h = clean_tv12f[0]
+    rng = np.random.default_rng(5)
+    for k in rng.integers(0, h.decoded.n, 50):
+        fe, fu = proto.sample_frames(int(k), float(h.e32[k]), float(h.u32[k]))
+        want_e = db.get_message_by_name("PlantE").encode(
+            {"NodeId": 10, "DataType": 2, "ServiceCode": 0, "MessageCode": int(k) & 255, "e": float(h.e32[k])})
+        assert fe == want_e
+        assert db.decode_message(proto.u_id, fu)["u"] == float(h.u32[k])
+    for r in h.stream.rx[:600]:
+        o = proto.decode_output(r.arbitration_id, r.data)
+        ref = proto.decode(r.arbitration_id, r.data)
+        assert ref["MessageCode"] == o.code and ref["NodeId"] == o.node == 20
+        if o.value is not None:
+            sig = {"Ke": "Ke", "Kedot": "Kedot", "zeta": "zeta_nm", "omega": "omega_nm"}[o.kind]
+            assert ref[sig] == o.value
+        elif o.kind == "detection":
+            f = Protocol.detection_fields(o.bits)
+            assert f["raw"] == ref["Det0Raw"] | ref["Det1Raw"] << 1
+            assert f["gains_valid"] == ref["GainsValid"] and f["stale"] == ref["Stale"]
+        else:
+            f = Protocol.health_fields(o.bits)
+            assert (f["state"], f["rejected"], f["lost"], f["duplicates"]) == (
+                ref["State"], ref["RejectedFrames"], ref["LostSamples"], ref["DuplicateFrames"])
+
+
+# ---------------------------------------------------------------------------------------------
+# Equivalence
+# ---------------------------------------------------------------------------------------------
+
+@pytest.mark.parametrize("condition,seed", [("TV12F", 1), ("TV12S", 2)])
+def test_full_run_bit_identical_to_offline_pipeline(fw, condition, seed, clean_tv12f):
+    h = clean_tv12f[0] if (condition, seed) == ("TV12F", 1) else hil.run("pipe", condition=condition, seed=seed, fw=fw)
+    assert h.decoded.n == N_FULL
+    _check_common(h)
+    # the reference: tvid.Pipeline (double) on float32(e), float32(u) converted back to double
+    e = np.float32(h.sim.e).astype(np.float64)
+    u = np.float32(h.sim.u).astype(np.float64)
+    from tvid import Pipeline
+    res = Pipeline(Config()).run(e, u)
+    conf = hil.offline_reference(h.e32, h.u32)[1]
+    _same_as_offline(h, res, conf)
+    assert h.offline["identical"] and h.offline["Ke"] == N_FULL
+    # invalid parameters travel as 0 (protocol/README.md); valid ones are what float32() gives
+    dec = h.decoded
+    assert np.all(dec.bits["Ke"][~res.valid] == 0) and np.all(dec.bits["zeta"][~res.valid_nm] == 0)
+    assert np.array_equal(dec.value("Kedot")[res.valid], np.float32(res.Kedot[res.valid]).astype(np.float64))
+    c = h.stream.fw_counters[0]
+    assert (c["frames"], c["samples"], c["bursts"], c["lost"], c["rejected"], c["duplicate"]) == (2 * N_FULL, N_FULL, N_FULL, 0, 0, 0)
+    # the detections the firmware reports are the offline ones
+    for i, d in enumerate(res.detections):
+        on, cf = dec.detection(i)
+        assert (on, cf) == ((d.onset, d.confirmation) if d.confirmed else (None, None)), d.detector.name
+
+
+# ---------------------------------------------------------------------------------------------
+# Faults
+# ---------------------------------------------------------------------------------------------
+
+def test_fault_random_loss_5_percent(fw):
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("loss=0.05")], fault_seed=11)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    x = _in_order_expectation(h)
+    dropped = 2 * N_FULL - _kinds(h).get("e", 0) - _kinds(h).get("u", 0)
+    assert 700 < dropped < 950                 # 5 % of 16384 frames
+    assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
+    assert c["gaps"] > 0 and c["bridged"] > 0        # both policies exercised
+    assert c["rejected"] == c["duplicate"] == c["late"] == c["resyncs"] == 0
+    assert c["frames"] == 2 * N_FULL - dropped
+    # every processed sample got its burst, nothing else did; the last bursts flag Bridged right
+    dec = h.decoded
+    assert np.array_equal(dec.have, x["done"])
+    assert int(((dec.flags & 0x20) != 0).sum()) > 0
+
+
+def test_fault_duplicated_frames(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("dup=0.1")], fault_seed=12)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    ndup = _kinds(h)["dup"]
+    assert 1400 < ndup < 1900
+    assert c["duplicate"] == ndup and c["late"] == 0 and c["lost"] == 0 and c["samples"] == N_FULL
+    assert c["health_extra"] == 0
+    _same_as_offline(h, res, conf)          # duplicates change nothing
+
+
+def test_fault_swapped_e_u_within_pairs(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("swap=0.5")], fault_seed=13)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    assert all(c[k] == 0 for k in ("rejected", "duplicate", "late", "lost", "resyncs"))
+    _same_as_offline(h, res, conf)
+
+
+def _reordered(h):
+    """Pairs (k, k+1) whose frames were sent k+1 first."""
+    seen, out = set(), []
+    for f in h.stream.tx_frames:
+        if f.kind in ("e", "u"):
+            if f.sample not in seen and f.sample + 1 in seen:
+                out.append(f.sample)
+            seen.add(f.sample)
+    return sorted(set(out))
+
+
+def test_fault_reordered_pairs_without_reorder_window(fw):
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    swapped = _reordered(h)
+    s = len(swapped)
+    at0 = 1 if 0 in swapped else 0            # before the first sample there is nothing to give up
+    assert 120 < s < 220
+    # R = 0: sample k+1 completes first, k is given up (lost, bridged by hold), its 2 frames are late
+    assert (c["lost"], c["late"], c["bridged"], c["samples"]) == (s - at0, 2 * s, s - at0, N_FULL - s)
+    assert c["duplicate"] == 0 and c["gaps"] == 0
+
+
+def test_fault_reordered_pairs_with_reorder_window(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14, reorder=1)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    assert all(c[k] == 0 for k in ("lost", "late", "duplicate", "bridged", "gaps"))
+    assert c["samples"] == N_FULL
+    _same_as_offline(h, res, conf)           # a window of 1 sample puts every pair back in order
+
+
+@pytest.mark.parametrize("fault,reason", [("length", "rej_length"), ("type", "rej_data_type"),
+                                          ("node", "rej_node"), ("service", "rej_service")])
+def test_fault_corrupted_frames(fw, fault, reason):
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"{fault}=0.02")], fault_seed=15)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    nbad = _kinds(h)["bad"]
+    assert 250 < nbad < 420
+    assert c["rejected"] == c[reason] == nbad
+    assert sum(c[k] for k in ("rej_rtr", "rej_length", "rej_data_type", "rej_service", "rej_node", "rej_nonfinite")) == nbad
+    x = _in_order_expectation(h)
+    assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
+
+
+@pytest.mark.parametrize("fault", ["nan", "inf"])
+def test_fault_nonfinite_payloads(fw, fault):
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"{fault}=0.02")], fault_seed=16)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    nbad = _kinds(h)["bad"]
+    assert 250 < nbad < 420
+    assert c["rejected"] == c["rej_nonfinite"] == nbad
+    x = _in_order_expectation(h)
+    assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
+    assert c["input_rejected"] == 0        # never reaches the estimator
+    for name in ("Ke", "Kedot", "zeta", "omega"):    # nothing non-finite ever comes out
+        v = h.decoded.bits[name][h.decoded.have]
+        assert np.all((v & 0x7F800000) != 0x7F800000)
+
+
+def test_fault_flood_of_100000_foreign_frames(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("flood=100000")], fault_seed=17)
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    k = _kinds(h)
+    assert k["foreign"] == 100000
+    assert c["foreign"] == 100000 and c["frames"] == 100000 + 2 * N_FULL
+    assert all(c[x] == 0 for x in ("rejected", "duplicate", "late", "lost"))
+    _same_as_offline(h, res, conf)
+    # the flood includes the firmware's own output identifiers and extended ones
+    ids = {(f.arbitration_id, f.extended) for f in h.stream.tx_frames if f.kind == "foreign"}
+    assert any(e for _, e in ids) and any((i, False) in ids for i in range(210, 216))
+
+
+def test_fault_firmware_killed_and_restarted_resumes_and_reconverges(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    K = 4000
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"kill={K}")])
+    _check_common(h)
+    st = h.stream
+    assert st.lifetimes == 2 and st.fw_counters[0] is None          # SIGKILL: no last words
+    c = st.fw_counters[1]
+    assert (c["frames"], c["samples"], c["lost"]) == (2 * (N_FULL - K), N_FULL - K, 0)
+    # before the kill: the uninterrupted run; after: a fresh pipeline on the inputs from K on
+    _same_as_offline(h, res, conf, slice(0, K))
+    res2, conf2 = hil.offline_reference(h.e32[K:], h.u32[K:])
+    dec = h.decoded
+    for name in ("Ke", "Kedot", "zeta", "omega"):
+        assert np.array_equal(dec.bits[name][K:], to_wire_bits(getattr(res2, name)))
+    # re-converged: the last 10 s agree with the uninterrupted run (forgetting, memory 2.56 s)
+    tail = slice(N_FULL - 1000, N_FULL)
+    for name in ("Ke", "Kedot"):
+        a = dec.value(name)[tail]
+        b = getattr(res, name)[tail]
+        assert np.max(np.abs(a - b)) < 1e-4 * max(1.0, np.max(np.abs(b))), name
+    assert dec.gains_valid[tail].all()
+
+
+def test_fault_silence_longer_than_gap_timeout_resynchronises(fw):
+    K, N = 3000, 150                       # 1.5 s without a frame (timeout 1.0 s)
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"silence={K}:{N}")])
+    _check_common(h)
+    c = h.stream.fw_counters[0]
+    assert (c["resyncs"], c["gaps"], c["lost"], c["samples"]) == (1, 1, 0, N_FULL)
+    dec = h.decoded
+    stale = np.flatnonzero((dec.flags & 0x10) != 0)
+    nk = Config().nk
+    assert stale[0] == K and np.array_equal(stale, np.arange(K, K + stale.size))
+    assert stale.size == nk + 1      # the delay line re-fills with nk + 2 samples; the last one estimates
+    assert np.all(dec.state[stale] == 2) and (dec.flags[stale[-1] + 1] & 0x08)
+
+
+def test_fault_silence_shorter_than_gap_timeout_changes_nothing(fw, clean_tv12f):
+    _, res, conf = clean_tv12f
+    h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("silence=3000:50")])
+    _check_common(h)
+    assert h.stream.fw_counters[0]["resyncs"] == 0
+    _same_as_offline(h, res, conf)
+
+
+def test_malformed_text_lines_are_counted_and_skipped(fw, proto):
+    bus = PipeBus(fw)
+    try:
+        fe, fu = proto.sample_frames(0, 0.1, 0.2)
+        bus.send_lines(b"not a frame\n(1.0) vcan0 0C8#" + b"00" * 9 + b"\n" +
+                       format_line(can.Message(timestamp=1.0, arbitration_id=proto.e_id, is_extended_id=False, data=fe)).encode() +
+                       format_line(can.Message(timestamp=1.0, arbitration_id=proto.u_id, is_extended_id=False, data=fu)).encode())
+        got = [bus.recv(5.0) for _ in range(6)]
+        assert all(m is not None for m in got)
+        bus.close_input(5.0)
+    finally:
+        bus.shutdown()
+    c = hil.parse_fw_counters(bus.stderr_lines)
+    assert c["bad_lines"] == 2 and c["samples"] == 1 and bus.returncode == 0
+
+
+def test_model_counters_cover_every_firmware_counter(fw):
+    h = hil.run("pipe", seed=3, fw=fw, samples=2000, faults=[hil.parse_fault("loss=0.03"), hil.parse_fault("dup=0.03"),
+                                                               hil.parse_fault("nan=0.01"), hil.parse_fault("reorder=0.01")],
+                fault_seed=21)
+    _check_common(h)
+    fc = h.stream.fw_counters[0]
+    assert set(COUNTER_NAMES) <= set(fc)
+
+
+# ---------------------------------------------------------------------------------------------
+# The log: python-can's readers and cantools decode
+# ---------------------------------------------------------------------------------------------
+
+def test_log_read_back_by_python_can_and_cantools(fw, proto, tmp_path):
+    log = tmp_path / "run.log"
+    h = hil.run("pipe", seed=4, samples=600, fw=fw, log_path=str(log),
+                faults=[hil.parse_fault("flood=300"), hil.parse_fault("length=0.01")], fault_seed=3)
+    _check_common(h)
+    st = h.stream
+    n_tx = sum(1 for t in st.tx_times if t is not None)
+    sent = [(f.arbitration_id, f.data, f.extended) for f, t in zip(st.tx_frames, st.tx_times) if t is not None]
+    recvd = [(r.arbitration_id, r.data, r.extended) for r in st.rx]
+    for reader in (can.LogReader(str(log)), can.io.CanutilsLogReader(str(log))):
+        msgs = list(reader)
+        assert len(msgs) == n_tx + len(st.rx)
+        frames = [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in msgs]
+        # the log is an interleaving of the frames sent and the frames received, each in order
+        i = j = 0
+        for f in frames:
+            if i < len(sent) and f == sent[i]:
+                i += 1
+            elif j < len(recvd) and f == recvd[j]:
+                j += 1
+            else:
+                pytest.fail(f"log frame {f} is neither the next sent ({i}) nor the next received ({j})")
+        assert (i, j) == (len(sent), len(recvd))
+        assert all(msgs[i].timestamp <= msgs[i + 1].timestamp + 1.0 for i in range(len(msgs) - 1))
+    # cantools decode on the command line, single-line output
+    r = subprocess.run([sys.executable, "-m", "cantools", "decode", "-s", str(DBC)], stdin=open(log),
+                       capture_output=True, text=True, timeout=120)
+    assert r.returncode == 0, r.stderr
+    lines = r.stdout.splitlines()
+    assert len(lines) == n_tx + len(st.rx)
+    pat = re.compile(r"^\((?P<ts>[\d.]+)\) \S+ (?P<id>[0-9A-F]+)#(?P<data>[0-9A-F]*) :: (?P<rest>.*)$")
+    sig = re.compile(r"(\w+): ([^,)]+)")
+    names = {"AscKe": "Ke", "AscKedot": "Kedot", "AscZetaNm": "zeta_nm", "AscOmegaNm": "omega_nm",
+             "PlantE": "e", "PlantU": "u"}
+    checked = {k: 0 for k in ("float", "detection", "health", "unknown", "bad_size")}
+    for line in lines:
+        m = pat.match(line)
+        assert m, line
+        ident, data, rest = int(m["id"], 16), bytes.fromhex(m["data"]), m["rest"]
+        if rest.startswith("Unknown frame id"):
+            checked["unknown"] += 1
+            assert ident not in proto.names or len(m["id"]) == 8
+            continue
+        if rest.startswith("Wrong data size"):
+            assert ident in proto.names and len(data) != 8
+            checked["bad_size"] += ident in (proto.e_id, proto.u_id)
+            continue
+        name = rest.split("(", 1)[0]
+        vals = dict(sig.findall(rest.split("(", 1)[1]))
+        assert int(vals["MessageCode"]) == data[3] and int(vals["NodeId"]) == data[0]
+        if name in names:
+            v = float(vals[names[name]].split()[0])
+            w = float(np.frombuffer(data[4:], ">f4")[0])
+            assert v == w or (np.isnan(v) and np.isnan(w)), line       # exact, not approximate
+            checked["float"] += 1
+        elif name == "AscDetection":
+            assert int(vals["Det0Raw"]) == data[4] & 1 and int(vals["Det1Confirmed"]) == (data[5] >> 1) & 1
+            assert int(vals["GainsValid"]) == (data[7] >> 1) & 1
+            checked["detection"] += 1
+        elif name == "AscHealth":
+            assert (int(vals["RejectedFrames"].split()[0]), int(vals["LostSamples"].split()[0])) == (data[5], data[6])
+            checked["health"] += 1
+    assert checked["float"] > 4 * h.decoded.bursts and checked["health"] == h.decoded.bursts + h.decoded.extra_health
+    assert checked["unknown"] > 0 and checked["bad_size"] == _kinds(h)["bad"]
+    # the decoded e/u values are the float32 inputs
+    e_vals = [float(np.frombuffer(d[4:], ">f4")[0]) for i, d, x in sent if i == proto.e_id and len(d) == 8 and not x]
+    assert set(e_vals) <= set(map(float, h.e32))
+
+
+def test_recorded_log_replays_through_the_firmware(fw, proto, tmp_path):
+    """tvid-fw < log reproduces the recorded outputs (the replay path of DESIGN.md §5)."""
+    log = tmp_path / "run.log"
+    h = hil.run("pipe", seed=5, samples=800, fw=fw, log_path=str(log))
+    _check_common(h)
+    inputs = [l for l in log.read_text().splitlines() if l.split()[2][:3] in ("0C8", "0C9")]
+    r = subprocess.run([fw, "--bus", "pipe"], input="\n".join(inputs) + "\n", capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0
+    out = [parse_line(l.encode()) for l in r.stdout.splitlines()]
+    assert [(m.arbitration_id, bytes(m.data)) for m in out] == [(x.arbitration_id, x.data) for x in h.stream.rx]
+
+
+# ---------------------------------------------------------------------------------------------
+# Command line
+# ---------------------------------------------------------------------------------------------
+
+def _parser():
+    ap = argparse.ArgumentParser(prog="tvid")
+    sub = ap.add_subparsers(dest="command")
+    hil.add_parsers(sub)
+    return ap
+
+
+def test_cli_hil_and_monitor_replay(fw, tmp_path):
+    log = tmp_path / "cli.log"
+    js = tmp_path / "cli.json"
+    args = _parser().parse_args(["hil", "--bus", "pipe", "--fw", fw, "--samples", "1200", "--log", str(log),
+                                 "--json", str(js), "--no-progress", "--fault", "dup=0.05"])
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = args.func(args)
+    out = buf.getvalue()
+    assert rc == 0, out
+    assert "receiver model:" in out and "all identical" in out and "MA-Kedot" in out and "score" in out
+    import json
+    info = json.loads(js.read_text())
+    assert info["model_identical"] and info["fw_counters"][0]["duplicate"] > 0
+    args = _parser().parse_args(["monitor", "--replay", str(log), "--count", "50", "--lines", "--interval", "0"])
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = args.func(args)
+    assert rc == 0
+    last = buf.getvalue().strip().splitlines()[-1]
+    assert "Kedot" in last and "50 bursts" in last
+
+
+def test_cli_hil_bad_options_are_usage_errors(fw):
+    from tvid.cli import CliError
+    args = _parser().parse_args(["hil", "--fw", fw, "--fault", "down=10:5", "--no-progress"])
+    with pytest.raises(CliError, match="SocketCAN"):
+        args.func(args)
+    with pytest.raises(ValueError):
+        hil.parse_fault("loss=2")
+    with pytest.raises(ValueError):
+        hil.parse_fault("bogus=1")
+
+
+def test_tvid_cli_registers_hil_monitor_and_bench():
+    """The one line in tvid/cli.py build_parser(): hil.add_parsers(sub)."""
+    from tvid import cli
+    ap = cli.build_parser()
+    sub = [a for a in ap._actions if isinstance(a, argparse._SubParsersAction)][0]
+    assert {"hil", "monitor", "hil-bench"} <= set(sub.choices)
+
+
+def test_bench_prints_latency_and_throughput(fw, capsys):
+    args = _parser().parse_args(["hil-bench", "--bus", "pipe", "--fw", fw, "--latency-samples", "150",
+                                 "--windows", "1", "16", "--repeat", "1"])
+    assert args.func(args) == 0
+    out = capsys.readouterr().out
+    assert "latency  pipe" in out and "p99" in out and "lockstep pipe   window   1" in out
+    assert "native" in out or "vm" in out
+    m = re.search(r"window  16:\s+(\d+) samples/s", out)
+    assert m and int(m.group(1)) > 2000
