@@ -210,7 +210,10 @@ def test_vcan_fault_firmware_killed_and_restarted(vcan_channel, fwp):
 
 def test_vcan_interface_down_and_up(vcan_channel, fwp):
     K, N = 1000, 20                       # 20 slots with the interface down
-    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault(f"down={K}:{N}")])
+    # `ip link` down/up can take over a second in the emulated VM: a gap timeout that long would
+    # turn the outage into a resync (no "lost" count), so the loss is counted by message code here.
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault(f"down={K}:{N}")],
+                gap_timeout=60.0)
     st = h.stream
     unsent = [f for f, t in zip(st.tx_frames, st.tx_times) if t is None]
     assert len(unsent) == 2 * N and {f.sample for f in unsent} == set(range(K, K + N))
