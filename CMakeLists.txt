@@ -6,6 +6,15 @@ option(TVID_REAL_FLOAT "Build libtvid with float (instead of double) as tvid_rea
 option(TVID_BUILD_TESTS "Build the C tests (ctest)" ${PROJECT_IS_TOP_LEVEL})
 option(TVID_WERROR "Treat warnings as errors" ON)
 
+# Bare metal (cmake/arm-none-eabi.cmake): the C tests and the target images run under qemu.
+if(CMAKE_SYSTEM_NAME STREQUAL "Generic")
+    set(TVID_BAREMETAL ON)
+else()
+    set(TVID_BAREMETAL OFF)
+endif()
+# Per-function stack figures (.su) and call graphs (.ci) for tools/target_cost.py.
+option(TVID_STACK_USAGE "Compile libtvid with -fstack-usage -fcallgraph-info=su" ${TVID_BAREMETAL})
+
 # An unoptimised library would make every figure of the benchmark meaningless.
 if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
     set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
@@ -23,15 +32,15 @@ set(TVID_SOURCES
 if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
     list(APPEND TVID_SOURCES libtvid/src/tvid_can.c) # CAN frame codec (pure, no OS)
 endif()
-
-# DESIGN.md §6: strict C99, and every warning that catches a numeric slip.
-set(TVID_C_WARNINGS
-    -Wall -Wextra -pedantic -Wconversion -Wsign-conversion -Wdouble-promotion -Wfloat-equal
-    -Wundef -Wcast-align -Wcast-qual -Wmissing-declarations -Wmissing-prototypes
-    -Wstrict-prototypes -Wshadow -Wswitch-default -Wswitch-enum -Wvla -Wpointer-arith)
-if(TVID_WERROR)
-    list(APPEND TVID_C_WARNINGS -Werror)
+if(TVID_BAREMETAL)
+    # The RLS update's fixed 4x4 loops fully peeled (what -O3 does to them, without -O3's growth
+    # elsewhere): 238 instead of 441 instructions per tvid_rls_step on the M4F (ASSURANCE.md).
+    set_source_files_properties(libtvid/src/tvid_rls.c PROPERTIES COMPILE_OPTIONS -fpeel-loops)
 endif()
+
+# DESIGN.md §6: strict C99, and every warning that catches a numeric slip (TVID_C_WARNINGS,
+# shared with the fuzzing build in fuzz/).
+include(cmake/tvid_warnings.cmake)
 
 # One function builds every precision variant from the same sources.
 function(tvid_add_library name use_float)
@@ -45,8 +54,16 @@ function(tvid_add_library name use_float)
         target_compile_definitions(${name} PUBLIC TVID_REAL_FLOAT=0)
     endif()
     target_compile_options(${name} PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:${TVID_C_WARNINGS}>)
+    if(TVID_BAREMETAL)
+        set(_tvid_pic OFF) # no loader on the target: PIC would only cost a GOT indirection
+    else()
+        set(_tvid_pic ON)
+    endif()
     set_target_properties(${name} PROPERTIES C_STANDARD 99 C_STANDARD_REQUIRED ON C_EXTENSIONS OFF
-                                             POSITION_INDEPENDENT_CODE ON)
+                                             POSITION_INDEPENDENT_CODE ${_tvid_pic})
+    if(TVID_STACK_USAGE AND CMAKE_C_COMPILER_ID STREQUAL "GNU")
+        target_compile_options(${name} PRIVATE -fstack-usage -fcallgraph-info=su)
+    endif()
     find_library(TVID_LIBM m)
     if(TVID_LIBM)
         target_link_libraries(${name} PUBLIC m)
@@ -79,9 +96,20 @@ if(TVID_BUILD_TESTS)
     # Both precisions are always tested, whichever one is installed.
     tvid_add_library(tvid_f64 OFF STATIC)
     tvid_add_library(tvid_f32 ON STATIC)
+    if(TVID_BAREMETAL)
+        # Startup, linker script and semihosting for every executable from here on: the C
+        # tests below run unchanged on the emulated core (see ASSURANCE.md).
+        add_subdirectory(targets/cortex-m)
+        link_libraries(tvid_target_rt)
+        # The tests print uint32_t with %u, which is unsigned long on arm-none-eabi: same width,
+        # so the output is right; keep the warning visible, not fatal (libtvid stays -Werror).
+        add_compile_options(-Wno-error=format)
+    endif()
     add_subdirectory(tests/c)
-    add_subdirectory(bench)
-    add_test(NAME cmake_package
-             COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
-                     -P ${PROJECT_SOURCE_DIR}/tests/cmake/package_test.cmake)
+    if(NOT TVID_BAREMETAL)
+        add_subdirectory(bench)
+        add_test(NAME cmake_package
+                 COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR} -DSOURCE_DIR=${PROJECT_SOURCE_DIR}
+                         -P ${PROJECT_SOURCE_DIR}/tests/cmake/package_test.cmake)
+    endif()
 endif()

@@ -13,11 +13,12 @@ PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/reference/*.cpp host_tools/r
                host_tools/tvid/_build.py host_tools/tvid/_cdef.h host_tools/pyproject.toml host_tools/setup.py
 
 .PHONY: demo test test-c test-python test-hil bench deps build clean
+.PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
 
 demo: $(VENV)/.installed
 	$(VENV)/bin/tvid demo --out-dir out/demo
 
-test: test-c test-python test-hil
+test: test-c test-python test-hil assure
 
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
@@ -58,3 +59,71 @@ $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
 
 clean:
 	rm -rf $(BUILD) out host_tools/build host_tools/tvid.egg-info host_tools/tvid/*.so
+	rm -rf build-analysis build-cov build-asan build-valgrind build-fuzz build-m4f build-m3
+
+# ---------------------------------------------------------------------------------------------
+# Embedded assurance (ASSURANCE.md): part of `make test`; each target also runs on its own.
+# Each installs the Debian packages it needs when missing (as root), like `deps` does.
+ASSURE_APT := cppcheck clang clang-tidy libclang-rt-dev gcovr valgrind gcc-arm-none-eabi libnewlib-arm-none-eabi \
+              qemu-system-arm
+FUZZ_SECONDS ?= 20
+FUZZ_LONG_SECONDS ?= 600
+# The C test suite on the emulated core, all of it but what cannot hold there (ASSURANCE.md):
+# test_d2c's long double oracles (long double is double on Arm EABI), and detect_f64's 10^7-
+# sample soft-double run, longer than its 60 s ctest timeout under qemu.
+TARGET_CTEST_EXCLUDE := ^(d2c_f64|d2c_f32|detect_f64)$$
+
+assure: misra tidy coverage sanitize valgrind fuzz target target-m3 target-cost
+
+deps-assure: deps
+	@missing=""; for p in $(ASSURE_APT); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq --no-install-recommends $$missing; \
+	  else echo "missing Debian packages:$$missing (run: sudo apt-get install$$missing)"; exit 1; fi; \
+	fi
+
+# MISRA C:2012 (cppcheck's addon) and clang-tidy on libtvid with the build's own flags.
+misra: deps-assure
+	python3 tools/static_analysis.py misra --build-dir build-analysis
+
+tidy: deps-assure
+	python3 tools/static_analysis.py tidy --build-dir build-analysis
+
+# 100 % of lines, >= 95 % of branches of libtvid from the C test suite (gcovr; fails below).
+coverage: deps-assure
+	tools/coverage.sh build-cov
+
+# The C tests and the whole pytest suite under ASan + UBSan, no recovery.
+sanitize: deps-assure $(VENV)/.installed
+	tools/sanitize.sh build-asan
+
+# The C tests under valgrind memcheck.
+valgrind: deps-assure
+	tools/valgrind.sh build-valgrind
+
+# libFuzzer harnesses from the committed seed corpus: a short bounded run, and a long one.
+fuzz: deps-assure
+	tools/fuzz.sh $(FUZZ_SECONDS) build-fuzz
+
+fuzz-long: deps-assure
+	tools/fuzz.sh $(FUZZ_LONG_SECONDS) build-fuzz
+
+# libtvid on an emulated Cortex-M4F (qemu mps2-an386, semihosting): the C tests, the recorded
+# run against the host's float and double builds, the cost image.
+target: deps-assure $(VENV)/.installed
+	cmake -S . -B build-m4f --toolchain cmake/arm-none-eabi.cmake -DTVID_ARM_CPU=cortex-m4f \
+	      -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTVID_HOST_PYTHON=$(abspath $(PY)) >/dev/null
+	cmake --build build-m4f -j2
+	ctest --test-dir build-m4f --output-on-failure --no-tests=error -j2 -E '$(TARGET_CTEST_EXCLUDE)'
+
+# Cortex-M3, soft float: everything compiles clean (double and float); the target run on mps2-an385.
+target-m3: deps-assure $(VENV)/.installed
+	cmake -S . -B build-m3 --toolchain cmake/arm-none-eabi.cmake -DTVID_ARM_CPU=cortex-m3 \
+	      -DCMAKE_BUILD_TYPE=RelWithDebInfo -DTVID_HOST_PYTHON=$(abspath $(PY)) >/dev/null
+	cmake --build build-m3 -j2
+	ctest --test-dir build-m3 --output-on-failure --no-tests=error -R '^target_run_'
+
+# Instructions per pipeline step, flash, RAM, stack, instance sizes on the M4F: one table.
+target-cost: target
+	python3 tools/target_cost.py --build-dir build-m4f
+

@@ -13,7 +13,7 @@
 
 const char *tvid_can_status_name(tvid_can_status_t status)
 {
-    const char *name;
+    const char *name = "unknown status";
     switch (status)
     {
     case TVID_CAN_OK:
@@ -65,7 +65,7 @@ uint32_t tvid_can_id(uint32_t id_base, tvid_can_msg_t msg)
 
 bool tvid_can_msg_is_float(tvid_can_msg_t msg)
 {
-    bool is_float;
+    bool is_float = false;
     switch (msg)
     {
     case TVID_CAN_MSG_E:
@@ -134,7 +134,8 @@ tvid_can_status_t tvid_can_classify(uint32_t id_base, uint32_t id, tvid_can_msg_
 
 static uint32_t f32_bits(float v)
 {
-    uint32_t bits;
+    uint32_t bits = 0U;
+    /* cppcheck-suppress misra-c2012-21.15 ; deviation D2: IEEE-754 bits through memcpy */
     (void)memcpy(&bits, &v, sizeof bits);
     return bits;
 }
@@ -152,7 +153,8 @@ float tvid_can_get_f32(const uint8_t src[4])
 {
     const uint32_t bits = ((uint32_t)src[0] << 24) | ((uint32_t)src[1] << 16) |
                           ((uint32_t)src[2] << 8) | (uint32_t)src[3];
-    float v;
+    float v = 0.0F;
+    /* cppcheck-suppress misra-c2012-21.15 ; deviation D2: IEEE-754 bits through memcpy */
     (void)memcpy(&v, &bits, sizeof v);
     return v;
 }

@@ -1,0 +1,359 @@
+/* SPDX-License-Identifier: MIT */
+/*
+ * fuzz_pipeline.c - the pipeline fed arbitrary configurations and sample streams.
+ *
+ * Input: configuration bytes (nk, start sample, forgetting factor, P0, cap, input limit,
+ * detect start, up to TVID_DETECTORS_MAX detectors of every kind, side and parameter), then
+ * samples until the input ends, each (e, u) pair drawn by fuzz_real(): any bit pattern,
+ * small values, values of any decade, NaN, Inf. After every tvid_pipeline_step():
+ *  - the status is the documented one for (e, u): non-finite first, then out of range, else OK;
+ *  - a rejected sample changes nothing but the rejection counter (whole instance compared);
+ *  - tvid_pipeline_check() holds (P exactly symmetric, positive definite, capped; rings; sums);
+ *  - the output is consistent: k counts accepted samples, estimating only from start_sample
+ *    on, the retrieval's validity bits match its status, every valid field is finite,
+ *    detections are latched (onset and confirmation never change once confirmed), raw only
+ *    inside a band, unused detector slots cleared.
+ * Built with small capacities (TVID_MA_LEN_MAX 64, TVID_NK_MAX 16) so that windows wrap
+ * within a short input; the code paths are those of the full-size build.
+ */
+#include "tvid/tvid.h"
+
+#include "fuzz_common.h"
+
+#define MAX_SAMPLES 4096U
+#if TVID_REAL_FLOAT
+#define TVID_EPS_FUZZ 1.1920929e-7
+#else
+#define TVID_EPS_FUZZ 2.220446049250313e-16
+#endif
+
+static tvid_pipeline_t pl;
+static tvid_pipeline_t before;
+
+static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
+{
+#if TVID_REAL_FLOAT && !defined(TVID_FUZZ_UNBOUNDED)
+    /* float: the forgetting factors and initial covariances of the paper's regime (finding F4:
+     * at lambda 0.9 with excitation in one direction P loses positive definiteness in float). */
+    static const double lambdas[8] = {0.99609, 0.999, 1.0, 0.98, 0.995, 0.99, 0.9999, 0.99609};
+    static const double p0s[4] = {1e4, 1.0, 1e-3, 1e2};
+#else
+    static const double lambdas[8] = {0.99609, 0.9, 1.0, 0.5, 0.999, 0.98, 1e-3, 0.99609};
+    static const double p0s[4] = {1e4, 1.0, 1e-3, 1e8};
+#endif
+    tvid_pipeline_config_default(cfg);
+    const uint8_t a = fuzz_u8(in);
+    cfg->rls.nk = 1U + (fuzz_u8(in) % (uint32_t)TVID_NK_MAX);
+    cfg->rls.start_sample = fuzz_u8(in);
+    cfg->rls.lambda = (tvid_real_t)lambdas[a & 7U];
+    cfg->rls.p0 = (tvid_real_t)p0s[(a >> 3) & 3U];
+    cfg->rls.trace_max = (tvid_real_t)(4.0 * (double)cfg->rls.p0 * (1.0 + (double)(fuzz_u8(in) % 8U)));
+    cfg->rls.input_limit = (tvid_real_t)(((a >> 5) & 1U) ? 1e4 : 10.0);
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        if ((a >> 6) & 1U)
+        {
+            cfg->rls.theta0[i] = (tvid_real_t)((double)(int8_t)fuzz_u8(in) / 32.0);
+        }
+    }
+#if !defined(TVID_FUZZ_UNBOUNDED)
+    /* Conditioning domain (ASSURANCE.md, finding F1): the conventional covariance update loses
+     * positive definiteness once lambda / |phi|^2 falls below eps times the largest entry of P,
+     * so accepted inputs are kept within sqrt(lambda / (4 eps trace_max)). */
+    const double eps = TVID_REAL_FLOAT ? 1.1920929e-7 : 2.220446049250313e-16;
+    const double bound = sqrt((double)cfg->rls.lambda / (4.0 * eps * (double)cfg->rls.trace_max));
+    if ((double)cfg->rls.input_limit > bound)
+    {
+        cfg->rls.input_limit = (tvid_real_t)bound;
+    }
+#endif
+    cfg->detect_start = fuzz_u8(in);
+    cfg->n_detectors = fuzz_u8(in) % ((uint32_t)TVID_DETECTORS_MAX + 1U);
+    for (uint32_t i = 0U; i < cfg->n_detectors; i++)
+    {
+        const uint8_t b = fuzz_u8(in);
+        tvid_detect_config_t *d = &cfg->det[i];
+        cfg->det_param[i] = (tvid_param_t)(b & 3U);
+        d->kind = (tvid_detect_kind_t)((b >> 2) % 3U);
+        d->side = (tvid_side_t)((b >> 4) % 3U);
+        d->delta = (tvid_real_t)((double)fuzz_u8(in) / 512.0);
+        d->centre = (tvid_real_t)((double)(int8_t)fuzz_u8(in) / 64.0);
+        d->threshold = (tvid_real_t)((double)fuzz_u8(in) / 64.0);
+        d->dwell = fuzz_u8(in) % 32U;
+        d->ma_len = 1U + (fuzz_u8(in) % (uint32_t)TVID_MA_LEN_MAX);
+    }
+}
+
+/* Finding F4 (ASSURANCE.md): with excitation in few directions the covariance's condition
+ * number grows towards trace_max / ((1 - lambda)/|phi|^2); past about 1/eps the check's own
+ * Cholesky, in tvid_real_t, can fail although P is positive definite. When tvid_rls_check()
+ * fails, P must still pass the same checks with the Cholesky done in long double; the count of
+ * such samples is printed at exit (-print_final_stats shows the run). */
+static unsigned long ill_conditioned = 0UL;
+static unsigned long pd_lost = 0UL;
+
+static bool rls_ok_in_long_double(const tvid_rls_t *r)
+{
+    long double l[4][4] = {{0.0L}};
+    long double trace = 0.0L;
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        FUZZ_ASSERT(isfinite(r->theta[i]));
+        for (uint32_t j = 0U; j < 4U; j++)
+        {
+            FUZZ_ASSERT(isfinite(r->p[i][j]) && !(r->p[i][j] < r->p[j][i]) && !(r->p[i][j] > r->p[j][i]));
+        }
+        trace += (long double)r->p[i][i];
+    }
+    FUZZ_ASSERT(trace <= (long double)r->cfg.trace_max * (1.0L + 64.0L * (long double)TVID_EPS_FUZZ));
+    for (uint32_t j = 0U; j < 4U; j++)
+    {
+        long double d = (long double)r->p[j][j];
+        for (uint32_t m = 0U; m < j; m++)
+        {
+            d -= l[j][m] * l[j][m];
+        }
+        if (!(d > 0.0L))
+        {
+            return false;
+        }
+        l[j][j] = sqrtl(d);
+        for (uint32_t i = j + 1U; i < 4U; i++)
+        {
+            long double s = (long double)r->p[i][j];
+            for (uint32_t m = 0U; m < j; m++)
+            {
+                s -= l[i][m] * l[j][m];
+            }
+            l[i][j] = s / l[j][j];
+        }
+    }
+    return true;
+}
+
+/* Finding F2 (ASSURANCE.md): the compensated moving-average sum is exact to a few ulps of
+ * the window only while the trace's dynamic range stays below about 1/eps^2; after a huge value
+ * (d2c can return 1e50 from an absurd estimate) has passed through, a residue of the order of
+ * eps^2 times it stays in the sum, and tvid_detector_check() (bound relative to the current
+ * window) fails. Then the error must still be within the compensated-summation bound over the
+ * detector's whole history: 4 (n+1) eps |window| + 8 N eps^2 sum|x| (Higham, Neumaier). */
+static long double history_abs[TVID_DETECTORS_MAX];
+static unsigned long history_terms[TVID_DETECTORS_MAX];
+static unsigned long wide_range = 0UL;
+
+static void track_push(uint32_t j, uint32_t count_before, uint32_t head_before, uint32_t k_before)
+{
+    const tvid_detector_t *d = &pl.det[j];
+    if ((d->cfg.kind == TVID_DETECT_TICA) || (d->k == k_before) ||
+        ((d->count == count_before) && (d->head == head_before) && (count_before < d->cfg.ma_len)))
+    {
+        return; /* no sample pushed */
+    }
+    const uint32_t newest = (d->head + d->count - 1U) % d->cfg.ma_len;
+    history_abs[j] += 2.0L * fabsl((long double)d->window[newest]); /* added now, removed later */
+    history_terms[j] += 2UL;
+}
+
+static void check_detector(uint32_t j)
+{
+    const tvid_detector_t *d = &pl.det[j];
+    FUZZ_ASSERT(d->k == pl.rls.k);
+    if (tvid_detector_check(d) == TVID_OK)
+    {
+        return;
+    }
+    FUZZ_ASSERT(d->cfg.kind != TVID_DETECT_TICA && d->count <= d->cfg.ma_len && d->head < d->cfg.ma_len);
+    FUZZ_ASSERT(isfinite(d->sum) && isfinite(d->sum_comp) && d->g_up >= (tvid_real_t)0 && d->g_down >= (tvid_real_t)0);
+    long double resum = 0.0L;
+    long double mag = 0.0L;
+    for (uint32_t i = 0U; i < d->count; i++)
+    {
+        const long double x = (long double)d->window[(d->head + i) % d->cfg.ma_len];
+        resum += x;
+        mag += fabsl(x);
+    }
+    const long double eps = (long double)TVID_EPS_FUZZ;
+    const long double err = fabsl(((long double)d->sum + (long double)d->sum_comp) - resum);
+    FUZZ_ASSERT(err <= (4.0L * (long double)(d->count + 1U) * eps * mag) +
+                           (8.0L * (long double)history_terms[j] * eps * eps * history_abs[j]));
+    wide_range++;
+}
+
+static void check_pipeline(void)
+{
+    if (tvid_pipeline_check(&pl) == TVID_OK)
+    {
+        return;
+    }
+    for (uint32_t j = 0U; j < pl.cfg.n_detectors; j++)
+    {
+        check_detector(j);
+    }
+    if (tvid_rls_check(&pl.rls) == TVID_OK)
+    {
+        return;
+    }
+    FUZZ_ASSERT(pl.rls.e_head < TVID_RLS_DELAY_LEN && pl.rls.filled <= TVID_RLS_DELAY_LEN);
+    FUZZ_ASSERT(pl.rls.started || pl.rls.updates == 0U);
+#if TVID_REAL_FLOAT && !defined(TVID_FUZZ_STRICT_PD)
+    /* float: P can lose positive definiteness in the paper's configuration itself under
+     * excitation in one direction (a stuck input: constant e and u; finding F4). Counted and
+     * reported, not fatal; everything else about P is asserted above. */
+    if (!rls_ok_in_long_double(&pl.rls))
+    {
+        pd_lost++;
+        return;
+    }
+#else
+    FUZZ_ASSERT(rls_ok_in_long_double(&pl.rls));
+#endif
+    ill_conditioned++;
+}
+
+static void report(void)
+{
+    if ((ill_conditioned > 0UL) || (wide_range > 0UL) || (pd_lost > 0UL))
+    {
+        (void)fprintf(stderr,
+                      "fuzz_pipeline: F4 %lu samples with P positive definite only in long double, %lu with P "
+                      "not positive definite (float); F2 %lu with a moving-average residue from a wide-range trace\n",
+                      ill_conditioned, pd_lost, wide_range);
+    }
+}
+
+static bool all_zero(const tvid_d2c_t *d)
+{
+    return real_is_zero(d->a1c) && real_is_zero(d->a2c) && real_is_zero(d->b0c) && real_is_zero(d->b1c) &&
+           real_is_zero(d->ke) && real_is_zero(d->kedot) && real_is_zero(d->zeta) && real_is_zero(d->omega);
+}
+
+static void check_params(const tvid_pipeline_output_t *o)
+{
+    const tvid_d2c_t *d = &o->params;
+    FUZZ_ASSERT(isfinite(d->a1c) && isfinite(d->a2c) && isfinite(d->b0c) && isfinite(d->b1c));
+    FUZZ_ASSERT(isfinite(d->ke) && isfinite(d->kedot) && isfinite(d->zeta) && isfinite(d->omega));
+    if (!o->estimating)
+    {
+        FUZZ_ASSERT(d->valid == 0U && o->d2c_status == TVID_OK && all_zero(d));
+        return;
+    }
+    switch (o->d2c_status)
+    {
+    case TVID_OK:
+        FUZZ_ASSERT(d->valid == TVID_D2C_VALID_ALL && d->a2c > (tvid_real_t)0 && d->omega > (tvid_real_t)0);
+        break;
+    case TVID_ERR_INTEGRATOR:
+        FUZZ_ASSERT(d->valid == TVID_D2C_VALID_CT && real_is_zero(d->ke) && real_is_zero(d->omega));
+        break;
+    case TVID_ERR_UNSTABLE_NM:
+        FUZZ_ASSERT(d->valid == (TVID_D2C_VALID_CT | TVID_D2C_VALID_GAINS) && real_is_zero(d->zeta) &&
+                    real_is_zero(d->omega) && d->a2c <= (tvid_real_t)0);
+        break;
+    case TVID_ERR_POLE_NEGATIVE:
+    case TVID_ERR_POLE_ZERO:
+    case TVID_ERR_RANGE:
+        FUZZ_ASSERT(d->valid == 0U && all_zero(d));
+        break;
+    default:
+        FUZZ_ASSERT(!"unexpected d2c status"); /* theta is finite, t_s valid: never ARGUMENT */
+    }
+}
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size);
+
+int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
+{
+    fuzz_in_t in = {data, size};
+    tvid_pipeline_config_t cfg;
+    read_config(&in, &cfg);
+    if (tvid_pipeline_init(&pl, &cfg) != TVID_OK)
+    {
+        return 0; /* every generated configuration is valid, but init's own checks decide */
+    }
+    FUZZ_ASSERT(tvid_pipeline_check(&pl) == TVID_OK);
+    static bool registered = false;
+    if (!registered)
+    {
+        registered = true;
+        (void)atexit(report);
+    }
+    for (uint32_t j = 0U; j < (uint32_t)TVID_DETECTORS_MAX; j++)
+    {
+        history_abs[j] = 0.0L;
+        history_terms[j] = 0UL;
+    }
+    uint32_t accepted = 0U;
+    bool was_confirmed[TVID_DETECTORS_MAX] = {false};
+    uint32_t onset[TVID_DETECTORS_MAX] = {0U};
+    uint32_t confirmation[TVID_DETECTORS_MAX] = {0U};
+    for (uint32_t n = 0U; fuzz_more(&in) && (n < MAX_SAMPLES); n++)
+    {
+        const tvid_real_t e = fuzz_real(&in);
+        const tvid_real_t u = fuzz_real(&in);
+        tvid_pipeline_output_t o;
+        memcpy(&before, &pl, sizeof pl);
+        const tvid_status_t s = tvid_pipeline_step(&pl, e, u, (n % 7U == 6U) ? NULL : &o);
+        for (uint32_t j = 0U; j < cfg.n_detectors; j++)
+        {
+            track_push(j, before.det[j].count, before.det[j].head, before.det[j].k);
+        }
+        tvid_status_t want = TVID_OK;
+        if (!isfinite(e) || !isfinite(u))
+        {
+            want = TVID_ERR_NONFINITE;
+        }
+        else if ((fabs((double)e) > (double)cfg.rls.input_limit) || (fabs((double)u) > (double)cfg.rls.input_limit))
+        {
+            want = TVID_ERR_RANGE;
+        }
+        FUZZ_ASSERT(s == want);
+        if (s != TVID_OK)
+        {
+            FUZZ_ASSERT(pl.rls.rejected == before.rls.rejected + 1U);
+            before.rls.rejected++;
+            FUZZ_ASSERT(memcmp(&before, &pl, sizeof pl) == 0);
+        }
+        else
+        {
+            accepted++;
+        }
+        FUZZ_ASSERT(pl.rls.k == accepted);
+        check_pipeline();
+        if (n % 7U == 6U)
+        {
+            continue; /* output not requested */
+        }
+        FUZZ_ASSERT(o.k == accepted - ((s == TVID_OK) ? 1U : 0U));
+        FUZZ_ASSERT(!o.estimating || ((s == TVID_OK) && (o.k >= cfg.rls.start_sample)));
+        for (uint32_t i = 0U; i < 4U; i++)
+        {
+            FUZZ_ASSERT(isfinite(o.theta[i]));
+        }
+        check_params(&o);
+        for (uint32_t j = 0U; j < (uint32_t)TVID_DETECTORS_MAX; j++)
+        {
+            const tvid_detection_t *d = &o.det[j];
+            if (j >= cfg.n_detectors)
+            {
+                FUZZ_ASSERT(!d->band_valid && !d->raw && !d->confirmed && !d->confirmed_now);
+                continue;
+            }
+            FUZZ_ASSERT(!d->raw || d->band_valid);
+            FUZZ_ASSERT(!d->band_valid || ((s == TVID_OK) && isfinite(d->centre)));
+            FUZZ_ASSERT(!d->confirmed_now || (d->confirmed && !was_confirmed[j] && d->confirmation == o.k));
+            FUZZ_ASSERT(d->confirmed == pl.det[j].confirmed);
+            if (was_confirmed[j])
+            {
+                FUZZ_ASSERT(d->confirmed && d->onset == onset[j] && d->confirmation == confirmation[j]);
+            }
+            if (d->confirmed)
+            {
+                FUZZ_ASSERT(d->confirmation - d->onset >= cfg.det[j].dwell);
+                was_confirmed[j] = true;
+                onset[j] = d->onset;
+                confirmation[j] = d->confirmation;
+            }
+        }
+    }
+    return 0;
+}

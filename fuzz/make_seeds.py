@@ -1,0 +1,99 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""Write the committed seed corpus of the libFuzzer harnesses (fuzz/corpus/<harness>/).
+
+Seeds follow each harness's input format (see the comments at the top of fuzz_*.c):
+  pipeline  the paper's configuration and detector banks, then the recorded TV12F run
+            (targets/cortex-m/recorded_run.h) as samples, plus a constant and a zero stream
+  detector  every kind and side on a Kedot-like trace with a step, with invalid samples
+  d2c       the d2c test vectors of the target run (DESIGN.md vector, every domain failure)
+  can       one valid frame of each of the 8 messages, and one per decoder rejection
+Deterministic: rerunning it rewrites the same files.
+"""
+import re
+import struct
+import sys
+from pathlib import Path
+
+HERE = Path(__file__).resolve().parent
+ROOT = HERE.parent
+sys.path.insert(0, str(ROOT / "tools"))
+from make_recorded_run import RECORDED, d2c_vectors, read_recorded  # noqa: E402
+
+
+def real(x: float) -> bytes:
+    """fuzz_real() selector 2: m * 10^e with m = int16/32768 (non-finite: selector 3 specials)."""
+    if x != x:
+        return bytes([3 | (7 << 2)])
+    if x in (float("inf"), float("-inf")):
+        return bytes([3 | (6 << 2)])
+    if x == 0.0:
+        return bytes([3])
+    e = 0
+    while abs(x) / 10.0 ** e >= 0.99:
+        e += 1
+    while abs(x) / 10.0 ** e < 0.099 and e > -39:
+        e -= 1
+    m = int(round(x / 10.0 ** e * 32768.0))
+    m = max(-32768, min(32767, m))
+    return bytes([2, e & 0xFF]) + struct.pack(">h", m)
+
+
+def pipeline_config(n_det, kinds, params, sides, dwell, ma_len):
+    a = 0 | (0 << 3) | (1 << 5)  # lambda 0.99609, p0 1e4, input limit 1e4
+    b = bytes([a, 27, 44, 0])    # nk 28, start 44, trace factor 1
+    b += bytes([0, n_det])       # detect start, detectors
+    for i in range(n_det):
+        b += bytes([params[i] | (kinds[i] << 2) | (sides[i] << 4), 10, 2, 19, dwell, ma_len - 1])
+    return b
+
+
+def main() -> int:
+    corpus = HERE / "corpus"
+    e, u = read_recorded(RECORDED)
+    files = {}
+    samples = b"".join(real(x) + real(y) for x, y in zip(e, u))
+    files["pipeline/recorded-ma"] = pipeline_config(2, [1, 1], [0, 1], [0, 0], 30, 64) + samples
+    files["pipeline/recorded-all-kinds"] = pipeline_config(4, [0, 1, 2, 1], [1, 1, 1, 0], [1, 0, 1, 2], 5, 40) + samples
+    files["pipeline/constant"] = pipeline_config(1, [2], [1], [0], 3, 8) + (real(1.0) + real(0.2)) * 400
+    files["pipeline/zeros-then-run"] = pipeline_config(1, [1], [0], [0], 3, 16) + (real(0.0) * 2) * 300 + samples[:4000]
+    for kind in range(3):
+        for side in range(3):
+            head = bytes([kind | (side << 2), 5, 9, 16, 10, 0, 50])
+            trace = b""
+            for k in range(400):
+                p = 0.036 if k < 200 else 0.08
+                trace += bytes([0 if k % 37 == 0 else 1]) + real(p + 0.001 * ((k * 7919) % 13 - 6))
+            files[f"detector/kind{kind}-side{side}"] = head + trace
+    for i, th in enumerate(d2c_vectors([])):
+        files[f"d2c/vector{i:02d}"] = b"".join(real(x) for x in th) + bytes([0])
+
+    def frame(msg, dtype, payload, node=10, code=7, length=8, flags=0):
+        ident = (200 + msg) | flags
+        sel = 16 | 4  # raw identifier, explicit length; header bytes as given
+        sel |= 32
+        return bytes([sel]) + struct.pack(">I", ident) + bytes([length, node, dtype, 0, code]) + payload
+
+    f32 = lambda v: struct.pack(">f", v)  # noqa: E731
+    for m in (0, 1, 10, 11, 12, 13):
+        files[f"can/float-{m}"] = frame(m, 2, f32(0.5 + m))
+    files["can/detection"] = frame(14, 16, bytes([1, 2, 3, 0x0F]))
+    files["can/health"] = frame(15, 16, bytes([1, 4, 5, 6]))
+    files["can/nan"] = frame(0, 2, f32(float("nan")))
+    files["can/rtr"] = frame(1, 2, f32(1.0), flags=0x40000000)
+    files["can/ext"] = frame(1, 2, f32(1.0), flags=0x80000000)
+    files["can/short"] = frame(10, 2, f32(1.0), length=7)
+    files["can/wrong-type"] = frame(14, 2, bytes(4))
+    files["can/wrong-node"] = frame(15, 16, bytes([1, 0, 0, 0]), node=99)
+    files["can/reserved-bit"] = frame(14, 16, bytes([0, 0, 0, 0x80]))
+    files["can/bad-state"] = frame(15, 16, bytes([9, 0, 0, 0]))
+    for name, data in files.items():
+        p = corpus / name
+        p.parent.mkdir(parents=True, exist_ok=True)
+        p.write_bytes(data)
+    print(f"wrote {len(files)} seeds under {corpus.relative_to(ROOT)}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

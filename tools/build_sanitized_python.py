@@ -1,0 +1,56 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""Build the tvid package's cffi modules with AddressSanitizer + UndefinedBehaviorSanitizer.
+
+  build_sanitized_python.py OUT_DIR
+
+Writes OUT_DIR/tvid: host_tools/tvid (its files symlinked) whose compiled modules (libtvid in double and
+float, the Eigen reference) are built with -fsanitize=address,undefined -fno-sanitize-recover=all
+from the same sources and cffi definitions (tvid/_build.py). With OUT_DIR first on PYTHONPATH
+and libasan preloaded, the pytest suite runs against them (tools/sanitize.sh); the project's
+editable install is left alone.
+"""
+import os
+import runpy
+import shutil
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+HOST = ROOT / "host_tools"
+SAN = "-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer -g"
+
+
+def main() -> int:
+    out = Path(sys.argv[1]).resolve()
+    pkg = out / "tvid"
+    if pkg.exists():
+        shutil.rmtree(pkg)
+    # Symlinks to the package's own files (the package finds protocol/ and the repository
+    # through Path(__file__).resolve()), next to the sanitized extension modules.
+    pkg.mkdir(parents=True)
+    for f in sorted((HOST / "tvid").iterdir()):
+        if f.is_file() and not f.name.endswith(".so"):
+            (pkg / f.name).symlink_to(f)
+    for var in ("CFLAGS", "CXXFLAGS", "LDFLAGS"):
+        os.environ[var] = SAN
+    ns = runpy.run_path(str(HOST / "tvid" / "_build.py"))
+    # _build.py names its sources relative to setup.py's directory (what setuptools wants);
+    # rebuild its FFI objects with absolute paths so that cffi can compile them anywhere.
+    g = ns["_libtvid"].__globals__
+    g["_rel"] = lambda path: str(Path(path).resolve())
+    g["SOURCES"] = [str((HOST / s).resolve()) for s in g["SOURCES"]]
+    ffis = {"ffi_f64": ns["_libtvid"]("tvid._libtvid_f64", use_float=False),
+            "ffi_f32": ns["_libtvid"]("tvid._libtvid_f32", use_float=True),
+            "ffi_reference": ns["_reference"]()}
+    with tempfile.TemporaryDirectory() as tmp:
+        for name, ffi in ffis.items():
+            so = Path(ffi.compile(tmpdir=tmp, verbose=False))
+            shutil.copy2(so, pkg / so.name)
+            print(f"built {pkg / so.name}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())

@@ -1,0 +1,36 @@
+#!/bin/sh
+# SPDX-License-Identifier: MIT
+# sanitize.sh [BUILD_DIR] - the C tests and the pytest suite under AddressSanitizer +
+# UndefinedBehaviorSanitizer, no recovery (the first report ends the run with a failure).
+#  1. every ctest test (library, firmware_sim tvid-fw; not the package test, which links the installed
+#     library into an unsanitized consumer) in a -fsanitize=address,undefined build;
+#  2. the whole pytest suite against cffi modules built with the same flags
+#     (tools/build_sanitized_python.py), libasan preloaded into the venv's Python, and the
+#     sanitized tvid-fw of step 1 for the HIL pipe tests.
+# Leak detection is on for the C tests and off for Python (the interpreter keeps its
+# allocations to exit by design).
+set -eu
+root=$(cd "$(dirname "$0")/.." && pwd)
+b=${1:-$root/build-asan}
+mkdir -p "$b" && b=$(cd "$b" && pwd)
+py=${PYTHON:-$root/.venv/bin/python}
+san="-fsanitize=address,undefined -fno-sanitize-recover=all -fno-omit-frame-pointer"
+cmake -S "$root" -B "$b" -DCMAKE_BUILD_TYPE=RelWithDebInfo -DCMAKE_C_FLAGS="$san" -DCMAKE_CXX_FLAGS="$san" \
+      -DCMAKE_EXE_LINKER_FLAGS="$san" -DCMAKE_SHARED_LINKER_FLAGS="$san" >/dev/null
+cmake --build "$b" -j2 >/dev/null
+export UBSAN_OPTIONS=halt_on_error=1:print_stacktrace=1
+ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_checks=1 \
+    ctest --test-dir "$b" --output-on-failure --no-tests=error -j2 -E '^cmake_package$'
+
+"$py" "$root/tools/build_sanitized_python.py" "$b/python" >/dev/null
+# libasan first in the process; libstdc++ with it, or ASan's __cxa_throw interceptor finds no
+# real __cxa_throw when a C++ extension (matplotlib's ft2font) throws.
+preload="$(gcc -print-file-name=libasan.so) $(gcc -print-file-name=libstdc++.so)"
+# The sanitized copy must be the one imported, not the editable install.
+LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0 PYTHONPATH="$b/python" "$py" -c \
+    "import sys, tvid._libtvid_f64 as m; p = m.__file__; print('pytest under ASan+UBSan with', p); sys.exit(0 if p.startswith('$b/python/') else 1)"
+cd "$root"
+# TVID_BUILD_DIR: the HIL pipe tests run this build's tvid-fw, sanitized as well.
+LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1 PYTHONPATH="$b/python" \
+    TVID_BUILD_DIR="$b" \
+    "$py" -m pytest -q -p no:cacheprovider tests/python

@@ -1,0 +1,357 @@
+#!/usr/bin/env python3
+# SPDX-License-Identifier: MIT
+"""What libtvid costs on the Cortex-M4F, in one table (`make target-cost`).
+
+From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m4f):
+  instructions  tvid_target_cost under qemu -icount shift=0: SysTick ticks once per 40
+                instructions, deterministically; each call timed alone, the timing overhead
+                (measured on an empty call) subtracted
+  flash, RAM    arm-none-eabi-size of libtvid_f32.a's objects; the map of tvid_target_size
+                (libtvid linked whole with nothing else) for the libm/libc/libgcc parts it
+                pulls in; no heap: no allocator symbol is referenced by any libtvid object
+  stack         worst-case call chain of every public function: the -fstack-usage figures
+                (.su) along GCC's call graph (-fcallgraph-info=su, .ci), the library
+                functions it calls (libm, memcpy) bounded from their disassembly (every push,
+                vpush and sp subtraction counted), and the measured high-water mark beside it
+  instances     sizeof of every instance type in the target build (n_s = TVID_MA_LEN_MAX =
+                1500); the pipeline also with TVID_DETECTORS_MAX 2 (the paper's two detectors)
+Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step,
+> 8192 bytes of library text, any heap use, > 512 bytes of stack on any call chain.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import os
+import re
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parent.parent
+BUDGET = {"instr_per_step": 1000, "text": 8192, "stack": 512}
+ALLOCATORS = {"malloc", "calloc", "realloc", "free", "_sbrk", "_sbrk_r", "_malloc_r", "_free_r",
+              "_calloc_r", "_realloc_r", "sbrk", "aligned_alloc", "posix_memalign", "alloca"}
+TOOL = "arm-none-eabi-"
+
+
+def run(cmd, **kw) -> str:
+    return subprocess.run(cmd, check=True, capture_output=True, text=True, **kw).stdout
+
+
+# ----------------------------------------------------------------------------- instructions
+
+def measure(build: Path, machine: str):
+    env = dict(os.environ, TVID_QEMU_ICOUNT="1")
+    image = build / "targets" / "cortex-m" / "tvid_target_cost"
+    p = subprocess.run([str(ROOT / "tools" / "qemu_run.sh"), machine, str(image)], env=env,
+                       capture_output=True, text=True, timeout=900)
+    if p.returncode != 0:
+        sys.exit(f"target_cost: {image.name} exited {p.returncode}\n{p.stdout}{p.stderr}")
+    cost, size, stack, config = {}, {}, {}, {}
+    for line in p.stdout.splitlines():
+        f = line.split()
+        if f[:1] == ["cost"]:
+            kv = dict(zip(f[2::2], (int(x) for x in f[3::2])))
+            cost[f[1]] = kv
+        elif f[:1] == ["size"]:
+            size[f[1]] = int(f[2])
+        elif f[:1] == ["stack"]:
+            stack[f[1]] = int(f[2])
+        elif f[:1] == ["config"]:
+            config.update(dict(zip(f[1::2], (int(x) for x in f[2::2]))))
+    return cost, size, stack, config
+
+
+# ----------------------------------------------------------------------------- flash and RAM
+
+def library_sizes(lib: Path):
+    out = run([TOOL + "size", str(lib)])
+    objs = {}
+    for line in out.splitlines()[1:]:
+        f = line.split()
+        name = re.sub(r"\.c\.obj$|\.c\.o$", "", f[5])
+        objs[name] = {"text": int(f[0]), "data": int(f[1]), "bss": int(f[2])}
+    return objs
+
+
+def map_sizes(mapfile: Path):
+    """Bytes per (archive, member) in the flash (.text/.rodata/...) and RAM (.data/.bss) of a map."""
+    flash, ram = {}, {}
+    section = None
+    pending = None
+    for line in mapfile.read_text().splitlines():
+        m = re.match(r"^(\.[\w.]+)\s", line)
+        if m:
+            section = m.group(1)
+        if pending is not None:
+            line = pending + " " + line.strip()
+            pending = None
+        m = re.match(r"^ (\.[\w.$]+)\s*$", line)
+        if m:
+            pending = line
+            continue
+        m = re.match(r"^ (\.[\w.$]+)\s+0x[0-9a-f]+\s+0x([0-9a-f]+)\s+(\S+)", line)
+        if not m or section is None:
+            continue
+        size = int(m.group(2), 16)
+        src = m.group(3)
+        am = re.search(r"([\w.+-]+\.a)\(([^)]+)\)$", src)
+        key = (am.group(1), am.group(2)) if am else ("(image)", Path(src).name)
+        if section in (".data", ".bss"):
+            ram[key] = ram.get(key, 0) + size
+        elif section in (".isr_vector", ".text", ".ARM.exidx", ".ARM.extab"):
+            flash[key] = flash.get(key, 0) + size
+    return flash, ram
+
+
+def undefined_symbols(lib: Path):
+    syms = set()
+    for line in run([TOOL + "nm", "-u", str(lib)]).splitlines():
+        f = line.split()
+        if len(f) == 2 and f[0] == "U":
+            syms.add(f[1])
+    return syms
+
+
+def detector_sizes(build: Path, cflags):
+    """sizeof(tvid_pipeline_t) with TVID_DETECTORS_MAX = 2 and 4 (n_s 1500), from a probe object."""
+    res = {}
+    with tempfile.TemporaryDirectory() as tmp:
+        src = Path(tmp) / "probe.c"
+        src.write_text('#include "tvid/tvid.h"\n'
+                       "char probe_pipeline[sizeof(tvid_pipeline_t)];\n"
+                       "char probe_detector[sizeof(tvid_detector_t)];\n"
+                       "char probe_rls[sizeof(tvid_rls_t)];\n")
+        for nd in (2, 4):
+            obj = Path(tmp) / f"probe{nd}.o"
+            subprocess.run([TOOL + "gcc", *cflags, "-std=c99", "-fno-common", "-DTVID_REAL_FLOAT=1",
+                            f"-DTVID_DETECTORS_MAX={nd}", "-I", str(ROOT / "libtvid" / "include"), "-c",
+                            str(src), "-o", str(obj)], check=True)
+            for line in run([TOOL + "nm", "-S", str(obj)]).splitlines():
+                f = line.split()
+                if len(f) == 4 and f[3].startswith("probe_"):
+                    res[(nd, f[3][6:])] = int(f[1], 16)
+    return res
+
+
+# ----------------------------------------------------------------------------- stack
+
+def parse_ci(files):
+    """GCC -fcallgraph-info=su: nodes with their own frame, and call edges."""
+    frames, kinds, edges = {}, {}, {}
+    for ci in files:
+        text = ci.read_text()
+        for m in re.finditer(r'node: \{ title: "([^"]+)" label: "([^"]*)"', text):
+            title, label = m.group(1), m.group(2)
+            sm = re.search(r"\\n(\d+) bytes \(([\w,]+)\)", label)
+            if sm:
+                frames[title] = int(sm.group(1))
+                kinds[title] = sm.group(2)
+        for m in re.finditer(r'edge: \{ sourcename: "([^"]+)" targetname: "([^"]+)"', text):
+            edges.setdefault(m.group(1), set()).add(m.group(2))
+    return frames, kinds, edges
+
+
+def parse_su(files):
+    su = {}
+    for f in files:
+        for line in f.read_text().splitlines():
+            loc, size, kind = line.split("\t")
+            su[loc.rsplit(":", 1)[1]] = (int(size), kind)
+    return su
+
+
+def disassembly_frames(elf: Path):
+    """Upper bound of each function's own frame from its instructions, and its calls."""
+    frames, calls = {}, {}
+    cur = None
+    for line in run([TOOL + "objdump", "-d", "--no-show-raw-insn", str(elf)]).splitlines():
+        m = re.match(r"^[0-9a-f]+ <([^>]+)>:", line)
+        if m:
+            cur = m.group(1)
+            frames[cur] = 0
+            calls[cur] = set()
+            continue
+        if cur is None or "\t" not in line:
+            continue
+        ins = line.split("\t", 1)[1].strip()
+        m = re.match(r"(push|stmdb)(?:\.w)?\s+(?:sp!,\s*)?\{([^}]*)\}", ins)
+        if m:
+            frames[cur] += 4 * count_regs(m.group(2))
+        m = re.match(r"vpush\s+\{([^}]*)\}", ins)
+        if m:
+            regs = count_regs(m.group(1))
+            frames[cur] += (8 if "d" in m.group(1) else 4) * regs
+        m = re.match(r"sub(?:s|w)?(?:\.w)?\s+sp,\s*(?:sp,\s*)?#(\d+)", ins)
+        if m:
+            frames[cur] += int(m.group(1))
+        m = re.match(r"(bl|b\.w|b)\s+[0-9a-f]+ <([^>+]+)>", ins)
+        if m and m.group(2) != cur:
+            calls[cur].add(m.group(2))
+    return frames, calls
+
+
+def count_regs(spec: str) -> int:
+    n = 0
+    for part in spec.replace(" ", "").split(","):
+        if "-" in part:
+            a, b = part.split("-")
+            n += int(re.sub(r"\D", "", b)) - int(re.sub(r"\D", "", a)) + 1
+        elif part:
+            n += 1
+    return n
+
+
+def worst_stack(fn, frames, edges, ext_frames, ext_calls, seen=()):
+    """(bytes, chain) of the deepest call chain from fn."""
+    if fn in seen:
+        raise RuntimeError(f"recursion through {fn}: no static stack bound")
+    if fn in frames:
+        own, callees = frames[fn], edges.get(fn, set())
+    else:
+        name = {"memcpy": "memcpy", "memset": "memset"}.get(fn, fn)
+        if name not in ext_frames:
+            raise RuntimeError(f"no stack figure for {fn}")
+        own, callees, fn = ext_frames[name], ext_calls.get(name, set()), name
+    best = (0, [])
+    for c in sorted(callees):
+        r = worst_stack(c, frames, edges, ext_frames, ext_calls, seen + (fn,))
+        if r[0] > best[0]:
+            best = r
+    return own + best[0], [fn.rsplit(":", 1)[-1]] + best[1]
+
+
+# ----------------------------------------------------------------------------- main
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
+    ap.add_argument("--build-dir", type=Path, default=ROOT / "build-m4f")
+    ap.add_argument("--machine", default="mps2-an386")
+    ap.add_argument("--json", type=Path, help="also write the figures as JSON")
+    a = ap.parse_args(argv)
+    b = a.build_dir
+    tdir = b / "targets" / "cortex-m"
+    lib = b / "libtvid_f32.a"
+    cflags = ["-mcpu=cortex-m4", "-mthumb", "-mfpu=fpv4-sp-d16", "-mfloat-abi=hard"]
+
+    cost, size, mstack, config = measure(b, a.machine)
+    overhead = cost["timing_overhead"]["instr_total"] / cost["timing_overhead"]["calls"]
+
+    def per_call(name, steady=True):
+        c = cost[name]
+        n, tot = (c["steady_calls"], c["steady_instr"]) if steady else (c["calls"], c["instr_total"])
+        return tot / n - overhead
+
+    objs = library_sizes(lib)
+    flash, ram = map_sizes(tdir / "tvid_target_size.map")
+    undef = undefined_symbols(lib)
+    heap = sorted(undef & ALLOCATORS)
+    probes = detector_sizes(b, cflags)
+
+    objdir = b / "CMakeFiles" / "tvid_f32.dir" / "libtvid" / "src"
+    frames, kinds, edges = parse_ci(sorted(objdir.glob("*.ci")))
+    su = parse_su(sorted(objdir.glob("*.su")))
+    ext_frames, ext_calls = disassembly_frames(tdir / "tvid_target_size")
+    public = sorted(f for f in frames if f.startswith("tvid_"))
+    chains = {f: worst_stack(f, frames, edges, ext_frames, ext_calls) for f in public}
+    dynamic = sorted(f for f, (s, k) in su.items() if k != "static")
+
+    lib_text = sum(o["text"] for o in objs.values())
+    lib_data = sum(o["data"] for o in objs.values())
+    lib_bss = sum(o["bss"] for o in objs.values())
+    core_text = sum(o["text"] for n, o in objs.items() if n != "tvid_can")
+    by_archive = {}
+    for (arch, _), n in flash.items():
+        by_archive[arch] = by_archive.get(arch, 0) + n
+    ram_by_archive = {}
+    for (arch, _), n in ram.items():
+        ram_by_archive[arch] = ram_by_archive.get(arch, 0) + n
+    worst_fn = max(chains, key=lambda f: chains[f][0])
+
+    step = per_call("pipeline_step")
+    res = {
+        "instr_per_step_steady": round(step, 1),
+        "instr_per_step_all": round(per_call("pipeline_step", steady=False), 1),
+        "instr_step_max": cost["pipeline_step"]["instr_max"],
+        "instr_rls_step": round(per_call("rls_step"), 1),
+        "instr_d2c": round(per_call("d2c"), 1),
+        "instr_detector_ma": round(per_call("detector_step_ma"), 1),
+        "instr_pipeline_check": cost["pipeline_check"]["instr_total"],
+        "timing_overhead": overhead,
+        "samples": cost["pipeline_step"]["calls"],
+        "steady_samples": cost["pipeline_step"]["steady_calls"],
+        "lib_text": lib_text, "lib_core_text": core_text, "lib_data": lib_data, "lib_bss": lib_bss,
+        "objects": objs,
+        "linked_flash_by_archive": by_archive, "linked_ram_by_archive": ram_by_archive,
+        "heap_symbols": heap,
+        "stack_static": {f: chains[f][0] for f in public},
+        "stack_worst_chain": chains[worst_fn][1],
+        "stack_measured": {"pipeline_step": cost["pipeline_step"]["stack"], "rls_step": cost["rls_step"]["stack"],
+                           "d2c": cost["d2c"]["stack"], "detector_step": cost["detector_step_ma"]["stack"],
+                           "pipeline_check": cost["pipeline_check"]["stack"], **mstack},
+        "sizes": size, "config": config,
+        "pipeline_t_2_detectors": probes.get((2, "pipeline")),
+        "pipeline_t_4_detectors": probes.get((4, "pipeline")),
+    }
+
+    print(f"libtvid on {a.machine} (Cortex-M4F, float build, {b.name}): cost of the paper's pipeline "
+          f"(RLS-ARX nk 28, d2c, 2 MA detectors n_s 1500)")
+    print(f"  instructions per pipeline step  {step:7.0f}  steady state ({res['steady_samples']} estimating samples "
+          f"of {res['samples']}), budget {BUDGET['instr_per_step']}")
+    print(f"      of which  tvid_rls_step {res['instr_rls_step']:.0f}, tvid_d2c {res['instr_d2c']:.0f}, "
+          f"tvid_detector_step (MA) {res['instr_detector_ma']:.0f} each")
+    print(f"  instructions, all samples       {res['instr_per_step_all']:7.0f}  mean; worst single step "
+          f"{res['instr_step_max']} (+-40: SysTick resolution)")
+    print(f"  tvid_pipeline_check             {res['instr_pipeline_check']:7d}  (background task, O(n_s))")
+    print(f"  flash: libtvid text             {lib_text:7d}  bytes (budget {BUDGET['text']}); without the CAN "
+          f"codec {core_text}")
+    print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
+    print(f"      linked whole, with what it pulls in: " +
+          ", ".join(f"{k} {v}" for k, v in sorted(by_archive.items())))
+    print(f"  RAM: libtvid data + bss         {lib_data + lib_bss:7d}  bytes (no globals with state); linked: "
+          + ", ".join(f"{k} {v}" for k, v in sorted(ram_by_archive.items())))
+    print(f"  heap                            {'none' if not heap else ', '.join(heap):>7}  (allocator symbols "
+          f"referenced by libtvid objects)")
+    print(f"  instances (n_s {config.get('TVID_MA_LEN_MAX')}, {config.get('TVID_DETECTORS_MAX')} detectors max): "
+          f"tvid_pipeline_t {size['tvid_pipeline_t']}, tvid_rls_t {size['tvid_rls_t']}, "
+          f"tvid_detector_t {size['tvid_detector_t']}, output {size['tvid_pipeline_output_t']} bytes; "
+          f"tvid_pipeline_t with TVID_DETECTORS_MAX 2: {res['pipeline_t_2_detectors']}")
+    print(f"  stack, worst call chain         {chains[worst_fn][0]:7d}  bytes ({' > '.join(chains[worst_fn][1])}), "
+          f"budget {BUDGET['stack']}")
+    for f in ("tvid_pipeline_step", "tvid_pipeline_init", "tvid_pipeline_check", "tvid_rls_step", "tvid_d2c",
+              "tvid_detector_step"):
+        if f in chains:
+            meas = {"tvid_pipeline_step": "pipeline_step", "tvid_rls_step": "rls_step", "tvid_d2c": "d2c",
+                    "tvid_detector_step": "detector_step", "tvid_pipeline_check": "pipeline_check",
+                    "tvid_pipeline_init": "pipeline_init"}[f]
+            print(f"      {f:28s} static {chains[f][0]:4d}, measured {res['stack_measured'][meas]:4d}")
+    if dynamic:
+        print(f"  functions with a dynamic frame: {', '.join(dynamic)}")
+    if a.json:
+        a.json.write_text(json.dumps(res, indent=2) + "\n")
+
+    fails = []
+    if step > BUDGET["instr_per_step"]:
+        fails.append(f"{step:.0f} instructions per step > {BUDGET['instr_per_step']}")
+    if lib_text > BUDGET["text"]:
+        fails.append(f"library text {lib_text} > {BUDGET['text']}")
+    if heap:
+        fails.append(f"heap: {heap}")
+    if chains[worst_fn][0] > BUDGET["stack"]:
+        fails.append(f"stack {chains[worst_fn][0]} > {BUDGET['stack']}")
+    if dynamic:
+        fails.append(f"dynamic stack frames: {dynamic}")
+    for meas, f in (("pipeline_step", "tvid_pipeline_step"), ("d2c", "tvid_d2c"), ("rls_step", "tvid_rls_step")):
+        if res["stack_measured"][meas] > chains[f][0]:
+            fails.append(f"measured stack of {f} {res['stack_measured'][meas]} above its static bound {chains[f][0]}")
+    if fails:
+        print("target_cost: OVER BUDGET: " + "; ".join(fails))
+        return 1
+    print("target_cost: within budget (instructions, text, heap, stack)")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
