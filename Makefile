@@ -15,8 +15,14 @@ PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/reference/*.cpp host_tools/r
 .PHONY: demo test test-c test-python test-hil bench deps build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
 
-demo: $(VENV)/.installed
+# The offline demo, then the same run plant -> bus -> tvid-fw -> back: over vcan0 where it
+# exists (SocketCAN), else over the candump pipe; every frame is logged to out/demo/hil.log.
+demo: $(VENV)/.installed build
 	$(VENV)/bin/tvid demo --out-dir out/demo
+	@bus=pipe; if ip link show vcan0 >/dev/null 2>&1; then bus=vcan0; fi; \
+	echo "tvid hil --bus $$bus"; \
+	$(VENV)/bin/tvid hil --bus $$bus --fw $(BUILD)/firmware_sim/tvid-fw --run-in 10 --seed 1 \
+	    --log out/demo/hil.log --no-progress
 
 test: test-c test-python test-hil assure
 
