@@ -33,6 +33,58 @@ static tvid_real_t one_minus_over_log(tvid_real_t w, tvid_real_t ln_z)
     return is_zero(ln_z) ? TVID_R(-1.0) : (w / ln_z);
 }
 
+/* atan(t) for |t| <= tan(pi/8), given s = t^2 (to within a few ulps: s only scales the
+ * correction): t + t s P(s). P has the coefficients that tools/atan_poly.py derives and
+ * measures (0.65 ulp worst in double) and is evaluated by Estrin's scheme, whose dependency
+ * chain is four multiplications shorter than Horner's. */
+static tvid_real_t atan_kernel(tvid_real_t t, tvid_real_t s)
+{
+    static const tvid_real_t c[11] = {
+        TVID_R(-0.3333333333333333),   TVID_R(0.1999999999999552),   TVID_R(-0.14285714284666542),
+        TVID_R(0.11111111015256361),   TVID_R(-0.09090904578123901), TVID_R(0.07692183190826085),
+        TVID_R(-0.06664511447381931),  TVID_R(0.05858148912802064),  TVID_R(-0.05085449737939498),
+        TVID_R(0.03923165829556517),   TVID_R(-0.019176887119035296)};
+    const tvid_real_t s2 = s * s;
+    const tvid_real_t s4 = s2 * s2;
+    const tvid_real_t s8 = s4 * s4;
+    const tvid_real_t r0 = (c[0] + (c[1] * s)) + ((c[2] + (c[3] * s)) * s2);
+    const tvid_real_t r1 = (c[4] + (c[5] * s)) + ((c[6] + (c[7] * s)) * s2);
+    const tvid_real_t r2 = (c[8] + (c[9] * s)) + (c[10] * s2);
+    const tvid_real_t poly = (r0 + (r1 * s4)) + (r2 * s8);
+    return t + ((t * s) * poly);
+}
+
+static tvid_real_t atan_reduced(tvid_real_t t)
+{
+    return atan_kernel(t, t * t);
+}
+
+/* The angle of the pole pair, atan2(y, x) in (0, pi), for y > 0 given y2 = y^2.
+ * Slow poles (the usual case) take the first branch, where neither the square root
+ * behind y nor a division lies between theta and the polynomial: s = y^2/x^2 comes
+ * from y2 and 1/x, which is divided out beside the square root. Elsewhere one
+ * division brings the argument into the kernel's range,
+ * atan(t) = pi/4 + atan((t - 1)/(t + 1)) = pi/2 - atan(1/t). */
+static tvid_real_t pole_angle(tvid_real_t y, tvid_real_t y2, tvid_real_t x)
+{
+    const tvid_real_t a = TVID_FABS(x);
+    tvid_real_t th = TVID_R(0.0);
+    if (y2 <= ((TVID_R(0.17157287525380990) * a) * a)) /* tan(pi/8)^2 */
+    {
+        const tvid_real_t inv_a = TVID_R(1.0) / a;
+        th = atan_kernel(y * inv_a, (y2 * inv_a) * inv_a);
+    }
+    else if (y <= (TVID_R(2.414213562373095) * a)) /* tan(3 pi/8) */
+    {
+        th = TVID_R(0.7853981633974483) + atan_reduced((y - a) / (y + a));
+    }
+    else
+    {
+        th = TVID_R(1.5707963267948966) - atan_reduced(a / y);
+    }
+    return (x < TVID_R(0.0)) ? (TVID_R(3.141592653589793) - th) : th;
+}
+
 /* gn as the Taylor series of eta at 0 integrated over [0, 1]:
  * gn = sum_{n>=1} d_n/(n+1)!, d_1 = 1, d_{n+2} = -p d_{n+1} - q d_n. */
 static tvid_real_t step_integral_series(tvid_real_t p, tvid_real_t q)
@@ -83,6 +135,7 @@ typedef struct
 {
     tvid_real_t q;  /* a2c T^2 */
     tvid_real_t hn; /* h(T)/T */
+    tvid_real_t inv_hn;    /* T/h(T) */
     tvid_real_t inv_rr;    /* q/(1 + a1 + a2) = 1/prod_i (1 - z_i)/ln z_i */
     tvid_real_t ke_factor; /* 1/(1 + a1 + a2): Ke = (b0 + b1) ke_factor (0 for an integrator) */
     tvid_real_t gn_split; /* gn by partial fractions (real poles only, else 0) */
@@ -160,6 +213,7 @@ static tvid_status_t analyse_real_poles(tvid_real_t a1, tvid_real_t a2, tvid_rea
             const tvid_real_t atanh_x = TVID_R(0.5) * TVID_LOG1P(sq / z_min);
             pl->hn = (m * x) / atanh_x;
         }
+        pl->inv_hn = TVID_R(1.0) / pl->hn; /* hn >= min(z1, z2) > 0 */
         pl->q = ln_z[0] * ln_z[1];
         pl->inv_rr = TVID_R(1.0) / (r[0] * r[1]); /* finite at z = 1, where q = 0 */
         pl->ke_factor = is_zero(pl->q) ? TVID_R(0.0) : (pl->inv_rr / pl->q);
@@ -184,12 +238,15 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
     if (disc < TVID_R(0.0))
     {
         /* Complex pair z = sqrt(a2) exp(+-i th), 0 < th < pi; atan where it suffices (cheaper). */
-        const tvid_real_t w = TVID_SQRT(-disc);
-        const tvid_real_t th = (a1 < TVID_R(0.0)) ? TVID_ATAN(w / -a1) : TVID_ATAN2(w, -a1);
+        /* 1/w and 1/dc are divided out beside the angle, not after it. */
+        const tvid_real_t w = TVID_SQRT(-disc); /* 2 |z| sin(th) */
+        const tvid_real_t inv_w = TVID_R(1.0) / w;
+        const tvid_real_t th = pole_angle(w, -disc, -a1);
         const tvid_real_t half_ln = TVID_R(0.5) * ln_a2;
         pl->q = (half_ln * half_ln) + (th * th);
         pl->hn = w / (TVID_R(2.0) * th);
-        pl->ke_factor = TVID_R(1.0) / dc; /* dc = |1 - z|^2 > 0; off the atan's critical path */
+        pl->inv_hn = (TVID_R(2.0) * th) * inv_w;
+        pl->ke_factor = TVID_R(1.0) / dc; /* dc = |1 - z|^2 > 0 */
         pl->inv_rr = pl->q * pl->ke_factor;
     }
     else if (a1 >= TVID_R(0.0))
@@ -210,23 +267,13 @@ static bool outputs_finite(const tvid_d2c_t *out)
            tvid_finite(out->zeta) && tvid_finite(out->omega);
 }
 
-/* gn = g(T)/T^2 in the form that has no cancellation for these poles (p = a1c T). */
-static tvid_real_t step_integral(const poles_t *pl, tvid_real_t p, tvid_real_t inv_q, bool q_zero)
+/* gn = g(T)/T^2 where the closed form (c1 - hn p)/(2 q) would cancel (p = a1c T). */
+static tvid_real_t step_integral(const poles_t *pl, tvid_real_t p)
 {
-    tvid_real_t gn = TVID_R(0.0);
-    if (!q_zero && (TVID_FABS(p) <= (GN_CLOSED_CANCEL_MAX * TVID_FABS(pl->q))))
-    {
-        /* e^{Ac T} = alpha I + h(T) Ac, g(T) = (1 - alpha)/a2c, and
-         * 1 - alpha = (c1 - hn p)/2 with c1 exact: loses at most log2(16) bits. */
-        gn = (TVID_R(0.5) * (pl->c1 - (pl->hn * p))) * inv_q;
-    }
-    else if ((TVID_FABS(pl->q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
+    tvid_real_t gn = pl->gn_split; /* one slow and one fast real pole */
+    if ((TVID_FABS(pl->q) <= SERIES_Q_MAX) && (TVID_FABS(p) <= SERIES_P_MAX))
     {
         gn = step_integral_series(p, pl->q); /* slow poles */
-    }
-    else
-    {
-        gn = pl->gn_split; /* one slow and one fast real pole */
     }
     return gn;
 }
@@ -240,17 +287,25 @@ static tvid_status_t continuous_model(const tvid_real_t theta[4], tvid_real_t t_
     const tvid_real_t b0 = theta[2];
     const tvid_real_t b1 = theta[3];
     const bool q_zero = is_zero(pl->q);
-    /* One division serves 1/q and 1/hn: 1/q = hn/(hn q), 1/hn = q/(hn q). */
-    const tvid_real_t inv_hq = q_zero ? TVID_R(0.0) : (TVID_R(1.0) / (pl->hn * pl->q));
-    const tvid_real_t inv_q = pl->hn * inv_hq;
-    const tvid_real_t gn = step_integral(pl, p, inv_q, q_zero);
+    const tvid_real_t inv_q = q_zero ? TVID_R(0.0) : (TVID_R(1.0) / pl->q);
     const tvid_real_t inv_t = TVID_R(1.0) / t_s;
     const tvid_real_t b1c_t2 = (b0 + b1) * pl->inv_rr; /* b1c T^2 */
-    const tvid_real_t r0 = b0 - (b1c_t2 * gn);          /* b0c h(T) = b0c T hn */
+    /* r0 = b0 - b1c T^2 gn = b0c h(T). With e^{Ac T} = alpha I + h(T) Ac and
+     * g(T) = (1 - alpha)/a2c, 1 - alpha = (c1 - hn p)/2 with c1 exact: that loses at most
+     * log2(16) bits while |p| <= 16 |q|, and the q of gn cancels against b1c's. */
+    tvid_real_t r0 = TVID_R(0.0);
+    if (!q_zero && (TVID_FABS(p) <= (GN_CLOSED_CANCEL_MAX * TVID_FABS(pl->q))))
+    {
+        r0 = b0 - (((TVID_R(0.5) * (b0 + b1)) * pl->ke_factor) * (pl->c1 - (pl->hn * p)));
+    }
+    else
+    {
+        r0 = b0 - (b1c_t2 * step_integral(pl, p));
+    }
     out->a1c = p * inv_t;
     out->a2c = (pl->q * inv_t) * inv_t;
     out->b1c = (b1c_t2 * inv_t) * inv_t;
-    out->b0c = q_zero ? ((r0 * inv_t) / pl->hn) : (((r0 * pl->q) * inv_hq) * inv_t);
+    out->b0c = (r0 * pl->inv_hn) * inv_t;
     out->valid = TVID_D2C_VALID_CT;
     /* A pole at z = 1 to within rounding (theta0 is one) is an integrator. */
     if (TVID_FABS(pl->q) <= ((TVID_R(4.0) * TVID_EPS) * TVID_FABS(p)))
@@ -259,8 +314,8 @@ static tvid_status_t continuous_model(const tvid_real_t theta[4], tvid_real_t t_
     }
     else
     {
-        out->ke = (b0 + b1) * pl->ke_factor; /* b1c/a2c */
-        out->kedot = (r0 * t_s) * inv_hq;    /* b0c/a2c */
+        out->ke = (b0 + b1) * pl->ke_factor;           /* b1c/a2c */
+        out->kedot = ((r0 * t_s) * pl->inv_hn) * inv_q; /* b0c/a2c */
         out->valid |= TVID_D2C_VALID_GAINS;
         if (pl->q > TVID_R(0.0))
         {
@@ -298,7 +353,8 @@ tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *
         else
         {
             const tvid_real_t ln_a2 = TVID_LOG(a2);
-            poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
+            poles_t pl = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
+                          TVID_R(0.0)};
             status = analyse_poles(theta[0], a2, ln_a2, &pl);
             if (status == TVID_OK)
             {

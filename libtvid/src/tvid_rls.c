@@ -106,55 +106,79 @@ static tvid_real_t delayed_e(const tvid_rls_t *rls, uint32_t lag)
     return rls->e_line[idx];
 }
 
+/* One RLS update, written out on the upper triangle of P (P is exactly symmetric).
+ * The chain P -> P phi -> denominator -> division -> P is the only dependency that
+ * carries from one sample to the next, so the sums are pairwise (two additions deep
+ * instead of four) and everything else -- the windup decision, the scaling by 1/lambda,
+ * the prediction error -- runs beside the chain rather than after it. */
 static void update(tvid_rls_t *rls, tvid_real_t u)
 {
-    tvid_real_t phi[N];
-    tvid_real_t v[N]; /* P phi, equal to (phi' P)' because P is symmetric */
-    phi[0] = -rls->u_prev[0];
-    phi[1] = -rls->u_prev[1];
-    phi[2] = delayed_e(rls, rls->cfg.nk);
-    phi[3] = delayed_e(rls, rls->cfg.nk + 1U);
+    tvid_real_t(*const p)[N] = rls->p;
+    tvid_real_t *const theta = rls->theta;
+    const tvid_real_t f0 = -rls->u_prev[0];
+    const tvid_real_t f1 = -rls->u_prev[1];
+    const tvid_real_t f2 = delayed_e(rls, rls->cfg.nk);
+    const tvid_real_t f3 = delayed_e(rls, rls->cfg.nk + 1U);
 
-    tvid_real_t denom = rls->cfg.lambda;
-    tvid_real_t pred = TVID_R(0.0);
-    tvid_real_t trace = TVID_R(0.0);
-    tvid_real_t vv = TVID_R(0.0);
-    for (uint32_t i = 0U; i < N; i++)
-    {
-        tvid_real_t acc = TVID_R(0.0);
-        for (uint32_t j = 0U; j < N; j++)
-        {
-            acc += rls->p[i][j] * phi[j];
-        }
-        v[i] = acc;
-        denom += phi[i] * acc;
-        pred += phi[i] * rls->theta[i];
-        trace += rls->p[i][i];
-        vv += acc * acc;
-    }
+    /* v = P phi */
+    const tvid_real_t v0 = ((p[0][0] * f0) + (p[0][1] * f1)) + ((p[0][2] * f2) + (p[0][3] * f3));
+    const tvid_real_t v1 = ((p[0][1] * f0) + (p[1][1] * f1)) + ((p[1][2] * f2) + (p[1][3] * f3));
+    const tvid_real_t v2 = ((p[0][2] * f0) + (p[1][2] * f1)) + ((p[2][2] * f2) + (p[2][3] * f3));
+    const tvid_real_t v3 = ((p[0][3] * f0) + (p[1][3] * f1)) + ((p[2][3] * f2) + (p[3][3] * f3));
     /* denom >= lambda > 0: P is positive definite, so no division by zero. */
-    const tvid_real_t inv = TVID_R(1.0) / denom;
-    const tvid_real_t err = u - pred;
-    /* Windup guard, decided before P is touched: trace(P - v v'/denom) = trace(P) - v'v/denom;
-     * forget only while the forgotten P stays under the cap. */
+    const tvid_real_t denom = rls->cfg.lambda + (((f0 * v0) + (f1 * v1)) + ((f2 * v2) + (f3 * v3)));
+    const tvid_real_t err = u - (((f0 * theta[0]) + (f1 * theta[1])) + ((f2 * theta[2]) + (f3 * theta[3])));
+    /* Windup guard, decided from denom rather than 1/denom and before P is touched:
+     * trace(P - v v'/denom) = trace(P) - v'v/denom; forget only while the forgotten P
+     * stays under the cap. */
+    const tvid_real_t trace = (p[0][0] + p[1][1]) + (p[2][2] + p[3][3]);
+    const tvid_real_t vv = ((v0 * v0) + (v1 * v1)) + ((v2 * v2) + (v3 * v3));
     tvid_real_t scale = rls->inv_lambda;
-    if (((trace - (vv * inv)) * scale) > rls->cfg.trace_max)
+    if ((((trace * denom) - vv) * scale) > (rls->cfg.trace_max * denom))
     {
         scale = TVID_R(1.0);
         rls->windup_holds++;
     }
-    /* One triangle of (P - K v') scale, mirrored: exact symmetry by construction. */
-    for (uint32_t i = 0U; i < N; i++)
-    {
-        const tvid_real_t ki = v[i] * inv;
-        rls->theta[i] += ki * err;
-        for (uint32_t j = i; j < N; j++)
-        {
-            const tvid_real_t x = (rls->p[i][j] - (ki * v[j])) * scale;
-            rls->p[i][j] = x;
-            rls->p[j][i] = x;
-        }
-    }
+    const tvid_real_t inv = TVID_R(1.0) / denom;
+    const tvid_real_t k0 = v0 * inv; /* the gain */
+    const tvid_real_t k1 = v1 * inv;
+    const tvid_real_t k2 = v2 * inv;
+    const tvid_real_t k3 = v3 * inv;
+    const tvid_real_t vs0 = v0 * scale;
+    const tvid_real_t vs1 = v1 * scale;
+    const tvid_real_t vs2 = v2 * scale;
+    const tvid_real_t vs3 = v3 * scale;
+    theta[0] += k0 * err;
+    theta[1] += k1 * err;
+    theta[2] += k2 * err;
+    theta[3] += k3 * err;
+    /* P scale - k (v scale)' on the triangle, mirrored: exact symmetry by construction. */
+    const tvid_real_t n00 = (p[0][0] * scale) - (k0 * vs0);
+    const tvid_real_t n01 = (p[0][1] * scale) - (k0 * vs1);
+    const tvid_real_t n02 = (p[0][2] * scale) - (k0 * vs2);
+    const tvid_real_t n03 = (p[0][3] * scale) - (k0 * vs3);
+    const tvid_real_t n11 = (p[1][1] * scale) - (k1 * vs1);
+    const tvid_real_t n12 = (p[1][2] * scale) - (k1 * vs2);
+    const tvid_real_t n13 = (p[1][3] * scale) - (k1 * vs3);
+    const tvid_real_t n22 = (p[2][2] * scale) - (k2 * vs2);
+    const tvid_real_t n23 = (p[2][3] * scale) - (k2 * vs3);
+    const tvid_real_t n33 = (p[3][3] * scale) - (k3 * vs3);
+    p[0][0] = n00;
+    p[0][1] = n01;
+    p[0][2] = n02;
+    p[0][3] = n03;
+    p[1][0] = n01;
+    p[1][1] = n11;
+    p[1][2] = n12;
+    p[1][3] = n13;
+    p[2][0] = n02;
+    p[2][1] = n12;
+    p[2][2] = n22;
+    p[2][3] = n23;
+    p[3][0] = n03;
+    p[3][1] = n13;
+    p[3][2] = n23;
+    p[3][3] = n33;
     rls->updates++;
 }
 
