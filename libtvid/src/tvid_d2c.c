@@ -8,9 +8,10 @@
  *   rr = (1 + a1 + a2)/q = prod_i (1 - z_i)/ln z_i   (finite at z_i = 1).
  * Then b1c = (b0 + b1)/(T^2 rr) and b0 = b0c h(T) + b1c g(T) gives b0c.
  * Each quantity is evaluated in the form that has no cancellation where it
- * matters: x/atanh(x) for close real poles, atan2 for complex pairs, a power
- * series for gn when both |p| and |q| are small (slow poles), partial fractions
- * when one real pole is slow and the other fast.
+ * matters: x/atanh(x) for close real poles, the pole angle by the library's own
+ * arctangent (tools/atan_poly.py) for complex pairs, a power series for gn when
+ * both |p| and |q| are small (slow poles), partial fractions when one real pole
+ * is slow and the other fast.
  */
 #include "tvid/tvid_d2c.h"
 
@@ -237,8 +238,8 @@ static tvid_status_t analyse_poles(tvid_real_t a1, tvid_real_t a2, tvid_real_t l
     pl->c1 = c1;
     if (disc < TVID_R(0.0))
     {
-        /* Complex pair z = sqrt(a2) exp(+-i th), 0 < th < pi; atan where it suffices (cheaper). */
-        /* 1/w and 1/dc are divided out beside the angle, not after it. */
+        /* Complex pair z = sqrt(a2) exp(+-i th), 0 < th < pi. 1/w and 1/dc are divided
+         * out beside the angle, not after it. */
         const tvid_real_t w = TVID_SQRT(-disc); /* 2 |z| sin(th) */
         const tvid_real_t inv_w = TVID_R(1.0) / w;
         const tvid_real_t th = pole_angle(w, -disc, -a1);

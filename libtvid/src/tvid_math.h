@@ -10,16 +10,12 @@
 #if TVID_REAL_FLOAT
 #define TVID_LOG(x) logf(x)
 #define TVID_SQRT(x) sqrtf(x)
-#define TVID_ATAN2(y, x) atan2f((y), (x))
-#define TVID_ATAN(x) atanf(x)
 #define TVID_LOG1P(x) log1pf(x)
 #define TVID_FABS(x) fabsf(x)
 #define TVID_EPS 1.1920929e-07F
 #else
 #define TVID_LOG(x) log(x)
 #define TVID_SQRT(x) sqrt(x)
-#define TVID_ATAN2(y, x) atan2((y), (x))
-#define TVID_ATAN(x) atan(x)
 #define TVID_LOG1P(x) log1p(x)
 #define TVID_FABS(x) fabs(x)
 #define TVID_EPS 2.220446049250313e-16

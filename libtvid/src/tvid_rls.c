@@ -113,25 +113,34 @@ static tvid_real_t delayed_e(const tvid_rls_t *rls, uint32_t lag)
  * the prediction error -- runs beside the chain rather than after it. */
 static void update(tvid_rls_t *rls, tvid_real_t u)
 {
-    tvid_real_t(*const p)[N] = rls->p;
     tvid_real_t *const theta = rls->theta;
+    const tvid_real_t p00 = rls->p[0][0];
+    const tvid_real_t p01 = rls->p[0][1];
+    const tvid_real_t p02 = rls->p[0][2];
+    const tvid_real_t p03 = rls->p[0][3];
+    const tvid_real_t p11 = rls->p[1][1];
+    const tvid_real_t p12 = rls->p[1][2];
+    const tvid_real_t p13 = rls->p[1][3];
+    const tvid_real_t p22 = rls->p[2][2];
+    const tvid_real_t p23 = rls->p[2][3];
+    const tvid_real_t p33 = rls->p[3][3];
     const tvid_real_t f0 = -rls->u_prev[0];
     const tvid_real_t f1 = -rls->u_prev[1];
     const tvid_real_t f2 = delayed_e(rls, rls->cfg.nk);
     const tvid_real_t f3 = delayed_e(rls, rls->cfg.nk + 1U);
 
     /* v = P phi */
-    const tvid_real_t v0 = ((p[0][0] * f0) + (p[0][1] * f1)) + ((p[0][2] * f2) + (p[0][3] * f3));
-    const tvid_real_t v1 = ((p[0][1] * f0) + (p[1][1] * f1)) + ((p[1][2] * f2) + (p[1][3] * f3));
-    const tvid_real_t v2 = ((p[0][2] * f0) + (p[1][2] * f1)) + ((p[2][2] * f2) + (p[2][3] * f3));
-    const tvid_real_t v3 = ((p[0][3] * f0) + (p[1][3] * f1)) + ((p[2][3] * f2) + (p[3][3] * f3));
+    const tvid_real_t v0 = ((p00 * f0) + (p01 * f1)) + ((p02 * f2) + (p03 * f3));
+    const tvid_real_t v1 = ((p01 * f0) + (p11 * f1)) + ((p12 * f2) + (p13 * f3));
+    const tvid_real_t v2 = ((p02 * f0) + (p12 * f1)) + ((p22 * f2) + (p23 * f3));
+    const tvid_real_t v3 = ((p03 * f0) + (p13 * f1)) + ((p23 * f2) + (p33 * f3));
     /* denom >= lambda > 0: P is positive definite, so no division by zero. */
     const tvid_real_t denom = rls->cfg.lambda + (((f0 * v0) + (f1 * v1)) + ((f2 * v2) + (f3 * v3)));
     const tvid_real_t err = u - (((f0 * theta[0]) + (f1 * theta[1])) + ((f2 * theta[2]) + (f3 * theta[3])));
     /* Windup guard, decided from denom rather than 1/denom and before P is touched:
      * trace(P - v v'/denom) = trace(P) - v'v/denom; forget only while the forgotten P
      * stays under the cap. */
-    const tvid_real_t trace = (p[0][0] + p[1][1]) + (p[2][2] + p[3][3]);
+    const tvid_real_t trace = (p00 + p11) + (p22 + p33);
     const tvid_real_t vv = ((v0 * v0) + (v1 * v1)) + ((v2 * v2) + (v3 * v3));
     tvid_real_t scale = rls->inv_lambda;
     if ((((trace * denom) - vv) * scale) > (rls->cfg.trace_max * denom))
@@ -153,32 +162,32 @@ static void update(tvid_rls_t *rls, tvid_real_t u)
     theta[2] += k2 * err;
     theta[3] += k3 * err;
     /* P scale - k (v scale)' on the triangle, mirrored: exact symmetry by construction. */
-    const tvid_real_t n00 = (p[0][0] * scale) - (k0 * vs0);
-    const tvid_real_t n01 = (p[0][1] * scale) - (k0 * vs1);
-    const tvid_real_t n02 = (p[0][2] * scale) - (k0 * vs2);
-    const tvid_real_t n03 = (p[0][3] * scale) - (k0 * vs3);
-    const tvid_real_t n11 = (p[1][1] * scale) - (k1 * vs1);
-    const tvid_real_t n12 = (p[1][2] * scale) - (k1 * vs2);
-    const tvid_real_t n13 = (p[1][3] * scale) - (k1 * vs3);
-    const tvid_real_t n22 = (p[2][2] * scale) - (k2 * vs2);
-    const tvid_real_t n23 = (p[2][3] * scale) - (k2 * vs3);
-    const tvid_real_t n33 = (p[3][3] * scale) - (k3 * vs3);
-    p[0][0] = n00;
-    p[0][1] = n01;
-    p[0][2] = n02;
-    p[0][3] = n03;
-    p[1][0] = n01;
-    p[1][1] = n11;
-    p[1][2] = n12;
-    p[1][3] = n13;
-    p[2][0] = n02;
-    p[2][1] = n12;
-    p[2][2] = n22;
-    p[2][3] = n23;
-    p[3][0] = n03;
-    p[3][1] = n13;
-    p[3][2] = n23;
-    p[3][3] = n33;
+    const tvid_real_t n00 = (p00 * scale) - (k0 * vs0);
+    const tvid_real_t n01 = (p01 * scale) - (k0 * vs1);
+    const tvid_real_t n02 = (p02 * scale) - (k0 * vs2);
+    const tvid_real_t n03 = (p03 * scale) - (k0 * vs3);
+    const tvid_real_t n11 = (p11 * scale) - (k1 * vs1);
+    const tvid_real_t n12 = (p12 * scale) - (k1 * vs2);
+    const tvid_real_t n13 = (p13 * scale) - (k1 * vs3);
+    const tvid_real_t n22 = (p22 * scale) - (k2 * vs2);
+    const tvid_real_t n23 = (p23 * scale) - (k2 * vs3);
+    const tvid_real_t n33 = (p33 * scale) - (k3 * vs3);
+    rls->p[0][0] = n00;
+    rls->p[0][1] = n01;
+    rls->p[0][2] = n02;
+    rls->p[0][3] = n03;
+    rls->p[1][0] = n01;
+    rls->p[1][1] = n11;
+    rls->p[1][2] = n12;
+    rls->p[1][3] = n13;
+    rls->p[2][0] = n02;
+    rls->p[2][1] = n12;
+    rls->p[2][2] = n22;
+    rls->p[2][3] = n23;
+    rls->p[3][0] = n03;
+    rls->p[3][1] = n13;
+    rls->p[3][2] = n23;
+    rls->p[3][3] = n33;
     rls->updates++;
 }
 

@@ -116,6 +116,32 @@ def test_double_against_40_digit_logm(systems):
     assert worst <= 1e-10
 
 
+@pytest.mark.parametrize("precision, bound", [("double", 2e-15), ("float", 2e-6)])
+def test_pole_angle_over_the_upper_half_plane(precision, bound):
+    """Complex pairs at every angle in (0, pi), through each range of the library's own
+    arctangent (|tan th| <= tan(pi/8), up to tan(3 pi/8), beyond, and th > pi/2 where a1 > 0):
+    omega and zeta of theta itself against mpmath, omega T = |ln z|, zeta = -ln|z|/|ln z|."""
+    import mpmath as mp
+    mp.mp.dps = 40
+    worst = {"omega": 0.0, "zeta": 0.0}
+    rng = np.random.default_rng(8)
+    for th in np.linspace(0.02, np.pi - 0.02, 2000):
+        r = rng.uniform(0.3, 0.999)
+        theta = np.array((-2 * r * np.cos(th), r * r, 0.08, -0.07))
+        if precision == "float":
+            theta = theta.astype(np.float32).astype(np.float64)
+        a1, a2 = mp.mpf(theta[0]), mp.mpf(theta[1])
+        ang = mp.atan2(mp.sqrt(4 * a2 - a1 * a1), -a1)      # of the rounded theta
+        ln_r = mp.log(a2) / 2
+        mag = mp.sqrt(ln_r ** 2 + ang ** 2)
+        got = tvid.d2c(theta, T, precision=precision)
+        assert got.ok, (th, got.status_name)
+        worst["omega"] = max(worst["omega"], float(abs(got.omega - mag / T) / (mag / T)))
+        worst["zeta"] = max(worst["zeta"], float(abs(got.zeta + ln_r / mag) / abs(ln_r / mag)))
+    print(f"pole angle sweep ({precision}), worst relative error:", worst)
+    assert max(worst.values()) <= bound
+
+
 def test_float_against_logm_10000(systems):
     kind, thetas, _ = systems
     worst = 0.0

@@ -64,9 +64,11 @@ typedef struct
  *         the CT bit set, no gains, no nm),
  *         TVID_ERR_UNSTABLE_NM (CT and GAINS set, no zeta/omega),
  *         TVID_ERR_RANGE (a result overflowed, e.g. a pole within ulps of 0: valid = 0).
- * Cost: two logarithms, one atan2 or atanh, two square roots, about 30 flops;
- * a short power series (at most 60 terms, typically 10) when a2c T^2 is small.
- * No loops otherwise, no state, reentrant.
+ * Cost: complex poles (the usual case) one logarithm, two square roots, an
+ * arctangent polynomial of degree 21 (no libm call) and six divisions, about
+ * 60 flops in all; real poles three more logarithms instead of the arctangent; a short
+ * power series (at most 60 terms, typically 10) when a2c T^2 is small and the
+ * closed form would cancel. No loops otherwise, no state, reentrant.
  */
 tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *out);
 

@@ -112,7 +112,7 @@ void tvid_rls_flush(tvid_rls_t *rls);
  * @return TVID_OK when accepted (whether or not theta was updated);
  *         TVID_ERR_NONFINITE or TVID_ERR_RANGE when rejected (state untouched,
  *         rejection counter incremented); TVID_ERR_ARGUMENT for a null @p rls.
- * Cost: about 60 multiply-adds and one division; no loops beyond 4x4.
+ * Cost: about 60 multiply-adds and one division, straight-line code (no loops).
  */
 tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 
