@@ -390,6 +390,21 @@ def _git_state(source_dir: Optional[Path]) -> Optional[str]:
 
 # --- the command --------------------------------------------------------------------------
 
+def _merge_rounds(per_round: List[Dict]) -> Dict:
+    """One C result from several rounds: each benchmark's median over the rounds' medians,
+    its minimum over all; the metadata and theta of the first round."""
+    out = dict(per_round[0])
+    out["results"] = {}
+    for name, first in per_round[0]["results"].items():
+        merged = dict(first)
+        medians = [r["results"][name]["median_ns"] for r in per_round]
+        merged["median_ns"] = _median(medians)
+        merged["median_ns_by_round"] = medians
+        merged["min_ns"] = min(r["results"][name]["min_ns"] for r in per_round)
+        out["results"][name] = merged
+    return out
+
+
 def _median(xs: Sequence[float]) -> float:
     return float(np.median(np.asarray(xs, dtype=float)))
 
@@ -416,10 +431,14 @@ def build_parser() -> argparse.ArgumentParser:
                    help="never compile: fail when the CMake build has no usable binary")
     p.add_argument("--cache-dir", help="where self-built binaries go (default: "
                    "$XDG_CACHE_HOME/tvid/bench or ~/.cache/tvid/bench)")
+    p.add_argument("--rounds", type=int, default=None,
+                   help="rounds of C, then padasip and numpy, back to back; every figure is the "
+                        "median over rounds, every ratio the median of the rounds' ratios, so a "
+                        "slow spell of the machine spoils one round, not the run (default 5; --quick 1)")
     p.add_argument("--reps", type=int, default=None,
-                   help="C repetitions over the whole run (default 21; --quick 5)")
+                   help="C repetitions over the whole run, per round (default 21; --quick 5)")
     p.add_argument("--py-reps", type=int, default=None,
-                   help="padasip / numpy repetitions (default 7; --quick 1)")
+                   help="padasip / numpy repetitions per round (default 3; --quick 1)")
     p.add_argument("--no-float", action="store_true", help="skip the float build of the pipeline")
     p.add_argument("--no-python", action="store_true", help="skip padasip and numpy")
     p.add_argument("--seed", type=int, default=1, help="simulation seed (default 1)")
@@ -445,9 +464,10 @@ def main(argv: Optional[Sequence[str]] = None) -> int:
 
 def _run(args) -> int:
     reps = args.reps if args.reps is not None else (5 if args.quick else 21)
-    py_reps = args.py_reps if args.py_reps is not None else (1 if args.quick else 7)
-    if reps < 1 or py_reps < 1:
-        raise BenchError("--reps and --py-reps must be >= 1")
+    py_reps = args.py_reps if args.py_reps is not None else (1 if args.quick else 3)
+    rounds = args.rounds if args.rounds is not None else (1 if args.quick else 5)
+    if reps < 1 or py_reps < 1 or rounds < 1:
+        raise BenchError("--rounds, --reps and --py-reps must be >= 1")
     t_wall = time.perf_counter()
     started = _dt.datetime.now().astimezone()
     mach = machine()
@@ -473,37 +493,52 @@ def _run(args) -> int:
     except BenchError:
         pass
 
+    impls = [] if args.no_python else [("numpy", numpy_rls)]
+    if impls and mach.get("padasip"):
+        impls.insert(0, ("padasip", padasip_rls))
+    elif impls:
+        status("note: padasip is not installed (pip install padasip): skipping it")
+    c64_rounds: List[Dict] = []
+    c32_rounds: List[Dict] = []
+    py_times: Dict[str, List[List[float]]] = {name: [] for name, _ in impls}
+    py_theta: Dict[str, np.ndarray] = {}
+    k = phi = y = theta_c = None
     with tempfile.TemporaryDirectory(prefix="tvid-bench-") as tmp:
         eu_path = Path(tmp) / "eu.f64"
         np.column_stack([e, u]).astype("=f8").tofile(eu_path)
         theta_path = Path(tmp) / "theta.f64"
-        status(f"running {bins.double.name} (double), {reps} repetitions")
-        c64 = run_c(bins.double, eu_path, reps, 2, theta_path)
-        theta_c = np.fromfile(theta_path, dtype="=f8").reshape(-1, 4)
-        c32 = None
-        if bins.single is not None and not args.no_float:
-            status(f"running {bins.single.name} (float), {reps} repetitions")
-            c32 = run_c(bins.single, eu_path, reps, 2, None)
-
-    k, phi, y = regressors(e, u, int(c64["meta"]["nk"]), int(c64["meta"]["first_estimating"]))
+        for rnd in range(rounds):
+            tag = f"round {rnd + 1}/{rounds}: " if rounds > 1 else ""
+            status(f"{tag}running {bins.double.name} (double), {reps} repetitions")
+            c64_rounds.append(run_c(bins.double, eu_path, reps, 2, theta_path if rnd == 0 else None))
+            if rnd == 0:
+                theta_c = np.fromfile(theta_path, dtype="=f8").reshape(-1, 4)
+                meta0 = c64_rounds[0]["meta"]
+                k, phi, y = regressors(e, u, int(meta0["nk"]), int(meta0["first_estimating"]))
+                if impls and len(y) == 0:
+                    status("note: the run is too short for any RLS update: skipping padasip and numpy")
+                    impls, py_times = [], {}
+            if bins.single is not None and not args.no_float:
+                status(f"{tag}running {bins.single.name} (float), {reps} repetitions")
+                c32_rounds.append(run_c(bins.single, eu_path, reps, 2, None))
+            for name, fn in impls:
+                status(f"{tag}timing {name} RLS, {py_reps} repetition(s) of {len(y)} samples")
+                times, py_theta[name] = _time_python(fn, phi, y, py_reps)
+                py_times[name].append(times)
+    c64 = _merge_rounds(c64_rounds)
+    c32 = _merge_rounds(c32_rounds) if c32_rounds else None
+    full_by_round = [c["results"]["pipeline_est"]["median_ns"] for c in c64_rounds]
     py: Dict[str, Dict] = {}
-    if not args.no_python and len(y) == 0:
-        status("note: the run is too short for any RLS update: skipping padasip and numpy")
-    elif not args.no_python:
-        impls = [("numpy", numpy_rls)]
-        if mach.get("padasip"):
-            impls.insert(0, ("padasip", padasip_rls))
-        else:
-            status("note: padasip is not installed (pip install padasip): skipping it")
-        for name, fn in impls:
-            status(f"timing {name} RLS, {py_reps} repetition(s) of {len(y)} samples")
-            times, theta = _time_python(fn, phi, y, py_reps)
-            diff = np.abs(theta - theta_c[k])
-            py[name] = {"median_ns": _median(times), "min_ns": float(min(times)),
-                        "max_ns": float(max(times)), "reps": py_reps, "calls": int(len(y)),
-                        "max_abs_theta_diff": float(np.max(diff)),
-                        "final_abs_theta_diff": float(np.max(diff[-1])),
-                        "theta_final": theta[-1].tolist()}
+    for name, per_round in py_times.items():
+        diff = np.abs(py_theta[name] - theta_c[k])
+        medians = [_median(t) for t in per_round]
+        py[name] = {"median_ns": _median(medians), "min_ns": float(min(min(t) for t in per_round)),
+                    "max_ns": float(max(max(t) for t in per_round)), "reps": py_reps * rounds,
+                    "calls": int(len(y)), "median_ns_by_round": medians,
+                    "ratio_by_round": [m / f for m, f in zip(medians, full_by_round)],
+                    "max_abs_theta_diff": float(np.max(diff)),
+                    "final_abs_theta_diff": float(np.max(diff[-1])),
+                    "theta_final": py_theta[name][-1].tolist()}
 
     # --- report ---
     r64 = c64["results"]
@@ -543,8 +578,9 @@ def _run(args) -> int:
     git = _git_state(source_dir)
     print(f"C benchmark: {bins.origin}" + (f"; libtvid at {git}" if git else ""))
     print(f"data: TV12F run-in {args.run_in:g} s seed {args.seed}: {meta['samples']} samples, "
-          f"{est} estimating (k >= {meta['first_estimating']}), e/u sha256 {data_id}; C {reps} "
-          f"reps, Python {py_reps} rep(s); figures are medians over repetitions")
+          f"{est} estimating (k >= {meta['first_estimating']}), e/u sha256 {data_id}")
+    print(f"timing: {rounds} round(s) of C {reps} reps then Python {py_reps} rep(s); figures are "
+          f"medians over the rounds of each round's median, ratios the median of the rounds' ratios")
     print()
     w = max(len(r[0]) for r in rows)
     print(f"{'method':<{w}}  {'ns (median)':>12}  {'ns (min)':>10}  {'x C full step':>13}")
@@ -562,13 +598,17 @@ def _run(args) -> int:
         if name in py:
             print(f"cross-check {name} vs C pipeline theta: max |diff| {py[name]['max_abs_theta_diff']:.3g} "
                   f"over all {py[name]['calls']} updates, {py[name]['final_abs_theta_diff']:.3g} at the end")
+    if rounds > 1:
+        print("by round: full step " + " ".join(f"{x:.1f}" for x in full_by_round) + " ns" +
+              ("; padasip / full step " + " ".join(f"{x:.0f}" for x in py["padasip"]["ratio_by_round"])
+               if "padasip" in py else ""))
     print()
     ok_ns = full <= TARGET_NS
     print(f"target C full step <= {TARGET_NS:.0f} ns (double): {'met' if ok_ns else 'NOT met'} "
           f"({full:.1f} ns)")
     ok_ratio: Optional[bool] = None
     if "padasip" in py:
-        ratio = py["padasip"]["median_ns"] / full
+        ratio = _median(py["padasip"]["ratio_by_round"])
         ok_ratio = ratio >= TARGET_RATIO
         print(f"target padasip / C full step >= {TARGET_RATIO:.0f}x: {'met' if ok_ratio else 'NOT met'} "
               f"({ratio:.0f}x)")
@@ -578,7 +618,7 @@ def _run(args) -> int:
         doc = {"date": started.isoformat(timespec="seconds"), "machine": mach, "binary": bins.origin,
                "libtvid": git, "scenario": {"condition": "TV12F", "run_in": args.run_in,
                                              "seed": args.seed, "sha256_12": data_id},
-               "c_double": c64, "c_float": c32, "python": py,
+               "rounds": rounds, "c_double": c64, "c_float": c32, "python": py,
                "targets": {"full_step_ns": TARGET_NS, "full_step_met": ok_ns,
                            "padasip_ratio": TARGET_RATIO, "padasip_ratio_met": ok_ratio}}
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")

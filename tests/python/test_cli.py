@@ -302,6 +302,24 @@ def test_bench_delegates_or_says_why_not(capsys):
         assert rc == 0
 
 
+def test_bench_quick_agrees_with_padasip_and_numpy(tmp_path, capsys):
+    """The benchmark's correctness half (its timings are figures, not assertions): the C
+    pipeline it times, compiled here, ends on the same theta as padasip's FilterRLS and the
+    numpy loop fed the same regressors."""
+    report = tmp_path / "bench.json"
+    assert main(["bench", "--quick", "--self-build", "--cache-dir", str(tmp_path / "cache"),
+                 "--json", str(report)]) == 0
+    doc = json.loads(report.read_text())
+    assert doc["rounds"] == 1
+    assert doc["c_double"]["meta"]["estimating"] == doc["python"]["padasip"]["calls"] > 8000
+    for name in ("pipeline_est", "rls_est", "d2c", "detect2"):
+        assert doc["c_double"]["results"][name]["median_ns"] > 0
+    assert doc["c_float"]["results"]["pipeline_est"]["median_ns"] > 0
+    for name in ("padasip", "numpy"):
+        assert doc["python"][name]["max_abs_theta_diff"] < 1e-9
+    assert "padasip / C full step" in capsys.readouterr().out
+
+
 # --- demo ---------------------------------------------------------------------------------
 
 def test_demo_writes_png_and_prints_summary(tmp_path, capsys):
