@@ -11,6 +11,7 @@
  */
 #include "tvid_test.h"
 
+#include <inttypes.h>
 #include <stdlib.h>
 
 static tvid_detect_config_t tica_cfg(tvid_side_t side, double delta, double centre, uint32_t dwell)
@@ -143,10 +144,11 @@ static void test_tica_step(void)
             tvid_detector_step(&d, (tvid_real_t)p, true, &o);
             CHECK(o.band_valid);
             CHECK_NEAR(o.centre, (tvid_real_t)0.04, 0.0);
-            CHECK_MSG(o.raw == (k >= K0), "dwell %u k %u: raw %d", dwell, k, (int)o.raw);
+            CHECK_MSG(o.raw == (k >= K0), "dwell %" PRIu32 " k %" PRIu32 ": raw %d", dwell, k, (int)o.raw);
             const bool conf = k >= (K0 + dwell);
-            CHECK_MSG(o.confirmed == conf, "dwell %u k %u: confirmed %d", dwell, k, (int)o.confirmed);
-            CHECK_MSG(o.confirmed_now == (k == (K0 + dwell)), "dwell %u k %u: confirmed_now", dwell, k);
+            CHECK_MSG(o.confirmed == conf, "dwell %" PRIu32 " k %" PRIu32 ": confirmed %d", dwell, k, (int)o.confirmed);
+            CHECK_MSG(o.confirmed_now == (k == (K0 + dwell)), "dwell %" PRIu32 " k %" PRIu32 ": confirmed_now", dwell,
+                      k);
             n_now += o.confirmed_now ? 1U : 0U;
             if (conf)
             {
@@ -187,7 +189,7 @@ static void test_interrupted_run(void)
             }
             tvid_detection_t o;
             tvid_detector_step(&d, (tvid_real_t)p, true, &o);
-            CHECK_MSG(o.confirmed == (k >= (K1 + dwell)), "dwell %u k %u: confirmed %d", dwell, k,
+            CHECK_MSG(o.confirmed == (k >= (K1 + dwell)), "dwell %" PRIu32 " k %" PRIu32 ": confirmed %d", dwell, k,
                       (int)o.confirmed);
             if (o.confirmed)
             {
@@ -297,15 +299,15 @@ static void test_invalid_samples_in_run(void)
         const bool usable = valid && isfinite(p);
         if (!usable)
         {
-            CHECK_MSG(!o.raw && !o.band_valid, "k %u: invalid sample raw %d band_valid %d", k, (int)o.raw,
+            CHECK_MSG(!o.raw && !o.band_valid, "k %" PRIu32 ": invalid sample raw %d band_valid %d", k, (int)o.raw,
                       (int)o.band_valid);
             CHECK_NEAR(o.centre, 0.0, 0.0);
         }
         else
         {
-            CHECK_MSG(o.raw == (k >= K0), "k %u: raw %d", k, (int)o.raw);
+            CHECK_MSG(o.raw == (k >= K0), "k %" PRIu32 ": raw %d", k, (int)o.raw);
         }
-        CHECK_MSG(o.confirmed == (k >= (K0 + dwell)), "k %u: confirmed %d", k, (int)o.confirmed);
+        CHECK_MSG(o.confirmed == (k >= (K0 + dwell)), "k %" PRIu32 ": confirmed %d", k, (int)o.confirmed);
         if (o.confirmed)
         {
             CHECK_EQ_INT(o.onset, K0);
@@ -338,7 +340,7 @@ static void test_ma_window(void)
         tvid_detector_step(&d, (tvid_real_t)p, true, &o);
         if (n_valid < len)
         {
-            CHECK_MSG(!o.band_valid && !o.raw, "k %u: band valid with %u samples", k, n_valid);
+            CHECK_MSG(!o.band_valid && !o.raw, "k %" PRIu32 ": band valid with %" PRIu32 " samples", k, n_valid);
             tvid_real_t partial;
             CHECK_STATUS(tvid_detector_centre(&d, &partial), (n_valid + 1U < len) ? TVID_ERR_RANGE : TVID_OK);
         }
@@ -350,9 +352,9 @@ static void test_ma_window(void)
                 ref += hist[i];
             }
             ref /= (double)len;
-            CHECK_MSG(o.band_valid, "k %u: no band with %u samples", k, n_valid);
+            CHECK_MSG(o.band_valid, "k %" PRIu32 ": no band with %" PRIu32 " samples", k, n_valid);
             CHECK_REL(o.centre, ref, TT_EPS);
-            CHECK_MSG(o.raw == (fabs(p - ref) > 0.3), "k %u: raw %d p %g centre %g", k, (int)o.raw, p, ref);
+            CHECK_MSG(o.raw == (fabs(p - ref) > 0.3), "k %" PRIu32 ": raw %d p %g centre %g", k, (int)o.raw, p, ref);
         }
         hist[n_valid] = p;
         n_valid++;
@@ -463,8 +465,8 @@ static void test_ma_exact_long_run(void)
             if (!o.band_valid || !(err <= rel_tol))
             {
                 bad_centre++;
-                CHECK_MSG(bad_centre > 3, "k %u: centre %.17g, exact mean %.17Lg, rel err %.3g", k, (double)o.centre,
-                          mean, err);
+                CHECK_MSG(bad_centre > 3, "k %" PRIu32 ": centre %.17g, exact mean %.17Lg, rel err %.3g", k,
+                          (double)o.centre, mean, err);
             }
             /* raw follows the exact mean, except within the tolerance of the band edge */
             const long double dev = fabsl((long double)p - mean);

@@ -14,6 +14,8 @@
 #include "tvid_test_arx.h"
 #include "tvid_test_zoh.h"
 
+#include <inttypes.h>
+
 #define T_S 0.01
 
 /* The DESIGN.md test vector: Ke 0.09, Kedot 0.036, omega 11.25, zeta 0.35. */
@@ -118,14 +120,14 @@ static void test_arx_run(void)
         CHECK(memcmp(o.theta, pl.rls.theta, sizeof(o.theta)) == 0);
         if (k < c.rls.start_sample)
         {
-            CHECK_MSG(!o.estimating, "k %u: estimating before start_sample", k);
-            CHECK_MSG(params_all_zero(&o.params), "k %u: params not invalid/zero before start_sample", k);
+            CHECK_MSG(!o.estimating, "k %" PRIu32 ": estimating before start_sample", k);
+            CHECK_MSG(params_all_zero(&o.params), "k %" PRIu32 ": params not invalid/zero before start_sample", k);
             CHECK_STATUS(o.d2c_status, TVID_OK);
             CHECK(detection_cleared(&o.det[0]) && detection_cleared(&o.det[1]));
         }
         else
         {
-            CHECK_MSG(o.estimating, "k %u: not estimating", k);
+            CHECK_MSG(o.estimating, "k %" PRIu32 ": not estimating", k);
             if (o.d2c_status != TVID_OK)
             {
                 d2c_failed++;
@@ -166,8 +168,9 @@ static void test_arx_run(void)
     CHECK_REL(mean, TV_KE, TT_TOL(1e-5, 1e-3));
     CHECK_STATUS(tvid_detector_centre(&pl.det[1], &mean), TVID_OK);
     CHECK_REL(mean, TV_KEDOT, TT_TOL(1e-5, 1e-3));
-    (void)printf("[%s]   %u of %u estimating samples had a failed retrieval (the theta0 transient)\n", TT_PREC,
-                 d2c_failed, 12000U - c.rls.start_sample);
+    (void)printf("[%s]   %" PRIu32 " of %" PRIu32
+                 " estimating samples had a failed retrieval (the theta0 transient)\n",
+                 TT_PREC, d2c_failed, 12000U - c.rls.start_sample);
 
     /* out may be NULL. */
     tvid_real_t e;
@@ -219,7 +222,7 @@ static void test_rejected_sample(void)
         CHECK(params_all_zero(&o.params));
         for (uint32_t d = 0U; d < TVID_DETECTORS_MAX; d++)
         {
-            CHECK_MSG(detection_cleared(&o.det[d]), "case %d: detection %u not cleared", i, d);
+            CHECK_MSG(detection_cleared(&o.det[d]), "case %d: detection %" PRIu32 " not cleared", i, d);
         }
         CHECK_EQ_INT(pl.rls.rejected, before.rls.rejected + 1U);
         memcpy(&tmp, &pl, sizeof(pl));
@@ -271,7 +274,7 @@ static void test_detect_start(void)
             }
         }
         /* The band needs 200 watched samples: from detect_start + 200 on. */
-        CHECK_MSG(o.det[0].band_valid == (k >= (c.detect_start + 200U)), "k %u: band_valid %d", k,
+        CHECK_MSG(o.det[0].band_valid == (k >= (c.detect_start + 200U)), "k %" PRIu32 ": band_valid %d", k,
                   (int)o.det[0].band_valid);
     }
 }
@@ -337,8 +340,8 @@ static void test_four_detectors(void)
             {
                 for (uint32_t i = 0U; i < 4U; i++)
                 {
-                    CHECK_MSG(o.det[i].band_valid && !o.det[i].raw, "run %d k %u det %u: raw before the change", run,
-                              k, i);
+                    CHECK_MSG(o.det[i].band_valid && !o.det[i].raw,
+                              "run %d k %" PRIu32 " det %" PRIu32 ": raw before the change", run, k, i);
                 }
             }
         }
@@ -347,15 +350,17 @@ static void test_four_detectors(void)
         {
             if ((int)i == run)
             {
-                CHECK_MSG(o.det[i].confirmed, "run %d: detector on parameter %u did not confirm", run, i);
+                CHECK_MSG(o.det[i].confirmed, "run %d: detector on parameter %" PRIu32 " did not confirm", run, i);
                 CHECK_MSG((o.det[i].onset >= k_change) && (o.det[i].onset < (k_change + 3000U)),
-                          "run %d: onset %u", run, o.det[i].onset);
+                          "run %d: onset %" PRIu32, run, o.det[i].onset);
                 CHECK_EQ_INT(o.det[i].confirmation, o.det[i].onset + 2500U);
                 CHECK(o.det[i].raw);
             }
             else
             {
-                CHECK_MSG(!o.det[i].confirmed, "run %d: detector %u confirmed though its parameter is unchanged (onset %u)",
+                CHECK_MSG(!o.det[i].confirmed,
+                          "run %d: detector %" PRIu32 " confirmed though its parameter is unchanged"
+                          " (onset %" PRIu32 ")",
                           run, i, o.det[i].onset);
             }
         }

@@ -13,6 +13,7 @@
 #include "tvid_test.h"
 #include "tvid_test_arx.h"
 
+#include <inttypes.h>
 #include <stdlib.h>
 
 /* The DESIGN.md test vector: Ke 0.09, Kedot 0.036, omega 11.25, zeta 0.35 at T = 0.01. */
@@ -289,16 +290,18 @@ static void test_convergence_and_nk(void)
         CHECK_EQ_INT(first_update, nk + 1U);
         CHECK_EQ_INT(bad, 0);
         const double err = max_rel_err(r.theta, theta_true);
-        CHECK_MSG(err <= TT_TOL(1e-6, 2e-3), "nk %u: theta relative error %.3g", nk, err);
+        CHECK_MSG(err <= TT_TOL(1e-6, 2e-3), "nk %" PRIu32 ": theta relative error %.3g", nk, err);
         if (have_lo)
         {
-            CHECK_MSG(max_rel_err(r_lo.theta, theta_true) > 0.05, "nk %u: estimator with nk-1 converged too", nk);
+            CHECK_MSG(max_rel_err(r_lo.theta, theta_true) > 0.05, "nk %" PRIu32 ": estimator with nk-1 converged too",
+                      nk);
         }
         if (have_hi)
         {
-            CHECK_MSG(max_rel_err(r_hi.theta, theta_true) > 0.05, "nk %u: estimator with nk+1 converged too", nk);
+            CHECK_MSG(max_rel_err(r_hi.theta, theta_true) > 0.05, "nk %" PRIu32 ": estimator with nk+1 converged too",
+                      nk);
         }
-        (void)printf("[%s]   nk %2u: theta error %.3g after 4000 samples\n", TT_PREC, nk, err);
+        (void)printf("[%s]   nk %2" PRIu32 ": theta error %.3g after 4000 samples\n", TT_PREC, nk, err);
     }
 
     /* No forgetting (lambda = 1) converges too. */
@@ -335,12 +338,13 @@ static void test_start_sample(void)
         CHECK_STATUS(tvid_rls_step(&r, e, u), TVID_OK);
         if (k < 300U)
         {
-            CHECK_MSG(!tvid_rls_estimating(&r), "estimating at k %u < start_sample", k);
-            CHECK_MSG(memcmp(r.theta, c.theta0, sizeof(r.theta)) == 0, "theta moved at k %u < start_sample", k);
+            CHECK_MSG(!tvid_rls_estimating(&r), "estimating at k %" PRIu32 " < start_sample", k);
+            CHECK_MSG(memcmp(r.theta, c.theta0, sizeof(r.theta)) == 0, "theta moved at k %" PRIu32 " < start_sample",
+                      k);
         }
         else
         {
-            CHECK_MSG(tvid_rls_estimating(&r), "not estimating at k %u >= start_sample", k);
+            CHECK_MSG(tvid_rls_estimating(&r), "not estimating at k %" PRIu32 " >= start_sample", k);
         }
         if (k == 300U)
         {
@@ -608,8 +612,8 @@ static void windup_run(const double theta_after[4], const char *what)
     /* Tighter than the 5% requirement: what remains is the forgotten old pilot (lambda^1000). */
     CHECK_MSG(max_rel_err(r.theta, theta_after) <= TT_TOL(1e-3, 5e-3), "%s: theta error %.3g after 10 s", what,
               max_rel_err(r.theta, theta_after));
-    (void)printf("[%s]   recovery (%s): within 5%% from sample %u on, worst error during recovery %.3g\n", TT_PREC,
-                 what, within, worst_err);
+    (void)printf("[%s]   recovery (%s): within 5%% from sample %" PRIu32 " on, worst error during recovery %.3g\n",
+                 TT_PREC, what, within, worst_err);
 }
 
 static void test_windup(void)
@@ -666,12 +670,12 @@ static void test_flush(void)
             {
                 if (i < (c.nk + 1U))
                 {
-                    CHECK_MSG(!tvid_rls_estimating(&r), "estimating %u samples after the flush", i + 1U);
+                    CHECK_MSG(!tvid_rls_estimating(&r), "estimating %" PRIu32 " samples after the flush", i + 1U);
                     CHECK(memcmp(theta_before, r.theta, sizeof(theta_before)) == 0);
                 }
                 else
                 {
-                    CHECK_MSG(tvid_rls_estimating(&r), "not estimating %u samples after the flush", i + 1U);
+                    CHECK_MSG(tvid_rls_estimating(&r), "not estimating %" PRIu32 " samples after the flush", i + 1U);
                 }
             }
             const double err = max_rel_err(r.theta, theta_true);
