@@ -219,7 +219,7 @@ static bool close_gap(asc_t *asc)
     else if (asc->flush_pending || (asc->lost_run > asc->cfg.max_hold) ||
              ((asc->lost_run > 0U) && !asc->have_hold))
     {
-        tvid_rls_flush(&asc->pl.rls);
+        tvid_pipeline_flush(&asc->pl);
         asc->refill = asc->cfg.pipeline.rls.nk + 2U;
         asc->cnt.gaps++;
     }

@@ -98,6 +98,7 @@ typedef struct {
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
 tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
 void tvid_pipeline_reset(tvid_pipeline_t *pl);
+void tvid_pipeline_flush(tvid_pipeline_t *pl);
 tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
                                  tvid_pipeline_output_t *out);
 tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);

@@ -311,6 +311,11 @@ class Pipeline:
     def reset(self) -> None:
         self._lib.tvid_pipeline_reset(self._pl)
 
+    def flush(self) -> None:
+        """After a gap in the input: the next nk + 1 samples refill the delay line without an
+        update (not estimating); theta, P and the detectors are kept."""
+        self._lib.tvid_pipeline_flush(self._pl)
+
 
 class TraceDetector:
     """One libtvid detector run on a stored parameter trace (re-tuning without re-identifying)."""

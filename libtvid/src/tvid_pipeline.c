@@ -69,6 +69,14 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
     }
 }
 
+void tvid_pipeline_flush(tvid_pipeline_t *pl)
+{
+    if (pl != NULL)
+    {
+        tvid_rls_flush(&pl->rls);
+    }
+}
+
 static tvid_real_t select_param(const tvid_d2c_t *d, tvid_param_t which, bool *valid)
 {
     tvid_real_t v = TVID_R(0.0);

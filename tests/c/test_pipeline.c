@@ -437,6 +437,47 @@ static void test_config_validation(void)
     CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
 }
 
+/* Flush after a gap: the next nk + 1 samples refill the delay line and are not estimating
+ * (theta and P frozen, parameters invalid, detectors see them as missing); the one after
+ * updates again. Detectors keep their state; k keeps counting. */
+static void test_flush(void)
+{
+    const tvid_pipeline_config_t c = cfg_default();
+    static tvid_pipeline_t pl;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 11ULL);
+    tvid_real_t e;
+    tvid_real_t u;
+    for (uint32_t k = 0U; k < 2500U; k++)
+    {
+        gen_next(&g, &e, &u);
+        (void)tvid_pipeline_step(&pl, e, u, NULL);
+    }
+    static tvid_rls_t rls_before;
+    rls_before = pl.rls;
+    const uint32_t det_count = pl.det[1].count;
+    tvid_pipeline_flush(&pl);
+    tvid_pipeline_flush(NULL);
+    CHECK(memcmp(rls_before.theta, pl.rls.theta, sizeof(rls_before.theta)) == 0);
+    tvid_pipeline_output_t o;
+    for (uint32_t i = 0U; i < (c.rls.nk + 1U); i++)
+    {
+        gen_next(&g, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        CHECK_MSG(!o.estimating && params_all_zero(&o.params) && !o.det[1].band_valid,
+                  "refill sample %" PRIu32 " of %" PRIu32 " estimated", i + 1U, c.rls.nk + 1U);
+    }
+    CHECK(memcmp(rls_before.theta, pl.rls.theta, sizeof(rls_before.theta)) == 0);
+    CHECK(memcmp(rls_before.p, pl.rls.p, sizeof(rls_before.p)) == 0);
+    CHECK_EQ_INT(pl.det[1].count, det_count); /* nothing entered the window */
+    gen_next(&g, &e, &u);
+    CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+    CHECK(o.estimating && (o.params.valid == TVID_D2C_VALID_ALL) && o.det[1].band_valid);
+    CHECK_EQ_INT(o.k, 2500U + c.rls.nk + 1U);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+}
+
 /* Reset: every stage back to the start, configuration and rejection count kept. */
 static void test_reset(void)
 {
@@ -526,6 +567,7 @@ int main(void)
     TT_RUN(test_detect_start);
     TT_RUN(test_four_detectors);
     TT_RUN(test_config_validation);
+    TT_RUN(test_flush);
     TT_RUN(test_reset);
     TT_RUN(test_check_detects_corruption);
     TT_MAIN_END();

@@ -144,6 +144,21 @@ def test_step_matches_run(tv12f_run):
     assert steps[299].estimating is False and steps[300].estimating is True
 
 
+def test_flush_pauses_for_a_delay_line(tv12f_run):
+    """After flush() the next nk + 1 samples refill the delay line: theta frozen, not
+    estimating; the one after updates again, as a fresh pipeline would after nk + 1."""
+    r = tv12f_run
+    pl = tvid.Pipeline()
+    pl.run(r.e[:1000], r.u[:1000])
+    theta = pl.step(r.e[1000], r.u[1000]).theta
+    pl.flush()
+    nk = pl.config.nk
+    refill = [pl.step(e, u) for e, u in zip(r.e[1001:1002 + nk], r.u[1001:1002 + nk])]
+    assert all(not s.estimating and s.theta == theta and s.params.valid == 0 for s in refill)
+    after = pl.step(r.e[1002 + nk], r.u[1002 + nk])
+    assert after.estimating and after.theta != theta and after.params.valid == 7
+
+
 def test_invalid_config_is_a_clear_error():
     with pytest.raises(tvid.TvidError, match="invalid argument"):
         tvid.Pipeline(tvid.Config(lam=1.5))

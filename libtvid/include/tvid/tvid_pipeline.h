@@ -83,6 +83,15 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
 void tvid_pipeline_reset(tvid_pipeline_t *pl);
 
 /**
+ * @brief After a gap in the input stream (lost samples): empty the estimator's delay
+ * line (tvid_rls_flush()), keep theta, P and the detectors. The next nk + 1 samples
+ * refill it without updating theta, so no regressor mixes samples from both sides of
+ * the gap; they are not estimating, so their parameters are invalid and the
+ * detectors see them as missing. k keeps counting. Cost O(1). A null @p pl is ignored.
+ */
+void tvid_pipeline_flush(tvid_pipeline_t *pl);
+
+/**
  * @brief Process one sample (tracking error e, stick u).
  * @param out  written in full when not NULL.
  * @return TVID_OK when the sample was accepted; TVID_ERR_NONFINITE or
