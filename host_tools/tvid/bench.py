@@ -12,9 +12,11 @@ seed 1: 9192 samples at 100 Hz) is fed to
   ``phi(k) = (-u(k-1), -u(k-2), e(k-nk), e(k-nk-1))``, target ``u(k)``, over the samples the
   C estimator updates at (k >= 300).
 
-It prints medians (and minima) over repetitions, the ratio of each method to the C full step,
-a cross-check that padasip and numpy end at the C pipeline's theta, and the machine and date.
-Shared machines are noisy: compare the medians of one run, not figures from different runs.
+All of it runs in rounds (default 5), back to back. It prints medians over the rounds of each
+round's median (and minima), the ratio of each method to the C full step (the median of the
+rounds' ratios for padasip), the full step by round, a cross-check that padasip and numpy end at
+the C pipeline's theta, and the machine and date. Shared machines are noisy: compare the
+figures of one run, not figures from different runs.
 
 The C binary is taken from the CMake build directory (``--build-dir``, default
 ``$TVID_BUILD_DIR`` or ``<source>/build``: ``bench/tvid_bench`` and ``bench/tvid_bench_f32``)
@@ -545,8 +547,8 @@ def _run(args) -> int:
     full = r64["pipeline_est"]["median_ns"]
     rows: List[Tuple[str, str, float, float, Optional[float]]] = []
 
-    def add(label: str, unit: str, med: float, mn: float, ratio: bool = True) -> None:
-        rows.append((label, unit, med, mn, (med / full) if ratio else None))
+    def add(label: str, unit: str, med: float, mn: float, ratio: Optional[float] = None) -> None:
+        rows.append((label, unit, med, mn, (med / full) if ratio is None else ratio))
 
     add("C tvid_pipeline_step, double (full step)", "sample", full, r64["pipeline_est"]["min_ns"])
     add("  same, averaged over all samples incl. warm-up", "sample", r64["pipeline"]["median_ns"],
@@ -562,7 +564,8 @@ def _run(args) -> int:
     for name, label in (("padasip", "padasip FilterRLS.adapt (RLS only)"),
                         ("numpy", "numpy RLS loop (RLS only)")):
         if name in py:
-            add(label, "sample", py[name]["median_ns"], py[name]["min_ns"])
+            add(label, "sample", py[name]["median_ns"], py[name]["min_ns"],
+                _median(py[name]["ratio_by_round"]))
 
     meta = c64["meta"]
     est = meta["estimating"]
