@@ -1,11 +1,11 @@
 #!/usr/bin/env python3
 # SPDX-License-Identifier: MIT
-"""Derive the coefficients of libtvid's arctangent kernel (tvid_d2c.c, ATAN_POLY).
+"""Derive the coefficients of libtvid's arctangent kernel (tvid_d2c.c, atan_kernel()).
 
 atan(t) = t + t s P(s), s = t^2, on 0 <= t <= tan(pi/8) (the range the kernel reduces
 every argument to). P is the Chebyshev interpolant, in s, of (atan(t)/t - 1)/s, computed
 with 50-digit mpmath and rounded to double. The script then evaluates the kernel exactly as
-the C code does (double arithmetic, Estrin's order) on a dense grid against mpmath's atan
+the C code does (double arithmetic, Estrin's order) on 700,000 points against mpmath's atan
 and prints the worst error in units of the last place, so the table is reproducible and
 its accuracy is a measured figure.
 
@@ -50,17 +50,21 @@ def kernel(t, c):
 
 def main():
     c = coefficients()
-    t = np.linspace(0.0, float(T_MAX), 200_001)[1:]
+    rng = np.random.default_rng(1)
+    t = np.concatenate([np.linspace(0.0, float(T_MAX), 200_001)[1:],
+                        rng.uniform(0.0, float(T_MAX), 400_000),
+                        float(T_MAX) * 2.0 ** -rng.uniform(0, 30, 100_000)])  # small t too
     got = kernel(t, c)
     mp.mp.dps = 30
     worst = 0.0
-    for ti, gi in zip(t[::20], got[::20]):
+    for ti, gi in zip(t, got):
         ref = mp.atan(mp.mpf(float(ti)))
         worst = max(worst, float(abs(gi - ref) / mp.mpf(np.spacing(float(ref)))))
-    print("static const tvid_real_t ATAN_POLY[11] = {")
+    print("static const tvid_real_t c[11] = {")
     print(",\n".join(f"    TVID_R({x!r})" for x in c))
     print("};")
-    print(f"worst error on {len(t[::20])} points of [0, tan(pi/8)]: {worst:.3f} ulp", file=sys.stderr)
+    print(f"worst error on {len(t)} points of (0, tan(pi/8)] (grid, uniform, log-uniform): "
+          f"{worst:.3f} ulp", file=sys.stderr)
     return 0
 
 

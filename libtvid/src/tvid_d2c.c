@@ -36,8 +36,8 @@ static tvid_real_t one_minus_over_log(tvid_real_t w, tvid_real_t ln_z)
 
 /* atan(t) for |t| <= tan(pi/8), given s = t^2 (to within a few ulps: s only scales the
  * correction): t + t s P(s). P has the coefficients that tools/atan_poly.py derives and
- * measures (0.65 ulp worst in double) and is evaluated by Estrin's scheme, whose dependency
- * chain is four multiplications shorter than Horner's. */
+ * measures (0.68 ulp worst on 700,000 points, double), evaluated by Estrin's scheme,
+ * whose dependency chain is four multiplications shorter than Horner's. */
 static tvid_real_t atan_kernel(tvid_real_t t, tvid_real_t s)
 {
     static const tvid_real_t c[11] = {
@@ -65,7 +65,10 @@ static tvid_real_t atan_reduced(tvid_real_t t)
  * behind y nor a division lies between theta and the polynomial: s = y^2/x^2 comes
  * from y2 and 1/x, which is divided out beside the square root. Elsewhere one
  * division brings the argument into the kernel's range,
- * atan(t) = pi/4 + atan((t - 1)/(t + 1)) = pi/2 - atan(1/t). */
+ * atan(t) = pi/4 + atan((t - 1)/(t + 1)) = pi/2 - atan(1/t).
+ * Within 2.7 ulp of atan2 in either precision (libm: 0.5 double, 1.4 float; measured on
+ * 2e6 angles clustered at the branch switches), mostly from t = y (1/x): dividing y/x
+ * instead costs 1 ns per step and moved no d2c output measurably (tests/python/test_d2c.py). */
 static tvid_real_t pole_angle(tvid_real_t y, tvid_real_t y2, tvid_real_t x)
 {
     const tvid_real_t a = TVID_FABS(x);

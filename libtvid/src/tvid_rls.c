@@ -137,13 +137,14 @@ static void update(tvid_rls_t *rls, tvid_real_t u)
     /* denom >= lambda > 0: P is positive definite, so no division by zero. */
     const tvid_real_t denom = rls->cfg.lambda + (((f0 * v0) + (f1 * v1)) + ((f2 * v2) + (f3 * v3)));
     const tvid_real_t err = u - (((f0 * theta[0]) + (f1 * theta[1])) + ((f2 * theta[2]) + (f3 * theta[3])));
-    /* Windup guard, decided from denom rather than 1/denom and before P is touched:
-     * trace(P - v v'/denom) = trace(P) - v'v/denom; forget only while the forgotten P
-     * stays under the cap. */
+    /* Windup guard, decided before P is touched and from denom rather than 1/denom:
+     * forget only while the forgotten P stays under the cap, trace(P - v v'/denom)/lambda
+     * <= trace_max, i.e. (trace(P) - lambda trace_max) denom <= v'v. In that form an
+     * overflow still has the right sign. */
     const tvid_real_t trace = (p00 + p11) + (p22 + p33);
     const tvid_real_t vv = ((v0 * v0) + (v1 * v1)) + ((v2 * v2) + (v3 * v3));
     tvid_real_t scale = rls->inv_lambda;
-    if ((((trace * denom) - vv) * scale) > (rls->cfg.trace_max * denom))
+    if (((trace - (rls->cfg.lambda * rls->cfg.trace_max)) * denom) > vv)
     {
         scale = TVID_R(1.0);
         rls->windup_holds++;

@@ -622,6 +622,42 @@ static void test_windup(void)
     windup_run(theta_other, "changed pilot");
 }
 
+/* The windup guard at a cap near the top of the range, where trace_max * denom overflows:
+ * a state with most of the trace in an unexcited direction, one update along another
+ * (phi = (0 1 0 0), denom = 11). Forgetting would push trace(P) over the cap, so the guard
+ * must hold, and tvid_rls_check() must stay OK. */
+static void test_windup_guard_near_overflow(void)
+{
+    tvid_rls_config_t c;
+    tvid_rls_config_default(&c);
+    c.trace_max = TVID_REAL_FLOAT ? (tvid_real_t)8e37 : (tvid_real_t)4e307;
+    c.p0 = c.trace_max / (tvid_real_t)10;
+    c.input_limit = (tvid_real_t)1e6;
+    c.nk = 1U;
+    c.start_sample = 0U;
+    static tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)-1), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        for (uint32_t j = 0U; j < 4U; j++)
+        {
+            r.p[i][j] = (tvid_real_t)0;
+        }
+    }
+    r.p[0][0] = (tvid_real_t)(0.997 * (double)c.trace_max);
+    r.p[1][1] = (tvid_real_t)10;
+    r.p[2][2] = (tvid_real_t)10;
+    r.p[3][3] = (tvid_real_t)10;
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    const uint32_t holds = r.windup_holds;
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    CHECK(r.last_updated);
+    CHECK_EQ_INT(r.windup_holds, holds + 1U);
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+}
+
 /*
  * Flush after a gap: updates pause until nk + 2 fresh samples (the first update
  * is on the (nk+2)-th), theta and P are kept, and no regressor mixes the two sides
@@ -825,6 +861,7 @@ int main(void)
     TT_RUN(test_rejection);
     TT_RUN(test_check_detects_corruption);
     TT_RUN(test_windup);
+    TT_RUN(test_windup_guard_near_overflow);
     TT_RUN(test_flush);
     TT_RUN(test_reset);
     TT_RUN(test_long_run_invariants);

@@ -65,7 +65,7 @@ typedef struct
  *         TVID_ERR_UNSTABLE_NM (CT and GAINS set, no zeta/omega),
  *         TVID_ERR_RANGE (a result overflowed, e.g. a pole within ulps of 0: valid = 0).
  * Cost: complex poles (the usual case) one logarithm, two square roots, an
- * arctangent polynomial of degree 21 (no libm call) and six divisions, about
+ * arctangent polynomial of degree 23 (no libm call) and six divisions, about
  * 60 flops in all; real poles three more logarithms instead of the arctangent; a short
  * power series (at most 60 terms, typically 10) when a2c T^2 is small and the
  * closed form would cancel. No loops otherwise, no state, reentrant.
