@@ -605,6 +605,10 @@ def _run(args) -> int:
         print("by round: full step " + " ".join(f"{x:.1f}" for x in full_by_round) + " ns" +
               ("; padasip / full step " + " ".join(f"{x:.0f}" for x in py["padasip"]["ratio_by_round"])
                if "padasip" in py else ""))
+        best = min(range(rounds), key=lambda i: full_by_round[i])
+        print(f"least disturbed round ({best + 1}): full step {full_by_round[best]:.1f} ns" +
+              (f", padasip / full step {py['padasip']['ratio_by_round'][best]:.0f}x" if "padasip" in py else "") +
+              " (the median is the figure; this shows what a slow spell of the machine hides)")
     print()
     ok_ns = full <= TARGET_NS
     print(f"target C full step <= {TARGET_NS:.0f} ns (double): {'met' if ok_ns else 'NOT met'} "
