@@ -60,15 +60,7 @@ static void test_config_validation(void)
     tvid_detect_config_t bad[20];
     const char *why[20];
     int n = 0;
-#define BAD(expr, text)                                                                                      \
-    do                                                                                                       \
-    {                                                                                                        \
-        bad[n] = good;                                                                                       \
-        tvid_detect_config_t *const c = &bad[n];                                                             \
-        expr;                                                                                                \
-        why[n] = (text);                                                                                     \
-        n++;                                                                                                 \
-    } while (0)
+#define BAD(expr, text) TT_BAD_CONFIG(tvid_detect_config_t, bad, why, n, good, expr, text)
     BAD(c->delta = (tvid_real_t)-0.01, "delta < 0");
     BAD(c->delta = nan, "delta NaN");
     BAD(c->delta = inf, "delta Inf");

@@ -392,15 +392,7 @@ static void test_config_validation(void)
     memcpy(&before, &pl, sizeof(pl));
     const char *why[20];
     int n = 0;
-#define BAD(expr, text)                                                                                      \
-    do                                                                                                       \
-    {                                                                                                        \
-        bad[n] = good;                                                                                       \
-        tvid_pipeline_config_t *const c = &bad[n];                                                           \
-        expr;                                                                                                \
-        why[n] = (text);                                                                                     \
-        n++;                                                                                                 \
-    } while (0)
+#define BAD(expr, text) TT_BAD_CONFIG(tvid_pipeline_config_t, bad, why, n, good, expr, text)
     BAD(c->t_s = (tvid_real_t)0, "t_s 0");
     BAD(c->t_s = (tvid_real_t)-0.01, "t_s < 0");
     BAD(c->t_s = (tvid_real_t)NAN, "t_s NaN");

@@ -154,15 +154,7 @@ static void test_config_validation(void)
     tvid_rls_config_t bad_cfg[N_BAD];
     const char *why[N_BAD];
     int n = 0;
-#define BAD(field_expr, text)                                                                                \
-    do                                                                                                       \
-    {                                                                                                        \
-        bad_cfg[n] = base;                                                                                   \
-        tvid_rls_config_t *const c = &bad_cfg[n];                                                            \
-        field_expr;                                                                                          \
-        why[n] = (text);                                                                                     \
-        n++;                                                                                                 \
-    } while (0)
+#define BAD(expr, text) TT_BAD_CONFIG(tvid_rls_config_t, bad_cfg, why, n, base, expr, text)
     BAD(c->lambda = (tvid_real_t)0, "lambda 0");
     BAD(c->lambda = (tvid_real_t)-0.5, "lambda < 0");
     BAD(c->lambda = (tvid_real_t)1.0001, "lambda > 1");

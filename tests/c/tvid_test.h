@@ -155,6 +155,23 @@ static inline double tt_seconds(void)
     return (double)clock() / (double)CLOCKS_PER_SEC;
 }
 
+/* Table-driven validation tests: append to @p table (an array of @p type) a copy of @p base
+ * with @p expr applied through the pointer c, and its description @p text to @p why; @p n
+ * counts the entries. A full table is a failed check, never a write past its end. */
+#define TT_BAD_CONFIG(type, table, why, n, base, expr, text)                                     \
+    do                                                                                             \
+    {                                                                                              \
+        CHECK_MSG((size_t)(n) < (sizeof(table) / sizeof((table)[0])), "table full at %s", (text)); \
+        if ((size_t)(n) < (sizeof(table) / sizeof((table)[0])))                                    \
+        {                                                                                          \
+            (table)[n] = (base);                                                                   \
+            type *const c = &(table)[n];                                                           \
+            expr;                                                                                  \
+            (why)[n] = (text);                                                                     \
+            (n)++;                                                                                 \
+        }                                                                                          \
+    } while (0)
+
 /* Run one test function, print its name, failures and CPU time. */
 #define TT_RUN(fn)                                                                                 \
     do                                                                                             \
