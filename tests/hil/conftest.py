@@ -21,11 +21,13 @@ from __future__ import annotations
 import json
 import os
 import socket
+import sys
 from pathlib import Path
 
 import pytest
 
 REPO_ROOT = Path(__file__).resolve().parents[2]
+sys.path.insert(0, str(REPO_ROOT / "tests"))  # tests/hil_checks.py, shared with the pipe tests
 ARPHRD_CAN = 280
 IFF_UP = 0x1
 

@@ -28,6 +28,7 @@ import pytest
 
 from tvid import hil, hilbench
 from tvid.protocol import to_wire_bits
+from hil_checks import check_common, in_order_expectation, kinds, same_as_offline
 
 pytestmark = pytest.mark.vcan
 
@@ -50,73 +51,13 @@ def clean(vcan_channel, fwp):
     return h, res, conf
 
 
-def _check_common(h: hil.HilRun):
-    st = h.stream
-    assert not st.stalled, f"{st.events}; tvid-fw stderr: {st.stderr[-4:]}"
-    bad = st.mismatches()
-    assert not bad, f"{len(bad)} frames differ from the receiver model, first at {bad[0]}: {st.events}"
-    assert st.counter_mismatches() == []
-    last = st.fw_counters[-1]
-    assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
-    assert last["tx_errors"] == 0
-    assert last["tx_frames"] == 6 * last["bursts"] + last["health_extra"]
-    assert last["foreign"] == 0            # the kernel filter keeps everything else away
-    tot = st.model_total()
-    hc = st.health_counts
-    assert (hc["rejected"], hc["lost"], hc["duplicates"]) == (tot["rejected"], tot["lost"], tot["duplicate"] + tot["late"])
-    assert h.decoded.stray == 0 and h.decoded.bursts == tot["bursts"]
-
-
-def _same_as_offline(h, res, conf, samples=slice(None)):
-    dec = h.decoded
-    idx = np.arange(dec.n)[samples]
-    assert dec.have[idx].all()
-    for name in ("Ke", "Kedot", "zeta", "omega"):
-        bad = np.flatnonzero(dec.bits[name][idx] != to_wire_bits(getattr(res, name))[idx])
-        assert bad.size == 0, f"{name}: {bad.size} samples differ, first {idx[bad[0]]}"
-    for i, d in enumerate(res.detections):
-        assert np.array_equal(((dec.raw[idx] >> i) & 1) == 1, d.raw[idx])
-        assert np.array_equal(((dec.confirmed[idx] >> i) & 1) == 1, conf[idx, i])
-    assert np.array_equal(dec.gains_valid[idx], res.valid[idx])
-
-
-def _in_order_expectation(h, max_hold: int = 2):
-    n = h.decoded.n
-    ge, gu = np.zeros(n, bool), np.zeros(n, bool)
-    first = None
-    for f, t in zip(h.stream.tx_frames, h.stream.tx_times):
-        if t is None or f.kind not in ("e", "u"):
-            continue
-        (ge if f.kind == "e" else gu)[f.sample] = True
-        first = f.sample if first is None else first
-    done = ge & gu
-    proc = np.flatnonzero(done)
-    lost = bridged = gaps = run = 0
-    seen = False
-    for k in range(first, int(proc[-1]) + 1):
-        if done[k]:
-            if run and seen:
-                bridged, gaps = (bridged + run, gaps) if run <= max_hold else (bridged, gaps + 1)
-            run, seen = 0, True
-        else:
-            lost, run = lost + 1, run + 1
-    return {"samples": int(proc.size), "lost": lost, "bridged": bridged, "gaps": gaps, "done": done}
-
-
-def _kinds(h):
-    out = {}
-    for f in h.stream.tx_frames:
-        out[f.kind] = out.get(f.kind, 0) + 1
-    return out
-
-
 @pytest.mark.parametrize("condition,seed", [("TV12F", 1), ("TV12S", 2)])
 def test_vcan_full_run_bit_identical_to_offline_pipeline(vcan_channel, fwp, condition, seed, record_property):
     h = hil.run(vcan_channel, condition=condition, seed=seed, fw=fwp)
     assert h.decoded.n == N_FULL
-    _check_common(h)
+    check_common(h)
     res, conf = hil.offline_reference(h.e32, h.u32)
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
     assert h.offline["identical"]
     c = h.stream.fw_counters[0]
     assert (c["frames"], c["samples"], c["lost"], c["rejected"], c["duplicate"]) == (2 * N_FULL, N_FULL, 0, 0, 0)
@@ -127,8 +68,8 @@ def test_vcan_full_run_bit_identical_to_offline_pipeline(vcan_channel, fwp, cond
 
 def test_vcan_fault_loss(vcan_channel, fwp):
     h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("loss=0.05")], fault_seed=11)
-    _check_common(h)
-    c, x = h.stream.fw_counters[0], _in_order_expectation(h)
+    check_common(h)
+    c, x = h.stream.fw_counters[0], in_order_expectation(h)
     assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
     assert c["lost"] > 0 and c["rejected"] == c["duplicate"] == c["late"] == 0
     assert np.array_equal(h.decoded.have, x["done"])
@@ -138,16 +79,16 @@ def test_vcan_fault_duplicates_swaps_reorder_window(vcan_channel, fwp, clean):
     _, res, conf = clean
     h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, reorder=1, fault_seed=12,
                 faults=[hil.parse_fault("dup=0.1"), hil.parse_fault("swap=0.5"), hil.parse_fault("reorder=0.02")])
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    assert c["duplicate"] == _kinds(h)["dup"] > 0
+    assert c["duplicate"] == kinds(h)["dup"] > 0
     assert c["lost"] == c["late"] == 0 and c["samples"] == N_FAULT
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
 
 
 def test_vcan_fault_reordered_pairs_without_window(vcan_channel, fwp):
     h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
     seen, sw = set(), set()
     for f in h.stream.tx_frames:
@@ -166,8 +107,8 @@ def test_vcan_fault_rejected_frames(vcan_channel, fwp, faults):
               "service": "rej_service", "nan": "rej_nonfinite", "inf": "rej_nonfinite"}
     h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, fault_seed=15,
                 faults=[hil.parse_fault(f"{f}=0.01") for f in faults])
-    _check_common(h)
-    c, x = h.stream.fw_counters[0], _in_order_expectation(h)
+    check_common(h)
+    c, x = h.stream.fw_counters[0], in_order_expectation(h)
     bad = [f for f in h.stream.tx_frames if f.kind == "bad"]
     assert c["rejected"] == len(bad) > 0
     for f in faults:
@@ -182,24 +123,24 @@ def test_vcan_fault_flood_of_100000_foreign_frames(vcan_channel, fwp, clean, rec
     h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[hil.parse_fault("flood=100000")],
                 fault_seed=17, timeout=10.0)
     record_property("flood_run_s", round(time.monotonic() - t, 1))
-    _check_common(h)
+    check_common(h)
     sent_foreign = sum(1 for f, tt in zip(h.stream.tx_frames, h.stream.tx_times) if f.kind == "foreign" and tt is not None)
     assert sent_foreign == 100000
     c = h.stream.fw_counters[0]
     assert c["frames"] == 2 * N_FAULT and c["foreign"] == 0
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
 
 
 def test_vcan_fault_firmware_killed_and_restarted(vcan_channel, fwp):
     K, N = 1000, 3000
     h = hil.run(vcan_channel, seed=1, samples=N, fw=fwp, faults=[hil.parse_fault(f"kill={K}")])
-    _check_common(h)
+    check_common(h)
     st = h.stream
     assert st.lifetimes == 2 and st.fw_counters[0] is None
     c = st.fw_counters[1]
     assert (c["frames"], c["samples"]) == (2 * (N - K), N - K)
     res, conf = hil.offline_reference(h.e32, h.u32)
-    _same_as_offline(h, res, conf, slice(0, K))
+    same_as_offline(h, res, conf, slice(0, K))
     res2, _ = hil.offline_reference(h.e32[K:], h.u32[K:])
     for name in ("Ke", "Kedot", "zeta", "omega"):
         assert np.array_equal(h.decoded.bits[name][K:], to_wire_bits(getattr(res2, name)))
@@ -218,7 +159,7 @@ def test_vcan_interface_down_and_up(vcan_channel, fwp):
     unsent = [f for f, t in zip(st.tx_frames, st.tx_times) if t is None]
     assert len(unsent) == 2 * N and {f.sample for f in unsent} == set(range(K, K + N))
     assert not st.stalled, f"{st.events}; tvid-fw stderr: {st.stderr[-4:]}"
-    _check_common(h)                      # tvid-fw survived (it printed its counters at the end)
+    check_common(h)                      # tvid-fw survived (it printed its counters at the end)
     c = st.fw_counters[0]
     assert (c["lost"], c["gaps"], c["samples"]) == (N, 1, N_FAULT - N)
 
@@ -249,7 +190,7 @@ def test_vcan_log_python_can_and_cantools(vcan_channel, fwp, tmp_path):
     log = tmp_path / "vcan.log"
     h = hil.run(vcan_channel, seed=4, samples=400, fw=fwp, log_path=str(log),
                 faults=[hil.parse_fault("flood=200"), hil.parse_fault("length=0.01")], fault_seed=3)
-    _check_common(h)
+    check_common(h)
     st = h.stream
     sent = [(f.arbitration_id, f.data, f.extended) for f, t in zip(st.tx_frames, st.tx_times) if t is not None]
     recvd = [(r.arbitration_id, r.data, r.extended) for r in st.rx]
@@ -293,4 +234,4 @@ def test_vcan_monitor_shows_live_parameters(vcan_channel, fwp):
     assert rc["rc"] == 0
     lines = buf.getvalue().strip().splitlines()
     assert len(lines) >= 200 and "200 bursts" in lines[-1] and "Kedot" in lines[-1]
-    _check_common(h)
+    check_common(h)

@@ -1,8 +1,13 @@
 # SPDX-License-Identifier: MIT
-"""Shared simulated runs (deterministic seeds)."""
+"""Shared simulated runs (deterministic seeds); tests/ on sys.path for hil_checks."""
+import sys
+from pathlib import Path
+
 import pytest
 
 from tvid import sim
+
+sys.path.insert(0, str(Path(__file__).resolve().parents[1]))  # tests/hil_checks.py
 
 
 @pytest.fixture(scope="session")

@@ -28,6 +28,7 @@ from tvid import hil
 from tvid.canbus import FirmwareExited, PipeBus, find_firmware, format_line, parse_line
 from tvid.core import Config
 from tvid.protocol import COUNTER_NAMES, Protocol, to_wire_bits
+from hil_checks import check_common, in_order_expectation, kinds, same_as_offline
 
 REPO = Path(__file__).resolve().parents[2]
 DBC = REPO / "protocol" / "tvid.dbc"
@@ -54,85 +55,6 @@ def clean_tv12f(fw):
     h = hil.run("pipe", condition="TV12F", seed=1, fw=fw)
     res, conf = hil.offline_reference(h.e32, h.u32)
     return h, res, conf
-
-
-def _check_common(h: hil.HilRun):
-    """What every run must satisfy: frames as the model predicts, counters exact, health
-    counters equal to the firmware's, no stall, no stray output, no bad lines."""
-    st = h.stream
-    bad = st.mismatches()
-    assert not st.stalled, st.events
-    assert not bad, f"{len(bad)} frames differ from the receiver model, first at {bad[0]}"
-    assert st.counter_mismatches() == []
-    last = st.fw_counters[-1]
-    assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
-    assert last["bad_lines"] == 0 and last["tx_errors"] == 0
-    assert last["tx_frames"] == 6 * last["bursts"] + last["health_extra"]
-    tot = st.model_total()
-    hc = st.health_counts
-    assert hc["rejected"] == tot["rejected"]
-    assert hc["lost"] == tot["lost"]
-    assert hc["duplicates"] == tot["duplicate"] + tot["late"]
-    assert h.decoded.stray == 0
-    assert h.decoded.bursts == tot["bursts"]
-
-
-def _same_as_offline(h: hil.HilRun, res, conf, samples=slice(None)):
-    dec = h.decoded
-    idx = np.arange(dec.n)[samples]
-    assert dec.have[idx].all()
-    for name in ("Ke", "Kedot", "zeta", "omega"):
-        want = to_wire_bits(getattr(res, name))[idx]
-        got = dec.bits[name][idx]
-        bad = np.flatnonzero(got != want)
-        assert bad.size == 0, f"{name}: {bad.size} samples differ, first {idx[bad[0]]}"
-    for i, d in enumerate(res.detections):
-        assert np.array_equal(((dec.raw[idx] >> i) & 1) == 1, d.raw[idx]), d.detector.name
-        assert np.array_equal(((dec.confirmed[idx] >> i) & 1) == 1, conf[idx, i]), d.detector.name
-    assert np.array_equal(dec.gains_valid[idx], res.valid[idx])
-    assert np.array_equal(dec.nm_valid[idx], res.valid_nm[idx])
-
-
-def _in_order_expectation(h: hil.HilRun, max_hold: int = 2) -> dict:
-    """Counters of an in-order stream (no reordering, no timeouts), counted here from what was
-    sent, independently of the receiver model: a sample is processed when both its e and u
-    arrived intact; the samples between the first synchronised code and the last processed one
-    that were not are lost; a run of lost samples after a processed one is bridged (<= H) or
-    a gap (> H)."""
-    n = h.decoded.n
-    got_e = np.zeros(n, bool)
-    got_u = np.zeros(n, bool)
-    first = None
-    for f, t in zip(h.stream.tx_frames, h.stream.tx_times):
-        if t is None or f.kind not in ("e", "u"):
-            continue
-        (got_e if f.kind == "e" else got_u)[f.sample] = True
-        first = f.sample if first is None else first
-    done = got_e & got_u
-    proc = np.flatnonzero(done)
-    lost = bridged = gaps = 0
-    run = 0
-    seen = False
-    for k in range(first, int(proc[-1]) + 1):
-        if done[k]:
-            if run and seen:
-                if run <= max_hold:
-                    bridged += run
-                else:
-                    gaps += 1
-            run = 0
-            seen = True
-        else:
-            lost += 1
-            run += 1
-    return {"samples": int(proc.size), "lost": lost, "bridged": bridged, "gaps": gaps, "done": done}
-
-
-def _kinds(h):
-    out = {}
-    for f in h.stream.tx_frames:
-        out[f.kind] = out.get(f.kind, 0) + 1
-    return out
 
 
 # ---------------------------------------------------------------------------------------------
@@ -239,14 +161,14 @@ def test_fast_codec_matches_cantools(proto, clean_tv12f):
 def test_full_run_bit_identical_to_offline_pipeline(fw, condition, seed, clean_tv12f):
     h = clean_tv12f[0] if (condition, seed) == ("TV12F", 1) else hil.run("pipe", condition=condition, seed=seed, fw=fw)
     assert h.decoded.n == N_FULL
-    _check_common(h)
+    check_common(h)
     # the reference: tvid.Pipeline (double) on float32(e), float32(u) converted back to double
     e = np.float32(h.sim.e).astype(np.float64)
     u = np.float32(h.sim.u).astype(np.float64)
     from tvid import Pipeline
     res = Pipeline(Config()).run(e, u)
     conf = hil.offline_reference(h.e32, h.u32)[1]
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
     assert h.offline["identical"] and h.offline["Ke"] == N_FULL
     # invalid parameters travel as 0 (protocol/README.md); valid ones are what float32() gives
     dec = h.decoded
@@ -266,10 +188,10 @@ def test_full_run_bit_identical_to_offline_pipeline(fw, condition, seed, clean_t
 
 def test_fault_random_loss_5_percent(fw):
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("loss=0.05")], fault_seed=11)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    x = _in_order_expectation(h)
-    dropped = 2 * N_FULL - _kinds(h).get("e", 0) - _kinds(h).get("u", 0)
+    x = in_order_expectation(h)
+    dropped = 2 * N_FULL - kinds(h).get("e", 0) - kinds(h).get("u", 0)
     assert 700 < dropped < 950                 # 5 % of 16384 frames
     assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
     assert c["gaps"] > 0 and c["bridged"] > 0        # both policies exercised
@@ -284,22 +206,22 @@ def test_fault_random_loss_5_percent(fw):
 def test_fault_duplicated_frames(fw, clean_tv12f):
     _, res, conf = clean_tv12f
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("dup=0.1")], fault_seed=12)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    ndup = _kinds(h)["dup"]
+    ndup = kinds(h)["dup"]
     assert 1400 < ndup < 1900
     assert c["duplicate"] == ndup and c["late"] == 0 and c["lost"] == 0 and c["samples"] == N_FULL
     assert c["health_extra"] == 0
-    _same_as_offline(h, res, conf)          # duplicates change nothing
+    same_as_offline(h, res, conf)          # duplicates change nothing
 
 
 def test_fault_swapped_e_u_within_pairs(fw, clean_tv12f):
     _, res, conf = clean_tv12f
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("swap=0.5")], fault_seed=13)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
     assert all(c[k] == 0 for k in ("rejected", "duplicate", "late", "lost", "resyncs"))
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
 
 
 def _reordered(h):
@@ -315,7 +237,7 @@ def _reordered(h):
 
 def test_fault_reordered_pairs_without_reorder_window(fw):
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
     swapped = _reordered(h)
     s = len(swapped)
@@ -329,36 +251,36 @@ def test_fault_reordered_pairs_without_reorder_window(fw):
 def test_fault_reordered_pairs_with_reorder_window(fw, clean_tv12f):
     _, res, conf = clean_tv12f
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("reorder=0.02")], fault_seed=14, reorder=1)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
     assert all(c[k] == 0 for k in ("lost", "late", "duplicate", "bridged", "gaps"))
     assert c["samples"] == N_FULL
-    _same_as_offline(h, res, conf)           # a window of 1 sample puts every pair back in order
+    same_as_offline(h, res, conf)           # a window of 1 sample puts every pair back in order
 
 
 @pytest.mark.parametrize("fault,reason", [("length", "rej_length"), ("type", "rej_data_type"),
                                           ("node", "rej_node"), ("service", "rej_service")])
 def test_fault_corrupted_frames(fw, fault, reason):
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"{fault}=0.02")], fault_seed=15)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    nbad = _kinds(h)["bad"]
+    nbad = kinds(h)["bad"]
     assert 250 < nbad < 420
     assert c["rejected"] == c[reason] == nbad
     assert sum(c[k] for k in ("rej_rtr", "rej_length", "rej_data_type", "rej_service", "rej_node", "rej_nonfinite")) == nbad
-    x = _in_order_expectation(h)
+    x = in_order_expectation(h)
     assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
 
 
 @pytest.mark.parametrize("fault", ["nan", "inf"])
 def test_fault_nonfinite_payloads(fw, fault):
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"{fault}=0.02")], fault_seed=16)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    nbad = _kinds(h)["bad"]
+    nbad = kinds(h)["bad"]
     assert 250 < nbad < 420
     assert c["rejected"] == c["rej_nonfinite"] == nbad
-    x = _in_order_expectation(h)
+    x = in_order_expectation(h)
     assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
     assert c["input_rejected"] == 0        # never reaches the estimator
     for name in ("Ke", "Kedot", "zeta", "omega"):    # nothing non-finite ever comes out
@@ -369,13 +291,13 @@ def test_fault_nonfinite_payloads(fw, fault):
 def test_fault_flood_of_100000_foreign_frames(fw, clean_tv12f):
     _, res, conf = clean_tv12f
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("flood=100000")], fault_seed=17)
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
-    k = _kinds(h)
+    k = kinds(h)
     assert k["foreign"] == 100000
     assert c["foreign"] == 100000 and c["frames"] == 100000 + 2 * N_FULL
     assert all(c[x] == 0 for x in ("rejected", "duplicate", "late", "lost"))
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
     # the flood includes the firmware's own output identifiers and extended ones
     ids = {(f.arbitration_id, f.extended) for f in h.stream.tx_frames if f.kind == "foreign"}
     assert any(e for _, e in ids) and any((i, False) in ids for i in range(210, 216))
@@ -385,13 +307,13 @@ def test_fault_firmware_killed_and_restarted_resumes_and_reconverges(fw, clean_t
     _, res, conf = clean_tv12f
     K = 4000
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"kill={K}")])
-    _check_common(h)
+    check_common(h)
     st = h.stream
     assert st.lifetimes == 2 and st.fw_counters[0] is None          # SIGKILL: no last words
     c = st.fw_counters[1]
     assert (c["frames"], c["samples"], c["lost"]) == (2 * (N_FULL - K), N_FULL - K, 0)
     # before the kill: the uninterrupted run; after: a fresh pipeline on the inputs from K on
-    _same_as_offline(h, res, conf, slice(0, K))
+    same_as_offline(h, res, conf, slice(0, K))
     res2, conf2 = hil.offline_reference(h.e32[K:], h.u32[K:])
     dec = h.decoded
     for name in ("Ke", "Kedot", "zeta", "omega"):
@@ -408,7 +330,7 @@ def test_fault_firmware_killed_and_restarted_resumes_and_reconverges(fw, clean_t
 def test_fault_silence_longer_than_gap_timeout_resynchronises(fw):
     K, N = 3000, 150                       # 1.5 s without a frame (timeout 1.0 s)
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault(f"silence={K}:{N}")])
-    _check_common(h)
+    check_common(h)
     c = h.stream.fw_counters[0]
     assert (c["resyncs"], c["gaps"], c["lost"], c["samples"]) == (1, 1, 0, N_FULL)
     dec = h.decoded
@@ -422,9 +344,9 @@ def test_fault_silence_longer_than_gap_timeout_resynchronises(fw):
 def test_fault_silence_shorter_than_gap_timeout_changes_nothing(fw, clean_tv12f):
     _, res, conf = clean_tv12f
     h = hil.run("pipe", seed=1, fw=fw, faults=[hil.parse_fault("silence=3000:50")])
-    _check_common(h)
+    check_common(h)
     assert h.stream.fw_counters[0]["resyncs"] == 0
-    _same_as_offline(h, res, conf)
+    same_as_offline(h, res, conf)
 
 
 def test_malformed_text_lines_are_counted_and_skipped(fw, proto):
@@ -447,7 +369,7 @@ def test_model_counters_cover_every_firmware_counter(fw):
     h = hil.run("pipe", seed=3, fw=fw, samples=2000, faults=[hil.parse_fault("loss=0.03"), hil.parse_fault("dup=0.03"),
                                                                hil.parse_fault("nan=0.01"), hil.parse_fault("reorder=0.01")],
                 fault_seed=21)
-    _check_common(h)
+    check_common(h)
     fc = h.stream.fw_counters[0]
     assert set(COUNTER_NAMES) <= set(fc)
 
@@ -460,7 +382,7 @@ def test_log_read_back_by_python_can_and_cantools(fw, proto, tmp_path):
     log = tmp_path / "run.log"
     h = hil.run("pipe", seed=4, samples=600, fw=fw, log_path=str(log),
                 faults=[hil.parse_fault("flood=300"), hil.parse_fault("length=0.01")], fault_seed=3)
-    _check_common(h)
+    check_common(h)
     st = h.stream
     n_tx = sum(1 for t in st.tx_times if t is not None)
     sent = [(f.arbitration_id, f.data, f.extended) for f, t in zip(st.tx_frames, st.tx_times) if t is not None]
@@ -519,7 +441,7 @@ def test_log_read_back_by_python_can_and_cantools(fw, proto, tmp_path):
             assert (int(vals["RejectedFrames"].split()[0]), int(vals["LostSamples"].split()[0])) == (data[5], data[6])
             checked["health"] += 1
     assert checked["float"] > 4 * h.decoded.bursts and checked["health"] == h.decoded.bursts + h.decoded.extra_health
-    assert checked["unknown"] > 0 and checked["bad_size"] == _kinds(h)["bad"]
+    assert checked["unknown"] > 0 and checked["bad_size"] == kinds(h)["bad"]
     # the decoded e/u values are the float32 inputs
     e_vals = [float(np.frombuffer(d[4:], ">f4")[0]) for i, d, x in sent if i == proto.e_id and len(d) == 8 and not x]
     assert set(e_vals) <= set(map(float, h.e32))
@@ -529,7 +451,7 @@ def test_recorded_log_replays_through_the_firmware(fw, proto, tmp_path):
     """tvid-fw < log reproduces the recorded outputs (the replay path of DESIGN.md §5)."""
     log = tmp_path / "run.log"
     h = hil.run("pipe", seed=5, samples=800, fw=fw, log_path=str(log))
-    _check_common(h)
+    check_common(h)
     inputs = [l for l in log.read_text().splitlines() if l.split()[2][:3] in ("0C8", "0C9")]
     r = subprocess.run([fw, "--bus", "pipe"], input="\n".join(inputs) + "\n", capture_output=True,
                        text=True, timeout=60)
