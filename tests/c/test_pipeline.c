@@ -495,23 +495,18 @@ static void test_reset(void)
     CHECK(memcmp(&pl.cfg, &c, sizeof(c)) == 0);
     CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
     arx_gen_t g1;
-    arx_gen_t g2;
     gen_init(&g1, theta_vec, c.rls.nk, 9ULL);
-    gen_init(&g2, theta_vec, c.rls.nk, 9ULL);
     for (uint32_t k = 0U; k < 2000U; k++)
     {
         tvid_real_t e1;
         tvid_real_t u1;
-        tvid_real_t e2;
-        tvid_real_t u2;
         gen_next(&g1, &e1, &u1);
-        gen_next(&g2, &e2, &u2);
         tvid_pipeline_output_t a;
         tvid_pipeline_output_t b;
         memset(&a, 0, sizeof(a));
         memset(&b, 0, sizeof(b));
         CHECK_STATUS(tvid_pipeline_step(&pl, e1, u1, &a), TVID_OK);
-        CHECK_STATUS(tvid_pipeline_step(&fresh, e2, u2, &b), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_step(&fresh, e1, u1, &b), TVID_OK);
         CHECK_EQ_INT(a.k, b.k);
         CHECK(a.estimating == b.estimating);
         CHECK(memcmp(a.theta, b.theta, sizeof(a.theta)) == 0);

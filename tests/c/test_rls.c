@@ -754,19 +754,14 @@ static void test_reset(void)
     CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
     /* Apart from the counter, a reset instance behaves exactly like a fresh one. */
     arx_gen_t g1;
-    arx_gen_t g2;
     gen_init(&g1, theta_other, c.nk, 31ULL);
-    gen_init(&g2, theta_other, c.nk, 31ULL);
     for (uint32_t k = 0U; k < 1000U; k++)
     {
         tvid_real_t e1;
         tvid_real_t u1;
-        tvid_real_t e2;
-        tvid_real_t u2;
         gen_next(&g1, &e1, &u1);
-        gen_next(&g2, &e2, &u2);
         (void)tvid_rls_step(&fresh, e1, u1);
-        (void)tvid_rls_step(&r, e2, u2);
+        (void)tvid_rls_step(&r, e1, u1);
         CHECK(tvid_rls_estimating(&fresh) == tvid_rls_estimating(&r));
     }
     CHECK(memcmp(fresh.theta, r.theta, sizeof(r.theta)) == 0);
