@@ -146,7 +146,7 @@ def test_step_matches_run(tv12f_run):
 
 def test_flush_pauses_for_a_delay_line(tv12f_run):
     """After flush() the next nk + 1 samples refill the delay line: theta frozen, not
-    estimating; the one after updates again, as a fresh pipeline would after nk + 1."""
+    estimating; the one after updates again."""
     r = tv12f_run
     pl = tvid.Pipeline()
     pl.run(r.e[:1000], r.u[:1000])
