@@ -152,13 +152,6 @@ static void oracle_flush(void)
     ora.refill = ora.pl.cfg.rls.nk + 2U;
 }
 
-static uint32_t f32_bits(float f)
-{
-    uint32_t b;
-    (void)memcpy(&b, &f, sizeof b);
-    return b;
-}
-
 /* Check the burst starting at cap.f[at] against oracle output @p o; @return the flags byte. */
 static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t *o, tvid_status_t st)
 {
@@ -177,7 +170,7 @@ static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t
         CHECK_EQ_INT(tvid_can_decode_float(&cap.f[at + i], BASE, NODE, &m, &c, &v), TVID_CAN_OK);
         CHECK_EQ_INT(m, TVID_CAN_MSG_KE + (int)i);
         CHECK_EQ_INT(c, code);
-        CHECK_MSG(f32_bits(v) == f32_bits((float)vals[i]), "code %u param %u: %.9g vs %.9g", code, i,
+        CHECK_MSG(tt_bits_of_f32(v) == tt_bits_of_f32((float)vals[i]), "code %u param %u: %.9g vs %.9g", code, i,
                   (double)v, (double)vals[i]);
     }
     tvid_can_detection_t d;

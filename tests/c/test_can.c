@@ -27,20 +27,6 @@
         }                                                                                          \
     } while (0)
 
-static float f32_of_bits(uint32_t bits)
-{
-    float f;
-    (void)memcpy(&f, &bits, sizeof f);
-    return f;
-}
-
-static uint32_t bits_of_f32(float f)
-{
-    uint32_t b;
-    (void)memcpy(&b, &f, sizeof b);
-    return b;
-}
-
 static tvid_can_frame_t frame_of(uint32_t id, uint8_t len, const uint8_t bytes[8])
 {
     tvid_can_frame_t f;
@@ -161,7 +147,7 @@ static void test_wire_vectors(void)
 static void roundtrip_bits(tvid_can_msg_t msg, uint32_t bits, uint8_t code)
 {
     tvid_can_frame_t f;
-    const float v = f32_of_bits(bits);
+    const float v = tt_f32_of_bits(bits);
     CHECK_CAN(tvid_can_encode_float(&f, BASE, msg, PLANT, code, v), TVID_CAN_OK);
     /* big-endian on the wire */
     CHECK_EQ_INT(f.data[4], (bits >> 24) & 0xFFU);
@@ -174,7 +160,7 @@ static void roundtrip_bits(tvid_can_msg_t msg, uint32_t bits, uint8_t code)
     CHECK_CAN(tvid_can_decode_float(&f, BASE, PLANT, &m, &c, &back), TVID_CAN_OK);
     CHECK_EQ_INT(m, msg);
     CHECK_EQ_INT(c, code);
-    CHECK_EQ_INT(bits_of_f32(back), bits);
+    CHECK_EQ_INT(tt_bits_of_f32(back), bits);
 }
 
 static void test_float_boundaries(void)
@@ -205,8 +191,8 @@ static void test_float_boundaries(void)
             roundtrip_bits(floats[k], patterns[i], codes[(i + k) % 4U]);
         }
     }
-    CHECK_EQ_INT(bits_of_f32(FLT_MAX), 0x7F7FFFFFU);
-    CHECK_EQ_INT(bits_of_f32(FLT_MIN), 0x00800000U);
+    CHECK_EQ_INT(tt_bits_of_f32(FLT_MAX), 0x7F7FFFFFU);
+    CHECK_EQ_INT(tt_bits_of_f32(FLT_MIN), 0x00800000U);
     /* every finite exponent, random mantissas and signs */
     tt_rng_t rng = {20240601ULL};
     for (uint32_t i = 0U; i < 200000U; i++)
@@ -219,8 +205,8 @@ static void test_float_boundaries(void)
         roundtrip_bits(floats[i % 6U], bits, (uint8_t)(i & 0xFFU));
     }
     uint8_t buf[4];
-    tvid_can_put_f32(buf, f32_of_bits(0x7FC00001U)); /* the raw packer stores any pattern */
-    CHECK_EQ_INT(bits_of_f32(tvid_can_get_f32(buf)), 0x7FC00001U);
+    tvid_can_put_f32(buf, tt_f32_of_bits(0x7FC00001U)); /* the raw packer stores any pattern */
+    CHECK_EQ_INT(tt_bits_of_f32(tvid_can_get_f32(buf)), 0x7FC00001U);
 }
 
 static void test_nonfinite(void)
@@ -233,7 +219,7 @@ static void test_nonfinite(void)
     keep = f;
     for (size_t i = 0U; i < (sizeof bad / sizeof bad[0]); i++)
     {
-        CHECK_CAN(tvid_can_encode_float(&f, BASE, TVID_CAN_MSG_E, PLANT, 0U, f32_of_bits(bad[i])),
+        CHECK_CAN(tvid_can_encode_float(&f, BASE, TVID_CAN_MSG_E, PLANT, 0U, tt_f32_of_bits(bad[i])),
                   TVID_CAN_ERR_NONFINITE);
         CHECK_BYTES_EQ(&f, &keep, sizeof f); /* untouched */
 
@@ -246,7 +232,7 @@ static void test_nonfinite(void)
         CHECK_CAN(tvid_can_decode_float(&in, BASE, PLANT, &m, &c, &v), TVID_CAN_ERR_NONFINITE);
         CHECK_EQ_INT(m, TVID_CAN_MSG_HEALTH); /* outputs untouched */
         CHECK_EQ_INT(c, 77);
-        CHECK_EQ_INT(bits_of_f32(v), bits_of_f32(3.0F));
+        CHECK_EQ_INT(tt_bits_of_f32(v), tt_bits_of_f32(3.0F));
     }
 }
 

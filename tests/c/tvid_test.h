@@ -150,6 +150,21 @@ static inline int tt_report(const char *file, int line)
         }                                                                                          \
     } while (0)
 
+/* The IEEE-754 bit pattern of a float and back (memcpy: no aliasing questions). */
+static inline uint32_t tt_bits_of_f32(float f)
+{
+    uint32_t b;
+    (void)memcpy(&b, &f, sizeof b);
+    return b;
+}
+
+static inline float tt_f32_of_bits(uint32_t b)
+{
+    float f;
+    (void)memcpy(&f, &b, sizeof f);
+    return f;
+}
+
 static inline double tt_seconds(void)
 {
     return (double)clock() / (double)CLOCKS_PER_SEC;
