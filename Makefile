@@ -76,9 +76,8 @@ FUZZ_SECONDS ?= 20
 FUZZ_LONG_SECONDS ?= 600
 # The C test suite on the emulated core, all of it but what cannot hold there (ASSURANCE.md):
 # oracles that need long double wider than double, which it is not on Arm EABI: test_d2c's, and
-# the exact reference of detect_f64's 10^7-sample run (its 1e-16 re-sum check fails, 969 times,
-# under qemu; detect_f32's float samples sum exactly in double). Not a matter of time: that run
-# takes 84 s of CPU, inside the 900 s ctest timeout of emulated tests (tests/c/CMakeLists.txt).
+# the exact reference of detect_f64's long run (its 1e-16 re-sum check fails under qemu;
+# detect_f32's float samples sum exactly in double). Not a matter of time.
 TARGET_CTEST_EXCLUDE := ^(d2c_f64|d2c_f32|detect_f64)$$
 
 assure: misra tidy coverage sanitize valgrind fuzz target target-m3 target-cost
@@ -101,7 +100,7 @@ tidy: deps-assure
 coverage: deps-assure
 	tools/coverage.sh build-cov
 
-# The C tests and the whole pytest suite under ASan + UBSan, no recovery.
+# The C tests and the pytest suite (tools/sanitize.sh says what it leaves out) under ASan + UBSan.
 sanitize: deps-assure $(VENV)/.installed
 	tools/sanitize.sh build-asan
 

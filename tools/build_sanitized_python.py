@@ -6,10 +6,10 @@
 
 Writes OUT_DIR/tvid: host_tools/tvid (its tree of directories, its files symlinked) whose compiled
 modules (libtvid in double and float) are built with -fsanitize=address,undefined
--fno-sanitize-recover=all from the same sources and cffi definitions (tvid/lib/_build.py), and
-OUT_DIR/oracle: the tests' Eigen oracle built the same way (the tests load it from
-$TVID_ORACLE_DIR). With OUT_DIR first on PYTHONPATH and libasan preloaded, the pytest suite runs
-against them (tools/sanitize.sh); the project's editable install is left alone.
+-fno-sanitize-recover=all from the same sources and cffi definitions (tvid/lib/_build.py). With
+OUT_DIR first on PYTHONPATH and libasan preloaded, the pytest suite runs against them
+(tools/sanitize.sh); the project's editable install is left alone. The tests' Eigen oracle is
+not code under test and is not rebuilt here (an Eigen build with ASan took 3 minutes).
 """
 import os
 import runpy
@@ -51,8 +51,6 @@ def main() -> int:
             so = Path(ffi.compile(tmpdir=tmp, verbose=False))
             shutil.copy2(so, pkg / "lib" / so.name)
             print(f"built {pkg / 'lib' / so.name}")
-    oracle = runpy.run_path(str(HOST / "reference" / "oracle.py"))
-    print(f"built {oracle['build'](out / 'oracle', force=True)}")
     return 0
 
 

@@ -4,7 +4,7 @@
 # UndefinedBehaviorSanitizer, no recovery (the first report ends the run with a failure).
 #  1. every ctest test (library, firmware_sim tvid-fw; not the package test, which links the installed
 #     library into an unsanitized consumer) in a -fsanitize=address,undefined build;
-#  2. the whole pytest suite against cffi modules built with the same flags
+#  2. the pytest suite, but for the tests listed below, against cffi modules built with the same flags
 #     (tools/build_sanitized_python.py), libasan preloaded into the venv's Python, and the
 #     sanitized tvid-fw of step 1 for the HIL pipe tests.
 # Leak detection is on for the C tests and off for Python (the interpreter keeps its
@@ -23,6 +23,9 @@ ASAN_OPTIONS=detect_leaks=1:halt_on_error=1:abort_on_error=1:strict_string_check
     ctest --test-dir "$b" --output-on-failure --no-tests=error -j2 -E '^cmake_package$'
 
 "$py" "$root/tools/build_sanitized_python.py" "$b/python" >/dev/null
+# The tests' Eigen oracle, unsanitized (it is the reference, not code under test), where
+# test-python builds it; built here first if missing, before libasan is preloaded.
+"$py" "$root/host_tools/reference/oracle.py" "$root/build/oracle" >/dev/null
 # libasan first in the process; libstdc++ with it, or ASan's __cxa_throw interceptor finds no
 # real __cxa_throw when a C++ extension (matplotlib's ft2font) throws.
 preload="$(gcc -print-file-name=libasan.so) $(gcc -print-file-name=libstdc++.so)"
@@ -31,10 +34,16 @@ LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0 PYTHONPATH="$b/python" "$py" -
     "import sys, tvid.lib._libtvid_f64 as m; p = m.__file__; print('pytest under ASan+UBSan with', p); sys.exit(0 if p.startswith('$b/python/') else 1)"
 cd "$root"
 # TVID_BUILD_DIR: the HIL pipe tests run this build's tvid-fw, sanitized as well.
-# Two tests check no C of their own and stay in test-python only: the wheel build (it compiles
-# a fresh, unsanitized libtvid) and the document check (a whole `tvid tune`, whose C paths
-# test_experiment.py drives here too).
+# Left to test-python, because they reach no C entry point the rest of the suite does not:
+# the wheel build (it compiles a fresh, unsanitized libtvid), the document check (a whole
+# `tvid tune`), test_experiment (tuning grids over the pipelines and detectors test_cli and
+# test_pipeline drive) and test_d2c's accuracy sweeps against scipy/mpmath (numerics: the
+# round trips through the same tvid_d2c stay). Together they took 5 of the 7 minutes here.
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1 PYTHONPATH="$b/python" \
-    TVID_BUILD_DIR="$b" TVID_ORACLE_DIR="$b/python/oracle" \
+    TVID_BUILD_DIR="$b" TVID_ORACLE_DIR="$root/build/oracle" \
     "$py" -m pytest -q -p no:cacheprovider tests/python \
-    --deselect tests/python/test_packaging.py --deselect tests/python/test_docs.py
+    --deselect tests/python/test_packaging.py --deselect tests/python/test_docs.py \
+    --deselect tests/python/test_experiment.py \
+    --deselect tests/python/test_d2c.py::test_float_against_logm_10000 \
+    --deselect tests/python/test_d2c.py::test_double_against_40_digit_logm \
+    --deselect tests/python/test_d2c.py::test_logm_oracle_agrees_with_cont2discrete

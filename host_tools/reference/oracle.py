@@ -5,7 +5,7 @@ The oracle is a test dependency, not part of the ``tvid`` package: it needs g++ 
 which the runtime package does not. The tests call :func:`load`, which compiles it once into
 a build directory (again only when a source is newer) and imports it from there.
 
-    python host_tools/reference/oracle.py OUT_DIR      # build only (e.g. sanitized, with CFLAGS)
+    python host_tools/reference/oracle.py OUT_DIR      # build only, unless up to date
 """
 import importlib.util
 import sys
@@ -61,4 +61,4 @@ def load(out_dir):
 if __name__ == "__main__":
     if len(sys.argv) != 2:
         sys.exit("usage: oracle.py OUT_DIR")
-    print(build(sys.argv[1], force=True))
+    print(build(sys.argv[1]))

@@ -10,11 +10,13 @@ set(TVID_TEST_C_WARNINGS -Wall -Wextra -pedantic -Wshadow -Wstrict-prototypes
 # ctest's TIMEOUT is a backstop against a hung test, never a check: no test's verdict depends on
 # the machine's speed. Native runs take at most 0.5 s (detect_*, 10^7 samples), so 60 s is a 100x
 # margin. Through an emulator (CMAKE_CROSSCOMPILING_EMULATOR: qemu for the Cortex-M builds,
-# valgrind_wrap.sh for `make valgrind`) the slowest test run, detect_f32 under qemu -icount, takes
-# 61 s of CPU unloaded (and 73 s wall beside other jobs): 900 s is 15x that, room for a machine
-# whose two cores are both busy with other work.
+# valgrind_wrap.sh for `make valgrind`) the tests are built with TVID_TEST_EMULATED, which
+# shortens test_detect's long run to 10^6 samples (test_detect.c says why that loses nothing);
+# the slowest emulated test, rls_f64 (30 min of windup in soft-float double), takes about a
+# minute of CPU: 900 s leaves room for a machine whose two cores are both busy with other work.
 if(CMAKE_CROSSCOMPILING_EMULATOR)
     set(TVID_TEST_TIMEOUT 900)
+    set(TVID_TEST_DEFS TVID_TEST_EMULATED)
 else()
     set(TVID_TEST_TIMEOUT 60)
 endif()
@@ -38,6 +40,7 @@ function(tvid_c_test name)
             # stay well inside the time budget even in an unoptimised build tree.
             target_compile_options(${target} PRIVATE ${TVID_TEST_C_WARNINGS} -O2)
         endif()
+        target_compile_definitions(${target} PRIVATE ${TVID_TEST_DEFS})
         add_test(NAME ${name}_${prec} COMMAND ${target})
         set_tests_properties(${name}_${prec} PROPERTIES TIMEOUT ${TVID_TEST_TIMEOUT} LABELS "unit;${prec}")
     endforeach()

@@ -9,13 +9,24 @@
  * confirmation indices of a step for dwell 0, 1 and 300, a run broken one
  * sample before confirmation, one-sided bands, invalid samples in the middle
  * of a run. The moving average is compared at every sample of a 10^7-sample
- * run against a long double reference that is re-summed exactly from its own
- * copy of the window every 10007 samples, so neither side's drift can hide.
+ * run (10^6 through an emulator) against a long double reference that is
+ * re-summed exactly from its own copy of the window every 10007 samples, so
+ * neither side's drift can hide.
  */
 #include "tvid_test.h"
 
 #include <inttypes.h>
 #include <stdlib.h>
+
+/* The long run's length. Under an emulator (qemu on the Cortex-M builds, valgrind: the
+ * test tree defines TVID_TEST_EMULATED there) 10^6 samples, still 666 passes of the
+ * 1500-sample window through the same code: memcheck and the target's arithmetic see every
+ * path; the 10^7 run's drift bound is held natively (test-c, coverage, sanitizers). */
+#ifdef TVID_TEST_EMULATED
+#define TT_LONG_RUN 1000000U
+#else
+#define TT_LONG_RUN 10000000U
+#endif
 
 static tvid_detect_config_t tica_cfg(tvid_side_t side, double delta, double centre, uint32_t dwell)
 {
@@ -419,7 +430,7 @@ static void test_ma_window(void)
 }
 
 /*
- * The MA centre over 10^7 samples (28 hours at 100 Hz): values 0.1 + small
+ * The MA centre over TT_LONG_RUN samples (10^7: 28 hours at 100 Hz): values 0.1 + small
  * noise, occasional outliers up to +-1000, 1% invalid samples. At every sample
  * the centre must equal the mean of the previous ma_len valid samples to 1e-13
  * relative (float: 1e-6) of the window's mean magnitude. The reference is a
@@ -446,7 +457,7 @@ static void test_ma_exact_long_run(void)
     long bad_resum = 0;
     double worst = 0.0;
     long n_raw = 0;
-    const uint32_t n_samples = 10000000U;
+    const uint32_t n_samples = TT_LONG_RUN;
     for (uint32_t k = 0U; k < n_samples; k++)
     {
         double x = 0.1 + (1e-3 * tt_rng_white(&r));
@@ -535,8 +546,8 @@ static void test_ma_exact_long_run(void)
     CHECK_EQ_INT(bad_resum, 0);
     CHECK(n_raw > 1000);
     CHECK_STATUS(tvid_detector_check(&d), TVID_OK);
-    (void)printf("[%s]   MA over 10^7 samples: worst centre error %.3g of the mean magnitude (bound %.0e)\n", TT_PREC,
-                 worst, rel_tol);
+    (void)printf("[%s]   MA over %" PRIu32 " samples: worst centre error %.3g of the mean magnitude (bound %.0e)\n",
+                 TT_PREC, n_samples, worst, rel_tol);
 }
 
 /* tvid_detector_check: OK on real runs, INVARIANT on corrupted instances. */
