@@ -97,3 +97,11 @@ def test_every_experiment_md_table_is_what_tvid_tune_prints(tune_md):
     m = re.search(r"re-run with TraceDetector: (\d+) compared, (\d+) mismatches", tune_md)
     assert m and m.group(2) == "0"
     assert f"{m.group(1)} compared, 0 mismatches" in (REPO / "EXPERIMENT.md").read_text()
+
+
+def test_estimators_md_holds_what_tvid_identify_eval_prints(capsys):
+    assert main(["identify-eval"]) == 0
+    printed = capsys.readouterr().out.rstrip("\n")
+    doc = (REPO / "docs" / "ESTIMATORS.md").read_text(encoding="utf-8")
+    blocks = re.findall(r"```text\n(.*?)\n```", doc, re.S)
+    assert printed in blocks, "docs/ESTIMATORS.md does not hold the output of `tvid identify-eval`"

@@ -3,6 +3,7 @@
 
     tvid simulate --condition TV12F --run-in 10 --seed 1 --out run.csv
     tvid identify --in run.csv --out est.csv --method MA TICA --reference ti.csv
+    tvid identify-eval --pilots 6      estimator bias, spread, settling against the truth
     tvid demo --out-dir tvid-demo
     tvid bench                           per-sample cost of the C step beside padasip
     tvid experiment --seed 1             the paper's protocol on synthetic participants
@@ -29,7 +30,7 @@ from tvid.csvio import CsvError
 __all__ = ["main", "build_parser", "CliError", "COMMANDS"]
 
 # Subcommand modules of this package, in the order --help lists them.
-COMMANDS = ("simulate", "identify", "demo", "bench", "experiment", "tune", "report", "hil",
+COMMANDS = ("simulate", "identify", "identify_eval", "demo", "bench", "experiment", "tune", "report", "hil",
             "hil_bench", "monitor")
 
 
