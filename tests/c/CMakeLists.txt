@@ -45,6 +45,7 @@ endfunction()
 
 tvid_c_test(d2c)
 tvid_c_test(rls)
+tvid_c_test(iv) # closed-loop recursive IV (tvid_iv.c)
 tvid_c_test(detect)
 tvid_c_test(pipeline)
 tvid_c_test(can)

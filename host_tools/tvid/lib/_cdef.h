@@ -230,3 +230,40 @@ tvid_status_t tvid_py_node_init(tvid_py_node_t *pn, const tvid_node_config_t *cf
 size_t tvid_py_node_rx(tvid_py_node_t *pn, const tvid_can_frame_t *frames, const uint64_t *t_us, size_t n);
 size_t tvid_py_node_finish(tvid_py_node_t *pn);
 size_t tvid_py_node_drain(tvid_py_node_t *pn, tvid_can_frame_t *dst, size_t max);
+
+/* tvid_iv.h: closed-loop recursive IV (not in the pipeline yet; tests/python/test_iv.py). */
+typedef enum { TVID_IV_IDLE, TVID_IV_UPDATED, TVID_IV_DEGENERATE, TVID_IV_RESET, ... } tvid_iv_event_t;
+typedef struct {
+    tvid_real_t lambda;
+    tvid_real_t theta0[4];
+    tvid_real_t p0;
+    tvid_real_t p_max;
+    tvid_real_t theta_limit;
+    tvid_real_t z_min;
+    tvid_real_t theta_aux0[4];
+    tvid_real_t lambda_ce;
+    tvid_real_t p0_ce;
+    tvid_real_t ce0[3];
+    tvid_real_t guard;
+    tvid_real_t input_limit;
+    uint32_t nk;
+    uint32_t start_sample;
+} tvid_iv_config_t;
+typedef struct {
+    tvid_real_t theta[4];
+    tvid_real_t p[4][4];
+    tvid_real_t aux[4];
+    tvid_real_t ce[3];
+    uint32_t k, updates, degenerate, resets, holds, aux_restarts, rejected;
+    ...;
+} tvid_iv_t;
+typedef struct { tvid_real_t theta[4]; tvid_iv_event_t event; bool estimating; } tvid_iv_output_t;
+void tvid_iv_config_default(tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg);
+void tvid_iv_reset(tvid_iv_t *iv);
+void tvid_iv_flush(tvid_iv_t *iv);
+tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                           const tvid_real_t fallback[4], tvid_iv_output_t *out);
+bool tvid_iv_plausible(const tvid_real_t theta[4]);
+tvid_status_t tvid_iv_check(const tvid_iv_t *iv);

@@ -6,6 +6,7 @@
  *
  * Modules, each an instance struct + init + step in the CMSIS-DSP style:
  * - tvid_rls.h      recursive least squares ARX(2,2,nk) with forgetting
+ * - tvid_iv.h       closed-loop recursive instrumental variables, the bias-free companion of tvid_rls
  * - tvid_d2c.h      discrete -> continuous model, Ke Kedot zeta_nm omega_nm
  * - tvid_detect.h   MA and TICA band detectors with dwell time
  * - tvid_pipeline.h the per-sample chain of the three
@@ -22,6 +23,7 @@
 #include "tvid_common.h"
 #include "tvid_d2c.h"
 #include "tvid_detect.h"
+#include "tvid_iv.h"
 #include "tvid_node.h"
 #include "tvid_pipeline.h"
 #include "tvid_rls.h"

@@ -1,0 +1,539 @@
+/* SPDX-License-Identifier: MIT */
+#include "tvid/tvid_iv.h"
+
+#include "tvid_math.h"
+
+#define NP TVID_IV_NPARAM
+#define NC TVID_IV_NCE
+#define LEN TVID_IV_DELAY_LEN
+
+/* Fixed constants of the algorithm (tools/iv_study.py uses the same). */
+#define IV_RMS_POLE TVID_R(0.999)    /* running mean squares: 1000 samples = 10 s */
+#define IV_GUARD_FLOOR TVID_R(1.0e-3) /* absolute floor of the auxiliary-loop bounds */
+#define IV_DEGENERATE_TOL TVID_R(1.0e-6)
+#define IV_CE_TRACE_CAP TVID_R(3.0)  /* trace(Pce) <= 3 p0_ce */
+#define IV_RESET_FACTOR TVID_R(10.0) /* max |P_ij| > 10 p_max restarts the IV */
+
+static bool iv_config_valid(const tvid_iv_config_t *cfg);
+static void pce_restart(tvid_iv_t *iv);
+
+void tvid_iv_config_default(tvid_iv_config_t *cfg)
+{
+    if (cfg != NULL)
+    {
+        cfg->lambda = TVID_R(0.99609);
+        cfg->theta0[0] = TVID_R(-1.85);
+        cfg->theta0[1] = TVID_R(0.85);
+        cfg->theta0[2] = TVID_R(0.08);
+        cfg->theta0[3] = TVID_R(-0.08);
+        cfg->p0 = TVID_R(1.0e2);
+        cfg->p_max = TVID_R(1.0e6);
+        cfg->theta_limit = TVID_R(1.0e3);
+        cfg->z_min = TVID_R(1.0e-12);
+        cfg->theta_aux0[0] = TVID_R(-1.91211305);
+        cfg->theta_aux0[1] = TVID_R(0.92427096);
+        cfg->theta_aux0[2] = TVID_R(0.04427659);
+        cfg->theta_aux0[3] = TVID_R(-0.04318238);
+        cfg->lambda_ce = TVID_R(0.995);
+        cfg->p0_ce = TVID_R(1.0e4);
+        cfg->ce0[0] = TVID_R(0.9);
+        cfg->ce0[1] = TVID_R(0.0);
+        cfg->ce0[2] = TVID_R(0.0);
+        cfg->guard = TVID_R(20.0);
+        cfg->input_limit = TVID_R(1.0e4);
+        cfg->nk = 28U;
+        cfg->start_sample = 300U;
+    }
+}
+
+bool tvid_iv_plausible(const tvid_real_t theta[TVID_IV_NPARAM])
+{
+    bool ok = false;
+    if (theta != NULL)
+    {
+        const tvid_real_t a1 = theta[0];
+        const tvid_real_t a2 = theta[1];
+        /* Every comparison is false for NaN, so a non-finite theta is never plausible. */
+        ok = (a1 < TVID_R(0.0)) && (a2 > TVID_R(0.0)) && (a2 < TVID_R(0.999)) &&
+             ((-a1) < ((TVID_R(1.0) + a2) - TVID_R(1.0e-4))) && ((theta[2] + theta[3]) > TVID_R(0.0));
+    }
+    return ok;
+}
+
+static bool all_finite(const tvid_real_t *x, uint32_t n)
+{
+    bool ok = true;
+    for (uint32_t i = 0U; i < n; i++)
+    {
+        ok = ok && tvid_finite(x[i]);
+    }
+    return ok;
+}
+
+static bool iv_config_valid(const tvid_iv_config_t *cfg)
+{
+    bool ok = tvid_finite(cfg->lambda) && tvid_finite(cfg->p0) && tvid_finite(cfg->p_max) &&
+              tvid_finite(cfg->theta_limit) && tvid_finite(cfg->z_min) && tvid_finite(cfg->lambda_ce) &&
+              tvid_finite(cfg->p0_ce) && tvid_finite(cfg->guard) && tvid_finite(cfg->input_limit);
+    ok = ok && all_finite(cfg->theta0, NP) && all_finite(cfg->theta_aux0, NP) && all_finite(cfg->ce0, NC);
+    ok = ok && (cfg->lambda > TVID_R(0.0)) && (cfg->lambda <= TVID_R(1.0));
+    ok = ok && (cfg->lambda_ce > TVID_R(0.0)) && (cfg->lambda_ce <= TVID_R(1.0));
+    ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->p_max >= cfg->p0) && (cfg->p0_ce > TVID_R(0.0));
+    ok = ok && (cfg->theta_limit > TVID_R(0.0)) && (cfg->z_min >= TVID_R(0.0));
+    ok = ok && (cfg->guard > TVID_R(0.0)) && (cfg->input_limit > TVID_R(0.0));
+    ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
+    ok = ok && tvid_iv_plausible(cfg->theta_aux0);
+    return ok;
+}
+
+tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg)
+{
+    return ((cfg != NULL) && iv_config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
+}
+
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if ((iv != NULL) && (cfg != NULL) && iv_config_valid(cfg))
+    {
+        iv->cfg = *cfg;
+        iv->inv_lambda = TVID_R(1.0) / cfg->lambda;
+        iv->inv_lambda_ce = TVID_R(1.0) / cfg->lambda_ce;
+        iv->rejected = 0U;
+        tvid_iv_reset(iv);
+        status = TVID_OK;
+    }
+    return status;
+}
+
+static void restart_theta(tvid_iv_t *iv, const tvid_real_t theta[NP])
+{
+    for (uint32_t i = 0U; i < NP; i++)
+    {
+        iv->theta[i] = theta[i];
+        for (uint32_t j = 0U; j < NP; j++)
+        {
+            iv->p[i][j] = (i == j) ? iv->cfg.p0 : TVID_R(0.0);
+        }
+    }
+}
+
+/* The auxiliary loop from rest: eh, uh, yh all zero. */
+static void aux_rest(tvid_iv_t *iv)
+{
+    for (uint32_t i = 0U; i < LEN; i++)
+    {
+        iv->eh_line[i] = TVID_R(0.0);
+    }
+    iv->uh_prev[0] = TVID_R(0.0);
+    iv->uh_prev[1] = TVID_R(0.0);
+    iv->yh_prev[0] = TVID_R(0.0);
+    iv->yh_prev[1] = TVID_R(0.0);
+}
+
+void tvid_iv_reset(tvid_iv_t *iv)
+{
+    if (iv != NULL)
+    {
+        restart_theta(iv, iv->cfg.theta0);
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            iv->aux[i] = iv->cfg.theta_aux0[i];
+        }
+        for (uint32_t i = 0U; i < NC; i++)
+        {
+            iv->ce[i] = iv->cfg.ce0[i];
+        }
+        pce_restart(iv);
+        for (uint32_t i = 0U; i < LEN; i++)
+        {
+            iv->e_line[i] = TVID_R(0.0);
+        }
+        aux_rest(iv);
+        iv->u_prev[0] = TVID_R(0.0);
+        iv->u_prev[1] = TVID_R(0.0);
+        iv->y_prev[0] = TVID_R(0.0);
+        iv->y_prev[1] = TVID_R(0.0);
+        iv->ms_e = TVID_R(0.0);
+        iv->ms_u = TVID_R(0.0);
+        iv->head = 0U;
+        iv->filled = 0U;
+        iv->k = 0U;
+        iv->updates = 0U;
+        iv->degenerate = 0U;
+        iv->resets = 0U;
+        iv->holds = 0U;
+        iv->aux_restarts = 0U;
+        iv->ce_resets = 0U;
+        iv->last_event = TVID_IV_IDLE;
+        iv->started = false;
+    }
+}
+
+void tvid_iv_flush(tvid_iv_t *iv)
+{
+    if (iv != NULL)
+    {
+        aux_rest(iv);
+        iv->filled = 0U;
+    }
+}
+
+/* x(k - lag) of a ring whose sample k sits at iv->head; lag < LEN. */
+static tvid_real_t lagged(const tvid_iv_t *iv, const tvid_real_t *line, uint32_t lag)
+{
+    uint32_t idx = (iv->head + LEN) - lag;
+    if (idx >= LEN)
+    {
+        idx -= LEN;
+    }
+    return line[idx];
+}
+
+/* Pce positive definite and finite, by an LDL' factorisation without square roots (the 3x3
+ * case written out; every comparison is false for NaN). */
+static bool pce_positive_definite(const tvid_iv_t *iv)
+{
+    const tvid_real_t(*const m)[NC] = iv->pce;
+    const tvid_real_t d0 = m[0][0];
+    bool ok = (d0 > TVID_R(0.0)) && tvid_finite(d0);
+    if (ok)
+    {
+        const tvid_real_t l10 = m[1][0] / d0;
+        const tvid_real_t l20 = m[2][0] / d0;
+        const tvid_real_t d1 = m[1][1] - (l10 * m[1][0]);
+        ok = (d1 > TVID_R(0.0)) && tvid_finite(d1);
+        if (ok)
+        {
+            const tvid_real_t s21 = m[2][1] - (l20 * m[1][0]);
+            const tvid_real_t d2 = (m[2][2] - (l20 * m[2][0])) - ((s21 / d1) * s21);
+            ok = (d2 > TVID_R(0.0)) && tvid_finite(d2);
+        }
+    }
+    return ok;
+}
+
+static void pce_restart(tvid_iv_t *iv)
+{
+    for (uint32_t i = 0U; i < NC; i++)
+    {
+        for (uint32_t j = 0U; j < NC; j++)
+        {
+            iv->pce[i][j] = (i == j) ? iv->cfg.p0_ce : TVID_R(0.0);
+        }
+    }
+}
+
+/* The CE identification, dy(k) = E dy(k-1) + d1 u(k-1) + d2 u(k-2), one RLS step on the
+ * upper triangle of Pce (mirrored: exactly symmetric), windup rule of tvid_rls. */
+static void ce_update(tvid_iv_t *iv, tvid_real_t y)
+{
+    const tvid_real_t f[NC] = {iv->y_prev[0] - iv->y_prev[1], iv->u_prev[0], iv->u_prev[1]};
+    tvid_real_t v[NC] = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
+    tvid_real_t den = iv->cfg.lambda_ce;
+    tvid_real_t pred = TVID_R(0.0);
+    tvid_real_t trace = TVID_R(0.0);
+    for (uint32_t i = 0U; i < NC; i++)
+    {
+        v[i] = ((iv->pce[i][0] * f[0]) + (iv->pce[i][1] * f[1])) + (iv->pce[i][2] * f[2]);
+        trace += iv->pce[i][i];
+    }
+    for (uint32_t i = 0U; i < NC; i++)
+    {
+        den += f[i] * v[i];
+        pred += f[i] * iv->ce[i];
+    }
+    const tvid_real_t err = (y - iv->y_prev[0]) - pred;
+    const tvid_real_t scale = (trace < (IV_CE_TRACE_CAP * iv->cfg.p0_ce)) ? iv->inv_lambda_ce : TVID_R(1.0);
+    const tvid_real_t inv = TVID_R(1.0) / den; /* den >= lambda_ce > 0: Pce is positive definite */
+    for (uint32_t i = 0U; i < NC; i++)
+    {
+        const tvid_real_t gi = v[i] * inv;
+        iv->ce[i] += gi * err;
+        for (uint32_t j = i; j < NC; j++)
+        {
+            const tvid_real_t pij = (iv->pce[i][j] - (gi * v[j])) * scale;
+            iv->pce[i][j] = pij;
+            iv->pce[j][i] = pij;
+        }
+    }
+    /* Rounding can take Pce out of the positive-definite cone (float, inputs near the limit):
+     * restart its covariance, keep (E d1 d2) unless they went non-finite. */
+    if (!pce_positive_definite(iv))
+    {
+        pce_restart(iv);
+        iv->ce_resets++;
+    }
+    if (!all_finite(iv->ce, NC))
+    {
+        for (uint32_t i = 0U; i < NC; i++)
+        {
+            iv->ce[i] = iv->cfg.ce0[i];
+        }
+    }
+}
+
+/* One auxiliary-loop sample: writes eh(k) at head, returns nothing; uh, yh shifted by the caller.
+ * *uh_k and *yh_k receive uh(k), yh(k). */
+static void aux_step(tvid_iv_t *iv, tvid_real_t ft, tvid_real_t *uh_k, tvid_real_t *yh_k)
+{
+    const tvid_real_t *const a = iv->aux;
+    tvid_real_t yh = (iv->yh_prev[0] + (iv->ce[0] * (iv->yh_prev[0] - iv->yh_prev[1]))) +
+                     ((iv->ce[1] * iv->uh_prev[0]) + (iv->ce[2] * iv->uh_prev[1]));
+    tvid_real_t eh = ft - yh;
+    tvid_real_t uh = ((-(a[0] * iv->uh_prev[0])) - (a[1] * iv->uh_prev[1])) +
+                     ((a[2] * lagged(iv, iv->eh_line, iv->cfg.nk)) +
+                      (a[3] * lagged(iv, iv->eh_line, iv->cfg.nk + 1U)));
+    const tvid_real_t lim_u = (iv->cfg.guard * TVID_SQRT(iv->ms_u)) + IV_GUARD_FLOOR;
+    const tvid_real_t lim_e0 = (iv->cfg.guard * TVID_SQRT(iv->ms_e)) + IV_GUARD_FLOOR;
+    const tvid_real_t lim_e1 = (TVID_R(2.0) * TVID_FABS(ft)) + IV_GUARD_FLOOR;
+    const tvid_real_t lim_e = (lim_e0 > lim_e1) ? lim_e0 : lim_e1;
+    /* Written so that a NaN fails the test too. */
+    if (!((TVID_FABS(uh) <= lim_u) && (TVID_FABS(eh) <= lim_e)))
+    {
+        aux_rest(iv);
+        yh = TVID_R(0.0);
+        uh = TVID_R(0.0);
+        eh = ft;
+        iv->aux_restarts++;
+    }
+    iv->eh_line[iv->head] = eh;
+    *uh_k = uh;
+    *yh_k = yh;
+}
+
+/* max |m_ij| of a 4x4 given row by row (a row converts to const without a diagnostic, a 2-D
+ * array does not in C99); +Inf when any entry is non-finite. */
+static tvid_real_t max_abs_row(const tvid_real_t row[NP], tvid_real_t mx_in)
+{
+    tvid_real_t mx = mx_in;
+    for (uint32_t j = 0U; j < NP; j++)
+    {
+        const tvid_real_t a = TVID_FABS(row[j]);
+        mx = (a > mx) ? a : mx;
+        mx = tvid_finite(a) ? mx : (tvid_real_t)INFINITY;
+    }
+    return mx;
+}
+
+/* The IV update with phi and z (both already formed); returns the event. */
+static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const tvid_real_t z[NP],
+                                 tvid_real_t u, const tvid_real_t fb[NP])
+{
+    tvid_iv_event_t event = TVID_IV_UPDATED;
+    tvid_real_t pz[NP];
+    tvid_real_t fp[NP];
+    tvid_real_t q = TVID_R(0.0);
+    tvid_real_t ff = TVID_R(0.0);
+    tvid_real_t pp = TVID_R(0.0);
+    tvid_real_t zz = TVID_R(0.0);
+    tvid_real_t pred = TVID_R(0.0);
+    for (uint32_t i = 0U; i < NP; i++)
+    {
+        pz[i] = ((iv->p[i][0] * z[0]) + (iv->p[i][1] * z[1])) + ((iv->p[i][2] * z[2]) + (iv->p[i][3] * z[3]));
+        fp[i] = ((phi[0] * iv->p[0][i]) + (phi[1] * iv->p[1][i])) + ((phi[2] * iv->p[2][i]) + (phi[3] * iv->p[3][i]));
+    }
+    for (uint32_t i = 0U; i < NP; i++)
+    {
+        q += phi[i] * pz[i];
+        ff += phi[i] * phi[i];
+        pp += pz[i] * pz[i];
+        zz += z[i] * z[i];
+        pred += phi[i] * iv->theta[i];
+    }
+    const tvid_real_t den = iv->cfg.lambda + q;
+    const tvid_real_t tol = IV_DEGENERATE_TOL * (iv->cfg.lambda + TVID_SQRT(ff * pp));
+    if ((!(TVID_FABS(den) > tol)) || (!(zz > iv->cfg.z_min)))
+    {
+        event = TVID_IV_DEGENERATE;
+        iv->degenerate++;
+    }
+    else
+    {
+        const tvid_real_t inv = TVID_R(1.0) / den;
+        const tvid_real_t err = u - pred;
+        tvid_real_t g[NP];
+        tvid_real_t th[NP];
+        tvid_real_t pn[NP][NP];
+        bool ok = true;
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            g[i] = pz[i] * inv;
+            th[i] = iv->theta[i] + (g[i] * err);
+            ok = ok && tvid_finite(th[i]) && (TVID_FABS(th[i]) <= iv->cfg.theta_limit);
+            for (uint32_t j = 0U; j < NP; j++)
+            {
+                pn[i][j] = iv->p[i][j] - (g[i] * fp[j]);
+            }
+        }
+        tvid_real_t mx = TVID_R(0.0);
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            mx = max_abs_row(pn[i], mx);
+        }
+        ok = ok && (mx <= (IV_RESET_FACTOR * iv->cfg.p_max)); /* false for an infinite mx */
+        if (!ok)
+        {
+            restart_theta(iv, fb);
+            event = TVID_IV_RESET;
+            iv->resets++;
+        }
+        else
+        {
+            tvid_real_t scale = iv->inv_lambda;
+            if ((mx * scale) > iv->cfg.p_max)
+            {
+                scale = TVID_R(1.0);
+                iv->holds++;
+            }
+            for (uint32_t i = 0U; i < NP; i++)
+            {
+                iv->theta[i] = th[i];
+                for (uint32_t j = 0U; j < NP; j++)
+                {
+                    iv->p[i][j] = pn[i][j] * scale;
+                }
+            }
+            iv->updates++;
+        }
+    }
+    return event;
+}
+
+static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft, const tvid_real_t fb[NP])
+{
+    tvid_iv_event_t event = TVID_IV_IDLE;
+    const tvid_real_t y = ft - e;
+    iv->head++;
+    if (iv->head >= LEN)
+    {
+        iv->head = 0U;
+    }
+    iv->e_line[iv->head] = e;
+    if (iv->filled < LEN)
+    {
+        iv->filled++;
+    }
+    iv->ms_e = (IV_RMS_POLE * iv->ms_e) + ((TVID_R(1.0) - IV_RMS_POLE) * (e * e));
+    iv->ms_u = (IV_RMS_POLE * iv->ms_u) + ((TVID_R(1.0) - IV_RMS_POLE) * (u * u));
+    /* The auxiliary pilot: the IV estimate while it is plausible, else the last one that was. */
+    if (tvid_iv_plausible(iv->theta))
+    {
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            iv->aux[i] = iv->theta[i];
+        }
+    }
+    if (iv->filled >= 3U) /* y(k-2) and u(k-2) are from this stream */
+    {
+        ce_update(iv, y);
+    }
+    tvid_real_t uh = TVID_R(0.0);
+    tvid_real_t yh = TVID_R(0.0);
+    aux_step(iv, ft, &uh, &yh);
+    iv->started = iv->started || (iv->k >= iv->cfg.start_sample);
+    if ((iv->filled >= (iv->cfg.nk + 2U)) && iv->started)
+    {
+        const tvid_real_t phi[NP] = {-iv->u_prev[0], -iv->u_prev[1], lagged(iv, iv->e_line, iv->cfg.nk),
+                                     lagged(iv, iv->e_line, iv->cfg.nk + 1U)};
+        const tvid_real_t z[NP] = {-iv->uh_prev[0], -iv->uh_prev[1], lagged(iv, iv->eh_line, iv->cfg.nk),
+                                   lagged(iv, iv->eh_line, iv->cfg.nk + 1U)};
+        event = iv_update(iv, phi, z, u, fb);
+    }
+    iv->uh_prev[1] = iv->uh_prev[0];
+    iv->uh_prev[0] = uh;
+    iv->yh_prev[1] = iv->yh_prev[0];
+    iv->yh_prev[0] = yh;
+    iv->u_prev[1] = iv->u_prev[0];
+    iv->u_prev[0] = u;
+    iv->y_prev[1] = iv->y_prev[0];
+    iv->y_prev[0] = y;
+    iv->k++;
+    return event;
+}
+
+tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                           const tvid_real_t fallback[TVID_IV_NPARAM], tvid_iv_output_t *out)
+{
+    tvid_status_t status = TVID_OK;
+    tvid_iv_event_t event = TVID_IV_IDLE;
+    const tvid_real_t *fb = NULL;
+    if (iv == NULL)
+    {
+        status = TVID_ERR_ARGUMENT;
+    }
+    else if (!tvid_finite(e) || !tvid_finite(u) || !tvid_finite(ft))
+    {
+        status = TVID_ERR_NONFINITE;
+    }
+    else if ((TVID_FABS(e) > iv->cfg.input_limit) || (TVID_FABS(u) > iv->cfg.input_limit) ||
+             (TVID_FABS(ft) > iv->cfg.input_limit))
+    {
+        status = TVID_ERR_RANGE;
+    }
+    else
+    {
+        fb = ((fallback != NULL) && all_finite(fallback, NP)) ? fallback : iv->cfg.theta0;
+        event = accept(iv, e, u, ft, fb);
+        iv->last_event = event;
+    }
+    if ((status == TVID_ERR_NONFINITE) || (status == TVID_ERR_RANGE))
+    {
+        iv->rejected++;
+    }
+    if ((out != NULL) && (iv != NULL))
+    {
+        const bool use_fb = (event == TVID_IV_DEGENERATE) || (event == TVID_IV_RESET);
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            out->theta[i] = (use_fb && (fb != NULL)) ? fb[i] : iv->theta[i];
+        }
+        out->event = event;
+        out->estimating = event != TVID_IV_IDLE;
+    }
+    return status;
+}
+
+/* Exact symmetry, finiteness, trace cap and positive definiteness of Pce (3x3 Cholesky). */
+static bool pce_ok(const tvid_iv_t *iv)
+{
+    bool ok = all_finite(iv->ce, NC);
+    tvid_real_t trace = TVID_R(0.0);
+    for (uint32_t i = 0U; i < NC; i++)
+    {
+        for (uint32_t j = 0U; j < NC; j++)
+        {
+            ok = ok && tvid_finite(iv->pce[i][j]);
+            ok = ok && !((iv->pce[i][j] < iv->pce[j][i]) || (iv->pce[i][j] > iv->pce[j][i]));
+        }
+        trace += iv->pce[i][i];
+    }
+    /* One forgetting step may take the trace from just under the cap to cap / lambda_ce. */
+    ok = ok && (trace <= ((IV_CE_TRACE_CAP * iv->cfg.p0_ce) * (iv->inv_lambda_ce * (TVID_R(1.0) + (TVID_R(16.0) * TVID_EPS)))));
+    ok = ok && pce_positive_definite(iv);
+    return ok;
+}
+
+tvid_status_t tvid_iv_check(const tvid_iv_t *iv)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if (iv != NULL)
+    {
+        bool ok = all_finite(iv->theta, NP) && tvid_iv_plausible(iv->aux) && pce_ok(iv);
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            ok = ok && (TVID_FABS(iv->theta[i]) <= iv->cfg.theta_limit);
+        }
+        tvid_real_t mx = TVID_R(0.0);
+        for (uint32_t i = 0U; i < NP; i++)
+        {
+            mx = max_abs_row(iv->p[i], mx);
+        }
+        ok = ok && (mx <= (IV_RESET_FACTOR * iv->cfg.p_max));
+        ok = ok && tvid_finite(iv->ms_e) && tvid_finite(iv->ms_u) && (iv->ms_e >= TVID_R(0.0)) &&
+             (iv->ms_u >= TVID_R(0.0));
+        ok = ok && (iv->head < LEN) && (iv->filled <= LEN) && (iv->started || (iv->updates == 0U));
+        status = ok ? TVID_OK : TVID_ERR_INVARIANT;
+    }
+    return status;
+}
