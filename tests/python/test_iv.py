@@ -1,0 +1,139 @@
+# SPDX-License-Identifier: MIT
+"""libtvid's closed-loop recursive IV (tvid_iv) through the binding, on tvid.sim runs.
+
+* the C step equals the numpy prototype it was chosen with (tools/iv_study.py, candidate IV-CL);
+* it is bias-free where RLS-ARX is not: remnant r = 0.15 at the NM input and at the stick
+  (first- and third-order low-pass), the exact truth of the simulator as reference;
+* invariants (tvid_iv_check) and finiteness over whole runs, both precisions.
+"""
+import importlib.util
+import sys
+from dataclasses import replace
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import tvid
+from tvid.lib import _libtvid_f32, _libtvid_f64
+from tvid.sim import PilotParams, Scenario, simulate
+
+ROOT = Path(__file__).resolve().parents[2]
+BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
+
+
+def _study():
+    spec = importlib.util.spec_from_file_location("iv_study", ROOT / "tools" / "iv_study.py")
+    mod = importlib.util.module_from_spec(spec)
+    sys.modules["iv_study"] = mod      # dataclasses look their module up there
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def run_iv(e, u, ft, fallback, precision="double"):
+    """theta trace (N, 4) of the IV estimate, the events and the instance after the run."""
+    b = BACKENDS[precision]
+    ffi, lib = b.ffi, b.lib
+    cfg = ffi.new("tvid_iv_config_t *")
+    lib.tvid_iv_config_default(cfg)
+    iv = ffi.new("tvid_iv_t *")
+    assert lib.tvid_iv_init(iv, cfg) == lib.TVID_OK
+    out = ffi.new("tvid_iv_output_t *")
+    fb = ffi.new("tvid_real_t[4]")
+    n = len(e)
+    th = np.empty((n, 4))
+    ev = np.empty(n, dtype=int)
+    el, ul, fl, fbl = e.tolist(), u.tolist(), ft.tolist(), fallback.tolist()
+    bad_check = 0
+    for k in range(n):
+        fk = fbl[k]
+        fb[0], fb[1], fb[2], fb[3] = fk[0], fk[1], fk[2], fk[3]
+        assert lib.tvid_iv_step(iv, el[k], ul[k], fl[k], fb, out) == lib.TVID_OK
+        th[k] = (iv.theta[0], iv.theta[1], iv.theta[2], iv.theta[3])
+        ev[k] = out.event
+        if k % 250 == 0:
+            bad_check += lib.tvid_iv_check(iv) != lib.TVID_OK
+    assert bad_check == 0
+    assert lib.tvid_iv_check(iv) == lib.TVID_OK
+    return th, ev, iv
+
+
+def sim_run(at, filt, seed=3, condition="TV12F"):
+    p = PilotParams.default(condition, tau=0.27, remnant_ratio=0.15, remnant_at=at, remnant_filter=filt)
+    return simulate(Scenario(condition, seed=seed), p)
+
+
+def gains(theta, idx):
+    g = np.full((len(idx), 4), np.nan)
+    for r, k in enumerate(idx):
+        d = tvid.d2c(theta[k])
+        if d.gains_valid:
+            g[r, 0], g[r, 1] = d.Ke, d.Kedot
+        if d.nm_valid:
+            g[r, 2], g[r, 3] = d.zeta, d.omega
+    return g
+
+
+def post_bias(run, theta):
+    """Median of est/true - 1 of Ke, Kedot, zeta, omega over the last 20 s (every 10th sample)."""
+    idx = np.arange(len(run.t) - 2000, len(run.t), 10)
+    g = gains(theta, idx)
+    truth = np.column_stack([run.ke[idx], run.kedot[idx], run.zeta[idx], run.omega[idx]])
+    return np.nanmedian(g / truth - 1.0, axis=0)
+
+
+def test_c_equals_the_study_prototype():
+    st = _study()
+    run = sim_run("stick", "lp1")
+    e, u, ft = run.e.tolist(), run.u.tolist(), run.ft.tolist()
+    arx = st.rls_arx(e, u)
+    proto, cnt = st.run_candidate(next(c for c in st.CANDIDATES if c.name == "IV-CL"), e, u, ft, arx)
+    th, ev, iv = run_iv(run.e, run.u, run.ft, arx)
+    rel = np.linalg.norm(th - proto, axis=1) / np.linalg.norm(proto, axis=1)
+    pre = run.t < run.t_change
+    print(f"C vs prototype: max relative theta difference {rel[pre].max():.3g} before the CE change, "
+          f"{rel.max():.3g} over the run; counters {cnt}")
+    # Same algorithm, other rounding (operation order): equal to ~1e-12 while the loop is
+    # time-invariant; the CE change (sigmoid over 0.05 s) amplifies the rounding differences.
+    assert rel[pre].max() <= 1e-9
+    assert rel.max() <= 1e-3
+    assert iv.degenerate == cnt["skips"] and iv.resets == cnt["fallbacks"]
+    assert iv.holds == cnt["holds"] and iv.aux_restarts == cnt["guards"]
+
+
+@pytest.mark.parametrize("at,filt", [("nm", "lp1"), ("stick", "lp1"), ("stick", "lp3")])
+def test_bias_free_where_arx_is_not(at, filt):
+    b_iv, b_arx, deg = [], [], []
+    for seed in (3, 4, 5):
+        run = sim_run(at, filt, seed=seed)
+        arx = tvid.Pipeline().run(run.e, run.u).theta
+        th, ev, iv = run_iv(run.e, run.u, run.ft, arx)
+        assert np.all(np.isfinite(th))
+        assert np.all(ev[300:] != 0)                       # every sample from 300 on is estimating
+        deg.append(np.mean(ev[300:] == 2))
+        b_iv.append(post_bias(run, th))
+        b_arx.append(post_bias(run, arx))
+    b_iv = np.median(b_iv, axis=0)
+    b_arx = np.median(b_arx, axis=0)
+    print(f"{at}+{filt}: post-window bias (median of 3 seeds) IV {np.round(100 * b_iv, 1)} %, "
+          f"ARX {np.round(100 * b_arx, 1)} %")
+    # The study's post-window medians (tools/iv_study.py, 4 pilots x 2 sets): Ke -5..-12 %,
+    # Kedot within 4 %, zeta 7 %, omega 3 %. Three seeds of one pilot here: a margin.
+    assert abs(b_iv[0]) <= 0.20 and abs(b_iv[1]) <= 0.08
+    assert abs(b_iv[2]) <= 0.15 and abs(b_iv[3]) <= 0.08
+    # never much worse than ARX on the NM parameters, far better where ARX collapses
+    assert np.abs(b_iv[2:]).max() <= np.abs(b_arx[2:]).max() + 0.02
+    if at == "stick" and filt == "lp1":
+        assert abs(b_arx[2]) > 1.0 > 5.0 * abs(b_iv[2])
+    assert max(deg) <= 0.02                                # degenerate instruments
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_float_follows_double(precision):
+    run = sim_run("nm", "lp1", seed=5)
+    arx = tvid.Pipeline().run(run.e, run.u).theta
+    th, _, _ = run_iv(run.e, run.u, run.ft, arx, precision)
+    b = post_bias(run, th)
+    print(f"{precision}: post-window bias {np.round(100 * b, 1)} %")
+    assert np.all(np.isfinite(th))
+    assert abs(b[0]) <= 0.25 and abs(b[1]) <= 0.12 and abs(b[3]) <= 0.12
