@@ -21,8 +21,8 @@ Candidates
   suffix  /l<lambda>: the same with another forgetting factor for the pilot estimate.
 
 Fall-back and guards of every IV candidate (as in the C module): the update is skipped and
-counted when |lambda + phi' P z| is too small relative to |phi| |P z|; P's largest |entry| is
-capped (no forgetting while it would exceed the cap); theta falls back to the ARX estimate
+counted when |lambda + phi' P z| is too small relative to |phi| |P z| (or z'z <= 1e-12);
+|P| = sum |P_ij| is capped (no forgetting on a sample after an update left |P|/lambda above the cap); theta falls back to the ARX estimate
 (and P is reset) when theta leaves a bound or turns non-finite.
 
 Metrics, per run, then the median over runs (all relative to the exact truth of the sim):
@@ -70,7 +70,7 @@ class Cand:
     lam: float = LAMBDA
     lam_ce: float = 0.995     # forgetting of the CE identification (IV-CL)
     guard: float = 20.0       # aux-loop bound, multiples of the running RMS of e and u
-    p_cap: float = 1.0e6      # cap on max |P_ij| of the IV covariance
+    p_cap: float = 1.0e6      # cap on |P| = sum |P_ij| of the IV covariance
     aux: str = "iv"           # pilot in the auxiliary model: "iv" (the IV estimate while it is
                               # plausible, else the last plausible one) | "arx" (the ARX estimate
                               # while plausible, else the last plausible one)
@@ -130,6 +130,7 @@ class IVState:
     def reset(self, theta):
         self.th = list(theta)
         self.P = [[self.p0 if i == j else 0.0 for j in range(4)] for i in range(4)]
+        self.mx = 4.0 * self.p0
 
     def update(self, f, z, y, arx_theta):
         P = self.P
@@ -146,19 +147,20 @@ class IVState:
         g = [x / den for x in pz]
         err = y - (f[0] * self.th[0] + f[1] * self.th[1] + f[2] * self.th[2] + f[3] * self.th[3])
         scale = 1.0 / self.lam
-        newP = [[P[i][j] - g[i] * fp[j] for j in range(4)] for i in range(4)]
-        mx = max(abs(newP[i][j]) for i in range(4) for j in range(4))
-        if mx * scale > self.p_cap:
+        if self.mx * scale > self.p_cap:          # decided from the last update's P, before touching P
             scale = 1.0
             self.holds += 1
+        newP = [[(P[i][j] - g[i] * fp[j]) * scale for j in range(4)] for i in range(4)]
+        mx = sum(abs(newP[i][j]) for i in range(4) for j in range(4))      # |P| = sum |P_ij|
         th = [self.th[i] + g[i] * err for i in range(4)]
         if (not all(math.isfinite(x) for x in th)) or max(abs(x) for x in th) > 1e3 or not math.isfinite(mx) \
                 or mx > 10.0 * self.p_cap:
             self.fallbacks += 1
             self.reset(arx_theta)
             return
+        self.mx = mx
         self.th = th
-        self.P = [[newP[i][j] * scale for j in range(4)] for i in range(4)]
+        self.P = newP
 
 
 def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[str, int]]:

@@ -19,30 +19,25 @@ static void pce_restart(tvid_iv_t *iv);
 
 void tvid_iv_config_default(tvid_iv_config_t *cfg)
 {
+    static const tvid_iv_config_t defaults = {
+        TVID_R(0.99609),                                                                  /* lambda */
+        {TVID_R(-1.85), TVID_R(0.85), TVID_R(0.08), TVID_R(-0.08)},                       /* theta0 */
+        TVID_R(1.0e2),                                                                    /* p0 */
+        TVID_R(1.0e6),                                                                    /* p_max */
+        TVID_R(1.0e3),                                                                    /* theta_limit */
+        TVID_R(1.0e-12),                                                                  /* z_min */
+        {TVID_R(-1.91211305), TVID_R(0.92427096), TVID_R(0.04427659), TVID_R(-0.04318238)}, /* theta_aux0 */
+        TVID_R(0.995),                                                                    /* lambda_ce */
+        TVID_R(1.0e4),                                                                    /* p0_ce */
+        {TVID_R(0.9), TVID_R(0.0), TVID_R(0.0)},                                          /* ce0 */
+        TVID_R(20.0),                                                                     /* guard */
+        TVID_R(1.0e4),                                                                    /* input_limit */
+        28U,                                                                              /* nk */
+        300U                                                                              /* start_sample */
+    };
     if (cfg != NULL)
     {
-        cfg->lambda = TVID_R(0.99609);
-        cfg->theta0[0] = TVID_R(-1.85);
-        cfg->theta0[1] = TVID_R(0.85);
-        cfg->theta0[2] = TVID_R(0.08);
-        cfg->theta0[3] = TVID_R(-0.08);
-        cfg->p0 = TVID_R(1.0e2);
-        cfg->p_max = TVID_R(1.0e6);
-        cfg->theta_limit = TVID_R(1.0e3);
-        cfg->z_min = TVID_R(1.0e-12);
-        cfg->theta_aux0[0] = TVID_R(-1.91211305);
-        cfg->theta_aux0[1] = TVID_R(0.92427096);
-        cfg->theta_aux0[2] = TVID_R(0.04427659);
-        cfg->theta_aux0[3] = TVID_R(-0.04318238);
-        cfg->lambda_ce = TVID_R(0.995);
-        cfg->p0_ce = TVID_R(1.0e4);
-        cfg->ce0[0] = TVID_R(0.9);
-        cfg->ce0[1] = TVID_R(0.0);
-        cfg->ce0[2] = TVID_R(0.0);
-        cfg->guard = TVID_R(20.0);
-        cfg->input_limit = TVID_R(1.0e4);
-        cfg->nk = 28U;
-        cfg->start_sample = 300U;
+        *cfg = defaults;
     }
 }
 
@@ -78,7 +73,7 @@ static bool iv_config_valid(const tvid_iv_config_t *cfg)
     ok = ok && all_finite(cfg->theta0, NP) && all_finite(cfg->theta_aux0, NP) && all_finite(cfg->ce0, NC);
     ok = ok && (cfg->lambda > TVID_R(0.0)) && (cfg->lambda <= TVID_R(1.0));
     ok = ok && (cfg->lambda_ce > TVID_R(0.0)) && (cfg->lambda_ce <= TVID_R(1.0));
-    ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->p_max >= cfg->p0) && (cfg->p0_ce > TVID_R(0.0));
+    ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->p_max >= ((tvid_real_t)NP * cfg->p0)) && (cfg->p0_ce > TVID_R(0.0));
     ok = ok && (cfg->theta_limit > TVID_R(0.0)) && (cfg->z_min >= TVID_R(0.0));
     ok = ok && (cfg->guard > TVID_R(0.0)) && (cfg->input_limit > TVID_R(0.0));
     ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
@@ -116,6 +111,7 @@ static void restart_theta(tvid_iv_t *iv, const tvid_real_t theta[NP])
             iv->p[i][j] = (i == j) ? iv->cfg.p0 : TVID_R(0.0);
         }
     }
+    iv->p_norm = (tvid_real_t)NP * iv->cfg.p0;
 }
 
 /* The auxiliary loop from rest: eh, uh, yh all zero. */
@@ -225,51 +221,56 @@ static void pce_restart(tvid_iv_t *iv)
 }
 
 /* The CE identification, dy(k) = E dy(k-1) + d1 u(k-1) + d2 u(k-2), one RLS step on the
- * upper triangle of Pce (mirrored: exactly symmetric), windup rule of tvid_rls. */
+ * upper triangle of Pce (mirrored: exactly symmetric), windup rule of tvid_rls. Written out
+ * (no loops): it runs every sample. */
 static void ce_update(tvid_iv_t *iv, tvid_real_t y)
 {
-    const tvid_real_t f[NC] = {iv->y_prev[0] - iv->y_prev[1], iv->u_prev[0], iv->u_prev[1]};
-    tvid_real_t v[NC] = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0)};
-    tvid_real_t den = iv->cfg.lambda_ce;
-    tvid_real_t pred = TVID_R(0.0);
-    tvid_real_t trace = TVID_R(0.0);
-    for (uint32_t i = 0U; i < NC; i++)
-    {
-        v[i] = ((iv->pce[i][0] * f[0]) + (iv->pce[i][1] * f[1])) + (iv->pce[i][2] * f[2]);
-        trace += iv->pce[i][i];
-    }
-    for (uint32_t i = 0U; i < NC; i++)
-    {
-        den += f[i] * v[i];
-        pred += f[i] * iv->ce[i];
-    }
-    const tvid_real_t err = (y - iv->y_prev[0]) - pred;
+    tvid_real_t(*const m)[NC] = iv->pce;
+    tvid_real_t *const c = iv->ce;
+    const tvid_real_t f0 = iv->y_prev[0] - iv->y_prev[1];
+    const tvid_real_t f1 = iv->u_prev[0];
+    const tvid_real_t f2 = iv->u_prev[1];
+    const tvid_real_t v0 = ((m[0][0] * f0) + (m[0][1] * f1)) + (m[0][2] * f2);
+    const tvid_real_t v1 = ((m[0][1] * f0) + (m[1][1] * f1)) + (m[1][2] * f2);
+    const tvid_real_t v2 = ((m[0][2] * f0) + (m[1][2] * f1)) + (m[2][2] * f2);
+    const tvid_real_t den = iv->cfg.lambda_ce + (((f0 * v0) + (f1 * v1)) + (f2 * v2));
+    const tvid_real_t err = (y - iv->y_prev[0]) - (((f0 * c[0]) + (f1 * c[1])) + (f2 * c[2]));
+    const tvid_real_t trace = (m[0][0] + m[1][1]) + m[2][2];
     const tvid_real_t scale = (trace < (IV_CE_TRACE_CAP * iv->cfg.p0_ce)) ? iv->inv_lambda_ce : TVID_R(1.0);
     const tvid_real_t inv = TVID_R(1.0) / den; /* den >= lambda_ce > 0: Pce is positive definite */
-    for (uint32_t i = 0U; i < NC; i++)
-    {
-        const tvid_real_t gi = v[i] * inv;
-        iv->ce[i] += gi * err;
-        for (uint32_t j = i; j < NC; j++)
-        {
-            const tvid_real_t pij = (iv->pce[i][j] - (gi * v[j])) * scale;
-            iv->pce[i][j] = pij;
-            iv->pce[j][i] = pij;
-        }
-    }
+    const tvid_real_t g0 = v0 * inv;
+    const tvid_real_t g1 = v1 * inv;
+    const tvid_real_t g2 = v2 * inv;
+    c[0] += g0 * err;
+    c[1] += g1 * err;
+    c[2] += g2 * err;
+    const tvid_real_t n00 = (m[0][0] - (g0 * v0)) * scale;
+    const tvid_real_t n01 = (m[0][1] - (g0 * v1)) * scale;
+    const tvid_real_t n02 = (m[0][2] - (g0 * v2)) * scale;
+    const tvid_real_t n11 = (m[1][1] - (g1 * v1)) * scale;
+    const tvid_real_t n12 = (m[1][2] - (g1 * v2)) * scale;
+    const tvid_real_t n22 = (m[2][2] - (g2 * v2)) * scale;
+    m[0][0] = n00;
+    m[0][1] = n01;
+    m[1][0] = n01;
+    m[0][2] = n02;
+    m[2][0] = n02;
+    m[1][1] = n11;
+    m[1][2] = n12;
+    m[2][1] = n12;
+    m[2][2] = n22;
     /* Rounding can take Pce out of the positive-definite cone (float, inputs near the limit):
-     * restart its covariance, keep (E d1 d2) unless they went non-finite. */
+     * restart its covariance, and (E d1 d2) too should they have gone non-finite. */
     if (!pce_positive_definite(iv))
     {
         pce_restart(iv);
         iv->ce_resets++;
     }
-    if (!all_finite(iv->ce, NC))
+    if (!(tvid_finite(c[0]) && tvid_finite(c[1]) && tvid_finite(c[2])))
     {
-        for (uint32_t i = 0U; i < NC; i++)
-        {
-            iv->ce[i] = iv->cfg.ce0[i];
-        }
+        c[0] = iv->cfg.ce0[0];
+        c[1] = iv->cfg.ce0[1];
+        c[2] = iv->cfg.ce0[2];
     }
 }
 
@@ -302,48 +303,45 @@ static void aux_step(tvid_iv_t *iv, tvid_real_t ft, tvid_real_t *uh_k, tvid_real
     *yh_k = yh;
 }
 
-/* max |m_ij| of a 4x4 given row by row (a row converts to const without a diagnostic, a 2-D
- * array does not in C99); +Inf when any entry is non-finite. */
-static tvid_real_t max_abs_row(const tvid_real_t row[NP], tvid_real_t mx_in)
+/* Row i of P: (row - g_i fp) scale, in place; returns norm + sum |new entries| (a non-finite
+ * entry makes the sum non-finite, so one test covers all 16). */
+static inline tvid_real_t p_row_update(tvid_real_t row[NP], tvid_real_t gi, const tvid_real_t fp[NP],
+                                       tvid_real_t scale, tvid_real_t norm)
 {
-    tvid_real_t mx = mx_in;
-    for (uint32_t j = 0U; j < NP; j++)
-    {
-        const tvid_real_t a = TVID_FABS(row[j]);
-        mx = (a > mx) ? a : mx;
-        mx = tvid_finite(a) ? mx : (tvid_real_t)INFINITY;
-    }
-    return mx;
+    const tvid_real_t r0 = (row[0] - (gi * fp[0])) * scale;
+    const tvid_real_t r1 = (row[1] - (gi * fp[1])) * scale;
+    const tvid_real_t r2 = (row[2] - (gi * fp[2])) * scale;
+    const tvid_real_t r3 = (row[3] - (gi * fp[3])) * scale;
+    row[0] = r0;
+    row[1] = r1;
+    row[2] = r2;
+    row[3] = r3;
+    return norm + ((TVID_FABS(r0) + TVID_FABS(r1)) + (TVID_FABS(r2) + TVID_FABS(r3)));
 }
 
-/* The IV update with phi and z (both already formed); returns the event. */
+static inline tvid_real_t dot4(const tvid_real_t a[NP], const tvid_real_t b[NP])
+{
+    return ((a[0] * b[0]) + (a[1] * b[1])) + ((a[2] * b[2]) + (a[3] * b[3]));
+}
+
+/* The IV update with phi and z (both already formed); returns the event. Forgetting is held
+ * when the previous update left max |P_ij| / lambda above p_max (decided before P is touched,
+ * as tvid_rls does); P is then written in place, and a result that breaks an invariant (theta
+ * non-finite or beyond theta_limit, max |P_ij| > 10 p_max, a non-finite P) restarts the IV
+ * from the fallback. */
 static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const tvid_real_t z[NP],
                                  tvid_real_t u, const tvid_real_t fb[NP])
 {
     tvid_iv_event_t event = TVID_IV_UPDATED;
-    tvid_real_t pz[NP];
-    tvid_real_t fp[NP];
-    tvid_real_t q = TVID_R(0.0);
-    tvid_real_t ff = TVID_R(0.0);
-    tvid_real_t pp = TVID_R(0.0);
-    tvid_real_t zz = TVID_R(0.0);
-    tvid_real_t pred = TVID_R(0.0);
-    for (uint32_t i = 0U; i < NP; i++)
-    {
-        pz[i] = ((iv->p[i][0] * z[0]) + (iv->p[i][1] * z[1])) + ((iv->p[i][2] * z[2]) + (iv->p[i][3] * z[3]));
-        fp[i] = ((phi[0] * iv->p[0][i]) + (phi[1] * iv->p[1][i])) + ((phi[2] * iv->p[2][i]) + (phi[3] * iv->p[3][i]));
-    }
-    for (uint32_t i = 0U; i < NP; i++)
-    {
-        q += phi[i] * pz[i];
-        ff += phi[i] * phi[i];
-        pp += pz[i] * pz[i];
-        zz += z[i] * z[i];
-        pred += phi[i] * iv->theta[i];
-    }
-    const tvid_real_t den = iv->cfg.lambda + q;
-    const tvid_real_t tol = IV_DEGENERATE_TOL * (iv->cfg.lambda + TVID_SQRT(ff * pp));
-    if ((!(TVID_FABS(den) > tol)) || (!(zz > iv->cfg.z_min)))
+    tvid_real_t(*const p)[NP] = iv->p;
+    const tvid_real_t pz[NP] = {dot4(p[0], z), dot4(p[1], z), dot4(p[2], z), dot4(p[3], z)};
+    const tvid_real_t fp[NP] = {((phi[0] * p[0][0]) + (phi[1] * p[1][0])) + ((phi[2] * p[2][0]) + (phi[3] * p[3][0])),
+                                ((phi[0] * p[0][1]) + (phi[1] * p[1][1])) + ((phi[2] * p[2][1]) + (phi[3] * p[3][1])),
+                                ((phi[0] * p[0][2]) + (phi[1] * p[1][2])) + ((phi[2] * p[2][2]) + (phi[3] * p[3][2])),
+                                ((phi[0] * p[0][3]) + (phi[1] * p[1][3])) + ((phi[2] * p[2][3]) + (phi[3] * p[3][3]))};
+    const tvid_real_t den = iv->cfg.lambda + dot4(phi, pz);
+    const tvid_real_t tol = IV_DEGENERATE_TOL * (iv->cfg.lambda + TVID_SQRT(dot4(phi, phi) * dot4(pz, pz)));
+    if ((!(TVID_FABS(den) > tol)) || (!(dot4(z, z) > iv->cfg.z_min)))
     {
         event = TVID_IV_DEGENERATE;
         iv->degenerate++;
@@ -351,50 +349,40 @@ static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const
     else
     {
         const tvid_real_t inv = TVID_R(1.0) / den;
-        const tvid_real_t err = u - pred;
-        tvid_real_t g[NP];
-        tvid_real_t th[NP];
-        tvid_real_t pn[NP][NP];
-        bool ok = true;
+        const tvid_real_t err = u - dot4(phi, iv->theta);
+        const tvid_real_t g[NP] = {pz[0] * inv, pz[1] * inv, pz[2] * inv, pz[3] * inv};
+        const tvid_real_t th[NP] = {iv->theta[0] + (g[0] * err), iv->theta[1] + (g[1] * err),
+                                    iv->theta[2] + (g[2] * err), iv->theta[3] + (g[3] * err)};
+        tvid_real_t scale = iv->inv_lambda;
+        if ((iv->p_norm * scale) > iv->cfg.p_max)
+        {
+            scale = TVID_R(1.0);
+            iv->holds++;
+        }
+        tvid_real_t norm = TVID_R(0.0);
         for (uint32_t i = 0U; i < NP; i++)
         {
-            g[i] = pz[i] * inv;
-            th[i] = iv->theta[i] + (g[i] * err);
-            ok = ok && tvid_finite(th[i]) && (TVID_FABS(th[i]) <= iv->cfg.theta_limit);
-            for (uint32_t j = 0U; j < NP; j++)
-            {
-                pn[i][j] = iv->p[i][j] - (g[i] * fp[j]);
-            }
+            norm = p_row_update(p[i], g[i], fp, scale, norm);
         }
-        tvid_real_t mx = TVID_R(0.0);
-        for (uint32_t i = 0U; i < NP; i++)
+        const tvid_real_t lim = iv->cfg.theta_limit;
+        /* Every comparison is false for NaN, and a NaN or Inf entry makes norm NaN or Inf. */
+        const bool ok = (norm <= (IV_RESET_FACTOR * iv->cfg.p_max)) &&
+                        (TVID_FABS(th[0]) <= lim) && (TVID_FABS(th[1]) <= lim) && (TVID_FABS(th[2]) <= lim) &&
+                        (TVID_FABS(th[3]) <= lim);
+        if (ok)
         {
-            mx = max_abs_row(pn[i], mx);
+            iv->theta[0] = th[0];
+            iv->theta[1] = th[1];
+            iv->theta[2] = th[2];
+            iv->theta[3] = th[3];
+            iv->p_norm = norm;
+            iv->updates++;
         }
-        ok = ok && (mx <= (IV_RESET_FACTOR * iv->cfg.p_max)); /* false for an infinite mx */
-        if (!ok)
+        else
         {
             restart_theta(iv, fb);
             event = TVID_IV_RESET;
             iv->resets++;
-        }
-        else
-        {
-            tvid_real_t scale = iv->inv_lambda;
-            if ((mx * scale) > iv->cfg.p_max)
-            {
-                scale = TVID_R(1.0);
-                iv->holds++;
-            }
-            for (uint32_t i = 0U; i < NP; i++)
-            {
-                iv->theta[i] = th[i];
-                for (uint32_t j = 0U; j < NP; j++)
-                {
-                    iv->p[i][j] = pn[i][j] * scale;
-                }
-            }
-            iv->updates++;
         }
     }
     return event;
@@ -524,12 +512,14 @@ tvid_status_t tvid_iv_check(const tvid_iv_t *iv)
         {
             ok = ok && (TVID_FABS(iv->theta[i]) <= iv->cfg.theta_limit);
         }
-        tvid_real_t mx = TVID_R(0.0);
+        tvid_real_t norm = TVID_R(0.0);
         for (uint32_t i = 0U; i < NP; i++)
         {
-            mx = max_abs_row(iv->p[i], mx);
+            const tvid_real_t *const row = iv->p[i];
+            norm += (TVID_FABS(row[0]) + TVID_FABS(row[1])) + (TVID_FABS(row[2]) + TVID_FABS(row[3]));
         }
-        ok = ok && (mx <= (IV_RESET_FACTOR * iv->cfg.p_max));
+        ok = ok && (norm <= (IV_RESET_FACTOR * iv->cfg.p_max));
+        ok = ok && !((norm < iv->p_norm) || (norm > iv->p_norm)); /* the recorded norm is the norm */
         ok = ok && tvid_finite(iv->ms_e) && tvid_finite(iv->ms_u) && (iv->ms_e >= TVID_R(0.0)) &&
              (iv->ms_u >= TVID_R(0.0));
         ok = ok && (iv->head < LEN) && (iv->filled <= LEN) && (iv->started || (iv->updates == 0U));

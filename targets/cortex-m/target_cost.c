@@ -342,6 +342,55 @@ static void measure_node(void)
     }
 }
 
+/* The closed-loop IV (tvid_iv.h), not in the pipeline yet: one tvid_iv_step per sample beside an
+ * RLS-ARX giving the fallback theta. The recorded run has no forcing function, so a stand-in
+ * of the same shape is made (a sum of sines, computed before the timed loop): the step is
+ * straight-line code, its cost does not depend on the values (the rare auxiliary-loop restart
+ * aside, counted in the max). */
+static tvid_iv_t iv;
+static tvid_real_t ft_stand_in[RUN_N];
+
+static void measure_iv(void)
+{
+    tvid_iv_config_t ic;
+    tvid_iv_config_default(&ic);
+    tvid_rls_config_t rc;
+    tvid_rls_config_default(&rc);
+    if ((tvid_iv_init(&iv, &ic) != TVID_OK) || (tvid_rls_init(&rls, &rc) != TVID_OK))
+    {
+        status = 1;
+    }
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        const float t = 0.01F * (float)i;
+        ft_stand_in[i] = (tvid_real_t)((1.2F * sinf((0.23F * t) + 0.3F)) + (0.9F * sinf((0.61F * t) - 1.1F)) +
+                                       (0.5F * sinf((1.7F * t) + 0.7F)) + (0.2F * sinf((4.1F * t) - 0.4F)));
+    }
+    cost_t c = {0UL, 0UL, 0UL, 0UL, 0UL};
+    tvid_target_stack_paint();
+    const uint32_t sp = tvid_target_sp();
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        const tvid_real_t e = sample(run_e_bits, i);
+        const tvid_real_t u = sample(run_u_bits, i);
+        tvid_iv_output_t o;
+        (void)tvid_rls_step(&rls, e, u);
+        const uint32_t t0 = tvid_target_ticks_now();
+        const tvid_status_t s = tvid_iv_step(&iv, e, u, ft_stand_in[i], rls.theta, &o);
+        const uint32_t t1 = tvid_target_ticks_now();
+        account(&c, tvid_target_ticks_elapsed(t0, t1), o.estimating);
+        if (s == TVID_ERR_ARGUMENT) /* the run's deliberate NaN and out-of-range samples are rejected */
+        {
+            status = 1;
+        }
+    }
+    report("iv_step", &c, stack_depth(sp));
+    if (tvid_iv_check(&iv) != TVID_OK)
+    {
+        status = 1;
+    }
+}
+
 int main(void)
 {
     tvid_target_ticks_start();
@@ -349,6 +398,8 @@ int main(void)
     measure_pipeline();
     measure_stages();
     measure_node();
+    measure_iv();
+    (void)printf("size tvid_iv_t %lu\n", (unsigned long)sizeof(tvid_iv_t));
     (void)printf("size tvid_real_t %lu\n", (unsigned long)sizeof(tvid_real_t));
     (void)printf("size tvid_rls_t %lu\n", (unsigned long)sizeof(tvid_rls_t));
     (void)printf("size tvid_detector_t %lu\n", (unsigned long)sizeof(tvid_detector_t));

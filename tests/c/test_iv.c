@@ -163,7 +163,7 @@ static void test_config_validation(void)
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->lambda = (tvid_real_t)NAN, "lambda NaN");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->lambda_ce = TVID_R(0.0), "lambda_ce 0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->p0 = TVID_R(0.0), "p0 0");
-    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->p_max = TVID_R(50.0), "p_max < p0");
+    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->p_max = TVID_R(399.0), "p_max < 4 p0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->p0_ce = TVID_R(-1.0), "p0_ce < 0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta_limit = TVID_R(0.0), "theta_limit 0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->z_min = TVID_R(-1.0), "z_min < 0");

@@ -41,9 +41,10 @@
  * - degenerate instrument: the update is skipped when |lambda + phi' P z| <= 1e-6 (lambda +
  *   |phi| |P z|) or z'z <= z_min (no ft, or ft held at 0): event TVID_IV_DEGENERATE, theta and
  *   P untouched, the output is the caller's fallback estimate (the ARX theta);
- * - covariance bound: no forgetting on a sample where max |P_ij| / lambda would exceed p_max
- *   (P cannot wind up; with ft but no excitation it grows to p_max and stays);
- * - reset: a non-finite update, |theta_i| > theta_limit or max |P_ij| > 10 p_max restarts the IV
+ * - covariance bound, on |P| = sum_ij |P_ij|: no forgetting on a sample when the last update
+ *   left |P| / lambda above p_max (decided before P is touched; P cannot wind up: with ft but
+ *   no excitation |P| grows to about p_max and stays);
+ * - reset: a non-finite update, |theta_i| > theta_limit or |P| > 10 p_max restarts the IV
  *   from the fallback theta with P = p0 I (event TVID_IV_RESET);
  * - auxiliary loop: when |uh| > guard RMS(u) + 1e-3 or |eh| > max(guard RMS(e) + 1e-3,
  *   2 |ft| + 1e-3) (RMS: running, 10 s time constant) the auxiliary loop restarts from rest;
@@ -105,7 +106,7 @@ typedef struct
     tvid_real_t lambda;                    /**< forgetting of theta, 0 < lambda <= 1 (0.99609) */
     tvid_real_t theta0[TVID_IV_NPARAM];    /**< initial theta (paper -1.85 0.85 0.08 -0.08) */
     tvid_real_t p0;                        /**< initial/reset P = p0 I, > 0 (1e2) */
-    tvid_real_t p_max;                     /**< bound on max |P_ij|, >= p0 (1e6) */
+    tvid_real_t p_max;                     /**< bound on |P| = sum |P_ij|, >= 4 p0 (1e6) */
     tvid_real_t theta_limit;               /**< |theta_i| beyond it resets the IV, > 0 (1e3) */
     tvid_real_t z_min;                     /**< z'z at or below it is a degenerate instrument, >= 0 (1e-12) */
     tvid_real_t theta_aux0[TVID_IV_NPARAM]; /**< auxiliary pilot until an estimate is plausible; must
@@ -128,6 +129,7 @@ typedef struct
     tvid_real_t inv_lambda_ce;
     tvid_real_t theta[TVID_IV_NPARAM];
     tvid_real_t p[TVID_IV_NPARAM][TVID_IV_NPARAM]; /**< IV covariance, not symmetric */
+    tvid_real_t p_norm;                            /**< |P| = sum |P_ij| after the last update/restart */
     tvid_real_t aux[TVID_IV_NPARAM];               /**< the auxiliary loop's pilot */
     tvid_real_t ce[TVID_IV_NCE];                   /**< (E d1 d2) of the auxiliary CE */
     tvid_real_t pce[TVID_IV_NCE][TVID_IV_NCE];     /**< its RLS covariance, exactly symmetric */
@@ -214,7 +216,8 @@ bool tvid_iv_plausible(const tvid_real_t theta[TVID_IV_NPARAM]);
 
 /**
  * @brief Run-time invariant check: theta, P, aux, CE model finite; Pce exactly symmetric,
- * positive definite, trace <= 3 p0_ce (rounding margin); max |P_ij| <= 10 p_max; aux plausible;
+ * positive definite, trace <= 3 p0_ce (rounding margin); |P| = sum |P_ij| <= 10 p_max and
+ * equal to p_norm; aux plausible;
  * |theta_i| <= theta_limit; ring indices in range; no update before the start sample.
  * @return TVID_OK, TVID_ERR_INVARIANT, or TVID_ERR_ARGUMENT for null. Never modifies @p iv.
  * Cost O(1).
