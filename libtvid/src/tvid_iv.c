@@ -186,27 +186,18 @@ static tvid_real_t lagged(const tvid_iv_t *iv, const tvid_real_t *line, uint32_t
     return line[idx];
 }
 
-/* Pce positive definite and finite, by an LDL' factorisation without square roots (the 3x3
- * case written out; every comparison is false for NaN). */
+/* Pce positive definite and finite: its leading principal minors are positive (Sylvester), no
+ * division; every comparison is false for NaN, and an infinite entry makes a minor NaN or Inf. */
 static bool pce_positive_definite(const tvid_iv_t *iv)
 {
     const tvid_real_t(*const m)[NC] = iv->pce;
-    const tvid_real_t d0 = m[0][0];
-    bool ok = (d0 > TVID_R(0.0)) && tvid_finite(d0);
-    if (ok)
-    {
-        const tvid_real_t l10 = m[1][0] / d0;
-        const tvid_real_t l20 = m[2][0] / d0;
-        const tvid_real_t d1 = m[1][1] - (l10 * m[1][0]);
-        ok = (d1 > TVID_R(0.0)) && tvid_finite(d1);
-        if (ok)
-        {
-            const tvid_real_t s21 = m[2][1] - (l20 * m[1][0]);
-            const tvid_real_t d2 = (m[2][2] - (l20 * m[2][0])) - ((s21 / d1) * s21);
-            ok = (d2 > TVID_R(0.0)) && tvid_finite(d2);
-        }
-    }
-    return ok;
+    const tvid_real_t c00 = (m[1][1] * m[2][2]) - (m[1][2] * m[2][1]);
+    const tvid_real_t c01 = (m[1][0] * m[2][2]) - (m[1][2] * m[2][0]);
+    const tvid_real_t c02 = (m[1][0] * m[2][1]) - (m[1][1] * m[2][0]);
+    const tvid_real_t minor2 = (m[0][0] * m[1][1]) - (m[0][1] * m[1][0]);
+    const tvid_real_t minor3 = ((m[0][0] * c00) - (m[0][1] * c01)) + (m[0][2] * c02);
+    return (m[0][0] > TVID_R(0.0)) && (minor2 > TVID_R(0.0)) && (minor3 > TVID_R(0.0)) &&
+           tvid_finite(m[0][0]) && tvid_finite(minor2) && tvid_finite(minor3);
 }
 
 static void pce_restart(tvid_iv_t *iv)
@@ -285,12 +276,15 @@ static void aux_step(tvid_iv_t *iv, tvid_real_t ft, tvid_real_t *uh_k, tvid_real
     tvid_real_t uh = ((-(a[0] * iv->uh_prev[0])) - (a[1] * iv->uh_prev[1])) +
                      ((a[2] * lagged(iv, iv->eh_line, iv->cfg.nk)) +
                       (a[3] * lagged(iv, iv->eh_line, iv->cfg.nk + 1U)));
-    const tvid_real_t lim_u = (iv->cfg.guard * TVID_SQRT(iv->ms_u)) + IV_GUARD_FLOOR;
-    const tvid_real_t lim_e0 = (iv->cfg.guard * TVID_SQRT(iv->ms_e)) + IV_GUARD_FLOOR;
-    const tvid_real_t lim_e1 = (TVID_R(2.0) * TVID_FABS(ft)) + IV_GUARD_FLOOR;
-    const tvid_real_t lim_e = (lim_e0 > lim_e1) ? lim_e0 : lim_e1;
-    /* Written so that a NaN fails the test too. */
-    if (!((TVID_FABS(uh) <= lim_u) && (TVID_FABS(eh) <= lim_e)))
+    /* |uh| <= guard RMS(u) + floor and |eh| <= max(guard RMS(e) + floor, 2 |ft| + floor),
+     * without square roots: x <= g sqrt(ms) + floor  <=>  x - floor <= 0 or (x - floor)^2 <= g^2 ms.
+     * Written so that a NaN fails the test too. */
+    const tvid_real_t g2 = iv->cfg.guard * iv->cfg.guard;
+    const tvid_real_t xu = TVID_FABS(uh) - IV_GUARD_FLOOR;
+    const tvid_real_t xe = TVID_FABS(eh) - IV_GUARD_FLOOR;
+    const bool u_ok = (xu <= TVID_R(0.0)) || ((xu * xu) <= (g2 * iv->ms_u));
+    const bool e_ok = (xe <= (TVID_R(2.0) * TVID_FABS(ft))) || ((xe * xe) <= (g2 * iv->ms_e));
+    if (!(u_ok && e_ok))
     {
         aux_rest(iv);
         yh = TVID_R(0.0);
@@ -340,8 +334,12 @@ static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const
                                 ((phi[0] * p[0][2]) + (phi[1] * p[1][2])) + ((phi[2] * p[2][2]) + (phi[3] * p[3][2])),
                                 ((phi[0] * p[0][3]) + (phi[1] * p[1][3])) + ((phi[2] * p[2][3]) + (phi[3] * p[3][3]))};
     const tvid_real_t den = iv->cfg.lambda + dot4(phi, pz);
-    const tvid_real_t tol = IV_DEGENERATE_TOL * (iv->cfg.lambda + TVID_SQRT(dot4(phi, phi) * dot4(pz, pz)));
-    if ((!(TVID_FABS(den) > tol)) || (!(dot4(z, z) > iv->cfg.z_min)))
+    /* |den| > tol (lambda + |phi| |P z|) without a square root: d = |den| - tol lambda > 0 and
+     * d^2 > tol^2 |phi|^2 |P z|^2 (false for NaN). */
+    const tvid_real_t d = TVID_FABS(den) - (IV_DEGENERATE_TOL * iv->cfg.lambda);
+    const bool den_ok = (d > TVID_R(0.0)) &&
+                        ((d * d) > ((IV_DEGENERATE_TOL * IV_DEGENERATE_TOL) * (dot4(phi, phi) * dot4(pz, pz))));
+    if ((!den_ok) || (!(dot4(z, z) > iv->cfg.z_min)))
     {
         event = TVID_IV_DEGENERATE;
         iv->degenerate++;

@@ -50,7 +50,7 @@
  *   2 |ft| + 1e-3) (RMS: running, 10 s time constant) the auxiliary loop restarts from rest;
  * - CE identification: trace(Pce) <= 3 p0_ce by the tvid_rls windup rule; when rounding
  *   takes Pce out of the positive-definite cone (float, inputs near the limit) it restarts
- *   at p0_ce I (an LDL' test per sample, counted in ce_resets).
+ *   at p0_ce I (leading principal minors tested per sample, counted in ce_resets).
  * - input samples that are NaN/Inf or beyond input_limit are rejected before anything is
  *   touched (state bit-identical, only the rejection counter moves).
  *
@@ -73,8 +73,8 @@
  * not needed by the IV: only ft(k) enters, the delays act on eh).
  *
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
- * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds, 3 divisions, 2 square roots per
- * sample. Memory: sizeof(tvid_iv_t), about 2 (TVID_NK_MAX + 2) + 50 reals, caller-owned.
+ * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
+ * root. Memory: sizeof(tvid_iv_t), about 2 (TVID_NK_MAX + 2) + 50 reals, caller-owned.
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H
