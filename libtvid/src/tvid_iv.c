@@ -216,7 +216,7 @@ static void pce_restart(tvid_iv_t *iv)
  * (no loops): it runs every sample. */
 static void ce_update(tvid_iv_t *iv, tvid_real_t y)
 {
-    tvid_real_t(*const m)[NC] = iv->pce;
+    tvid_real_t(*const m)[NC] = iv->pce; /* read through m, written through iv->pce (cppcheck) */
     tvid_real_t *const c = iv->ce;
     const tvid_real_t f0 = iv->y_prev[0] - iv->y_prev[1];
     const tvid_real_t f1 = iv->u_prev[0];
@@ -241,15 +241,15 @@ static void ce_update(tvid_iv_t *iv, tvid_real_t y)
     const tvid_real_t n11 = (m[1][1] - (g1 * v1)) * scale;
     const tvid_real_t n12 = (m[1][2] - (g1 * v2)) * scale;
     const tvid_real_t n22 = (m[2][2] - (g2 * v2)) * scale;
-    m[0][0] = n00;
-    m[0][1] = n01;
-    m[1][0] = n01;
-    m[0][2] = n02;
-    m[2][0] = n02;
-    m[1][1] = n11;
-    m[1][2] = n12;
-    m[2][1] = n12;
-    m[2][2] = n22;
+    iv->pce[0][0] = n00;
+    iv->pce[0][1] = n01;
+    iv->pce[1][0] = n01;
+    iv->pce[0][2] = n02;
+    iv->pce[2][0] = n02;
+    iv->pce[1][1] = n11;
+    iv->pce[1][2] = n12;
+    iv->pce[2][1] = n12;
+    iv->pce[2][2] = n22;
     /* Rounding can take Pce out of the positive-definite cone (float, inputs near the limit):
      * restart its covariance, and (E d1 d2) too should they have gone non-finite. */
     if (!pce_positive_definite(iv))
