@@ -2,28 +2,31 @@
 # SPDX-License-Identifier: MIT
 """Issue 11 item 3: bias-free closed-loop estimators beside RLS-ARX, on tvid.sim runs.
 
-    .venv/bin/python tools/iv_study.py [--quick] [--set tune|holdout|both]
+    .venv/bin/python tools/iv_study.py [--set tune|holdout|both] [--pilots 4] [--only ARX,IV-CL]
+                                       [--remnants nm+lp1,stick+lp1,stick+lp3] [--conditions TV12F,TV12S]
 
-Every candidate identifies the same ARX(2,2,nk) pilot model (theta = a1 a2 b0 b1, nk 28,
-start at sample 300, theta0 and P0 of the paper) sample by sample, in plain Python floats
+About 3.5 min per set with the defaults (one core). Every candidate identifies the same
+ARX(2,2,nk) pilot model (theta = a1 a2 b0 b1, nk 28, start at sample 300, theta0 of the
+paper) sample by sample, in plain Python floats
 (a prototype of the C step, not a batch method), and its theta is converted to Ke, Kedot,
 zeta_nm, omega_nm by libtvid's own tvid_d2c (double build, through cffi).
 
-Candidates
-  ARX     RLS-ARX, lambda 0.99609 (today's libtvid estimator).
-  IV-CL   recursive IV; the instrument is the ARX regressor rebuilt from an auxiliary closed
-          loop driven by ft alone: the current IV pilot estimate in the loop with a controlled
-          element identified online by a second RLS on u -> y (y = ft - e is a noise-free
-          function of u). Guard: when the auxiliary loop's u or e leaves a bound (a multiple of
-          the running RMS of the measured signals) its states are zeroed (counted).
-  IV-FT   recursive IV, no vehicle model: the instrument is (-x(k-1), -x(k-2), ft(k-nk),
-          ft(k-nk-1)), x = the IV pilot estimate driven by ft itself (open loop).
-  suffix  /l<lambda>: the same with another forgetting factor for the pilot estimate.
-
-Fall-back and guards of every IV candidate (as in the C module): the update is skipped and
-counted when |lambda + phi' P z| is too small relative to |phi| |P z| (or z'z <= 1e-12);
-|P| = sum |P_ij| is capped (no forgetting on a sample after an update left |P|/lambda above the cap); theta falls back to the ARX estimate
-(and P is reset) when theta leaves a bound or turns non-finite.
+Candidates (CANDIDATES below; IV-CL is what libtvid's tvid_iv implements, same constants)
+  ARX        RLS-ARX, lambda 0.99609 (today's libtvid estimator); ARX/l0.993 a faster lambda.
+  IV-CL      recursive IV, P0 = 1e2 I; the instrument is the ARX regressor rebuilt from an
+             auxiliary closed loop driven by ft alone: the latest plausible IV estimate as the
+             pilot (stable, poles in the right half of the unit disc, positive static gain;
+             a nominal pilot until there is one) in the loop with a controlled element
+             identified online by a 3-parameter RLS (lambda 0.995) on u -> y, y = ft - e (a
+             noise-free function of u), in the form dy(k) = E dy(k-1) + d1 u(k-1) + d2 u(k-2)
+             (the integrator of Kc/(s^2 + wc s) known, exact under ZOH). Guard: when the
+             auxiliary u or e leaves 20 x its running RMS (10 s) the auxiliary loop restarts
+             from rest (counted).
+  IV-CL/p1e4 the same with P0 = 1e4 I (the paper's RLS value); IV-CL/arx the ARX estimate as
+             the auxiliary pilot; IV-CL/gate IV updates paused for 1 s while the CE one-step
+             error exceeds 1 % of RMS(dy); IV-CL/l0.993 a faster lambda.
+  IV-FT      recursive IV, no vehicle model: the instrument is (-x(k-1), -x(k-2), ft(k-nk),
+             ft(k-nk-1)), x = the IV pilot estimate driven by ft itself (open loop).
 
 Metrics, per run, then the median over runs (all relative to the exact truth of the sim):
   bias  median of (est - true)/true over the window, "pre" = the 20 s before the CE change,
@@ -58,7 +61,7 @@ LAMBDA = 0.99609
 P0 = 1.0e4
 THETA0 = (-1.85, 0.85, 0.08, -0.08)
 T_S = 0.01
-REMNANTS = tuple(tuple(x.split("+")) for x in __import__("os").environ.get("IV_REMNANTS", "nm+lp1,stick+lp1,stick+lp3").split(","))
+REMNANTS = (("nm", "lp1"), ("stick", "lp1"), ("stick", "lp3"))
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 
 
@@ -78,8 +81,6 @@ class Cand:
     gate: float = 0.0         # CE residual gate: IV updates pause for gate_n samples while the
                               # CE one-step error exceeds gate x RMS(dy) (0: off)
     gate_n: int = 100
-    restart: int = 0          # samples with an implausible IV estimate before it is restarted
-                              # from the auxiliary pilot (0: never)
 
 
 def rls_arx(e: Sequence[float], u: Sequence[float], lam: float = LAMBDA) -> np.ndarray:
@@ -169,8 +170,6 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
         return (arx if c.lam == LAMBDA else rls_arx(e, u, c.lam)), {}
     n = len(e)
     iv = IVState(c.lam, c.p_cap, c.p0)
-    bad = 0
-    restarts = 0
     ms_dy = 0.0
     gate_left = 0
     gated = 0
@@ -195,15 +194,8 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
         # the auxiliary pilot: the latest plausible estimate (IV first, else ARX), else the last one
         if c.aux == "iv" and plausible(iv.th):
             aux_th = list(iv.th)
-            bad = 0
-        else:
-            if c.aux == "arx" and plausible(arx[k]):
-                aux_th = list(arx[k])
-            bad += 1 if k >= START else 0
-            if c.restart and bad >= c.restart:
-                iv.reset(aux_th)
-                restarts += 1
-                bad = 0
+        elif c.aux == "arx" and plausible(arx[k]):
+            aux_th = list(arx[k])
         th = aux_th
         if c.kind == "ivcl":
             if k >= 2:                 # CE RLS on noise-free u -> y
@@ -253,7 +245,7 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
             z = (-uh[k - 1], -uh[k - 2], eh[k - NK], eh[k - NK - 1])
             iv.update(f, z, u[k], arx[k])
         out[k] = iv.th
-    return out, {"skips": iv.skips, "fallbacks": iv.fallbacks, "holds": iv.holds, "guards": guards, "restarts": restarts, "gated": gated}
+    return out, {"skips": iv.skips, "fallbacks": iv.fallbacks, "holds": iv.holds, "guards": guards, "gated": gated}
 
 
 # --------------------------------------------------------------------------- retrieval
@@ -318,11 +310,12 @@ def settle(t, x, t0, pre, post, frac):
 STRIDE = 5          # retrieval every 5th sample for the metrics
 
 
-def evaluate(cands: Sequence[Cand], which: str, n_pilots: int, conditions=("TV12F", "TV12S")):
+def evaluate(cands: Sequence[Cand], which: str, n_pilots: int, conditions=("TV12F", "TV12S"),
+             remnants=REMNANTS):
     rows: Dict[Tuple[str, str, str], List[Dict[str, float]]] = {}
     for cond in conditions:
         for seed, pil in pilots(which, cond, n_pilots):
-            for at, filt in REMNANTS:
+            for at, filt in remnants:
                 p = replace(pil, remnant_at=at, remnant_filter=filt)
                 run = simulate(Scenario(cond, run_in=0.0, seed=seed), p)
                 e, u, ft = run.e.tolist(), run.u.tolist(), run.ft.tolist()
@@ -430,13 +423,19 @@ def main(argv=None) -> int:
     ap.add_argument("--set", choices=("tune", "holdout", "both"), default="both")
     ap.add_argument("--pilots", type=int, default=4, help="pilots (seeds) per condition and set")
     ap.add_argument("--only", default="", help="comma-separated candidate names")
+    ap.add_argument("--remnants", default="nm+lp1,stick+lp1,stick+lp3",
+                    help="comma-separated remnant models, injection+filter")
+    ap.add_argument("--conditions", default="TV12F,TV12S")
     args = ap.parse_args(argv)
+    remnants = tuple(tuple(x.split("+")) for x in args.remnants.split(","))
+    conditions = tuple(args.conditions.split(","))
     cands = [c for c in CANDIDATES if not args.only or c.name in args.only.split(",")]
     sets = ("tune", "holdout") if args.set == "both" else (args.set,)
     for s in sets:
         t0 = time.time()
-        rows = evaluate(cands, s, args.pilots)
-        print(f"\n## set {s}: {args.pilots} pilots x 2 conditions x 3 remnant models, r = 0.15 "
+        rows = evaluate(cands, s, args.pilots, conditions, remnants)
+        print(f"\n## set {s}: {args.pilots} pilots x {len(conditions)} conditions x {len(remnants)} remnant "
+              f"models, r = 0.15 "
               f"({time.time() - t0:.0f} s)\n")
         print("median over runs of the per-run window median of est/true - 1 (%), IQR of that ratio in "
               "the post window (%), t63/t90 (s, TV12F, from the adaptation midpoint), invalid "
