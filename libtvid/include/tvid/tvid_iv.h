@@ -54,10 +54,17 @@
  * - input samples that are NaN/Inf or beyond input_limit are rejected before anything is
  *   touched (state bit-identical, only the rejection counter moves).
  *
- * Measured (tools/iv_study.py, README of the study there; numpy prototype of this exact
- * algorithm): at r = 0.15, worst case over remnant models nm+lp1, stick+lp1, stick+lp3 and
- * TV12F/TV12S, see the study's table; the estimator is far less biased than RLS-ARX but does
- * not meet every target of issue 11 (see the study).
+ * Measured (tools/iv_study.py, its numpy prototype of this algorithm; the C step equals it
+ * to 1e-12 before the CE change, tests/python/test_iv.py): remnant ratio 0.15, 4 + 4 pilots
+ * (tune / holdout sets) x TV12F, TV12S, median over pilots of the window-median error vs the
+ * simulator's truth, 20 s before the change / last 20 s; worst case over both sets:
+ *     remnant       Ke        Kedot     zeta_nm   omega_nm  invalid   (RLS-ARX, same runs)
+ *     nm + lp1      10.4 %    6.3 %     30 %      4.9 %     0.25 %    (Ke 18 %, Kedot 22 %, zeta 69 %, omega 26 %, 4.0 %)
+ *     stick + lp3   12.1 %    4.9 %     15 %      1.8 %     0.38 %    (16 %, 18 %, 55 %, 21 %, 3.5 %)
+ *     stick + lp1   8.3 %     14.7 %    310 %     137 %     16 %      (111 %, 52 %, 1046 %, 297 %, 21 %)
+ * the stick + lp1 NM figures are the pre-change window (after the change: zeta 7 %, omega 4 %);
+ * Kedot t90 after the adaptation midpoint 3.5 - 8.4 s (RLS-ARX 3.8 - 7.3 s), Ke t90 <= 1.04 s;
+ * no divergence. Issue 11's targets (5 %, 20 %, t90 3 s, 2 % invalid) are not all met.
  *
  * Pipeline integration (not wired in yet). tvid_pipeline keeps its tvid_rls_t and adds a
  * tvid_iv_t configured with the same lambda, nk, start_sample, theta0, input_limit. In
@@ -74,7 +81,11 @@
  *
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
- * root. Memory: sizeof(tvid_iv_t), about 2 (TVID_NK_MAX + 2) + 50 reals, caller-owned.
+ * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
+ * 800 instructions per steady-state step (the paper's pipeline step: 903), 4368 bytes of text,
+ * 164 bytes of stack. Host (x86-64, double, -O2): pipeline step + tvid_iv_step about 2.05 -
+ * 2.1 x the pipeline step alone. Memory: sizeof(tvid_iv_t), 856 bytes in float with
+ * TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 82 reals and 12 words), caller-owned.
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H
