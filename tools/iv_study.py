@@ -24,7 +24,9 @@ Candidates (CANDIDATES below; IV-CL is what libtvid's tvid_iv implements, same c
              from rest (counted).
   IV-CL/p1e4 the same with P0 = 1e4 I (the paper's RLS value); IV-CL/arx the ARX estimate as
              the auxiliary pilot; IV-CL/gate IV updates paused for 1 s while the CE one-step
-             error exceeds 1 % of RMS(dy); IV-CL/l0.993 a faster lambda.
+             error exceeds 1 % of RMS(dy); IV-CL/l0.993 a faster lambda; IV-CL/b.985 lambda
+             0.985 while the CE one-step error exceeds 1 % of RMS(dy) (the vehicle is changing,
+             also during the CE model's start-up) and for 5 s after.
   IV-FT      recursive IV, no vehicle model: the instrument is (-x(k-1), -x(k-2), ft(k-nk),
              ft(k-nk-1)), x = the IV pilot estimate driven by ft itself (open loop).
 
@@ -81,6 +83,9 @@ class Cand:
     gate: float = 0.0         # CE residual gate: IV updates pause for gate_n samples while the
                               # CE one-step error exceeds gate x RMS(dy) (0: off)
     gate_n: int = 100
+    boost_lam: float = 0.0    # forgetting while the CE is changing and boost_n samples after (0: off)
+    boost_n: int = 500
+    boost_gate: float = 0.01  # CE one-step error above boost_gate x RMS(dy): the CE is changing
 
 
 def rls_arx(e: Sequence[float], u: Sequence[float], lam: float = LAMBDA) -> np.ndarray:
@@ -133,21 +138,22 @@ class IVState:
         self.P = [[self.p0 if i == j else 0.0 for j in range(4)] for i in range(4)]
         self.mx = 4.0 * self.p0
 
-    def update(self, f, z, y, arx_theta):
+    def update(self, f, z, y, arx_theta, lam=None):
+        lam = self.lam if lam is None else lam
         P = self.P
         pz = [P[i][0] * z[0] + P[i][1] * z[1] + P[i][2] * z[2] + P[i][3] * z[3] for i in range(4)]
         fp = [f[0] * P[0][j] + f[1] * P[1][j] + f[2] * P[2][j] + f[3] * P[3][j] for j in range(4)]
         q = f[0] * pz[0] + f[1] * pz[1] + f[2] * pz[2] + f[3] * pz[3]
-        den = self.lam + q
+        den = lam + q
         nf = math.sqrt(sum(x * x for x in f))
         npz = math.sqrt(sum(x * x for x in pz))
         zz = z[0] * z[0] + z[1] * z[1] + z[2] * z[2] + z[3] * z[3]
-        if not (abs(den) > 1e-6 * (self.lam + nf * npz) and zz > 1e-12):   # degenerate instrument
+        if not (abs(den) > 1e-6 * (lam + nf * npz) and zz > 1e-12):   # degenerate instrument
             self.skips += 1
             return
         g = [x / den for x in pz]
         err = y - (f[0] * self.th[0] + f[1] * self.th[1] + f[2] * self.th[2] + f[3] * self.th[3])
-        scale = 1.0 / self.lam
+        scale = 1.0 / lam
         if self.mx * scale > self.p_cap:          # decided from the last update's P, before touching P
             scale = 1.0
             self.holds += 1
@@ -173,6 +179,8 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
     ms_dy = 0.0
     gate_left = 0
     gated = 0
+    boost_left = 0
+    boosted = 0
     out = np.empty((n, 4))
     # auxiliary signals (instruments), histories as lists indexed by sample
     uh = [0.0] * n
@@ -206,6 +214,8 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
                 ms_dy = a_rms * ms_dy + (1.0 - a_rms) * f[0] * f[0]
                 if c.gate > 0.0 and err * err > c.gate * c.gate * ms_dy:
                     gate_left = c.gate_n
+                if c.boost_lam > 0.0 and err * err > c.boost_gate * c.boost_gate * ms_dy:
+                    boost_left = c.boost_n
                 g = [vi / den for vi in v]
                 sc = ilc if (Pc[0][0] + Pc[1][1] + Pc[2][2]) < 3.0 * P0 else 1.0
                 for i in range(3):
@@ -243,9 +253,11 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
         elif k >= START:
             f = (-u[k - 1], -u[k - 2], e[k - NK], e[k - NK - 1])
             z = (-uh[k - 1], -uh[k - 2], eh[k - NK], eh[k - NK - 1])
-            iv.update(f, z, u[k], arx[k])
+            boosted += 1 if boost_left > 0 else 0
+            iv.update(f, z, u[k], arx[k], c.boost_lam if boost_left > 0 else None)
+        boost_left = max(0, boost_left - 1)
         out[k] = iv.th
-    return out, {"skips": iv.skips, "fallbacks": iv.fallbacks, "holds": iv.holds, "guards": guards, "gated": gated}
+    return out, {"skips": iv.skips, "fallbacks": iv.fallbacks, "holds": iv.holds, "guards": guards, "gated": gated, "boosted": boosted}
 
 
 # --------------------------------------------------------------------------- retrieval
@@ -414,6 +426,7 @@ CANDIDATES = (
     Cand("IV-CL/arx", "ivcl", aux="arx", p0=1e2),
     Cand("IV-CL/gate", "ivcl", p0=1e2, gate=0.01),
     Cand("IV-CL/l0.993", "ivcl", p0=1e2, lam=0.993),
+    Cand("IV-CL/b.985", "ivcl", p0=1e2, boost_lam=0.985, boost_n=500),
     Cand("IV-CL", "ivcl", p0=1e2),          # the winner: libtvid's tvid_iv
 )
 
