@@ -26,7 +26,8 @@ Candidates (CANDIDATES below; IV-CL is what libtvid's tvid_iv implements, same c
              the auxiliary pilot; IV-CL/gate IV updates paused for 1 s while the CE one-step
              error exceeds 1 % of RMS(dy); IV-CL/l0.993 a faster lambda; IV-CL/b.985 lambda
              0.985 while the CE one-step error exceeds 1 % of RMS(dy) (the vehicle is changing,
-             also during the CE model's start-up) and for 5 s after.
+             also during the CE model's start-up) and for 5 s after; IV-CL/b.99late lambda
+             0.99 for 3 s, not before sample 1000.
   IV-FT      recursive IV, no vehicle model: the instrument is (-x(k-1), -x(k-2), ft(k-nk),
              ft(k-nk-1)), x = the IV pilot estimate driven by ft itself (open loop).
 
@@ -86,6 +87,7 @@ class Cand:
     boost_lam: float = 0.0    # forgetting while the CE is changing and boost_n samples after (0: off)
     boost_n: int = 500
     boost_gate: float = 0.01  # CE one-step error above boost_gate x RMS(dy): the CE is changing
+    boost_from: int = 0       # no boost before this sample (the CE model's own start-up)
 
 
 def rls_arx(e: Sequence[float], u: Sequence[float], lam: float = LAMBDA) -> np.ndarray:
@@ -214,7 +216,7 @@ def run_candidate(c: Cand, e, u, ft, arx: np.ndarray) -> Tuple[np.ndarray, Dict[
                 ms_dy = a_rms * ms_dy + (1.0 - a_rms) * f[0] * f[0]
                 if c.gate > 0.0 and err * err > c.gate * c.gate * ms_dy:
                     gate_left = c.gate_n
-                if c.boost_lam > 0.0 and err * err > c.boost_gate * c.boost_gate * ms_dy:
+                if c.boost_lam > 0.0 and k >= c.boost_from and err * err > c.boost_gate * c.boost_gate * ms_dy:
                     boost_left = c.boost_n
                 g = [vi / den for vi in v]
                 sc = ilc if (Pc[0][0] + Pc[1][1] + Pc[2][2]) < 3.0 * P0 else 1.0
@@ -427,6 +429,7 @@ CANDIDATES = (
     Cand("IV-CL/gate", "ivcl", p0=1e2, gate=0.01),
     Cand("IV-CL/l0.993", "ivcl", p0=1e2, lam=0.993),
     Cand("IV-CL/b.985", "ivcl", p0=1e2, boost_lam=0.985, boost_n=500),
+    Cand("IV-CL/b.99late", "ivcl", p0=1e2, boost_lam=0.99, boost_n=300, boost_from=1000),
     Cand("IV-CL", "ivcl", p0=1e2),          # the winner: libtvid's tvid_iv
 )
 
