@@ -8,6 +8,8 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
     if (cfg != NULL)
     {
         tvid_rls_config_default(&cfg->rls);
+        cfg->estimator = TVID_ESTIMATOR_ARX;
+        tvid_iv_config_default(&cfg->iv);
         cfg->t_s = TVID_R(0.01);
         cfg->detect_start = 0U;
         cfg->n_detectors = 2U;
@@ -38,6 +40,12 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
          (cfg->n_detectors <= (uint32_t)TVID_DETECTORS_MAX);
     /* Validate every stage before writing anything, so a failure leaves pl untouched. */
     ok = ok && (tvid_rls_config_check(&cfg->rls) == TVID_OK);
+    /* The IV falls back on the ARX theta of the same sample: both must see the same model
+     * (nk), start together, and the IV must accept every sample the RLS accepts. */
+    ok = ok && ((cfg->estimator == TVID_ESTIMATOR_ARX) ||
+                ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK) &&
+                 (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
+                 (cfg->iv.input_limit >= cfg->rls.input_limit)));
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
         ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
@@ -46,6 +54,11 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
     {
         pl->cfg = *cfg;
         (void)tvid_rls_init(&pl->rls, &cfg->rls);
+        if (cfg->estimator == TVID_ESTIMATOR_IV)
+        {
+            (void)tvid_iv_init(&pl->iv, &cfg->iv);
+        }
+        pl->iv_out.event = TVID_IV_IDLE;
         for (uint32_t i = 0U; i < cfg->n_detectors; i++)
         {
             (void)tvid_detector_init(&pl->det[i], &cfg->det[i]);
@@ -62,6 +75,10 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
     if (pl != NULL)
     {
         tvid_rls_reset(&pl->rls);
+        if (pl->cfg.estimator == TVID_ESTIMATOR_IV)
+        {
+            tvid_iv_reset(&pl->iv);
+        }
         for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
         {
             tvid_detector_reset(&pl->det[i]);
@@ -76,6 +93,10 @@ void tvid_pipeline_flush(tvid_pipeline_t *pl)
     if (pl != NULL)
     {
         tvid_rls_flush(&pl->rls);
+        if (pl->cfg.estimator == TVID_ESTIMATOR_IV)
+        {
+            tvid_iv_flush(&pl->iv);
+        }
         pl->ft_held = 0U;
     }
 }
@@ -117,6 +138,28 @@ static void clear_detection(tvid_detection_t *d)
     d->confirmation = 0U;
 }
 
+/* TVID_ESTIMATOR_IV, an accepted sample: step the IV (with ft) or flush it (without), and
+ * return the estimate the retrieval sees: the IV's where it updated, else the ARX one. The
+ * IV accepts every sample tvid_rls accepted (same input_limit, ft checked before). */
+static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft)
+{
+    const tvid_real_t *theta = pl->rls.theta;
+    if (has_ft)
+    {
+        (void)tvid_iv_step(&pl->iv, e, u, ft, pl->rls.theta, &pl->iv_out);
+        if (pl->iv_out.event == TVID_IV_UPDATED)
+        {
+            theta = pl->iv_out.theta;
+        }
+    }
+    else
+    {
+        tvid_iv_flush(&pl->iv);
+        pl->iv_out.event = TVID_IV_IDLE;
+    }
+    return theta;
+}
+
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
  * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
@@ -143,14 +186,21 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     }
     o->k = k;
     o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
+    const tvid_real_t *theta = pl->rls.theta;
+    o->iv_event = TVID_IV_IDLE;
+    if ((pl->cfg.estimator == TVID_ESTIMATOR_IV) && (status == TVID_OK))
+    {
+        theta = step_iv(pl, e, u, ft, has_ft);
+        o->iv_event = pl->iv_out.event;
+    }
     for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
     {
-        o->theta[i] = pl->rls.theta[i];
+        o->theta[i] = theta[i];
     }
     o->d2c_status = TVID_OK;
     if (o->estimating)
     {
-        o->d2c_status = tvid_d2c(pl->rls.theta, pl->cfg.t_s, &o->params);
+        o->d2c_status = tvid_d2c(theta, pl->cfg.t_s, &o->params);
         if (o->d2c_status != TVID_OK)
         {
             pl->d2c_failures++;
@@ -240,6 +290,10 @@ tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl)
     if (pl != NULL)
     {
         status = tvid_rls_check(&pl->rls);
+        if ((status == TVID_OK) && (pl->cfg.estimator == TVID_ESTIMATOR_IV))
+        {
+            status = tvid_iv_check(&pl->iv);
+        }
         if (pl->ft_held > TVID_PIPELINE_FT_LEN)
         {
             status = TVID_ERR_INVARIANT;

@@ -407,6 +407,12 @@ static void test_config_validation(void)
     BAD(c->rls.nk = 0U, "rls nk 0");
     BAD(c->rls.p0 = (tvid_real_t)NAN, "rls p0 NaN");
     BAD((c->n_detectors = 4U, c->det[3].ma_len = 0U), "detector 3 of 4 invalid");
+    BAD(c->estimator = (tvid_estimator_t)2, "unknown estimator");
+    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.nk = c->rls.nk + 1U), "IV nk != RLS nk");
+    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.start_sample = 0U), "IV start != RLS start");
+    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.input_limit = c->rls.input_limit / (tvid_real_t)2),
+        "IV input limit below the RLS's");
+    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.lambda = (tvid_real_t)0), "IV lambda 0");
 #undef BAD
     for (int i = 0; i < n; i++)
     {
@@ -645,6 +651,79 @@ static void test_ft_carried(void)
     CHECK_STATUS(tvid_pipeline_step_ft(NULL, e, u, (tvid_real_t)0, NULL), TVID_ERR_ARGUMENT);
 }
 
+/* TVID_ESTIMATOR_IV is tvid_rls and tvid_iv composed as the header says: the retrieval sees
+ * the IV theta where the IV updated and the RLS theta elsewhere; a sample without ft flushes
+ * the IV; the RLS itself is the default estimator's, bit for bit. */
+static void test_iv_estimator(void)
+{
+    tvid_pipeline_config_t c = cfg_default();
+    c.estimator = TVID_ESTIMATOR_IV;
+    static tvid_pipeline_t pl;
+    static tvid_pipeline_t arx;
+    static tvid_rls_t rls;
+    static tvid_iv_t iv;
+    const tvid_pipeline_config_t c_arx = cfg_default();
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_init(&arx, &c_arx), TVID_OK);
+    CHECK_STATUS(tvid_rls_init(&rls, &c.rls), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c.iv), TVID_OK);
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 77ULL);
+    long bad_theta = 0;
+    long bad_params = 0;
+    long bad_arx = 0;
+    long updated = 0;
+    for (uint32_t k = 0U; k < 3000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        gen_next(&g, &e, &u);
+        const bool with_ft = (k < 1500U) || (k >= 1600U); /* 100 samples without ft */
+        const tvid_real_t ft = ft_of(k);
+        tvid_pipeline_output_t o;
+        tvid_pipeline_output_t oa;
+        CHECK_STATUS(with_ft ? tvid_pipeline_step_ft(&pl, e, u, ft, &o) : tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_step(&arx, e, u, &oa), TVID_OK);
+        CHECK_STATUS(tvid_rls_step(&rls, e, u), TVID_OK);
+        tvid_iv_output_t io;
+        io.event = TVID_IV_IDLE;
+        if (with_ft)
+        {
+            CHECK_STATUS(tvid_iv_step(&iv, e, u, ft, rls.theta, &io), TVID_OK);
+        }
+        else
+        {
+            tvid_iv_flush(&iv);
+        }
+        const tvid_real_t *want = (io.event == TVID_IV_UPDATED) ? io.theta : rls.theta;
+        updated += (o.iv_event == TVID_IV_UPDATED) ? 1 : 0;
+        if ((o.iv_event != io.event) || (memcmp(o.theta, want, sizeof(o.theta)) != 0))
+        {
+            bad_theta++;
+        }
+        if (o.estimating)
+        {
+            tvid_d2c_t d;
+            (void)tvid_d2c(want, c.t_s, &d);
+            const tvid_real_t got[4] = {o.params.ke, o.params.kedot, o.params.zeta, o.params.omega};
+            const tvid_real_t exp[4] = {d.ke, d.kedot, d.zeta, d.omega};
+            bad_params += ((memcmp(got, exp, sizeof(got)) != 0) || (o.params.valid != d.valid)) ? 1 : 0;
+        }
+        bad_arx += (memcmp(pl.rls.theta, arx.rls.theta, sizeof(pl.rls.theta)) != 0) ? 1 : 0;
+    }
+    CHECK_EQ_INT(bad_theta, 0);
+    CHECK_EQ_INT(bad_params, 0);
+    CHECK_EQ_INT(bad_arx, 0);
+    CHECK(updated > 2000);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+    /* flush and reset reach the IV. */
+    tvid_pipeline_flush(&pl);
+    CHECK_EQ_INT(pl.iv.filled, 0U);
+    tvid_pipeline_reset(&pl);
+    CHECK_EQ_INT(pl.iv.k, 0U);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+}
+
 /* ft is validated like e and u: rejected, counted, state untouched. */
 static void test_ft_rejected(void)
 {
@@ -718,5 +797,6 @@ int main(void)
     TT_RUN(test_check_detects_corruption);
     TT_RUN(test_ft_carried);
     TT_RUN(test_ft_rejected);
+    TT_RUN(test_iv_estimator);
     TT_MAIN_END();
 }

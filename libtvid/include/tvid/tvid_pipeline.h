@@ -24,10 +24,21 @@
  * it steps with tvid_pipeline_step_ft() instead of tvid_pipeline_step():
  * ft is validated like e and u, and the pipeline keeps the last
  * TVID_PIPELINE_FT_LEN accepted values in a delay line aligned with the
- * estimator's e delay line (read them with tvid_pipeline_ft()). ft is carried,
- * not used: today's RLS estimate, the parameters and the detections are
- * bit-identical whether a sample came with ft or not. A caller that never passes
- * ft sees exactly the behaviour of a pipeline without this feature.
+ * estimator's e delay line (read them with tvid_pipeline_ft()). With the default
+ * estimator (TVID_ESTIMATOR_ARX) ft is carried, not used: the RLS estimate, the
+ * parameters and the detections are bit-identical whether a sample came with ft
+ * or not, and a caller that never passes ft sees exactly the behaviour of a
+ * pipeline without this feature.
+ *
+ * Bias-free option (cfg.estimator = TVID_ESTIMATOR_IV, docs/ESTIMATORS.md). The
+ * RLS-ARX estimator runs as always; every accepted sample that came with ft also
+ * steps the closed-loop IV estimator (tvid_iv.h), with the ARX theta of the same
+ * sample as its fallback, and the retrieval and the detectors see the IV estimate
+ * on the samples where the IV updated (output iv_event UPDATED). On every other
+ * estimating sample -- before the IV's delay line is full, a degenerate instrument,
+ * an IV restart -- they see the ARX estimate and iv_event says why. A sample
+ * without ft (tvid_pipeline_step()) flushes the IV: its instrument needs ft at
+ * consecutive samples. The RLS-ARX outputs are those of the default estimator.
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H
@@ -35,16 +46,30 @@
 #include "tvid_common.h"
 #include "tvid_d2c.h"
 #include "tvid_detect.h"
+#include "tvid_iv.h"
 #include "tvid_rls.h"
 
 #ifdef __cplusplus
 extern "C" {
 #endif
 
+/** Which estimate the retrieval and the detectors see. */
+typedef enum
+{
+    TVID_ESTIMATOR_ARX = 0, /**< the paper's RLS-ARX (tvid_rls), default */
+    TVID_ESTIMATOR_IV = 1   /**< closed-loop recursive IV (tvid_iv) on samples that come with ft,
+                                 the RLS-ARX estimate wherever the IV has none (see below) */
+} tvid_estimator_t;
+
 /** Pipeline settings. */
 typedef struct
 {
     tvid_rls_config_t rls;
+    tvid_estimator_t estimator;                      /**< TVID_ESTIMATOR_ARX (default) or _IV */
+    tvid_iv_config_t iv;                             /**< IV settings (used with TVID_ESTIMATOR_IV);
+                                                          with it nk and start_sample must equal
+                                                          rls's and input_limit be >= rls's
+                                                          (default: tvid_iv_config_default()) */
     tvid_real_t t_s;                                 /**< sample time [s], > 0 (0.01) */
     uint32_t detect_start;                           /**< first sample index the detectors see */
     uint32_t n_detectors;                            /**< 0..TVID_DETECTORS_MAX */
@@ -66,6 +91,8 @@ typedef struct
     tvid_rls_t rls;
     tvid_detector_t det[TVID_DETECTORS_MAX];
     uint32_t d2c_failures; /**< estimating samples whose retrieval was not fully valid */
+    tvid_iv_t iv;          /**< the IV estimator (initialised and used with TVID_ESTIMATOR_IV only) */
+    tvid_iv_output_t iv_out; /**< its last output (in the instance: no stack on the hot path) */
     tvid_real_t ft_line[TVID_PIPELINE_FT_LEN]; /**< ring of past ft; ft(k) sits at the slot
                                                     of e(k) in rls.e_line (index rls.e_head);
                                                     slots not held are never read */
@@ -81,6 +108,8 @@ typedef struct
     tvid_d2c_t params;            /**< continuous model and Ke Kedot zeta omega; .valid is
                                        0 while not estimating */
     tvid_status_t d2c_status;     /**< status of the retrieval (TVID_OK when not estimating) */
+    tvid_iv_event_t iv_event;     /**< TVID_ESTIMATOR_IV: what the IV did (UPDATED: theta is the
+                                       IV estimate; otherwise the RLS-ARX one); IDLE with ARX */
     tvid_detection_t det[TVID_DETECTORS_MAX]; /**< detector i's result (first n_detectors) */
 } tvid_pipeline_output_t;
 
