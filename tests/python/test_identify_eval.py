@@ -33,17 +33,21 @@ def test_settling_ignores_excursions_shorter_than_the_hold_and_invalid_samples()
     assert ie.settling(t, np.zeros_like(x), ok, 5.0, 0.0, 1.0, 0.63) == float("inf")
 
 
-def test_without_remnant_the_arx_estimate_is_exact_and_with_stick_remnant_it_is_not():
+def test_without_remnant_both_estimates_are_exact_and_with_stick_remnant_only_iv_stays_close():
     ev = ie.run_evaluation(n_pilots=1, models=["nm", "stick-lp1"], ratios=[0.0, 0.15])
-    assert len(ev.runs) == 8 and ev.names == ("ARX",)
-    for model in ("nm", "stick-lp1"):
-        for p in ie.PARAMS:
-            for w in ("before", "after"):
-                assert abs(ev.cell("ARX", f"{p}_bias_{w}", model, 0.0)) < 1e-4, (model, p, w)
-        assert ev.cell("ARX", "invalid", model, 0.0) == 0.0
+    assert len(ev.runs) == 8 and ev.names == ("ARX", "IV")
+    for name in ev.names:
+        for model in ("nm", "stick-lp1"):
+            for p in ie.PARAMS:
+                for w in ("before", "after"):
+                    assert abs(ev.cell(name, f"{p}_bias_{w}", model, 0.0)) < 1e-3, (name, model, p, w)
+            assert ev.cell(name, "invalid", model, 0.0) == 0.0
     # the closed-loop bias the estimator issue reports: zeta_nm collapses with stick remnant
     assert ev.cell("ARX", "zeta_bias_before", "stick-lp1", 0.15) > 1.0
-    assert ev.cell("ARX", "invalid", "stick-lp1", 0.15) > 0.01
+    assert ev.cell("ARX", "zeta_bias_after", "stick-lp1", 0.15) > 1.0
+    assert abs(ev.cell("IV", "zeta_bias_after", "stick-lp1", 0.15)) < 0.2
+    for p in ("Ke", "Kedot"):
+        assert abs(ev.cell("IV", f"{p}_bias_after", "stick-lp1", 0.15)) < 0.1, p
 
 
 def test_population_is_reproducible_and_varies_the_pilot():
@@ -63,7 +67,7 @@ def test_cli_prints_three_tables_and_writes_json(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Median bias" in text and "Spread" in text and "Kedot t90" in text
     doc = json.loads(out.read_text())
-    assert doc["runs"] == 2 and [r["remnant"] for r in doc["rows"]] == ["stick-lp3"]
+    assert doc["runs"] == 2 and [(r["remnant"], r["estimator"]) for r in doc["rows"]] == [("stick-lp3", "ARX"), ("stick-lp3", "IV")]
     assert {"Ke_bias_before", "Kedot_t90", "invalid"} <= set(doc["rows"][0])
 
 

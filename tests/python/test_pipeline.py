@@ -301,3 +301,18 @@ def test_detection_rows_through_step_match_run(tv12f_run):
         pl.step(e[k], u[k])
     got = pl.run(e[2100:], u[2100:]).detections[0]
     assert ref.confirmed and (got.onset, got.confirmation) == (ref.onset, ref.confirmation)
+
+
+def test_iv_estimator_needs_ft_and_names_what_theta_is(tv12f_run):
+    r = tv12f_run
+    with pytest.raises(ValueError, match="needs the forcing function"):
+        tvid.Pipeline(tvid.Config(estimator="iv")).run(r.e, r.u)
+    with pytest.raises(ValueError, match="unknown estimator"):
+        tvid.Pipeline(tvid.Config(estimator="rpem"))
+    arx = tvid.Pipeline(tvid.Config()).run(r.e, r.u, r.ft)
+    iv = tvid.Pipeline(tvid.Config(estimator="iv")).run(r.e, r.u, r.ft)
+    assert not arx.iv_event.any()
+    upd = iv.iv_event == 1                       # TVID_IV_UPDATED: theta is the IV's
+    assert upd.mean() > 0.9
+    assert np.array_equal(iv.theta[~upd], arx.theta[~upd])   # elsewhere the ARX fallback
+    assert not np.array_equal(iv.theta[upd], arx.theta[upd])

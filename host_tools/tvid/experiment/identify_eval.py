@@ -47,9 +47,9 @@ EXACT_TAU = 0.27       # s: nk_true = 28, the paper's nk (PilotParams.constant's
 
 
 def estimators() -> Dict[str, Config]:
-    """The estimators to compare, by name: the paper's RLS-ARX (no detectors: identification
-    only)."""
-    return {"ARX": Config(detectors=[])}
+    """The estimators to compare, by name (identification only, no detectors): the paper's
+    RLS-ARX, and the closed-loop IV (tvid_iv, fed the forcing function)."""
+    return {"ARX": Config(detectors=[]), "IV": Config(detectors=[], estimator="iv")}
 
 
 @dataclass(frozen=True)
@@ -135,7 +135,8 @@ def measure(sim, res, t_start: float) -> dict:
 
 def evaluate_run(run: EvalRun, configs: Dict[str, Config], precision: str = "double") -> Dict[str, dict]:
     sim = simulate(Scenario(run.condition, run_in=RUN_IN, seed=run.seed), run.pilot)
-    return {name: measure(sim, Pipeline(cfg, precision).run(sim.e, sim.u), cfg.t_start)
+    # ft goes to every estimator: the ARX estimate is bit-identical with or without it
+    return {name: measure(sim, Pipeline(cfg, precision).run(sim.e, sim.u, sim.ft), cfg.t_start)
             for name, cfg in configs.items()}
 
 

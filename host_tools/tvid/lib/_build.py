@@ -27,7 +27,7 @@ _BATCH_LOOP = r"""
 #include "tvid/tvid.h"
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
                 double *theta, double *params, uint8_t *valid, int8_t *status,
-                double *det_centre, uint8_t *det_flags)
+                double *det_centre, uint8_t *det_flags, uint8_t *iv_event)
 {
     const size_t nd = pl->cfg.n_detectors;
     tvid_pipeline_output_t o;
@@ -41,6 +41,7 @@ int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const dou
                                   o.params.ke, o.params.kedot, o.params.zeta, o.params.omega};
         for (size_t j = 0; j < 8; j++) params[8 * i + j] = (double)v[j];
         valid[i] = o.params.valid;
+        iv_event[i] = (uint8_t)o.iv_event;
         for (size_t j = 0; j < nd; j++) {
             const tvid_detection_t *d = &o.det[j];
             det_centre[nd * i + j] = (double)d->centre;

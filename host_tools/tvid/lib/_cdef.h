@@ -76,8 +76,48 @@ tvid_status_t tvid_detector_centre(const tvid_detector_t *det, tvid_real_t *mean
 tvid_status_t tvid_detector_scale(const tvid_detector_t *det, tvid_real_t *s);
 tvid_status_t tvid_detector_check(const tvid_detector_t *det);
 
+/* tvid_iv.h: closed-loop recursive IV (the pipeline's TVID_ESTIMATOR_IV; tests/python/test_iv.py). */
+typedef enum { TVID_IV_IDLE, TVID_IV_UPDATED, TVID_IV_DEGENERATE, TVID_IV_RESET, ... } tvid_iv_event_t;
+typedef struct {
+    tvid_real_t lambda;
+    tvid_real_t theta0[4];
+    tvid_real_t p0;
+    tvid_real_t p_max;
+    tvid_real_t theta_limit;
+    tvid_real_t z_min;
+    tvid_real_t theta_aux0[4];
+    tvid_real_t lambda_ce;
+    tvid_real_t p0_ce;
+    tvid_real_t ce0[3];
+    tvid_real_t guard;
+    tvid_real_t input_limit;
+    uint32_t nk;
+    uint32_t start_sample;
+} tvid_iv_config_t;
+typedef struct {
+    tvid_real_t theta[4];
+    tvid_real_t p[4][4];
+    tvid_real_t aux[4];
+    tvid_real_t ce[3];
+    uint32_t k, updates, degenerate, resets, holds, aux_restarts, rejected;
+    ...;
+} tvid_iv_t;
+typedef struct { tvid_real_t theta[4]; tvid_iv_event_t event; bool estimating; } tvid_iv_output_t;
+void tvid_iv_config_default(tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg);
+void tvid_iv_reset(tvid_iv_t *iv);
+void tvid_iv_flush(tvid_iv_t *iv);
+tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                           const tvid_real_t fallback[4], tvid_iv_output_t *out);
+bool tvid_iv_plausible(const tvid_real_t theta[4]);
+tvid_status_t tvid_iv_check(const tvid_iv_t *iv);
+
+typedef enum { TVID_ESTIMATOR_ARX, TVID_ESTIMATOR_IV, ... } tvid_estimator_t;
 typedef struct {
     tvid_rls_config_t rls;
+    tvid_estimator_t estimator;
+    tvid_iv_config_t iv;
     tvid_real_t t_s;
     uint32_t detect_start;
     uint32_t n_detectors;
@@ -89,6 +129,7 @@ typedef struct {
     tvid_rls_t rls;
     tvid_detector_t det[...];
     uint32_t d2c_failures;
+    tvid_iv_t iv;
     uint32_t ft_held;
     ...;
 } tvid_pipeline_t;
@@ -98,6 +139,7 @@ typedef struct {
     tvid_real_t theta[4];
     tvid_d2c_t params;
     tvid_status_t d2c_status;
+    tvid_iv_event_t iv_event;
     tvid_detection_t det[...];
 } tvid_pipeline_output_t;
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
@@ -118,7 +160,7 @@ tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
  * ft NULL: tvid_pipeline_step; else tvid_pipeline_step_ft with ft[i]. */
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
                 double *theta, double *params, uint8_t *valid, int8_t *status,
-                double *det_centre, uint8_t *det_flags);
+                double *det_centre, uint8_t *det_flags, uint8_t *iv_event);
 int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                    double *centre, uint8_t *flags);
 
@@ -230,40 +272,3 @@ tvid_status_t tvid_py_node_init(tvid_py_node_t *pn, const tvid_node_config_t *cf
 size_t tvid_py_node_rx(tvid_py_node_t *pn, const tvid_can_frame_t *frames, const uint64_t *t_us, size_t n);
 size_t tvid_py_node_finish(tvid_py_node_t *pn);
 size_t tvid_py_node_drain(tvid_py_node_t *pn, tvid_can_frame_t *dst, size_t max);
-
-/* tvid_iv.h: closed-loop recursive IV (not in the pipeline yet; tests/python/test_iv.py). */
-typedef enum { TVID_IV_IDLE, TVID_IV_UPDATED, TVID_IV_DEGENERATE, TVID_IV_RESET, ... } tvid_iv_event_t;
-typedef struct {
-    tvid_real_t lambda;
-    tvid_real_t theta0[4];
-    tvid_real_t p0;
-    tvid_real_t p_max;
-    tvid_real_t theta_limit;
-    tvid_real_t z_min;
-    tvid_real_t theta_aux0[4];
-    tvid_real_t lambda_ce;
-    tvid_real_t p0_ce;
-    tvid_real_t ce0[3];
-    tvid_real_t guard;
-    tvid_real_t input_limit;
-    uint32_t nk;
-    uint32_t start_sample;
-} tvid_iv_config_t;
-typedef struct {
-    tvid_real_t theta[4];
-    tvid_real_t p[4][4];
-    tvid_real_t aux[4];
-    tvid_real_t ce[3];
-    uint32_t k, updates, degenerate, resets, holds, aux_restarts, rejected;
-    ...;
-} tvid_iv_t;
-typedef struct { tvid_real_t theta[4]; tvid_iv_event_t event; bool estimating; } tvid_iv_output_t;
-void tvid_iv_config_default(tvid_iv_config_t *cfg);
-tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg);
-tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg);
-void tvid_iv_reset(tvid_iv_t *iv);
-void tvid_iv_flush(tvid_iv_t *iv);
-tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                           const tvid_real_t fallback[4], tvid_iv_output_t *out);
-bool tvid_iv_plausible(const tvid_real_t theta[4]);
-tvid_status_t tvid_iv_check(const tvid_iv_t *iv);

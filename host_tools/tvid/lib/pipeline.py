@@ -22,6 +22,7 @@ from tvid.lib import _libtvid_f32, _libtvid_f64
 
 _BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
+ESTIMATORS = {"arx": "TVID_ESTIMATOR_ARX", "iv": "TVID_ESTIMATOR_IV"}   # Config.estimator -> C
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
                "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA"}
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
@@ -191,6 +192,7 @@ class Config:
     trace_max: Optional[float] = None         # windup cap on trace(P); None: 4 p0
     input_limit: float = PAPER_RLS["input_limit"]  # largest accepted |e|, |u|
     detect_from: float = 0.0                  # detectors ignore samples before [s]
+    estimator: str = "arx"                    # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
     detectors: List[Detector] = field(default_factory=_default_detectors)
 
     def with_detectors(self, *detectors: Detector) -> "Config":
@@ -242,6 +244,7 @@ class RunResult:
     valid_nm: np.ndarray       # zeta/omega valid
     status: np.ndarray         # per-sample status of the step (0 or rejected code)
     detections: List[Detection]
+    iv_event: np.ndarray       # "iv" estimator: tvid_iv_event_t per sample (1 = theta is the IV's); 0 with "arx"
 
     def detection(self, name: str) -> Detection:
         for d in self.detections:
@@ -277,6 +280,16 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.rls.input_limit = c.input_limit
     cfg.rls.nk = _count(c.nk, "nk")
     cfg.rls.start_sample = _count(c.samples(c.t_start), "t_start")
+    if c.estimator not in ESTIMATORS:
+        raise ValueError(f"unknown estimator {c.estimator!r}, expected one of {', '.join(ESTIMATORS)}")
+    cfg.estimator = getattr(lib, ESTIMATORS[c.estimator])
+    # The IV shares the model and the sample bookkeeping of the RLS it falls back on.
+    setattr(cfg.iv, "lambda", c.lam)
+    for i, v in enumerate(c.theta0):
+        cfg.iv.theta0[i] = v
+    cfg.iv.input_limit = c.input_limit
+    cfg.iv.nk = cfg.rls.nk
+    cfg.iv.start_sample = cfg.rls.start_sample
     cfg.t_s = c.T
     cfg.detect_start = _count(c.samples(c.detect_from), "detect_from")
     if len(c.detectors) > lib.TVID_DETECTORS_MAX:
@@ -360,8 +373,9 @@ class Pipeline:
     def run(self, e, u, ft=None) -> RunResult:
         """Process whole arrays e, u (one C call); the pipeline continues from its state.
         ``ft``, the forcing function (same length), is passed to the C pipeline with every
-        sample when given: validated like e and u (a bad ft rejects its sample) and kept, not
-        used by the estimate (the results equal those without it)."""
+        sample when given: validated like e and u (a bad ft rejects its sample) and kept; the
+        "arx" estimate does not use it (the results equal those without it), the "iv" one
+        needs it (``RunResult.iv_event`` says per sample whether theta is the IV's)."""
         e = np.ascontiguousarray(e, dtype=np.float64)
         u = np.ascontiguousarray(u, dtype=np.float64)
         if e.ndim != 1 or e.shape != u.shape:
@@ -370,6 +384,8 @@ class Pipeline:
             ft = np.ascontiguousarray(ft, dtype=np.float64)
             if ft.shape != e.shape:
                 raise ValueError(f"ft must be a 1-D array as long as e and u, got {ft.shape} and {e.shape}")
+        elif self._config.estimator == "iv":
+            raise ValueError("the 'iv' estimator needs the forcing function: run(e, u, ft=...)")
         n, nd = e.size, int(self._pl.cfg.n_detectors)      # sized from the C instance
         row0 = self._rows
         theta = np.empty((n, 4))
@@ -378,12 +394,14 @@ class Pipeline:
         status = np.empty(n, dtype=np.int8)
         centre = np.empty((n, max(nd, 1)))
         flags = np.empty((n, max(nd, 1)), dtype=np.uint8)
+        iv_event = np.empty(n, dtype=np.uint8)
         ffi = self._ffi
         c_ft = ffi.NULL if ft is None else ffi.from_buffer("double[]", ft)
         self._lib.tvid_py_run(self._pl, ffi.from_buffer("double[]", e), ffi.from_buffer("double[]", u), c_ft, n,
                               ffi.from_buffer("double[]", theta), ffi.from_buffer("double[]", params),
                               ffi.from_buffer("uint8_t[]", valid), ffi.from_buffer("int8_t[]", status),
-                              ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
+                              ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags),
+                              ffi.from_buffer("uint8_t[]", iv_event))
         self._note_rows(status)
         gains = (valid & self._lib.TVID_D2C_VALID_GAINS) != 0
         nm = (valid & self._lib.TVID_D2C_VALID_NM) != 0
@@ -391,7 +409,7 @@ class Pipeline:
                 for i in range(nd)]
         t = (row0 + np.arange(n)) * self._config.T
         return RunResult(t, theta, params[:, :4], params[:, 4], params[:, 5], params[:, 6], params[:, 7],
-                         gains, nm, status, dets)
+                         gains, nm, status, dets, iv_event)
 
 
     @property
