@@ -553,3 +553,20 @@ def test_mat_v73_is_a_clear_error(tmp_path, monkeypatch):
     path = _savemat(tmp_path / "x.mat", t=np.arange(3) * T, e=np.zeros(3), u=np.zeros(3))
     with pytest.raises(csvio.MatError, match="v7.3"):
         csvio.read_mat_run(path)
+
+
+def test_identify_with_the_iv_estimator_reads_ft_and_refuses_a_run_without(tmp_path, capsys):
+    run = str(tmp_path / "run.csv")
+    assert main(["simulate", "--condition", "TV12F", "--run-in", "10", "--seed", "2", "--remnant-at", "stick",
+                 "--out", run]) == 0
+    est = str(tmp_path / "est.csv")
+    assert main(["identify", "--in", run, "--out", est, "--estimator", "iv"]) == 0
+    got = _read(est)
+    sim = _read(run)
+    res = tvid.Pipeline(tvid.Config(estimator="iv")).run(sim["e"], sim["u"], sim["ft"])
+    assert np.array_equal(got["Kedot"], res.Kedot, equal_nan=True)
+    noft = str(tmp_path / "noft.csv")
+    csvio.write_columns(noft, {"t": sim["t"], "e": sim["e"], "u": sim["u"]})
+    capsys.readouterr()
+    assert main(["identify", "--in", noft, "--out", est, "--estimator", "iv"]) == 2
+    assert "needs the forcing function" in capsys.readouterr().err

@@ -12,7 +12,7 @@ from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_ar
                              check_time_options, config_from_args, detectors_from_args, make_pipeline,
                              write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
-from tvid.lib.pipeline import DETECTORS_MAX, Config, RunResult
+from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, RunResult
 from tvid.tables import fmt, text_table
 
 _TRUTH_COLUMNS = ("ft", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
@@ -39,6 +39,10 @@ def add_parser(sub) -> None:
     i.add_argument("--tol", type=float, default=SPACING_TOL, metavar="S",
                    help="allowed deviation of t from the uniform grid [s] (default: %(default)g)")
     add_rls_args(i)
+    i.add_argument("--estimator", choices=tuple(ESTIMATORS), default="arx",
+                   help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
+                        "estimator, bias-free under remnant (needs an ft column; docs/ESTIMATORS.md) "
+                        "(default: %(default)s)")
     add_detector_args(i)
     tg = i.add_argument_group("detection method and TICA reference")
     tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
@@ -63,10 +67,10 @@ def add_parser(sub) -> None:
 
 
 def tica_centres(e: np.ndarray, u: np.ndarray, t: np.ndarray, config: Config,
-                 precision: str = "double", t_from: float = 10.0) -> Tuple[Dict[str, float], RunResult]:
+                 precision: str = "double", t_from: float = 10.0, ft=None) -> Tuple[Dict[str, float], RunResult]:
     """TICA band centres from a time-invariant reference run: the mean of the valid identified
     ``Ke`` and ``Kedot`` at ``t >= t_from`` (paper §2.4: a-priori, from time-invariant runs)."""
-    res = make_pipeline(replace(config, detectors=[]), precision).run(e, u)
+    res = make_pipeline(replace(config, detectors=[]), precision).run(e, u, ft)
     m = res.valid & (np.asarray(t) >= t_from)
     if not m.any():
         raise CliError(f"the reference run has no valid identified samples after t = {t_from:g} s")
@@ -159,6 +163,11 @@ def _setting_from_args(args):
         raise CliError(f"unusable settings file {args.settings}: {exc}") from None
 
 
+def _need_ft(args, cols, path) -> None:
+    if args.estimator == "iv" and "ft" not in cols:
+        raise CliError(f"--estimator iv needs the forcing function: {path} has no ft column or variable")
+
+
 def run(args) -> int:
     check_time_options(args)
     setting = _setting_from_args(args)
@@ -170,12 +179,14 @@ def run(args) -> int:
         raise CliError("nothing to write: give --out (and/or --summary-json, --plot)")
     cols = read_run_file(args.inp, ("t", "e", "u"), T=args.T, tol=args.tol,
                          optional=("ft",) + (_TRUTH_COLUMNS if args.plot else ()))
+    _need_ft(args, cols, args.inp)
     centres: Dict[str, float] = {}
     if "TICA" in methods:
         if args.reference is not None:
-            ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol)
+            ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol, optional=("ft",))
+            _need_ft(args, ref, args.reference)
             centres, _ = tica_centres(ref["e"], ref["u"], ref["t"], config_from_args(args, []),
-                                      args.precision, args.reference_from)
+                                      args.precision, args.reference_from, ref.get("ft"))
             print(f"TICA centres from {args.reference} (mean of valid estimates, "
                   f"t >= {args.reference_from:g} s): Ke {centres['Ke']:.4f}, "
                   f"Kedot {centres['Kedot']:.4f}")
