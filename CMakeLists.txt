@@ -26,6 +26,7 @@ include(CMakePackageConfigHelpers)
 set(TVID_SOURCES
     libtvid/src/tvid_common.c
     libtvid/src/tvid_rls.c
+    libtvid/src/tvid_rls_ud.c
     libtvid/src/tvid_d2c.c
     libtvid/src/tvid_detect.c
     libtvid/src/tvid_detect_sf.c

@@ -2,6 +2,7 @@
 #include "tvid/tvid_rls.h"
 
 #include "tvid_math.h"
+#include "tvid_rls_ud.h"
 
 #define N TVID_RLS_NPARAM
 
@@ -21,6 +22,7 @@ void tvid_rls_config_default(tvid_rls_config_t *cfg)
         cfg->input_limit = TVID_R(1.0e4);
         cfg->nk = 28U;
         cfg->start_sample = 300U;
+        cfg->form = TVID_RLS_FORM_CONVENTIONAL;
     }
 }
 
@@ -41,6 +43,9 @@ static bool rls_config_valid(const tvid_rls_config_t *cfg)
     ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->trace_max >= (TVID_R(4.0) * cfg->p0));
     ok = ok && (cfg->input_limit > TVID_R(0.0));
     ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
+    /* UD: D = p0 at reset must already be above the floor. */
+    ok = ok && ((cfg->form == TVID_RLS_FORM_CONVENTIONAL) ||
+                ((cfg->form == TVID_RLS_FORM_UD) && (cfg->p0 >= TVID_RLS_UD_D_MIN)));
     return ok;
 }
 
@@ -58,6 +63,8 @@ tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg)
     return status;
 }
 
+/* P0 = p0 I: in the UD form the same array reads U = I, D = p0 (the storage of the factors:
+ * D on the diagonal, U above it, zeros below). */
 void tvid_rls_reset(tvid_rls_t *rls)
 {
     if (rls != NULL)
@@ -81,6 +88,8 @@ void tvid_rls_reset(tvid_rls_t *rls)
         rls->k = 0U;
         rls->updates = 0U;
         rls->windup_holds = 0U;
+        rls->ud_floors = 0U;
+        rls->ud_resets = 0U;
         rls->last_updated = false;
         rls->started = false;
     }
@@ -92,18 +101,6 @@ void tvid_rls_flush(tvid_rls_t *rls)
     {
         rls->filled = 0U;
     }
-}
-
-/* e(k - lag) from the ring; lag <= nk + 1 < TVID_RLS_DELAY_LEN. e_head points
- * at the slot that e(k) was just written to. */
-static tvid_real_t delayed_e(const tvid_rls_t *rls, uint32_t lag)
-{
-    uint32_t idx = (rls->e_head + TVID_RLS_DELAY_LEN) - lag;
-    if (idx >= TVID_RLS_DELAY_LEN)
-    {
-        idx -= TVID_RLS_DELAY_LEN;
-    }
-    return rls->e_line[idx];
 }
 
 /* One RLS update, written out on the upper triangle of P (P is exactly symmetric).
@@ -126,8 +123,8 @@ static void update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t p33 = rls->p[3][3];
     const tvid_real_t f0 = -rls->u_prev[0];
     const tvid_real_t f1 = -rls->u_prev[1];
-    const tvid_real_t f2 = delayed_e(rls, rls->cfg.nk);
-    const tvid_real_t f3 = delayed_e(rls, rls->cfg.nk + 1U);
+    const tvid_real_t f2 = tvid_rls_delayed_e(rls, rls->cfg.nk);
+    const tvid_real_t f3 = tvid_rls_delayed_e(rls, rls->cfg.nk + 1U);
 
     /* v = P phi */
     const tvid_real_t v0 = ((p00 * f0) + (p01 * f1)) + ((p02 * f2) + (p03 * f3));
@@ -222,10 +219,17 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
         /* filled > nk + 1: e(k-nk-1), u(k-1) and u(k-2) are all from this stream. */
         /* started latches, so the index wrapping after 2^32 samples (497 days) cannot pause it. */
         rls->started = rls->started || (rls->k >= rls->cfg.start_sample);
-        const bool ready = (rls->filled >= (rls->cfg.nk + 2U)) && rls->started;
+        bool ready = (rls->filled >= (rls->cfg.nk + 2U)) && rls->started;
         if (ready)
         {
-            update(rls, u);
+            if (rls->cfg.form == TVID_RLS_FORM_UD)
+            {
+                ready = tvid_rls_ud_update(rls, u);
+            }
+            else
+            {
+                update(rls, u);
+            }
         }
         rls->u_prev[1] = rls->u_prev[0];
         rls->u_prev[0] = u;
@@ -296,7 +300,8 @@ tvid_status_t tvid_rls_check(const tvid_rls_t *rls)
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (rls != NULL)
     {
-        const bool ok = covariance_ok(rls) && (rls->e_head < TVID_RLS_DELAY_LEN) &&
+        const bool cov = (rls->cfg.form == TVID_RLS_FORM_UD) ? tvid_rls_ud_factors_ok(rls) : covariance_ok(rls);
+        const bool ok = cov && (rls->e_head < TVID_RLS_DELAY_LEN) &&
                         (rls->filled <= TVID_RLS_DELAY_LEN) && (rls->started || (rls->updates == 0U));
         status = ok ? TVID_OK : TVID_ERR_INVARIANT;
     }

@@ -22,6 +22,50 @@
  *   rejected before anything is touched: the state is bit-identical afterwards
  *   and only the rejection counter moves.
  *
+ * Two forms of the covariance update (tvid_rls_config_t.form), the same estimator in
+ * exact arithmetic:
+ *
+ * - TVID_RLS_FORM_CONVENTIONAL (the default, the paper's): P itself is stored and updated
+ *   as written above. Cheapest, and bit-identical to every earlier release. Its weakness
+ *   is the subtraction P - K phi' P: it cancels once lambda / |phi|^2 is below about eps
+ *   times the largest entry of P, and in float that leaves P indefinite in reachable
+ *   situations (ASSURANCE.md, findings F1 and F4): inputs of amplitude ~20 in the first
+ *   samples with the paper's P0 = 1e4 I; a stuck input (constant e and u), which drives
+ *   the condition number of P past 1/eps; a plant that drifts (the paper's theta0 model,
+ *   pole at z = 1, driven by e = +-1) after ~6000 samples. tvid_rls_check() then fails,
+ *   and phi' P phi, hence the gain and the windup decision, lose their meaning.
+ *
+ * - TVID_RLS_FORM_UD: Bierman's factorised update. P = U D U' with U unit upper
+ *   triangular and D diagonal, and the update works on U and D directly (one pass over
+ *   the columns of U, no subtraction of two large covariances). Each D_j is multiplied
+ *   by beta_(j-1) / beta_j in (0, 1], where beta_0 = lambda and beta_j = beta_(j-1) +
+ *   D_j f_j^2 (f = U' phi), and then by 1/lambda (or 1 while the windup guard holds):
+ *   D stays positive because it is only ever multiplied by positive numbers, so P is
+ *   positive definite by construction, whatever the conditioning. What rounding can
+ *   still do is make such a product underflow; the update guards against that:
+ *     - D floor: a D_j that would fall below TVID_RLS_UD_D_MIN (the smallest normal
+ *       number of tvid_real_t) is set to it, and the sample is counted in ud_floors.
+ *       A D_j that small means a direction known to better than 1e-38 (float): it
+ *       takes inputs or factors near the overflow range, never the paper's regime.
+ *     - Skip: when the update's result is not finite (an overflow of phi' P phi, of U or
+ *       of theta at extreme settings), or when a floored D would lift trace(P) over the
+ *       cap, the update is not committed: theta, U and D keep their values, the sample
+ *       still counts (k, delay line) but does not update theta (tvid_rls_estimating()
+ *       is false for it), and it is counted in ud_skips.
+ *   The windup guard is the same rule on trace(P) = sum_j D_j (1 + sum_(i<j) U_ij^2),
+ *   taken from the updated factors: forgetting is suspended when it would lift that
+ *   trace over trace_max; should rounding leave the trace above the cap, D is scaled
+ *   back onto it. So in the UD form, for every sequence of accepted samples:
+ *   U unit upper triangular and finite, TVID_RLS_UD_D_MIN <= D_j, theta finite,
+ *   trace(P) <= trace_max to rounding -- what tvid_rls_check() verifies.
+ *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds (ASSURANCE.md has
+ *   the Cortex-M4F figures); memory: none extra (the factors live where P does).
+ *   In double, on well-conditioned data, both forms give the same theta to ~1e-12.
+ *
+ * Storage: in the conventional form p[][] holds P (exactly symmetric). In the UD form it
+ * holds the factors: p[j][j] = D_j, p[i][j] = U_ij for i < j, and 0 below the diagonal
+ * (U's unit diagonal is implied). Read P through tvid_rls_covariance() in either form.
+ *
  * The instance owns the e/u delay line; call tvid_rls_step() once per sample.
  * Sample index k counts accepted samples from 0 (t = k T) and wraps after 2^32
  * samples (497 days at 100 Hz) without effect on the estimate. theta is updated
@@ -29,6 +73,8 @@
  */
 #ifndef TVID_RLS_H
 #define TVID_RLS_H
+
+#include <float.h>
 
 #include "tvid_common.h"
 
@@ -40,6 +86,20 @@ extern "C" {
 /** Delay-line length: e(k-nk-1) must still be held when e(k) arrives. */
 #define TVID_RLS_DELAY_LEN ((uint32_t)TVID_NK_MAX + 2U)
 
+/** Floor of the UD form's D_j: the smallest normal number of tvid_real_t. */
+#if TVID_REAL_FLOAT
+#define TVID_RLS_UD_D_MIN FLT_MIN
+#else
+#define TVID_RLS_UD_D_MIN DBL_MIN
+#endif
+
+/** How the covariance is stored and updated (see the file comment). */
+typedef enum
+{
+    TVID_RLS_FORM_CONVENTIONAL = 0, /**< P itself, P <- (P - K phi' P) / lambda (the paper; default) */
+    TVID_RLS_FORM_UD = 1            /**< Bierman's factors P = U D U', positive definite by construction */
+} tvid_rls_form_t;
+
 /** Estimator settings. tvid_rls_config_default() gives the paper's values. */
 typedef struct
 {
@@ -50,6 +110,7 @@ typedef struct
     tvid_real_t input_limit;     /**< largest accepted |e|, |u| (default 1e4) */
     uint32_t nk;                 /**< input delay in samples, 1..TVID_NK_MAX (paper 28) */
     uint32_t start_sample;       /**< first sample index that updates theta (paper 300 = 3 s) */
+    tvid_rls_form_t form;        /**< covariance update (default TVID_RLS_FORM_CONVENTIONAL, the paper's) */
 } tvid_rls_config_t;
 
 /** Estimator instance. Treat as opaque; read it through the accessors below. */
@@ -58,7 +119,7 @@ typedef struct
     tvid_rls_config_t cfg;
     tvid_real_t inv_lambda;                 /**< 1/lambda, so the hot path has one division */
     tvid_real_t theta[TVID_RLS_NPARAM];
-    tvid_real_t p[TVID_RLS_NPARAM][TVID_RLS_NPARAM];
+    tvid_real_t p[TVID_RLS_NPARAM][TVID_RLS_NPARAM]; /**< P, or its U and D (UD form): see the file comment */
     tvid_real_t e_line[TVID_RLS_DELAY_LEN]; /**< ring buffer of past e */
     tvid_real_t u_prev[2];                  /**< u(k-1), u(k-2) */
     uint32_t e_head;                        /**< ring index where e(k) is written */
@@ -67,13 +128,16 @@ typedef struct
     uint32_t updates;                       /**< theta updates since init/reset */
     uint32_t rejected;                      /**< rejected samples since init (kept by reset) */
     uint32_t windup_holds;                  /**< samples where forgetting was suspended */
+    uint32_t ud_floors;                     /**< UD form: samples where a D_j was raised to TVID_RLS_UD_D_MIN */
+    uint32_t ud_resets;                     /**< UD form: samples whose update failed (not finite): U, D reset to P0 */
     bool last_updated;                      /**< the last accepted sample updated theta */
     bool started;                           /**< k has reached start_sample since init/reset */
 } tvid_rls_t;
 
 /**
  * @brief Fill @p cfg with the paper's settings (lambda 0.99609, theta0
- * (-1.85 0.85 0.08 -0.08), P0 1e4 I, nk 28, start 300, trace cap 4e4, limit 1e4).
+ * (-1.85 0.85 0.08 -0.08), P0 1e4 I, nk 28, start 300, trace cap 4e4, limit 1e4,
+ * the conventional covariance update).
  * Cost: O(1). Cannot fail.
  */
 void tvid_rls_config_default(tvid_rls_config_t *cfg);
@@ -88,14 +152,16 @@ tvid_status_t tvid_rls_config_check(const tvid_rls_config_t *cfg);
  * @brief Validate @p cfg, copy it into @p rls and reset the estimator.
  * @return TVID_OK; TVID_ERR_ARGUMENT for a null pointer, lambda outside (0, 1],
  *         p0 <= 0, trace_max < 4 p0, input_limit <= 0, nk outside 1..TVID_NK_MAX,
- *         or any non-finite field. On failure @p rls is left untouched.
+ *         any non-finite field, a form that is not a tvid_rls_form_t value, or the UD
+ *         form with p0 < TVID_RLS_UD_D_MIN (a subnormal P0). On failure @p rls is left untouched.
  * Cost: O(TVID_NK_MAX). Memory: sizeof(tvid_rls_t), caller-owned.
  */
 tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg);
 
 /**
- * @brief Return to the just-initialised state: theta = theta0, P = p0 I, empty
- * delay line, k = 0. The rejection counter is kept. Cost: O(TVID_NK_MAX).
+ * @brief Return to the just-initialised state: theta = theta0, P = p0 I (UD form:
+ * U = I, D = p0), empty delay line, k = 0 and the windup and UD counters 0. The
+ * rejection counter is kept. Cost: O(TVID_NK_MAX).
  */
 void tvid_rls_reset(tvid_rls_t *rls);
 
@@ -112,7 +178,8 @@ void tvid_rls_flush(tvid_rls_t *rls);
  * @return TVID_OK when accepted (whether or not theta was updated);
  *         TVID_ERR_NONFINITE or TVID_ERR_RANGE when rejected (state untouched,
  *         rejection counter incremented); TVID_ERR_ARGUMENT for a null @p rls.
- * Cost: about 60 multiply-adds and one division, straight-line code (no loops).
+ * Cost: about 60 multiply-adds and one division, straight-line code (no loops); the
+ * UD form about 90 multiply-adds and 8 divisions, straight-line too.
  */
 tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 
@@ -120,12 +187,30 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 bool tvid_rls_estimating(const tvid_rls_t *rls);
 
 /**
- * @brief Run-time invariant check: theta and P finite, P exactly symmetric,
- * P positive definite (Cholesky), trace(P) within the windup cap, ring
- * indices in range, no update before the start sample. @return TVID_OK or TVID_ERR_INVARIANT (TVID_ERR_ARGUMENT for null).
- * Cost: O(1) (a 4x4 Cholesky). Never modifies the instance.
+ * @brief Run-time invariant check: theta finite, ring indices in range, no update
+ * before the start sample, and the covariance:
+ * - conventional form: P finite, exactly symmetric, positive definite (Cholesky), trace(P)
+ *   within the windup cap;
+ * - UD form: U unit upper triangular (zeros below the diagonal) and finite, every D_j
+ *   finite and >= TVID_RLS_UD_D_MIN, trace(U D U') within the windup cap. P is then
+ *   positive definite by construction, however ill-conditioned.
+ * @return TVID_OK or TVID_ERR_INVARIANT (TVID_ERR_ARGUMENT for null).
+ * Cost: O(1) (a 4x4 Cholesky, or a pass over the factors). Never modifies the instance.
  */
 tvid_status_t tvid_rls_check(const tvid_rls_t *rls);
+
+/**
+ * @brief The current covariance P (4x4, in the order of theta) into @p p_out, in either
+ * form: a copy of P (conventional), or U D U' (UD form), computed on the upper triangle
+ * and mirrored, so exactly symmetric. Its diagonal, the parameters' variances, is a sum
+ * of positive terms in the UD form: positive and finite whenever tvid_rls_check() holds,
+ * so sqrt(p_out[i][i]) is always a standard deviation. (The off-diagonal entries carry the
+ * rounding of tvid_real_t: at extreme condition numbers p_out as a matrix need not pass a
+ * Cholesky in float although the factored P is positive definite.)
+ * @return TVID_OK; TVID_ERR_ARGUMENT for a null pointer (@p p_out then untouched).
+ * Cost: O(1) (at most 30 multiply-adds). Never modifies the instance.
+ */
+tvid_status_t tvid_rls_covariance(const tvid_rls_t *rls, tvid_real_t p_out[TVID_RLS_NPARAM][TVID_RLS_NPARAM]);
 
 #ifdef __cplusplus
 }
