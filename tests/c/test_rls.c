@@ -24,12 +24,22 @@ static const double theta_other[4] = {-1.80, 0.85, 0.09, -0.085};
 /* ------------------------------------------------------------------------ */
 /* Helpers. */
 
+/* The covariance form the shared tests run with: main() runs them once per form. */
+static tvid_rls_form_t g_form = TVID_RLS_FORM_CONVENTIONAL;
+
 static tvid_rls_config_t cfg_default(void)
 {
     tvid_rls_config_t c;
     memset(&c, 0, sizeof(c));
     tvid_rls_config_default(&c);
+    c.form = g_form;
     return c;
+}
+
+/* P of either form (tvid_rls_covariance; for the conventional form a copy of r->p). */
+static void cov_of(const tvid_rls_t *r, tvid_real_t p[4][4])
+{
+    CHECK_STATUS(tvid_rls_covariance(r, p), TVID_OK);
 }
 
 static double max_rel_err(const tvid_real_t th[4], const double truth[4])
@@ -45,10 +55,12 @@ static double max_rel_err(const tvid_real_t th[4], const double truth[4])
 
 static long double trace_of(const tvid_rls_t *r)
 {
+    tvid_real_t p[4][4];
+    cov_of(r, p);
     long double t = 0.0L;
     for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
     {
-        t += (long double)r->p[i][i];
+        t += (long double)p[i][i];
     }
     return t;
 }
@@ -56,11 +68,13 @@ static long double trace_of(const tvid_rls_t *r)
 /* Exact symmetry (bit patterns) and finiteness of P, checked by the test itself. */
 static int p_symmetric_finite(const tvid_rls_t *r)
 {
+    tvid_real_t p[4][4];
+    cov_of(r, p);
     for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
     {
         for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
         {
-            if (!isfinite((double)r->p[i][j]) || (memcmp(&r->p[i][j], &r->p[j][i], sizeof(tvid_real_t)) != 0))
+            if (!isfinite((double)p[i][j]) || (memcmp(&p[i][j], &p[j][i], sizeof(tvid_real_t)) != 0))
             {
                 return 0;
             }
@@ -111,6 +125,9 @@ static void test_config_default(void)
     CHECK_REL(c.input_limit, 1e4, 1e-15);
     CHECK_EQ_INT(c.nk, 28);
     CHECK_EQ_INT(c.start_sample, 300);
+    tvid_rls_config_t paper;
+    tvid_rls_config_default(&paper);
+    CHECK_EQ_INT(paper.form, TVID_RLS_FORM_CONVENTIONAL); /* the paper's update is the default */
     CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
     tvid_rls_config_default(NULL); /* must not crash */
 
@@ -545,7 +562,10 @@ static void windup_run(const double theta_after[4], const char *what)
     CHECK_EQ_INT(bad, 0);
     CHECK(max_rel_err(r.theta, theta_true) <= TT_TOL(1e-6, 2e-3));
 
-    const long double cap = (long double)c.trace_max * (1.0L + (4.0L * (long double)TT_EPS));
+    /* The UD form pulls a trace that rounding left over the cap back onto it: within the
+     * 16 eps of tvid_rls_check(); the conventional form never rounds above 4 eps. */
+    const long double slack = (g_form == TVID_RLS_FORM_UD) ? 16.0L : 4.0L;
+    const long double cap = (long double)c.trace_max * (1.0L + (slack * (long double)TT_EPS));
     long over_cap = 0;
     long bad_check = 0;
     long double worst_trace = 0.0L;
@@ -620,8 +640,7 @@ static void test_windup(void)
  * must hold, and tvid_rls_check() must stay OK. */
 static void test_windup_guard_near_overflow(void)
 {
-    tvid_rls_config_t c;
-    tvid_rls_config_default(&c);
+    tvid_rls_config_t c = cfg_default();
     c.trace_max = TVID_REAL_FLOAT ? (tvid_real_t)8e37 : (tvid_real_t)4e307;
     c.p0 = c.trace_max / (tvid_real_t)10;
     c.input_limit = (tvid_real_t)1e6;
@@ -839,6 +858,519 @@ static void test_index_wrap(void)
     CHECK_MSG(bad_check == 0, "tvid_rls_check failed on %ld samples after k wrapped", bad_check);
 }
 
+/* ------------------------------------------------------------------------ */
+/* The UD form (Bierman): against an independent oracle, and the float findings F1, F4. */
+
+/* The conventional update in long double (80-bit on x86; on Arm EABI it is double), with
+ * the library's windup rule, fed the same samples: the oracle both forms are held to. */
+typedef struct
+{
+    long double th[4];
+    long double p[4][4];
+    long double e_hist[TVID_RLS_DELAY_LEN];
+    long double u1, u2;
+    uint32_t k, nk, start;
+    long double lambda, cap;
+} oracle_t;
+
+static void oracle_init(oracle_t *o, const tvid_rls_config_t *c)
+{
+    memset(o, 0, sizeof(*o));
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        o->th[i] = (long double)c->theta0[i];
+        o->p[i][i] = (long double)c->p0;
+    }
+    o->nk = c->nk;
+    o->start = c->start_sample;
+    o->lambda = (long double)c->lambda;
+    o->cap = (long double)c->trace_max;
+}
+
+static void oracle_step(oracle_t *o, tvid_real_t e, tvid_real_t u)
+{
+    o->e_hist[o->k % TVID_RLS_DELAY_LEN] = (long double)e;
+    if ((o->k >= o->start) && (o->k >= (o->nk + 1U)))
+    {
+        const long double phi[4] = {-o->u1, -o->u2, o->e_hist[(o->k - o->nk) % TVID_RLS_DELAY_LEN],
+                                    o->e_hist[(o->k - o->nk - 1U) % TVID_RLS_DELAY_LEN]};
+        long double v[4] = {0.0L, 0.0L, 0.0L, 0.0L};
+        long double den = o->lambda;
+        long double err = (long double)u;
+        long double trace = 0.0L;
+        long double vv = 0.0L;
+        for (int i = 0; i < 4; i++)
+        {
+            for (int j = 0; j < 4; j++)
+            {
+                v[i] += o->p[i][j] * phi[j];
+            }
+        }
+        for (int i = 0; i < 4; i++)
+        {
+            den += phi[i] * v[i];
+            err -= phi[i] * o->th[i];
+            trace += o->p[i][i];
+            vv += v[i] * v[i];
+        }
+        const long double scale = (((trace - (vv / den)) / o->lambda) > o->cap) ? 1.0L : 1.0L / o->lambda;
+        for (int i = 0; i < 4; i++)
+        {
+            o->th[i] += (v[i] / den) * err;
+            for (int j = 0; j < 4; j++)
+            {
+                o->p[i][j] = (o->p[i][j] - ((v[i] * v[j]) / den)) * scale;
+            }
+        }
+    }
+    o->u2 = o->u1;
+    o->u1 = (long double)u;
+    o->k++;
+}
+
+/* Largest |theta - oracle| / |oracle| and |P - oracle| / trace(oracle P). */
+static void oracle_err(const oracle_t *o, const tvid_rls_t *r, double *th_err, double *p_err)
+{
+    tvid_real_t p[4][4];
+    cov_of(r, p);
+    long double tr = 0.0L;
+    for (int i = 0; i < 4; i++)
+    {
+        tr += o->p[i][i];
+    }
+    for (int i = 0; i < 4; i++)
+    {
+        const double et = (double)(fabsl((long double)r->theta[i] - o->th[i]) / fabsl(o->th[i]));
+        *th_err = (et > *th_err) ? et : *th_err;
+        for (int j = 0; j < 4; j++)
+        {
+            const double ep = (double)(fabsl((long double)p[i][j] - o->p[i][j]) / tr);
+            *p_err = (ep > *p_err) ? ep : *p_err;
+        }
+    }
+}
+
+/* Well-conditioned runs (the ARX data of the other tests, amplitude over two decades, the
+ * paper's settings from sample 0, and lambda 1): the UD form equals the long double oracle
+ * as closely as the conventional form does, and both forms agree with each other. */
+static void test_ud_matches_oracle(void)
+{
+    const double lambdas[2] = {0.99609, 1.0};
+    for (int t = 0; t < 2; t++)
+    {
+        tvid_rls_config_t c;
+        tvid_rls_config_default(&c);
+        c.start_sample = 0U;
+        c.lambda = (tvid_real_t)lambdas[t];
+        tvid_rls_t conv;
+        tvid_rls_t ud;
+        CHECK_STATUS(tvid_rls_init(&conv, &c), TVID_OK);
+        c.form = TVID_RLS_FORM_UD;
+        CHECK_STATUS(tvid_rls_init(&ud, &c), TVID_OK);
+        oracle_t o;
+        oracle_init(&o, &c);
+        arx_gen_t g;
+        gen_init(&g, theta_true, c.nk, 43ULL + (unsigned long long)t);
+        double th_ud = 0.0;
+        double p_ud = 0.0;
+        double th_conv = 0.0;
+        double p_conv = 0.0;
+        double th_pair = 0.0;
+        long bad = 0;
+        for (uint32_t k = 0U; k < 20000U; k++)
+        {
+            tvid_real_t e;
+            tvid_real_t u;
+            g.amplitude = pow(10.0, sin((double)k * 3.0e-4));
+            gen_next(&g, &e, &u);
+            CHECK_STATUS(tvid_rls_step(&conv, e, u), TVID_OK);
+            CHECK_STATUS(tvid_rls_step(&ud, e, u), TVID_OK);
+            oracle_step(&o, e, u);
+            bad += ((tvid_rls_check(&ud) != TVID_OK) || !p_symmetric_finite(&ud)) ? 1 : 0;
+            if (k >= 100U) /* after the first updates from P0 = 1e4 I */
+            {
+                oracle_err(&o, &ud, &th_ud, &p_ud);
+                oracle_err(&o, &conv, &th_conv, &p_conv);
+                for (int i = 0; i < 4; i++)
+                {
+                    const double d = fabs((double)ud.theta[i] - (double)conv.theta[i]) / fabs((double)conv.theta[i]);
+                    th_pair = (d > th_pair) ? d : th_pair;
+                }
+            }
+        }
+        CHECK_EQ_INT(bad, 0);
+        CHECK_EQ_INT(ud.updates, conv.updates);
+        CHECK_EQ_INT(ud.ud_floors, 0);
+        CHECK_EQ_INT(ud.ud_resets, 0);
+        CHECK_MSG(th_ud <= TT_TOL(1e-10, 2e-3), "lambda %g: UD theta off the oracle by %.3g", lambdas[t], th_ud);
+        CHECK_MSG(p_ud <= TT_TOL(1e-10, 2e-3), "lambda %g: UD P off the oracle by %.3g", lambdas[t], p_ud);
+        CHECK_MSG(th_pair <= TT_TOL(1e-10, 2e-3), "lambda %g: UD and conventional theta differ by %.3g", lambdas[t],
+                  th_pair);
+        (void)printf("[%s]   UD vs long double oracle, lambda %g, 20000 samples: theta %.3g, P %.3g (conventional "
+                     "%.3g, %.3g); UD vs conventional theta %.3g\n",
+                     TT_PREC, lambdas[t], th_ud, p_ud, th_conv, p_conv, th_pair);
+    }
+}
+
+/* Run n samples from next(), both forms side by side; count the samples at which
+ * tvid_rls_check() fails in each, and the first failure of the conventional form. */
+typedef void (*sample_fn)(void *ctx, uint32_t k, tvid_real_t *e, tvid_real_t *u);
+
+typedef struct
+{
+    long conv_bad;
+    uint32_t conv_first;
+    long ud_bad;
+    double ud_min_var; /* smallest variance P_ii of the UD form seen */
+} pair_run_t;
+
+static pair_run_t run_pair(const tvid_rls_config_t *base, uint32_t n, sample_fn next, void *ctx)
+{
+    tvid_rls_config_t c = *base;
+    static tvid_rls_t conv;
+    static tvid_rls_t ud;
+    c.form = TVID_RLS_FORM_CONVENTIONAL;
+    CHECK_STATUS(tvid_rls_init(&conv, &c), TVID_OK);
+    c.form = TVID_RLS_FORM_UD;
+    CHECK_STATUS(tvid_rls_init(&ud, &c), TVID_OK);
+    pair_run_t res = {0L, 0xFFFFFFFFU, 0L, 1e300};
+    for (uint32_t k = 0U; k < n; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        next(ctx, k, &e, &u);
+        CHECK_STATUS(tvid_rls_step(&conv, e, u), TVID_OK);
+        CHECK_STATUS(tvid_rls_step(&ud, e, u), TVID_OK);
+        if (tvid_rls_check(&conv) != TVID_OK)
+        {
+            res.conv_bad++;
+            res.conv_first = (res.conv_first == 0xFFFFFFFFU) ? k : res.conv_first;
+        }
+        if ((tvid_rls_check(&ud) != TVID_OK) || !p_symmetric_finite(&ud))
+        {
+            res.ud_bad++;
+        }
+        tvid_real_t p[4][4];
+        cov_of(&ud, p);
+        for (int i = 0; i < 4; i++)
+        {
+            res.ud_min_var = ((double)p[i][i] < res.ud_min_var) ? (double)p[i][i] : res.ud_min_var;
+        }
+    }
+    CHECK_EQ_INT(ud.ud_resets, 0);
+    CHECK_EQ_INT(ud.ud_floors, 0);
+    CHECK(ud.updates > 0U);
+    return res;
+}
+
+typedef struct
+{
+    tt_rng_t rng;
+    double amplitude;
+} white_ctx_t;
+
+static void white_pair(void *ctx, uint32_t k, tvid_real_t *e, tvid_real_t *u)
+{
+    white_ctx_t *w = ctx;
+    (void)k;
+    *e = (tvid_real_t)(w->amplitude * tt_rng_white(&w->rng));
+    *u = (tvid_real_t)(w->amplitude * tt_rng_white(&w->rng));
+}
+
+/* F1: large start-up inputs, the paper's P0 = 1e4 I, white e and u from sample 0. The
+ * conventional form in float loses positive definiteness (the regression: it still does);
+ * the UD form passes tvid_rls_check() at every sample, in both precisions. */
+static void test_ud_f1_large_inputs(void)
+{
+    const double amps[4] = {20.0, 100.0, 1000.0, 5000.0};
+    long conv_runs_bad = 0;
+    for (int t = 0; t < 4; t++)
+    {
+        tvid_rls_config_t c;
+        tvid_rls_config_default(&c);
+        c.start_sample = 0U;
+        white_ctx_t w = {{1234ULL + (unsigned long long)t}, amps[t]};
+        const pair_run_t r = run_pair(&c, 3000U, white_pair, &w);
+        CHECK_MSG(r.ud_bad == 0, "F1 amplitude %g: UD check failed at %ld samples", amps[t], r.ud_bad);
+        conv_runs_bad += (r.conv_bad > 0) ? 1 : 0;
+        (void)printf("[%s]   F1 white inputs amplitude %g: conventional check failed at %ld of 3000 samples "
+                     "(first %ld), UD at %ld\n",
+                     TT_PREC, amps[t], r.conv_bad, (r.conv_bad > 0) ? (long)r.conv_first : -1L, r.ud_bad);
+    }
+#if TVID_REAL_FLOAT
+    CHECK_MSG(conv_runs_bad > 0, "F1 no longer reproduces in float: the test proves nothing");
+#else
+    CHECK_EQ_INT(conv_runs_bad, 0);
+#endif
+}
+
+/* F4: a stuck input. Normal excitation for 20 s, then constant e and u for 10 minutes: only
+ * one direction is excited, forgetting inflates the others to the cap. */
+typedef struct
+{
+    arx_gen_t g;
+    double e_stuck;
+    double u_stuck;
+} stuck_ctx_t;
+
+static void stuck_pair(void *ctx, uint32_t k, tvid_real_t *e, tvid_real_t *u)
+{
+    stuck_ctx_t *s = ctx;
+    if (k < 2000U)
+    {
+        gen_next(&s->g, e, u);
+    }
+    else
+    {
+        *e = (tvid_real_t)s->e_stuck;
+        *u = (tvid_real_t)s->u_stuck;
+    }
+}
+
+static void test_ud_f4_stuck_input(void)
+{
+    const double stuck[3][2] = {{0.5, 0.3}, {2.0, -1.5}, {30.0, 20.0}};
+    long conv_runs_bad = 0;
+    for (int t = 0; t < 3; t++)
+    {
+        tvid_rls_config_t c;
+        tvid_rls_config_default(&c);
+        stuck_ctx_t s;
+        gen_init(&s.g, theta_true, c.nk, 51ULL + (unsigned long long)t);
+        s.e_stuck = stuck[t][0];
+        s.u_stuck = stuck[t][1];
+        const pair_run_t r = run_pair(&c, 62000U, stuck_pair, &s);
+        CHECK_MSG(r.ud_bad == 0, "F4 stuck (%g, %g): UD check failed at %ld samples", stuck[t][0], stuck[t][1],
+                  r.ud_bad);
+        CHECK(r.ud_min_var > 0.0);
+        conv_runs_bad += (r.conv_bad > 0) ? 1 : 0;
+        (void)printf("[%s]   F4 stuck input (e %g, u %g) for 10 min: conventional check failed at %ld samples (first "
+                     "%ld), UD at %ld; smallest UD variance %.3g\n",
+                     TT_PREC, stuck[t][0], stuck[t][1], r.conv_bad, (r.conv_bad > 0) ? (long)r.conv_first : -1L,
+                     r.ud_bad, r.ud_min_var);
+    }
+    (void)printf("[%s]   F4 stuck input: the conventional form failed in %ld of 3 runs\n", TT_PREC, conv_runs_bad);
+}
+
+/* F1 (review of 2026-12-13): the paper's configuration on a drifting plant, the theta0 model
+ * itself (pole at z = 1; its zero at z = 1 cancels it, so one direction of the regressor is
+ * never excited), driven by e = +-1, 5 minutes. The review's exact data are not recorded: here
+ * the conventional float form first fails at sample 19 951 with seed 1 (seeds 2, 3: not within
+ * 30 000 samples). */
+typedef struct
+{
+    tt_rng_t rng;
+    double e_hist[TVID_RLS_DELAY_LEN];
+    double u1, u2;
+    uint32_t nk;
+} drift_ctx_t;
+
+static void drift_pair(void *ctx, uint32_t k, tvid_real_t *e, tvid_real_t *u)
+{
+    drift_ctx_t *d = ctx;
+    const double th[4] = {-1.85, 0.85, 0.08, -0.08};
+    const double ek = (tt_rng_uniform(&d->rng) < 0.5) ? -1.0 : 1.0;
+    d->e_hist[k % TVID_RLS_DELAY_LEN] = ek;
+    const double e_nk = (k >= d->nk) ? d->e_hist[(k - d->nk) % TVID_RLS_DELAY_LEN] : 0.0;
+    const double e_nk1 = (k > d->nk) ? d->e_hist[(k - d->nk - 1U) % TVID_RLS_DELAY_LEN] : 0.0;
+    const double uk = (double)(tvid_real_t)((-th[0] * d->u1) - (th[1] * d->u2) + (th[2] * e_nk) + (th[3] * e_nk1));
+    d->u2 = d->u1;
+    d->u1 = uk;
+    *e = (tvid_real_t)ek;
+    *u = (tvid_real_t)uk;
+}
+
+static void test_ud_drifting_plant(void)
+{
+    long conv_runs_bad = 0;
+    for (unsigned long long seed = 1ULL; seed <= 3ULL; seed++)
+    {
+        tvid_rls_config_t c;
+        tvid_rls_config_default(&c);
+        drift_ctx_t d;
+        memset(&d, 0, sizeof(d));
+        d.rng.s = seed;
+        d.nk = c.nk;
+        const pair_run_t r = run_pair(&c, 30000U, drift_pair, &d);
+        CHECK_MSG(r.ud_bad == 0, "drifting plant, seed %llu: UD check failed at %ld samples", seed, r.ud_bad);
+        conv_runs_bad += (r.conv_bad > 0) ? 1 : 0;
+        (void)printf("[%s]   drifting plant (pole at z = 1, e = +-1), seed %llu: conventional check failed at %ld of "
+                     "30000 samples (first %ld), UD at %ld\n",
+                     TT_PREC, seed, r.conv_bad, (r.conv_bad > 0) ? (long)r.conv_first : -1L, r.ud_bad);
+    }
+#if TVID_REAL_FLOAT
+    CHECK_MSG(conv_runs_bad > 0, "the drifting plant no longer breaks the conventional form in float: "
+                                 "the test proves nothing");
+#endif
+}
+
+/* UD configuration, storage, covariance and invariant check (white box). */
+static void test_ud_contract(void)
+{
+    tvid_rls_config_t c;
+    tvid_rls_config_default(&c);
+    c.form = TVID_RLS_FORM_UD;
+    c.start_sample = 0U;
+    CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
+    tvid_rls_config_t bad = c;
+    bad.form = (tvid_rls_form_t)2;
+    CHECK_STATUS(tvid_rls_config_check(&bad), TVID_ERR_ARGUMENT);
+    /* A subnormal P0 would start D below the floor: refused in the UD form only. */
+    bad = c;
+    bad.p0 = (tvid_real_t)((double)TVID_RLS_UD_D_MIN / 2.0);
+    bad.trace_max = (tvid_real_t)4.0 * bad.p0;
+    CHECK_STATUS(tvid_rls_config_check(&bad), TVID_ERR_ARGUMENT);
+    bad.form = TVID_RLS_FORM_CONVENTIONAL;
+    CHECK_STATUS(tvid_rls_config_check(&bad), TVID_OK);
+    bad.form = TVID_RLS_FORM_UD;
+    bad.p0 = TVID_RLS_UD_D_MIN;
+    bad.trace_max = (tvid_real_t)1.0;
+    CHECK_STATUS(tvid_rls_config_check(&bad), TVID_OK);
+
+    tvid_rls_t r;
+    tvid_real_t p[4][4];
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_covariance(NULL, p), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_covariance(&r, NULL), TVID_ERR_ARGUMENT);
+    arx_gen_t g;
+    gen_init(&g, theta_true, c.nk, 61ULL);
+    long bad_checks = 0;
+    run_checked(&r, &g, 2000U, &bad_checks);
+    CHECK_EQ_INT(bad_checks, 0);
+    /* Storage: D on the diagonal, U above, exact zeros below; P = U D U' from the accessor. */
+    cov_of(&r, p);
+    for (int i = 0; i < 4; i++)
+    {
+        CHECK(r.p[i][i] > (tvid_real_t)0);
+        for (int j = 0; j < 4; j++)
+        {
+            if (i > j)
+            {
+                CHECK_NEAR(r.p[i][j], 0.0, 0.0);
+            }
+            long double want = 0.0L;
+            long double mag = 0.0L; /* sum of |terms|: the rounding bound of the computed sum */
+            for (int l = (i > j) ? i : j; l < 4; l++)
+            {
+                const long double uil = (l == i) ? 1.0L : (long double)r.p[i][l];
+                const long double ujl = (l == j) ? 1.0L : (long double)r.p[j][l];
+                want += uil * (long double)r.p[l][l] * ujl;
+                mag += fabsl(uil * (long double)r.p[l][l] * ujl);
+            }
+            CHECK_MSG(fabsl((long double)p[i][j] - want) <= 8.0L * (long double)TT_EPS * mag,
+                      "P[%d][%d] %.9g, U D U' %.9Lg", i, j, (double)p[i][j], want);
+        }
+    }
+
+    /* Each corruption the UD check exists for. */
+    tvid_rls_t x;
+    memcpy(&x, &r, sizeof(x));
+    x.p[2][1] = (tvid_real_t)1e-6; /* U not upper triangular */
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[1][1] = (tvid_real_t)0; /* D = 0: P singular */
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[3][3] = -x.p[3][3];
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][0] = (tvid_real_t)((double)TVID_RLS_UD_D_MIN / 2.0); /* below the floor */
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[2][2] = (tvid_real_t)INFINITY;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[1][3] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][2] = (tvid_real_t)(1e3 * sqrt((double)c.trace_max / (double)x.p[2][2])); /* trace over the cap */
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
+    x.theta[1] = (tvid_real_t)INFINITY;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    /* An asymmetric-looking U is no corruption in the UD form: U is not symmetric. */
+    memcpy(&x, &r, sizeof(x));
+    x.p[0][1] = (tvid_real_t)((double)x.p[0][1] + 0.125);
+    CHECK_STATUS(tvid_rls_check(&x), TVID_OK);
+}
+
+/* The UD guards (white box, inputs near the overflow range): an update that would take a D
+ * below TVID_RLS_UD_D_MIN is floored and counted; one whose result is not finite leaves theta
+ * alone, resets U and D to P0 and is counted; both keep tvid_rls_check() OK. */
+static void test_ud_guards(void)
+{
+    tvid_rls_config_t c;
+    tvid_rls_config_default(&c);
+    c.form = TVID_RLS_FORM_UD;
+    c.lambda = (tvid_real_t)1.0;
+    c.p0 = (tvid_real_t)1.0;
+    c.trace_max = (tvid_real_t)4.0;
+    c.nk = 1U;
+    c.start_sample = 0U;
+    /* phi = (f0, 0, 0, 0): beta_1 = 1 + f0^2 and D_0 becomes 1 / beta_1. f0^2 just below the
+     * overflow threshold takes D_0 below the smallest normal number; f0^2 above it overflows. */
+    const double f_floor = TVID_REAL_FLOAT ? 1e19 : 1e154;
+    const double f_over = TVID_REAL_FLOAT ? 1e20 : 1e155;
+    c.input_limit = (tvid_real_t)(10.0 * f_over);
+    tvid_rls_t r;
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)-f_floor), TVID_OK);
+    CHECK(!tvid_rls_estimating(&r));
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    CHECK(tvid_rls_estimating(&r));
+    CHECK_EQ_INT(r.ud_floors, 1);
+    CHECK_EQ_INT(r.ud_resets, 0);
+    CHECK_NEAR(r.p[0][0], (double)TVID_RLS_UD_D_MIN, 0.0);
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    tvid_real_t p[4][4];
+    cov_of(&r, p);
+    CHECK(p[0][0] > (tvid_real_t)0);
+
+    /* Overflow: phi' P phi is infinite. theta kept, U = I, D = p0, not estimating. */
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)-f_over), TVID_OK);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    CHECK(!tvid_rls_estimating(&r));
+    CHECK_EQ_INT(r.ud_resets, 1);
+    CHECK_EQ_INT(r.updates, 0);
+    CHECK(memcmp(r.theta, c.theta0, sizeof(r.theta)) == 0);
+    for (int i = 0; i < 4; i++)
+    {
+        for (int j = 0; j < 4; j++)
+        {
+            CHECK_NEAR(r.p[i][j], (i == j) ? 1.0 : 0.0, 0.0);
+        }
+    }
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    /* The huge u is still u(k-2) for the next sample (reset once more); then it updates again. */
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0.5, (tvid_real_t)0.25), TVID_OK);
+    CHECK(!tvid_rls_estimating(&r));
+    CHECK_EQ_INT(r.ud_resets, 2);
+    CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0.5, (tvid_real_t)0.25), TVID_OK);
+    CHECK(tvid_rls_estimating(&r));
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    /* Reset clears the UD counters (the rejection counter stays). */
+    tvid_rls_reset(&r);
+    CHECK_EQ_INT(r.ud_resets, 0);
+    CHECK_EQ_INT(r.ud_floors, 0);
+
+    /* Windup hold with a trace that rounding left just above the cap (within the check's
+     * 16 eps): the trace is scaled back onto the cap. */
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
+    r.p[0][0] = (tvid_real_t)((double)r.p[0][0] * (1.0 + 8.0 * TT_EPS));
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+    for (int k = 0; k < 3; k++)
+    {
+        CHECK_STATUS(tvid_rls_step(&r, (tvid_real_t)0, (tvid_real_t)0), TVID_OK);
+    }
+    CHECK(tvid_rls_estimating(&r));
+    CHECK_EQ_INT(r.windup_holds, 1);
+    CHECK((double)trace_of(&r) <= (double)c.trace_max * (1.0 + 2.0 * TT_EPS));
+    CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
+}
+
 int main(void)
 {
     TT_RUN(test_config_default);
@@ -847,6 +1379,27 @@ int main(void)
     TT_RUN(test_start_sample);
     TT_RUN(test_rejection);
     TT_RUN(test_check_detects_corruption);
+    TT_RUN(test_windup);
+    TT_RUN(test_windup_guard_near_overflow);
+    TT_RUN(test_flush);
+    TT_RUN(test_reset);
+    TT_RUN(test_long_run_invariants);
+    TT_RUN(test_index_wrap);
+    TT_RUN(test_ud_matches_oracle);
+    TT_RUN(test_ud_f1_large_inputs);
+    TT_RUN(test_ud_f4_stuck_input);
+    TT_RUN(test_ud_drifting_plant);
+    TT_RUN(test_ud_contract);
+    TT_RUN(test_ud_guards);
+    /* The contract tests again, in the UD form (config, convergence, start, rejection, windup
+     * and its guard, flush, reset, long run, index wrap: everything but the corruption test of
+     * the conventional P). */
+    g_form = TVID_RLS_FORM_UD;
+    TT_RUN(test_config_default);
+    TT_RUN(test_config_validation);
+    TT_RUN(test_convergence_and_nk);
+    TT_RUN(test_start_sample);
+    TT_RUN(test_rejection);
     TT_RUN(test_windup);
     TT_RUN(test_windup_guard_near_overflow);
     TT_RUN(test_flush);
