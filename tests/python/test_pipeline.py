@@ -301,3 +301,32 @@ def test_detection_rows_through_step_match_run(tv12f_run):
         pl.step(e[k], u[k])
     got = pl.run(e[2100:], u[2100:]).detections[0]
     assert ref.confirmed and (got.onset, got.confirmation) == (ref.onset, ref.confirmation)
+
+
+def test_ud_float_matches_conventional_double(tv12f_run):
+    """The UD (Bierman) form in float against the paper's conventional update in double on a
+    simulated TV12F run: theta within 1e-4 relative at every estimating sample (relative to
+    |theta|, as above), every invariant holding, the same covariance to float accuracy."""
+    r = tv12f_run
+    ref = tvid.Pipeline(tvid.Config(), precision="double")
+    ud = tvid.Pipeline(tvid.Config(rls_form="ud"), precision="float")
+    conv_f = tvid.Pipeline(tvid.Config(), precision="float")
+    a, b, c = ref.run(r.e, r.u), ud.run(r.e, r.u), conv_f.run(r.e, r.u)
+    est = np.arange(r.e.size) >= tvid.Config().samples(tvid.Config().t_start)
+    rel = np.linalg.norm(b.theta - a.theta, axis=1)[est] / np.linalg.norm(a.theta, axis=1)[est]
+    rel_conv = np.linalg.norm(c.theta - a.theta, axis=1)[est] / np.linalg.norm(a.theta, axis=1)[est]
+    print(f"max relative theta difference, UD float vs conventional double: {rel.max():.3g} "
+          f"(conventional float: {rel_conv.max():.3g})")
+    assert rel.max() <= 1e-4
+    assert ud.check() == 0 and ud.ud_floors == 0 and ud.ud_resets == 0
+    P_ud, P_ref = ud.P, ref.P
+    assert np.array_equal(P_ud, P_ud.T) and np.all(np.linalg.eigvalsh(P_ud) > 0)
+    assert np.max(np.abs(P_ud - P_ref)) <= 1e-3 * np.trace(P_ref)
+
+
+def test_rls_form_is_validated():
+    with pytest.raises(ValueError, match="rls_form"):
+        tvid.Pipeline(tvid.Config(rls_form="square-root"))
+    for precision in PRECISIONS:
+        pl = tvid.Pipeline(tvid.Config(rls_form="ud"), precision=precision)
+        assert np.array_equal(pl.P, 1e4 * np.eye(4)) and pl.check() == 0

@@ -29,6 +29,7 @@ typedef struct {
 } tvid_d2c_t;
 tvid_status_t tvid_d2c(const tvid_real_t theta[4], tvid_real_t t_s, tvid_d2c_t *out);
 
+typedef enum { TVID_RLS_FORM_CONVENTIONAL, TVID_RLS_FORM_UD, ... } tvid_rls_form_t;
 typedef struct {
     tvid_real_t lambda;
     tvid_real_t theta0[4];
@@ -37,11 +38,12 @@ typedef struct {
     tvid_real_t input_limit;
     uint32_t nk;
     uint32_t start_sample;
+    tvid_rls_form_t form;
 } tvid_rls_config_t;
 typedef struct {
     tvid_real_t theta[4];
     tvid_real_t p[4][4];
-    uint32_t k, updates, rejected, windup_holds;
+    uint32_t k, updates, rejected, windup_holds, ud_floors, ud_resets;
     ...;
 } tvid_rls_t;
 void tvid_rls_config_default(tvid_rls_config_t *cfg);
@@ -52,6 +54,7 @@ void tvid_rls_flush(tvid_rls_t *rls);
 tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 bool tvid_rls_estimating(const tvid_rls_t *rls);
 tvid_status_t tvid_rls_check(const tvid_rls_t *rls);
+tvid_status_t tvid_rls_covariance(const tvid_rls_t *rls, tvid_real_t p_out[4][4]);
 
 typedef struct {
     tvid_detect_kind_t kind;

@@ -24,6 +24,8 @@ _BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
                "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA"}
+# tvid_rls.h: the paper's update of P, or Bierman's U D U' factors (positive definite by construction)
+_RLS_FORMS = {"conventional": "TVID_RLS_FORM_CONVENTIONAL", "ud": "TVID_RLS_FORM_UD"}
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
 _METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA", "CUSUM": "TVID_DETECT_CUSUM",
             # scale-free kinds (tvid_detect.h): band delta |c|, band delta s, CUSUM of (p - c)/s
@@ -190,6 +192,7 @@ class Config:
     T: float = PAPER_RLS["T"]                 # sample time [s]
     trace_max: Optional[float] = None         # windup cap on trace(P); None: 4 p0
     input_limit: float = PAPER_RLS["input_limit"]  # largest accepted |e|, |u|
+    rls_form: str = "conventional"            # covariance update: "conventional" (the paper's) or "ud" (Bierman)
     detect_from: float = 0.0                  # detectors ignore samples before [s]
     detectors: List[Detector] = field(default_factory=_default_detectors)
 
@@ -277,6 +280,9 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.rls.input_limit = c.input_limit
     cfg.rls.nk = _count(c.nk, "nk")
     cfg.rls.start_sample = _count(c.samples(c.t_start), "t_start")
+    if c.rls_form not in _RLS_FORMS:
+        raise ValueError(f"rls_form must be one of {tuple(_RLS_FORMS)}, got {c.rls_form!r}")
+    cfg.rls.form = getattr(lib, _RLS_FORMS[c.rls_form])
     cfg.t_s = c.T
     cfg.detect_start = _count(c.samples(c.detect_from), "detect_from")
     if len(c.detectors) > lib.TVID_DETECTORS_MAX:
@@ -417,9 +423,21 @@ class Pipeline:
         return int(self._pl.rls.windup_holds)
 
     @property
+    def ud_floors(self) -> int:
+        """UD form: samples at which a factor D_j was raised to its floor (the smallest normal)."""
+        return int(self._pl.rls.ud_floors)
+
+    @property
+    def ud_resets(self) -> int:
+        """UD form: samples whose update overflowed (U, D reset to P0, theta kept)."""
+        return int(self._pl.rls.ud_resets)
+
+    @property
     def P(self) -> np.ndarray:
-        """The estimator's current 4x4 covariance."""
-        return np.array([[self._pl.rls.p[i][j] for j in range(4)] for i in range(4)])
+        """The estimator's current 4x4 covariance (either form: tvid_rls_covariance)."""
+        out = self._ffi.new("tvid_real_t[4][4]")
+        self._lib.tvid_rls_covariance(self._ffi.addressof(self._pl, "rls"), out)
+        return np.array([[out[i][j] for j in range(4)] for i in range(4)])
 
     @property
     def k(self) -> int:
