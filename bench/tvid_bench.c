@@ -54,13 +54,15 @@ enum
     B_RLS_EST,
     B_D2C,
     B_DETECT2,
+    B_RLS_UD,     /* tvid_rls_step in the UD form (tvid_rls.h), same data */
+    B_RLS_UD_EST,
     B_COUNT
 };
 
 static const char *const bench_names[B_COUNT] = {"pipeline", "pipeline_est", "rls", "rls_est",
-                                                 "d2c", "detect2"};
+                                                 "d2c", "detect2", "rls_ud", "rls_ud_est"};
 static const char *const bench_units[B_COUNT] = {"sample", "sample", "sample", "sample", "call",
-                                                 "sample"};
+                                                 "sample", "sample", "sample"};
 
 typedef struct
 {
@@ -312,10 +314,12 @@ static double bench_pipeline(const data_t *d, int64_t t[2])
     return acc + (double)g_pl.rls.theta[2];
 }
 
-static double bench_rls(const data_t *d, int64_t t[2])
+static double bench_rls(const data_t *d, int64_t t[2], tvid_rls_form_t form)
 {
     double acc = 0.0;
-    if (tvid_rls_init(&g_rls, &g_cfg.rls) != TVID_OK)
+    tvid_rls_config_t rc = g_cfg.rls;
+    rc.form = form;
+    if (tvid_rls_init(&g_rls, &rc) != TVID_OK)
     {
         (void)fprintf(stderr, "tvid_bench: tvid_rls_init failed\n");
         exit(2);
@@ -531,7 +535,8 @@ int main(int argc, char **argv)
     {
         int64_t t[B_COUNT][2];
         acc += bench_pipeline(&d, t[B_PIPELINE]);
-        acc += bench_rls(&d, t[B_RLS]);
+        acc += bench_rls(&d, t[B_RLS], TVID_RLS_FORM_CONVENTIONAL);
+        acc += bench_rls(&d, t[B_RLS_UD], TVID_RLS_FORM_UD);
         acc += bench_d2c(&d, t[B_D2C]);
         acc += bench_detect2(&d, t[B_DETECT2]);
         if (r >= warmup)
@@ -543,6 +548,8 @@ int main(int argc, char **argv)
             times[B_RLS_EST][k] = t[B_RLS][1];
             times[B_D2C][k] = t[B_D2C][0];
             times[B_DETECT2][k] = t[B_DETECT2][0];
+            times[B_RLS_UD][k] = t[B_RLS_UD][0];
+            times[B_RLS_UD_EST][k] = t[B_RLS_UD][1];
         }
     }
     g_sink = acc;
@@ -562,7 +569,8 @@ int main(int argc, char **argv)
                  "unknown",
 #endif
                  TVID_BENCH_BUILD_TYPE);
-    const size_t calls[B_COUNT] = {d.n, d.n - d.first_est, d.n, d.n - d.first_est, d.n_est, d.n};
+    const size_t calls[B_COUNT] = {d.n, d.n - d.first_est, d.n, d.n - d.first_est, d.n_est, d.n,
+                                   d.n, d.n - d.first_est};
     for (unsigned b = 0U; b < B_COUNT; b++)
     {
         print_result(b, times[b], reps, calls[b]);

@@ -2,13 +2,17 @@
 /*
  * fuzz_pipeline.c - the pipeline fed arbitrary configurations and sample streams.
  *
- * Input: configuration bytes (nk, start sample, forgetting factor, P0, cap, input limit,
- * detect start, up to TVID_DETECTORS_MAX detectors of every kind, side and parameter), then
+ * Input: configuration bytes (nk, start sample, forgetting factor, P0, cap, input limit, the
+ * covariance form (bit 7 of the first byte: the UD form), detect start, up to
+ * TVID_DETECTORS_MAX detectors of every kind, side and parameter), then
  * samples until the input ends, each (e, u) pair drawn by fuzz_real(): any bit pattern,
  * small values, values of any decade, NaN, Inf. After every tvid_pipeline_step():
  *  - the status is the documented one for (e, u): non-finite first, then out of range, else OK;
  *  - a rejected sample changes nothing but the rejection counter (whole instance compared);
  *  - tvid_pipeline_check() holds (P exactly symmetric, positive definite, capped; rings; sums);
+ *    in the UD form tvid_rls_check() must hold at every sample, over the whole domain (every
+ *    forgetting factor and P0 of the double harness, the input limit not narrowed: F1 and F4
+ *    are what the UD form is for);
  *  - the output is consistent: k counts accepted samples, estimating only from start_sample
  *    on, the retrieval's validity bits match its status, every valid field is finite,
  *    detections are latched (onset and confirmation never change once confirmed), raw only
@@ -32,6 +36,9 @@ static tvid_pipeline_t before;
 
 static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
 {
+    /* The full domain (what the double harness uses), for the UD form in both precisions. */
+    static const double lambdas_all[8] = {0.99609, 0.9, 1.0, 0.5, 0.999, 0.98, 1e-3, 0.99609};
+    static const double p0s_all[4] = {1e4, 1.0, 1e-3, 1e8};
 #if TVID_REAL_FLOAT && !defined(TVID_FUZZ_UNBOUNDED)
     /* float: the forgetting factors and initial covariances of the paper's regime (finding F4:
      * at lambda 0.9 with excitation in one direction P loses positive definiteness in float). */
@@ -43,10 +50,12 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
 #endif
     tvid_pipeline_config_default(cfg);
     const uint8_t a = fuzz_u8(in);
+    const bool ud = ((a >> 7) & 1U) != 0U;
+    cfg->rls.form = ud ? TVID_RLS_FORM_UD : TVID_RLS_FORM_CONVENTIONAL;
     cfg->rls.nk = 1U + (fuzz_u8(in) % (uint32_t)TVID_NK_MAX);
     cfg->rls.start_sample = fuzz_u8(in);
-    cfg->rls.lambda = (tvid_real_t)lambdas[a & 7U];
-    cfg->rls.p0 = (tvid_real_t)p0s[(a >> 3) & 3U];
+    cfg->rls.lambda = (tvid_real_t)(ud ? lambdas_all : lambdas)[a & 7U];
+    cfg->rls.p0 = (tvid_real_t)(ud ? p0s_all : p0s)[(a >> 3) & 3U];
     cfg->rls.trace_max = (tvid_real_t)(4.0 * (double)cfg->rls.p0 * (1.0 + (double)(fuzz_u8(in) % 8U)));
     cfg->rls.input_limit = (tvid_real_t)(((a >> 5) & 1U) ? 1e4 : 10.0);
     for (uint32_t i = 0U; i < 4U; i++)
@@ -62,7 +71,7 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
      * so accepted inputs are kept within sqrt(lambda / (4 eps trace_max)). */
     const double eps = TVID_REAL_FLOAT ? 1.1920929e-7 : 2.220446049250313e-16;
     const double bound = sqrt((double)cfg->rls.lambda / (4.0 * eps * (double)cfg->rls.trace_max));
-    if ((double)cfg->rls.input_limit > bound)
+    if (!ud && ((double)cfg->rls.input_limit > bound)) /* the UD form: not narrowed */
     {
         cfg->rls.input_limit = (tvid_real_t)bound;
     }
@@ -91,6 +100,11 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
  * such samples is printed at exit (-print_final_stats shows the run). */
 static unsigned long ill_conditioned = 0UL;
 static unsigned long pd_lost = 0UL;
+/* UD form: inputs and accepted samples run, and the guards' counts (tvid_rls.h). */
+static unsigned long ud_inputs = 0UL;
+static unsigned long ud_samples = 0UL;
+static unsigned long ud_floors = 0UL;
+static unsigned long ud_resets = 0UL;
 
 static bool rls_ok_in_long_double(const tvid_rls_t *r)
 {
@@ -193,6 +207,8 @@ static void check_pipeline(void)
     {
         return;
     }
+    /* The UD form keeps P positive definite by construction: its check never fails. */
+    FUZZ_ASSERT(pl.rls.cfg.form != TVID_RLS_FORM_UD);
     FUZZ_ASSERT(pl.rls.e_head < TVID_RLS_DELAY_LEN && pl.rls.filled <= TVID_RLS_DELAY_LEN);
     FUZZ_ASSERT(pl.rls.started || pl.rls.updates == 0U);
 #if TVID_REAL_FLOAT && !defined(TVID_FUZZ_STRICT_PD)
@@ -212,13 +228,11 @@ static void check_pipeline(void)
 
 static void report(void)
 {
-    if ((ill_conditioned > 0UL) || (wide_range > 0UL) || (pd_lost > 0UL))
-    {
-        (void)fprintf(stderr,
-                      "fuzz_pipeline: F4 %lu samples with P positive definite only in long double, %lu with P "
-                      "not positive definite (float); F2 %lu with a moving-average residue from a wide-range trace\n",
-                      ill_conditioned, pd_lost, wide_range);
-    }
+    (void)fprintf(stderr,
+                  "fuzz_pipeline: F4 %lu samples with P positive definite only in long double, %lu with P "
+                  "not positive definite (float); F2 %lu with a moving-average residue from a wide-range trace; "
+                  "UD form %lu inputs, %lu samples, tvid_rls_check never failed, %lu floored, %lu reset\n",
+                  ill_conditioned, pd_lost, wide_range, ud_inputs, ud_samples, ud_floors, ud_resets);
 }
 
 static bool all_zero(const tvid_d2c_t *d)
@@ -284,6 +298,10 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         history_terms[j] = 0UL;
     }
     uint32_t accepted = 0U;
+    if (cfg.rls.form == TVID_RLS_FORM_UD)
+    {
+        ud_inputs++;
+    }
     bool was_confirmed[TVID_DETECTORS_MAX] = {false};
     uint32_t onset[TVID_DETECTORS_MAX] = {0U};
     uint32_t confirmation[TVID_DETECTORS_MAX] = {0U};
@@ -355,6 +373,12 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 confirmation[j] = d->confirmation;
             }
         }
+    }
+    if (cfg.rls.form == TVID_RLS_FORM_UD)
+    {
+        ud_samples += accepted;
+        ud_floors += pl.rls.ud_floors;
+        ud_resets += pl.rls.ud_resets;
     }
     return 0;
 }

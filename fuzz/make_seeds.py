@@ -42,8 +42,8 @@ def real(x: float) -> bytes:
     return bytes([2, e & 0xFF]) + struct.pack(">h", m)
 
 
-def pipeline_config(n_det, kinds, params, sides, dwell, ma_len):
-    a = 0 | (0 << 3) | (1 << 5)  # lambda 0.99609, p0 1e4, input limit 1e4
+def pipeline_config(n_det, kinds, params, sides, dwell, ma_len, ud=False):
+    a = 0 | (0 << 3) | (1 << 5) | (int(ud) << 7)  # lambda 0.99609, p0 1e4, input limit 1e4; bit 7: UD form
     b = bytes([a, 27, 44, 0])    # nk 28, start 44, trace factor 1
     b += bytes([0, n_det])       # detect start, detectors
     for i in range(n_det):
@@ -129,6 +129,10 @@ def main() -> int:
     files["pipeline/recorded-ma"] = pipeline_config(2, [1, 1], [0, 1], [0, 0], 30, 64) + samples
     files["pipeline/recorded-all-kinds"] = pipeline_config(4, [0, 1, 2, 1], [1, 1, 1, 0], [1, 0, 1, 2], 5, 40) + samples
     files["pipeline/constant"] = pipeline_config(1, [2], [1], [0], 3, 8) + (real(1.0) + real(0.2)) * 400
+    # The UD form on the float findings: the stuck input (F4) and large start-up inputs (F1).
+    files["pipeline/ud-constant"] = pipeline_config(1, [2], [1], [0], 3, 8, ud=True) + (real(1.0) + real(0.2)) * 400
+    files["pipeline/ud-large"] = pipeline_config(2, [1, 1], [0, 1], [0, 0], 30, 64, ud=True) + b"".join(
+        real(((k * 7919) % 201 - 100) * 0.4) + real(((k * 104729) % 201 - 100) * 0.3) for k in range(600))
     files["pipeline/zeros-then-run"] = pipeline_config(1, [1], [0], [0], 3, 16) + (real(0.0) * 2) * 300 + samples[:4000]
     for kind in range(7):          # fuzz_detector.c: kind = kinds[b % 7], side = (b >> 3) % 3
         for side in range(3):

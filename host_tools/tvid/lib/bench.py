@@ -506,6 +506,14 @@ def run(args) -> int:
         add("C tvid_pipeline_step, float (full step)", "sample", r32["pipeline_est"]["median_ns"],
             r32["pipeline_est"]["min_ns"])
     add("C tvid_rls_step alone, double", "sample", r64["rls_est"]["median_ns"], r64["rls_est"]["min_ns"])
+    if "rls_ud_est" in r64:  # the UD (Bierman) form of the covariance update, same data
+        add("C tvid_rls_step alone, UD form, double", "sample", r64["rls_ud_est"]["median_ns"],
+            r64["rls_ud_est"]["min_ns"])
+        if c32 is not None and "rls_ud_est" in c32["results"]:
+            add("C tvid_rls_step alone, float", "sample", c32["results"]["rls_est"]["median_ns"],
+                c32["results"]["rls_est"]["min_ns"])
+            add("C tvid_rls_step alone, UD form, float", "sample", c32["results"]["rls_ud_est"]["median_ns"],
+                c32["results"]["rls_ud_est"]["min_ns"])
     add("C tvid_d2c alone, double", "call", r64["d2c"]["median_ns"], r64["d2c"]["min_ns"])
     add("C two tvid_detector_step, double", "sample", r64["detect2"]["median_ns"],
         r64["detect2"]["min_ns"])
@@ -541,6 +549,11 @@ def run(args) -> int:
     print()
     d2c_share = r64["d2c"]["median_ns"]
     glue = full - r64["rls_est"]["median_ns"] - d2c_share - r64["detect2"]["median_ns"]
+    if "rls_ud_est" in r64:
+        print(f"UD form / conventional, tvid_rls_step alone: double "
+              f"{r64['rls_ud_est']['median_ns'] / r64['rls_est']['median_ns']:.2f}" +
+              (f", float {c32['results']['rls_ud_est']['median_ns'] / c32['results']['rls_est']['median_ns']:.2f}"
+               if c32 is not None and "rls_ud_est" in c32["results"] else ""))
     print(f"C full step = RLS {r64['rls_est']['median_ns']:.1f} + d2c {d2c_share:.1f} + detectors "
           f"{r64['detect2']['median_ns']:.1f} + pipeline glue {glue:.1f} ns (glue = the remainder)")
     print(f"C run: windup holds {meta['windup_holds']}, d2c not fully valid at {meta['d2c_failures']} "
