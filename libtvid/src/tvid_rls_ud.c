@@ -33,11 +33,62 @@ static tvid_real_t ud_floor(tvid_real_t d, bool *floored)
     return r;
 }
 
+/* The factor applied to D after the update: 1/lambda, or 1 while the windup guard holds
+ * (the forgotten trace would exceed the cap); holding with a trace that rounding left above
+ * the cap, cap / trace, which puts it back onto the cap. */
+static tvid_real_t ud_windup_scale(const tvid_rls_t *rls, tvid_real_t trace, bool *hold)
+{
+    const tvid_real_t cap = rls->cfg.trace_max;
+    tvid_real_t scale = rls->inv_lambda;
+    if ((trace * rls->inv_lambda) > cap)
+    {
+        *hold = true;
+        scale = TVID_R(1.0);
+        if (trace > cap)
+        {
+            scale = cap / trace;
+        }
+    }
+    return scale;
+}
+
+static void ud_count(tvid_rls_t *rls, bool hold, bool floored)
+{
+    rls->updates++;
+    if (hold)
+    {
+        rls->windup_holds++;
+    }
+    if (floored)
+    {
+        rls->ud_floors++;
+    }
+}
+
+/* An update that failed: U = I, D = p0 (P0 of the configuration), counted. */
+static void ud_reset_factors(tvid_rls_t *rls)
+{
+    for (uint32_t i = 0U; i < N; i++)
+    {
+        for (uint32_t j = i; j < N; j++)
+        {
+            rls->p[i][j] = (i == j) ? rls->cfg.p0 : TVID_R(0.0);
+        }
+    }
+    rls->ud_resets++;
+}
+
 /* One Bierman update of U, D and theta; returns whether theta was updated. The factors are
  * updated in place, column by column (little held in registers: a short stack frame), theta
  * last. A result that is not finite (inf - inf and NaN - NaN are NaN, x - x is 0 otherwise,
  * so one sum tells), or a floored D with the trace above the cap, is not kept: the factors
- * are reset to P0 (U = I, D = p0) and theta keeps its value. */
+ * are reset to P0 (U = I, D = p0) and theta keeps its value. The columns
+ * j = 0..3 are done as soon as their inputs exist (column j reads U's column j only, which no
+ * earlier column wrote): w_j = (U' phi)_j, g_j = D_j w_j, beta_j = beta_(j-1) + w_j g_j
+ * (beta_0 = lambda, beta_4 = lambda + phi' P phi), D_j *= beta_(j-1) / beta_j, U_ij += k_i mu_j
+ * (i < j) with mu_j = -w_j / beta_(j-1) and k the gain so far, then k_i += (old U_ij) g_j; at the
+ * end k = P phi, and theta += k (u - phi' theta) / beta_4 once the result is known good. The
+ * windup guard acts on the updated factors (ud_windup_scale). */
 bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
 {
     tvid_real_t(*const m)[N] = rls->p;
@@ -48,11 +99,6 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t f2 = tvid_rls_delayed_e(rls, rls->cfg.nk);
     const tvid_real_t f3 = tvid_rls_delayed_e(rls, rls->cfg.nk + 1U);
     const tvid_real_t err = u - (((f0 * theta[0]) + (f1 * theta[1])) + ((f2 * theta[2]) + (f3 * theta[3])));
-    /* Column by column (j = 0..3), each as soon as its inputs exist: w_j = (U' phi)_j,
-     * g_j = D_j w_j, beta_j = beta_(j-1) + w_j g_j (beta_0 = lambda; beta_4 = lambda + phi' P phi),
-     * D_j *= beta_(j-1) / beta_j, and U_ij += k_i mu_j (i < j) with mu_j = -w_j / beta_(j-1) and
-     * k the gain so far, then k_i += (old U_ij) g_j; at the end k = P phi. Column j reads U's
-     * column j only, which no earlier column has written. */
     bool floored = false;
     const tvid_real_t g0 = m[0][0] * f0;
     const tvid_real_t b1 = lambda + (f0 * g0);
@@ -92,60 +138,32 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     k0 += u03 * g3;
     k1 += u13 * g3;
     const tvid_real_t k2 = g2 + (u23 * g3);
-    /* Windup guard on the updated factors: forget only while the forgotten trace stays under
-     * the cap; holding, pull a trace that rounding left above the cap back onto it. */
     const tvid_real_t trace =
         ud_trace(m[0][0], m[1][1], m[2][2], m[3][3], m[0][1], m[0][2], m[1][2], m[0][3], m[1][3], m[2][3]);
-    const tvid_real_t cap = rls->cfg.trace_max;
-    tvid_real_t scale = rls->inv_lambda;
     bool hold = false;
-    if ((trace * rls->inv_lambda) > cap)
-    {
-        hold = true;
-        scale = TVID_R(1.0);
-        if (trace > cap)
-        {
-            scale = cap / trace;
-        }
-    }
+    const tvid_real_t scale = ud_windup_scale(rls, trace, &hold);
     for (uint32_t j = 0U; j < N; j++)
     {
         m[j][j] = ud_floor(m[j][j] * scale, &floored);
     }
-    /* theta += k (u - phi' theta) / beta_4, held back until the factors are known good */
     const tvid_real_t q = err / b4;
     const tvid_real_t t0 = theta[0] + (k0 * q);
     const tvid_real_t t1 = theta[1] + (k1 * q);
     const tvid_real_t t2 = theta[2] + (k2 * q);
     const tvid_real_t t3 = theta[3] + (g3 * q);
     z += (((t0 - t0) + (t1 - t1)) + ((t2 - t2) + (t3 - t3))) + ((b4 - b4) + (trace - trace));
-    const bool commit = tvid_finite(z) && (!floored || (trace <= cap));
+    const bool commit = tvid_finite(z) && (!floored || (trace <= rls->cfg.trace_max));
     if (commit)
     {
         theta[0] = t0;
         theta[1] = t1;
         theta[2] = t2;
         theta[3] = t3;
-        rls->updates++;
-        if (hold)
-        {
-            rls->windup_holds++;
-        }
-        if (floored)
-        {
-            rls->ud_floors++;
-        }
+        ud_count(rls, hold, floored);
     }
     else
     {
-        for (uint32_t i = 0U; i < N; i++)
-        {
-            for (uint32_t j = i; j < N; j++)
-            {
-                m[i][j] = (i == j) ? rls->cfg.p0 : TVID_R(0.0);
-            }
-        }
-        rls->ud_resets++;
+        ud_reset_factors(rls);
     }
     return commit;
 }
@@ -170,6 +188,19 @@ bool tvid_rls_ud_factors_ok(const tvid_rls_t *rls)
     return ok && (trace <= (rls->cfg.trace_max * (TVID_R(1.0) + (TVID_R(16.0) * TVID_EPS))));
 }
 
+/* (U D U')_ij for i <= j: sum_(l >= j) U_il D_l U_jl with U_ll = 1; all terms > 0 when i = j. */
+static tvid_real_t ud_product(const tvid_rls_t *rls, uint32_t i, uint32_t j)
+{
+    tvid_real_t s = TVID_R(0.0);
+    for (uint32_t l = j; l < N; l++)
+    {
+        const tvid_real_t uil = (l == i) ? TVID_R(1.0) : rls->p[i][l];
+        const tvid_real_t ujl = (l == j) ? TVID_R(1.0) : rls->p[j][l];
+        s += (uil * rls->p[l][l]) * ujl;
+    }
+    return s;
+}
+
 tvid_status_t tvid_rls_covariance(const tvid_rls_t *rls, tvid_real_t p_out[TVID_RLS_NPARAM][TVID_RLS_NPARAM])
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
@@ -180,18 +211,7 @@ tvid_status_t tvid_rls_covariance(const tvid_rls_t *rls, tvid_real_t p_out[TVID_
         {
             for (uint32_t j = i; j < N; j++)
             {
-                tvid_real_t s = rls->p[i][j];
-                if (ud)
-                {
-                    /* (U D U')_ij = sum_(l >= j) U_il D_l U_jl, with U_ll = 1; all terms > 0 when i = j. */
-                    s = TVID_R(0.0);
-                    for (uint32_t l = j; l < N; l++)
-                    {
-                        const tvid_real_t uil = (l == i) ? TVID_R(1.0) : rls->p[i][l];
-                        const tvid_real_t ujl = (l == j) ? TVID_R(1.0) : rls->p[j][l];
-                        s += (uil * rls->p[l][l]) * ujl;
-                    }
-                }
+                const tvid_real_t s = ud ? ud_product(rls, i, j) : rls->p[i][j];
                 p_out[i][j] = s;
                 p_out[j][i] = s;
             }
