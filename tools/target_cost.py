@@ -24,9 +24,9 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 tvid_detect_sf.c (where they live) on its own line
 Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step,
 > 8192 bytes of text in the paper's estimation chain (tvid_common, tvid_rls, tvid_d2c, tvid_detect,
-tvid_pipeline), > 16384 bytes in the whole library (with the CAN codec, the bus node tvid_node and
+tvid_pipeline), > 16384 bytes in the whole library (with the CAN codec, the bus node tvid_node,
 the scale-free detector kinds tvid_detect_sf, which the pipeline links since tvid_detector_step
-dispatches to them), any heap use, > 512 bytes of stack on any call chain.
+dispatches to them, and the UD form of the RLS update tvid_rls_ud, linked likewise), any heap use, > 512 bytes of stack on any call chain.
 """
 from __future__ import annotations
 
@@ -273,7 +273,11 @@ def main(argv=None) -> int:
     lib_text = sum(o["text"] for o in objs.values())
     lib_data = sum(o["data"] for o in objs.values())
     lib_bss = sum(o["bss"] for o in objs.values())
-    core_text = sum(o["text"] for n, o in objs.items() if n not in ("tvid_can", "tvid_node", "tvid_detect_sf"))
+    # The paper's estimation chain: without the codec, the node, the scale-free detector kinds and
+    # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds).
+    core_text = sum(o["text"] for n, o in objs.items()
+                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud"))
+    rls_ud_text = objs.get("tvid_rls_ud", {}).get("text", 0)
     node_text = objs.get("tvid_node", {}).get("text", 0)
     sf_text = objs.get("tvid_detect_sf", {}).get("text", 0)
     budget_text = lib_text - node_text - sf_text
@@ -314,7 +318,11 @@ def main(argv=None) -> int:
         "pipeline_t_2_detectors": probes.get((2, "pipeline")),
         "pipeline_t_4_detectors": probes.get((4, "pipeline")),
         "lib_text_without_node": budget_text, "node_text": node_text, "detect_sf_text": sf_text,
+        "rls_ud_text": rls_ud_text,
     }
+    if "rls_step_ud" in cost:  # the UD form of the covariance update, same samples
+        res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
+        res["stack_measured"]["rls_step_ud"] = cost["rls_step_ud"]["stack"]
     if "node_rx_u_burst" in cost:
         res["instr_node_rx_e"] = round(per_call("node_rx_e"), 1)
         res["instr_node_rx_u_burst"] = round(per_call("node_rx_u_burst"), 1)
@@ -333,6 +341,9 @@ def main(argv=None) -> int:
           f"of {res['samples']}), budget {BUDGET['instr_per_step']}")
     print(f"      of which  tvid_rls_step {res['instr_rls_step']:.0f}, tvid_d2c {res['instr_d2c']:.0f}, "
           f"tvid_detector_step (MA) {res['instr_detector_ma']:.0f} each")
+    if "instr_rls_step_ud" in res:
+        print(f"      tvid_rls_step in the UD form (Bierman, tvid_rls_ud) {res['instr_rls_step_ud']:.0f} "
+              f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"
@@ -343,7 +354,8 @@ def main(argv=None) -> int:
     can_text = objs.get("tvid_can", {}).get("text", 0)
     print(f"  flash: estimation chain text    {core_text:7d}  bytes (common, rls, d2c, detect, pipeline; "
           f"budget {BUDGET['text']}); with the CAN codec {core_text + can_text}")
-    print(f"         bus node (tvid_node)     {node_text:7d}  bytes; scale-free detectors (tvid_detect_sf) {sf_text}")
+    print(f"         bus node (tvid_node)     {node_text:7d}  bytes; scale-free detectors (tvid_detect_sf) {sf_text}; "
+          f"UD form of the RLS (tvid_rls_ud) {rls_ud_text}")
     print(f"         libtvid, all of it       {lib_text:7d}  bytes (budget {BUDGET['text_all']})")
     print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
     print("      linked whole, with what it pulls in: " +

@@ -6,7 +6,7 @@
  * The recorded run (recorded_run.h) is fed through the paper's configuration
  * (tvid_pipeline_config_default: RLS-ARX nk 28 from 3 s, MA detectors on Ke and Kedot,
  * n_s 1500), each call timed on its own; the same samples then through each stage alone
- * (tvid_rls_step, tvid_d2c, tvid_detector_step) for the breakdown, and one detector of each
+ * (tvid_rls_step, also in the UD form, tvid_d2c, tvid_detector_step) for the breakdown, and one detector of each
  * scale-free kind (TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA) on the pipeline's Kedot trace. Stack: the unused stack
  * is painted before each measured loop and the deepest overwritten word found after it.
  * The bus node (tvid_node.h) then gets the same run as e/u frames (the paper's pipeline behind
@@ -176,6 +176,31 @@ static void measure_stages(void)
         account(&c, tvid_target_ticks_elapsed(t0, t1), tvid_rls_estimating(&rls));
     }
     report("rls_step", &c, stack_depth(sp));
+
+    /* The same samples through the UD form of the covariance update (tvid_rls.h). */
+    tvid_rls_config_t ru = rc;
+    ru.form = TVID_RLS_FORM_UD;
+    if (tvid_rls_init(&rls, &ru) != TVID_OK)
+    {
+        status = 1;
+    }
+    cost_t cu = {0UL, 0UL, 0UL, 0UL, 0UL};
+    tvid_target_stack_paint();
+    sp = tvid_target_sp();
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        const tvid_real_t e = sample(run_e_bits, i);
+        const tvid_real_t u = sample(run_u_bits, i);
+        const uint32_t t0 = tvid_target_ticks_now();
+        (void)tvid_rls_step(&rls, e, u);
+        const uint32_t t1 = tvid_target_ticks_now();
+        account(&cu, tvid_target_ticks_elapsed(t0, t1), tvid_rls_estimating(&rls));
+    }
+    report("rls_step_ud", &cu, stack_depth(sp));
+    if ((tvid_rls_check(&rls) != TVID_OK) || (rls.ud_floors != 0U) || (rls.ud_resets != 0U))
+    {
+        status = 1;
+    }
 
     cost_t d = {0UL, 0UL, 0UL, 0UL, 0UL};
     tvid_target_stack_paint();
