@@ -1268,6 +1268,9 @@ static void test_ud_contract(void)
     x.p[2][1] = (tvid_real_t)1e-6; /* U not upper triangular */
     CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
     memcpy(&x, &r, sizeof(x));
+    x.p[3][0] = (tvid_real_t)-1e-6;
+    CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
+    memcpy(&x, &r, sizeof(x));
     x.p[1][1] = (tvid_real_t)0; /* D = 0: P singular */
     CHECK_STATUS(tvid_rls_check(&x), TVID_ERR_INVARIANT);
     memcpy(&x, &r, sizeof(x));

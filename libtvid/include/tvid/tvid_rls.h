@@ -32,7 +32,7 @@
  *   situations (ASSURANCE.md, findings F1 and F4): inputs of amplitude ~20 in the first
  *   samples with the paper's P0 = 1e4 I; a stuck input (constant e and u), which drives
  *   the condition number of P past 1/eps; a plant that drifts (the paper's theta0 model,
- *   pole at z = 1, driven by e = +-1) after ~6000 samples. tvid_rls_check() then fails,
+ *   pole at z = 1, driven by e = +-1) after 6 000 to 20 000 samples. tvid_rls_check() then fails,
  *   and phi' P phi, hence the gain and the windup decision, lose their meaning.
  *
  * - TVID_RLS_FORM_UD: Bierman's factorised update. P = U D U' with U unit upper
@@ -47,11 +47,14 @@
  *       number of tvid_real_t) is set to it, and the sample is counted in ud_floors.
  *       A D_j that small means a direction known to better than 1e-38 (float): it
  *       takes inputs or factors near the overflow range, never the paper's regime.
- *     - Skip: when the update's result is not finite (an overflow of phi' P phi, of U or
- *       of theta at extreme settings), or when a floored D would lift trace(P) over the
- *       cap, the update is not committed: theta, U and D keep their values, the sample
- *       still counts (k, delay line) but does not update theta (tvid_rls_estimating()
- *       is false for it), and it is counted in ud_skips.
+ *     - Reset: when the update's result is not finite (an overflow of phi' P phi, of U or
+ *       of theta: inputs or settings near the overflow range), or when a floored D would
+ *       lift trace(P) over the cap, the result is not kept: theta keeps its value, U and D
+ *       are reset to P0 (U = I, D = p0; the classical covariance reset), the sample still
+ *       counts (k, delay line) but has not updated theta (tvid_rls_estimating() is false for
+ *       it), and it is counted in ud_resets.
+ *     Neither guard has fired in the tests of the paper's regime nor in fuzzing with inputs up
+ *     to 1e4 (ASSURANCE.md); the white-box tests reach them with |u| ~ 1e19 (float).
  *   The windup guard is the same rule on trace(P) = sum_j D_j (1 + sum_(i<j) U_ij^2),
  *   taken from the updated factors: forgetting is suspended when it would lift that
  *   trace over trace_max; should rounding leave the trace above the cap, D is scaled
@@ -59,8 +62,11 @@
  *   U unit upper triangular and finite, TVID_RLS_UD_D_MIN <= D_j, theta finite,
  *   trace(P) <= trace_max to rounding -- what tvid_rls_check() verifies.
  *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds (ASSURANCE.md has
- *   the Cortex-M4F figures); memory: none extra (the factors live where P does).
- *   In double, on well-conditioned data, both forms give the same theta to ~1e-12.
+ *   the Cortex-M4F figures); memory: none extra (the factors live where P does), code in
+ *   tvid_rls_ud.c. On well-conditioned data both forms give the same theta to a few ulps
+ *   (measured against a long double oracle: 4e-15 relative in double, 1.6e-6 in float).
+ *   When to choose it: whenever the estimator runs in float, or P0, the cap or the input
+ *   range are large; it is the conventional form that F1 and F4 break, not the estimator.
  *
  * Storage: in the conventional form p[][] holds P (exactly symmetric). In the UD form it
  * holds the factors: p[j][j] = D_j, p[i][j] = U_ij for i < j, and 0 below the diagonal
