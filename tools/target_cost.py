@@ -322,6 +322,7 @@ def main(argv=None) -> int:
     }
     if "rls_step_ud" in cost:  # the UD form of the covariance update, same samples
         res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
+        res["instr_per_step_steady_ud"] = round(per_call("pipeline_step_ud"), 1)
         res["stack_measured"]["rls_step_ud"] = cost["rls_step_ud"]["stack"]
     if "node_rx_u_burst" in cost:
         res["instr_node_rx_e"] = round(per_call("node_rx_e"), 1)
@@ -343,7 +344,8 @@ def main(argv=None) -> int:
           f"tvid_detector_step (MA) {res['instr_detector_ma']:.0f} each")
     if "instr_rls_step_ud" in res:
         print(f"      tvid_rls_step in the UD form (Bierman, tvid_rls_ud) {res['instr_rls_step_ud']:.0f} "
-              f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}")
+              f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}; "
+              f"the pipeline step with it {res['instr_per_step_steady_ud']:.0f}")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"

@@ -81,7 +81,7 @@ static void ud_reset_factors(tvid_rls_t *rls)
 /* One Bierman update of U, D and theta; returns whether theta was updated. The factors are
  * updated in place, column by column (little held in registers: a short stack frame), theta
  * last. A result that is not finite (inf - inf and NaN - NaN are NaN, x - x is 0 otherwise,
- * so one sum tells), or a floored D with the trace above the cap, is not kept: the factors
+ * so one sum over theta, beta_4 and the trace tells), or a floored D with the trace above the cap, is not kept: the factors
  * are reset to P0 (U = I, D = p0) and theta keeps its value. The columns
  * j = 0..3 are done as soon as their inputs exist (column j reads U's column j only, which no
  * earlier column wrote): w_j = (U' phi)_j, g_j = D_j w_j, beta_j = beta_(j-1) + w_j g_j
@@ -109,7 +109,6 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t b2 = b1 + (w1 * g1);
     m[1][1] = ud_floor(m[1][1] * (b1 / b2), &floored);
     m[0][1] = u01 + (g0 * (-w1 / b1));
-    tvid_real_t z = m[0][1] - m[0][1];
     tvid_real_t k0 = g0 + (u01 * g1);
     const tvid_real_t u02 = m[0][2];
     const tvid_real_t u12 = m[1][2];
@@ -120,7 +119,6 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t mu2 = -w2 / b2;
     m[0][2] = u02 + (k0 * mu2);
     m[1][2] = u12 + (g1 * mu2);
-    z += (m[0][2] - m[0][2]) + (m[1][2] - m[1][2]);
     k0 += u02 * g2;
     tvid_real_t k1 = g1 + (u12 * g2);
     const tvid_real_t u03 = m[0][3];
@@ -134,7 +132,6 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     m[0][3] = u03 + (k0 * mu3);
     m[1][3] = u13 + (k1 * mu3);
     m[2][3] = u23 + (g2 * mu3);
-    z += ((m[0][3] - m[0][3]) + (m[1][3] - m[1][3])) + (m[2][3] - m[2][3]);
     k0 += u03 * g3;
     k1 += u13 * g3;
     const tvid_real_t k2 = g2 + (u23 * g3);
@@ -144,14 +141,22 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t scale = ud_windup_scale(rls, trace, &hold);
     for (uint32_t j = 0U; j < N; j++)
     {
-        m[j][j] = ud_floor(m[j][j] * scale, &floored);
+        m[j][j] *= scale; /* >= D_MIN already unless the trace was scaled down onto the cap */
+    }
+    if (scale < TVID_R(1.0))
+    {
+        for (uint32_t j = 0U; j < N; j++)
+        {
+            m[j][j] = ud_floor(m[j][j], &floored);
+        }
     }
     const tvid_real_t q = err / b4;
     const tvid_real_t t0 = theta[0] + (k0 * q);
     const tvid_real_t t1 = theta[1] + (k1 * q);
     const tvid_real_t t2 = theta[2] + (k2 * q);
     const tvid_real_t t3 = theta[3] + (g3 * q);
-    z += (((t0 - t0) + (t1 - t1)) + ((t2 - t2) + (t3 - t3))) + ((b4 - b4) + (trace - trace));
+    /* Every D >= D_MIN > 0 here (or NaN), so an infinite or NaN U_ij makes the trace so too. */
+    const tvid_real_t z = (((t0 - t0) + (t1 - t1)) + ((t2 - t2) + (t3 - t3))) + ((b4 - b4) + (trace - trace));
     const bool commit = tvid_finite(z) && (!floored || (trace <= rls->cfg.trace_max));
     if (commit)
     {

@@ -285,6 +285,36 @@ static void measure_stages(void)
     }
 }
 
+/* The paper's pipeline with the UD form of the covariance update (tvid_rls.h), same run. */
+static void measure_pipeline_ud(void)
+{
+    tvid_pipeline_config_t cfg;
+    tvid_pipeline_config_default(&cfg);
+    cfg.rls.form = TVID_RLS_FORM_UD;
+    if (tvid_pipeline_init(&pl, &cfg) != TVID_OK)
+    {
+        status = 1;
+    }
+    cost_t c = {0UL, 0UL, 0UL, 0UL, 0UL};
+    tvid_target_stack_paint();
+    const uint32_t sp = tvid_target_sp();
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        tvid_pipeline_output_t o;
+        const tvid_real_t e = sample(run_e_bits, i);
+        const tvid_real_t u = sample(run_u_bits, i);
+        const uint32_t t0 = tvid_target_ticks_now();
+        (void)tvid_pipeline_step(&pl, e, u, &o);
+        const uint32_t t1 = tvid_target_ticks_now();
+        account(&c, tvid_target_ticks_elapsed(t0, t1), o.estimating);
+    }
+    report("pipeline_step_ud", &c, stack_depth(sp));
+    if (tvid_pipeline_check(&pl) != TVID_OK)
+    {
+        status = 1;
+    }
+}
+
 static void node_emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
 {
     node_sink_t *s = ctx;
@@ -373,6 +403,7 @@ int main(void)
     measure_calibration();
     measure_pipeline();
     measure_stages();
+    measure_pipeline_ud();
     measure_node();
     (void)printf("size tvid_real_t %lu\n", (unsigned long)sizeof(tvid_real_t));
     (void)printf("size tvid_rls_t %lu\n", (unsigned long)sizeof(tvid_rls_t));
