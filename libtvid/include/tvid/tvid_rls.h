@@ -61,9 +61,10 @@
  *   back onto it. So in the UD form, for every sequence of accepted samples:
  *   U unit upper triangular and finite, TVID_RLS_UD_D_MIN <= D_j, theta finite,
  *   trace(P) <= trace_max to rounding -- what tvid_rls_check() verifies.
- *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds (ASSURANCE.md has
- *   the Cortex-M4F figures); memory: none extra (the factors live where P does), code in
- *   tvid_rls_ud.c. On well-conditioned data both forms give the same theta to a few ulps
+ *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds; on the Cortex-M4F
+ *   (float) 308 instructions per estimating tvid_rls_step against 223, 991 per step of the
+ *   paper's pipeline against 908, 1.6 KB of code, 32 B more stack (ASSURANCE.md); memory:
+ *   none extra (the factors live where P does), code in tvid_rls_ud.c. On well-conditioned data both forms give the same theta to a few ulps
  *   (measured against a long double oracle: 4e-15 relative in double, 1.6e-6 in float).
  *   When to choose it: whenever the estimator runs in float, or P0, the cap or the input
  *   range are large; it is the conventional form that F1 and F4 break, not the estimator.
@@ -185,7 +186,8 @@ void tvid_rls_flush(tvid_rls_t *rls);
  *         TVID_ERR_NONFINITE or TVID_ERR_RANGE when rejected (state untouched,
  *         rejection counter incremented); TVID_ERR_ARGUMENT for a null @p rls.
  * Cost: about 60 multiply-adds and one division, straight-line code (no loops); the
- * UD form about 90 multiply-adds and 8 divisions, straight-line too.
+ * UD form about 90 multiply-adds and 8 divisions, straight-line too (Cortex-M4F: 223 and
+ * 308 instructions).
  */
 tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 
