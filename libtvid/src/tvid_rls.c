@@ -224,6 +224,7 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
         {
             if (rls->cfg.form == TVID_RLS_FORM_UD)
             {
+                /* false when the UD update was not kept (ud_resets): theta not updated */
                 ready = tvid_rls_ud_update(rls, u);
             }
             else

@@ -52,8 +52,14 @@ static tvid_real_t ud_windup_scale(const tvid_rls_t *rls, tvid_real_t trace, boo
     return scale;
 }
 
-static void ud_count(tvid_rls_t *rls, bool hold, bool floored)
+/* The update is kept: the new theta, and the counters. */
+static void ud_commit(tvid_rls_t *rls, tvid_real_t t0, tvid_real_t t1, tvid_real_t t2, tvid_real_t t3, bool hold,
+                      bool floored)
 {
+    rls->theta[0] = t0;
+    rls->theta[1] = t1;
+    rls->theta[2] = t2;
+    rls->theta[3] = t3;
     rls->updates++;
     if (hold)
     {
@@ -88,7 +94,8 @@ static void ud_reset_factors(tvid_rls_t *rls)
  * (beta_0 = lambda, beta_4 = lambda + phi' P phi), D_j *= beta_(j-1) / beta_j, U_ij += k_i mu_j
  * (i < j) with mu_j = -w_j / beta_(j-1) and k the gain so far, then k_i += (old U_ij) g_j; at the
  * end k = P phi, and theta += k (u - phi' theta) / beta_4 once the result is known good. The
- * windup guard acts on the updated factors (ud_windup_scale). */
+ * windup guard acts on the updated factors (ud_windup_scale). Every D >= D_MIN > 0 (or NaN)
+ * when the result is tested, so an infinite or NaN U_ij makes the trace so too. */
 bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
 {
     tvid_real_t(*const m)[N] = rls->p;
@@ -155,16 +162,11 @@ bool tvid_rls_ud_update(tvid_rls_t *rls, tvid_real_t u)
     const tvid_real_t t1 = theta[1] + (k1 * q);
     const tvid_real_t t2 = theta[2] + (k2 * q);
     const tvid_real_t t3 = theta[3] + (g3 * q);
-    /* Every D >= D_MIN > 0 here (or NaN), so an infinite or NaN U_ij makes the trace so too. */
     const tvid_real_t z = (((t0 - t0) + (t1 - t1)) + ((t2 - t2) + (t3 - t3))) + ((b4 - b4) + (trace - trace));
     const bool commit = tvid_finite(z) && (!floored || (trace <= rls->cfg.trace_max));
     if (commit)
     {
-        theta[0] = t0;
-        theta[1] = t1;
-        theta[2] = t2;
-        theta[3] = t3;
-        ud_count(rls, hold, floored);
+        ud_commit(rls, t0, t1, t2, t3, hold, floored);
     }
     else
     {
