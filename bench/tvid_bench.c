@@ -31,6 +31,7 @@
 #define _POSIX_C_SOURCE 200112L
 
 #include <errno.h>
+#include <math.h>
 #include <stdio.h>
 #include <stdlib.h>
 #include <string.h>
@@ -56,19 +57,24 @@ enum
     B_DETECT2,
     B_RLS_UD,     /* tvid_rls_step in the UD form (tvid_rls.h), same data */
     B_RLS_UD_EST,
+    B_PIPELINE_IV, /* the pipeline with TVID_ESTIMATOR_IV (tvid_pipeline_step_ft), same e, u */
+    B_PIPELINE_IV_EST,
     B_COUNT
 };
 
 static const char *const bench_names[B_COUNT] = {"pipeline", "pipeline_est", "rls", "rls_est",
-                                                 "d2c", "detect2", "rls_ud", "rls_ud_est"};
+                                                 "d2c", "detect2", "rls_ud", "rls_ud_est",
+                                                 "pipeline_iv", "pipeline_iv_est"};
 static const char *const bench_units[B_COUNT] = {"sample", "sample", "sample", "sample", "call",
-                                                 "sample", "sample", "sample"};
+                                                 "sample", "sample", "sample", "sample", "sample"};
 
 typedef struct
 {
     size_t n;        /* samples */
     tvid_real_t *e;  /* [n] */
     tvid_real_t *u;  /* [n] */
+    tvid_real_t *ft; /* [n] a stand-in forcing function for the IV (a sum of four sines): its
+                        step is straight-line code whose cost does not depend on the values */
     /* Produced by one untimed pipeline run, consumed by the stage benchmarks. */
     size_t n_est;         /* estimating samples */
     size_t first_est;     /* index of the first estimating sample (n when none) */
@@ -314,6 +320,38 @@ static double bench_pipeline(const data_t *d, int64_t t[2])
     return acc + (double)g_pl.rls.theta[2];
 }
 
+static double bench_pipeline_iv(const data_t *d, int64_t t[2])
+{
+    static tvid_pipeline_t pl_iv;
+    tvid_pipeline_config_t c = g_cfg;
+    c.estimator = TVID_ESTIMATOR_IV;
+    if (tvid_pipeline_init(&pl_iv, &c) != TVID_OK)
+    {
+        (void)fprintf(stderr, "tvid_bench: tvid_pipeline_init (IV) failed\n");
+        exit(2);
+    }
+    double acc = 0.0;
+    const int64_t t0 = now_ns();
+    size_t i = 0U;
+    for (; i < d->first_est; i++)
+    {
+        tvid_pipeline_output_t o;
+        (void)tvid_pipeline_step_ft(&pl_iv, d->e[i], d->u[i], d->ft[i], &o);
+        acc += (double)o.theta[0];
+    }
+    const int64_t t1 = now_ns();
+    for (; i < d->n; i++)
+    {
+        tvid_pipeline_output_t o;
+        const tvid_status_t st = tvid_pipeline_step_ft(&pl_iv, d->e[i], d->u[i], d->ft[i], &o);
+        acc += (double)o.params.kedot + (double)o.det[0].centre + (double)o.det[1].raw + (double)st;
+    }
+    const int64_t t2 = now_ns();
+    t[0] = t2 - t0;
+    t[1] = t2 - t1;
+    return acc + (double)pl_iv.iv.theta[2];
+}
+
 static double bench_rls(const data_t *d, int64_t t[2], tvid_rls_form_t form)
 {
     double acc = 0.0;
@@ -498,8 +536,9 @@ int main(int argc, char **argv)
     d.n = n;
     d.e = (tvid_real_t *)malloc(n * sizeof(tvid_real_t));
     d.u = (tvid_real_t *)malloc(n * sizeof(tvid_real_t));
+    d.ft = (tvid_real_t *)malloc(n * sizeof(tvid_real_t));
     int64_t *times[B_COUNT];
-    bool ok = (d.e != NULL) && (d.u != NULL);
+    bool ok = (d.e != NULL) && (d.u != NULL) && (d.ft != NULL);
     for (unsigned b = 0U; b < B_COUNT; b++)
     {
         times[b] = (int64_t *)malloc(reps * sizeof(int64_t));
@@ -514,6 +553,9 @@ int main(int argc, char **argv)
     {
         d.e[i] = (tvid_real_t)raw[2U * i];
         d.u[i] = (tvid_real_t)raw[(2U * i) + 1U];
+        const double t = 0.01 * (double)i;
+        d.ft[i] = (tvid_real_t)((1.2 * sin((0.23 * t) + 0.3)) + (0.9 * sin((0.61 * t) - 1.1)) +
+                                (0.5 * sin((1.7 * t) + 0.7)) + (0.2 * sin((4.1 * t) - 0.4)));
     }
     free(raw);
 
@@ -537,6 +579,7 @@ int main(int argc, char **argv)
         acc += bench_pipeline(&d, t[B_PIPELINE]);
         acc += bench_rls(&d, t[B_RLS], TVID_RLS_FORM_CONVENTIONAL);
         acc += bench_rls(&d, t[B_RLS_UD], TVID_RLS_FORM_UD);
+        acc += bench_pipeline_iv(&d, t[B_PIPELINE_IV]);
         acc += bench_d2c(&d, t[B_D2C]);
         acc += bench_detect2(&d, t[B_DETECT2]);
         if (r >= warmup)
@@ -550,6 +593,8 @@ int main(int argc, char **argv)
             times[B_DETECT2][k] = t[B_DETECT2][0];
             times[B_RLS_UD][k] = t[B_RLS_UD][0];
             times[B_RLS_UD_EST][k] = t[B_RLS_UD][1];
+            times[B_PIPELINE_IV][k] = t[B_PIPELINE_IV][0];
+            times[B_PIPELINE_IV_EST][k] = t[B_PIPELINE_IV][1];
         }
     }
     g_sink = acc;
@@ -585,6 +630,7 @@ int main(int argc, char **argv)
     }
     free(d.e);
     free(d.u);
+    free(d.ft);
     free(d.theta);
     free(d.trace_p);
     free(d.trace_v);

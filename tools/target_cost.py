@@ -22,11 +22,19 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
   scale-free    one tvid_detector_step of each scale-free kind (TICA_REL, MA_REL, MA_SIGMA,
                 CUSUM_SIGMA) on the pipeline's Kedot trace, n_s 1500; the text of
                 tvid_detect_sf.c (where they live) on its own line
-Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step,
-> 8192 bytes of text in the paper's estimation chain (tvid_common, tvid_rls, tvid_d2c, tvid_detect,
-tvid_pipeline), > 16384 bytes in the whole library (with the CAN codec, the bus node tvid_node,
-the scale-free detector kinds tvid_detect_sf, which the pipeline links since tvid_detector_step
-dispatches to them, and the UD form of the RLS update tvid_rls_ud, linked likewise), any heap use, > 512 bytes of stack on any call chain.
+  IV            tvid_iv_step alone, and the pipeline step with TVID_ESTIMATOR_IV, on the recorded
+                run with a stand-in forcing function; the bias-free image's text (the paper's
+                chain + tvid_iv + the CAN codec) against the estimator issue's 12 KB, reported
+Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the paper's
+pipeline), > 8192 bytes of text in the paper's estimation chain (tvid_common,
+tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 24576 bytes in the whole library (with the CAN
+codec, the bus node tvid_node, and the options the pipeline links because it dispatches to them:
+the scale-free detector kinds tvid_detect_sf, the UD form tvid_rls_ud, the IV tvid_iv), any heap
+use, > 512 bytes of stack on any call chain. The whole-library budget was 16384 until the IV
+came in (2026-12-18): the library is a set of options an image links together, 20 KB with all
+of them; the estimation chain, the part every image runs, keeps its 8 KB. The estimator issue's
+targets for the IV (<= 1800 instructions per pipeline step, <= 12 KB of text with the codec) are
+printed as met or NOT met; they are targets of open work, not gates.
 """
 from __future__ import annotations
 
@@ -40,7 +48,8 @@ import tempfile
 from pathlib import Path
 
 ROOT = Path(__file__).resolve().parent.parent
-BUDGET = {"instr_per_step": 1000, "text": 8192, "text_all": 16384, "stack": 512}
+BUDGET = {"instr_per_step": 1000, "text": 8192, "text_all": 24576, "stack": 512}
+TARGET_IV = {"instr_per_step": 1800, "text": 12288}   # the estimator issue's targets: reported, not gates
 ALLOCATORS = {"malloc", "calloc", "realloc", "free", "_sbrk", "_sbrk_r", "_malloc_r", "_free_r",
               "_calloc_r", "_realloc_r", "sbrk", "aligned_alloc", "posix_memalign", "alloca"}
 TOOL = "arm-none-eabi-"
@@ -276,7 +285,8 @@ def main(argv=None) -> int:
     # The paper's estimation chain: without the codec, the node, the scale-free detector kinds and
     # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds).
     core_text = sum(o["text"] for n, o in objs.items()
-                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud"))
+                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv"))
+    iv_text = objs.get("tvid_iv", {}).get("text", 0)
     rls_ud_text = objs.get("tvid_rls_ud", {}).get("text", 0)
     node_text = objs.get("tvid_node", {}).get("text", 0)
     sf_text = objs.get("tvid_detect_sf", {}).get("text", 0)
@@ -318,8 +328,12 @@ def main(argv=None) -> int:
         "pipeline_t_2_detectors": probes.get((2, "pipeline")),
         "pipeline_t_4_detectors": probes.get((4, "pipeline")),
         "lib_text_without_node": budget_text, "node_text": node_text, "detect_sf_text": sf_text,
-        "rls_ud_text": rls_ud_text,
+        "rls_ud_text": rls_ud_text, "iv_text": iv_text,
     }
+    if "pipeline_step_iv" in cost:  # the closed-loop IV, same samples, a stand-in ft
+        res["instr_iv_step"] = round(per_call("iv_step"), 1)
+        res["instr_per_step_steady_iv"] = round(per_call("pipeline_step_iv"), 1)
+        res["stack_measured"]["pipeline_step_iv"] = cost["pipeline_step_iv"]["stack"]
     if "rls_step_ud" in cost:  # the UD form of the covariance update, same samples
         res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
         res["instr_per_step_steady_ud"] = round(per_call("pipeline_step_ud"), 1)
@@ -346,6 +360,11 @@ def main(argv=None) -> int:
         print(f"      tvid_rls_step in the UD form (Bierman, tvid_rls_ud) {res['instr_rls_step_ud']:.0f} "
               f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}; "
               f"the pipeline step with it {res['instr_per_step_steady_ud']:.0f}")
+    if "instr_per_step_steady_iv" in res:
+        iv_met = res["instr_per_step_steady_iv"] <= TARGET_IV["instr_per_step"]
+        print(f"  instructions per step, IV       {res['instr_per_step_steady_iv']:7.0f}  steady state, the pipeline "
+              f"with TVID_ESTIMATOR_IV (target {TARGET_IV['instr_per_step']}: {'met' if iv_met else 'NOT met'}); "
+              f"tvid_iv_step alone {res['instr_iv_step']:.0f}; measured stack {res['stack_measured']['pipeline_step_iv']}")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"
@@ -358,6 +377,10 @@ def main(argv=None) -> int:
           f"budget {BUDGET['text']}); with the CAN codec {core_text + can_text}")
     print(f"         bus node (tvid_node)     {node_text:7d}  bytes; scale-free detectors (tvid_detect_sf) {sf_text}; "
           f"UD form of the RLS (tvid_rls_ud) {rls_ud_text}")
+    iv_image = core_text + iv_text + can_text
+    print(f"         bias-free image          {iv_image:7d}  bytes (the chain + tvid_iv {iv_text} + the codec "
+          f"{can_text}; the estimator issue's target {TARGET_IV['text']}: "
+          f"{'met' if iv_image <= TARGET_IV['text'] else 'NOT met'}; without the codec {core_text + iv_text})")
     print(f"         libtvid, all of it       {lib_text:7d}  bytes (budget {BUDGET['text_all']})")
     print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
     print("      linked whole, with what it pulls in: " +
@@ -379,10 +402,11 @@ def main(argv=None) -> int:
               f"{res['instr_node_finish']}; tvid_node_t {size.get('tvid_node_t')} bytes")
     print(f"  stack, worst call chain         {chains[worst_fn][0]:7d}  bytes ({' > '.join(chains[worst_fn][1])}), "
           f"budget {BUDGET['stack']}")
-    for f in ("tvid_pipeline_step", "tvid_pipeline_init", "tvid_pipeline_check", "tvid_rls_step", "tvid_d2c",
+    for f in ("tvid_pipeline_step", "tvid_pipeline_step_ft", "tvid_pipeline_init", "tvid_pipeline_check", "tvid_rls_step", "tvid_d2c",
               "tvid_detector_step", "tvid_node_rx", "tvid_node_init", "tvid_node_finish"):
         if f in chains:
-            meas = {"tvid_pipeline_step": "pipeline_step", "tvid_rls_step": "rls_step", "tvid_d2c": "d2c",
+            meas = {"tvid_pipeline_step": "pipeline_step", "tvid_pipeline_step_ft": "pipeline_step_iv",
+                    "tvid_rls_step": "rls_step", "tvid_d2c": "d2c",
                     "tvid_detector_step": "detector_step", "tvid_pipeline_check": "pipeline_check",
                     "tvid_pipeline_init": "pipeline_init", "tvid_node_rx": "node_rx",
                     "tvid_node_init": "node_init", "tvid_node_finish": "node_finish"}[f]

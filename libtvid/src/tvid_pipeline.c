@@ -246,8 +246,7 @@ static tvid_status_t step_any(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
         }
         else
         {
-            tvid_pipeline_output_t scratch; /* written in full by step_into */
-            status = step_into(pl, e, u, ft, has_ft, &scratch);
+            status = step_into(pl, e, u, ft, has_ft, &pl->scratch); /* written in full */
         }
     }
     return status;

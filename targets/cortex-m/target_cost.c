@@ -397,8 +397,8 @@ static void measure_node(void)
     }
 }
 
-/* The closed-loop IV (tvid_iv.h), not in the pipeline yet: one tvid_iv_step per sample beside an
- * RLS-ARX giving the fallback theta. The recorded run has no forcing function, so a stand-in
+/* The closed-loop IV (tvid_iv.h): one tvid_iv_step per sample beside an RLS-ARX giving the
+ * fallback theta, then the whole pipeline step with TVID_ESTIMATOR_IV on the same samples. The recorded run has no forcing function, so a stand-in
  * of the same shape is made (a sum of sines, computed before the timed loop): the step is
  * straight-line code, its cost does not depend on the values (the rare auxiliary-loop restart
  * aside, counted in the max). */
@@ -441,6 +441,31 @@ static void measure_iv(void)
     }
     report("iv_step", &c, stack_depth(sp));
     if (tvid_iv_check(&iv) != TVID_OK)
+    {
+        status = 1;
+    }
+    tvid_pipeline_config_t cfg;
+    tvid_pipeline_config_default(&cfg);
+    cfg.estimator = TVID_ESTIMATOR_IV;
+    if (tvid_pipeline_init(&pl, &cfg) != TVID_OK)
+    {
+        status = 1;
+    }
+    cost_t cp = {0UL, 0UL, 0UL, 0UL, 0UL};
+    tvid_target_stack_paint();
+    const uint32_t sp2 = tvid_target_sp();
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        tvid_pipeline_output_t o;
+        const tvid_real_t e = sample(run_e_bits, i);
+        const tvid_real_t u = sample(run_u_bits, i);
+        const uint32_t t0 = tvid_target_ticks_now();
+        (void)tvid_pipeline_step_ft(&pl, e, u, ft_stand_in[i], &o);
+        const uint32_t t1 = tvid_target_ticks_now();
+        account(&cp, tvid_target_ticks_elapsed(t0, t1), o.estimating);
+    }
+    report("pipeline_step_iv", &cp, stack_depth(sp2));
+    if (tvid_pipeline_check(&pl) != TVID_OK)
     {
         status = 1;
     }

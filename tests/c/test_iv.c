@@ -462,6 +462,39 @@ static void test_stuck_inputs(void)
     CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
 }
 
+/* White box: a vehicle model gone non-finite (it cannot from inputs within the limit; a
+ * corrupted instance can) restarts at ce0 on the next sample, and the invariants hold again. */
+static void test_ce_nonfinite_restarts(void)
+{
+    const tvid_iv_config_t c = cfg_default();
+    tvid_iv_t iv;
+    loop_t L;
+    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    loop_init(&L, 0.004, 21ULL);
+    double e = 0.0;
+    double u = 0.0;
+    double ft = 0.0;
+    for (uint32_t k = 0U; k < 500U; k++)
+    {
+        loop_next(&L, &e, &u, &ft, NULL);
+        (void)tvid_iv_step(&iv, (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, NULL, NULL);
+    }
+    iv.ce[1] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_iv_check(&iv), TVID_ERR_INVARIANT);
+    loop_next(&L, &e, &u, &ft, NULL);
+    CHECK_STATUS(tvid_iv_step(&iv, (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, NULL, NULL), TVID_OK);
+    CHECK(iv.ce[0] == c.ce0[0]);
+    CHECK(iv.ce[1] == c.ce0[1]);
+    CHECK(iv.ce[2] == c.ce0[2]);
+    for (uint32_t k = 0U; k < 500U; k++)
+    {
+        loop_next(&L, &e, &u, &ft, NULL);
+        (void)tvid_iv_step(&iv, (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, NULL, NULL);
+    }
+    CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
+    CHECK(theta_finite(&iv));
+}
+
 /* The pilot lets go of the stick (u = 0) for 5 s, twice, then takes over again. */
 static void test_stick_release(void)
 {
@@ -622,6 +655,7 @@ int main(void)
     TT_RUN(test_degenerate_fallback);
     TT_RUN(test_stuck_inputs);
     TT_RUN(test_stick_release);
+    TT_RUN(test_ce_nonfinite_restarts);
     TT_RUN(test_huge_inputs);
     TT_RUN(test_nan_inputs_interleaved);
     TT_RUN(test_flush_and_reset);

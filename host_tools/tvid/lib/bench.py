@@ -505,6 +505,12 @@ def run(args) -> int:
         r32 = c32["results"]
         add("C tvid_pipeline_step, float (full step)", "sample", r32["pipeline_est"]["median_ns"],
             r32["pipeline_est"]["min_ns"])
+    if "pipeline_iv_est" in r64:  # the pipeline with the closed-loop IV, same e, u, a stand-in ft
+        add("C tvid_pipeline_step_ft, IV estimator, double", "sample", r64["pipeline_iv_est"]["median_ns"],
+            r64["pipeline_iv_est"]["min_ns"])
+        if c32 is not None and "pipeline_iv_est" in c32["results"]:
+            add("C tvid_pipeline_step_ft, IV estimator, float", "sample",
+                c32["results"]["pipeline_iv_est"]["median_ns"], c32["results"]["pipeline_iv_est"]["min_ns"])
     add("C tvid_rls_step alone, double", "sample", r64["rls_est"]["median_ns"], r64["rls_est"]["min_ns"])
     if "rls_ud_est" in r64:  # the UD (Bierman) form of the covariance update, same data
         add("C tvid_rls_step alone, UD form, double", "sample", r64["rls_ud_est"]["median_ns"],
@@ -549,6 +555,11 @@ def run(args) -> int:
     print()
     d2c_share = r64["d2c"]["median_ns"]
     glue = full - r64["rls_est"]["median_ns"] - d2c_share - r64["detect2"]["median_ns"]
+    if "pipeline_iv_est" in r64:
+        print(f"IV estimator / the paper's pipeline, full step: double "
+              f"{r64['pipeline_iv_est']['median_ns'] / full:.2f}" +
+              (f", float {c32['results']['pipeline_iv_est']['median_ns'] / c32['results']['pipeline_est']['median_ns']:.2f}"
+               if c32 is not None and "pipeline_iv_est" in c32["results"] else "") + " (target <= 2)")
     if "rls_ud_est" in r64:
         print(f"UD form / conventional, tvid_rls_step alone: double "
               f"{r64['rls_ud_est']['median_ns'] / r64['rls_est']['median_ns']:.2f}" +

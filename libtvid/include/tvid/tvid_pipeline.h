@@ -84,21 +84,6 @@ typedef struct
  */
 #define TVID_PIPELINE_FT_LEN TVID_RLS_DELAY_LEN
 
-/** Pipeline instance; treat as opaque. */
-typedef struct
-{
-    tvid_pipeline_config_t cfg;
-    tvid_rls_t rls;
-    tvid_detector_t det[TVID_DETECTORS_MAX];
-    uint32_t d2c_failures; /**< estimating samples whose retrieval was not fully valid */
-    tvid_iv_t iv;          /**< the IV estimator (initialised and used with TVID_ESTIMATOR_IV only) */
-    tvid_iv_output_t iv_out; /**< its last output (in the instance: no stack on the hot path) */
-    tvid_real_t ft_line[TVID_PIPELINE_FT_LEN]; /**< ring of past ft; ft(k) sits at the slot
-                                                    of e(k) in rls.e_line (index rls.e_head);
-                                                    slots not held are never read */
-    uint32_t ft_held; /**< latest accepted samples, in a row, that carried ft (<= FT_LEN) */
-} tvid_pipeline_t;
-
 /** Everything one sample produces. */
 typedef struct
 {
@@ -112,6 +97,24 @@ typedef struct
                                        IV estimate; otherwise the RLS-ARX one); IDLE with ARX */
     tvid_detection_t det[TVID_DETECTORS_MAX]; /**< detector i's result (first n_detectors) */
 } tvid_pipeline_output_t;
+
+/** Pipeline instance; treat as opaque. */
+typedef struct
+{
+    tvid_pipeline_config_t cfg;
+    tvid_rls_t rls;
+    tvid_detector_t det[TVID_DETECTORS_MAX];
+    uint32_t d2c_failures; /**< estimating samples whose retrieval was not fully valid */
+    tvid_iv_t iv;          /**< the IV estimator (initialised and used with TVID_ESTIMATOR_IV only) */
+    tvid_iv_output_t iv_out; /**< its last output (in the instance: no stack on the hot path) */
+    tvid_pipeline_output_t scratch; /**< where a step with a null output writes (not on the
+                                         stack: the bus node's call chain has 512 B) */
+    tvid_real_t ft_line[TVID_PIPELINE_FT_LEN]; /**< ring of past ft; ft(k) sits at the slot
+                                                    of e(k) in rls.e_line (index rls.e_head);
+                                                    slots not held are never read */
+    uint32_t ft_held; /**< latest accepted samples, in a row, that carried ft (<= FT_LEN) */
+} tvid_pipeline_t;
+
 
 /**
  * @brief Paper defaults: tvid_rls_config_default(), t_s 0.01, detect_start 0,
