@@ -4,15 +4,16 @@
  *
  * Input: configuration bytes (nk, start sample, forgetting factor, P0, cap, input limit, the
  * covariance form (bit 7 of the first byte: the UD form), detect start, up to
- * TVID_DETECTORS_MAX detectors of every kind, side and parameter), then
- * samples until the input ends, each (e, u) pair drawn by fuzz_real(): any bit pattern,
- * small values, values of any decade, NaN, Inf. After every tvid_pipeline_step():
+ * TVID_DETECTORS_MAX detectors of every kind, side and parameter, and one byte whose bit 0
+ * selects the closed-loop IV estimator), then samples until the input ends, each (e, u) pair
+ * (with the IV: (e, u, ft), every 11th sample without ft) drawn by fuzz_real(): any bit
+ * pattern, small values, values of any decade, NaN, Inf. After every step:
  *  - the status is the documented one for (e, u): non-finite first, then out of range, else OK;
  *  - a rejected sample changes nothing but the rejection counter (whole instance compared);
  *  - tvid_pipeline_check() holds (P exactly symmetric, positive definite, capped; rings; sums);
  *    in the UD form tvid_rls_check() must hold at every sample, over the whole domain (every
  *    forgetting factor and P0 of the double harness, the input limit not narrowed: F1 and F4
- *    are what the UD form is for);
+ *    are what the UD form is for); with the IV, tvid_iv_check() holds at every sample;
  *  - the output is consistent: k counts accepted samples, estimating only from start_sample
  *    on, the retrieval's validity bits match its status, every valid field is finite,
  *    detections are latched (onset and confirmation never change once confirmed), raw only
@@ -91,6 +92,16 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
         d->dwell = fuzz_u8(in) % 32U;
         d->ma_len = 1U + (fuzz_u8(in) % (uint32_t)TVID_MA_LEN_MAX);
     }
+    /* One more byte: bit 0 selects the closed-loop IV (tvid_iv.h), whose samples then carry
+     * ft; it shares the RLS's model, start, limit and forgetting factor. */
+    if ((fuzz_u8(in) & 1U) != 0U)
+    {
+        cfg->estimator = TVID_ESTIMATOR_IV;
+        cfg->iv.lambda = cfg->rls.lambda;
+        cfg->iv.nk = cfg->rls.nk;
+        cfg->iv.start_sample = cfg->rls.start_sample;
+        cfg->iv.input_limit = cfg->rls.input_limit;
+    }
 }
 
 /* Finding F4 (ASSURANCE.md): with excitation in few directions the covariance's condition
@@ -105,6 +116,9 @@ static unsigned long ud_inputs = 0UL;
 static unsigned long ud_samples = 0UL;
 static unsigned long ud_floors = 0UL;
 static unsigned long ud_resets = 0UL;
+static unsigned long iv_inputs = 0UL;
+static unsigned long iv_samples = 0UL;
+static unsigned long iv_resets = 0UL;
 
 static bool rls_ok_in_long_double(const tvid_rls_t *r)
 {
@@ -195,6 +209,8 @@ static void check_detector(uint32_t j)
 
 static void check_pipeline(void)
 {
+    /* The IV's invariants hold over the whole domain: its guards restart, never diverge. */
+    FUZZ_ASSERT((pl.cfg.estimator != TVID_ESTIMATOR_IV) || (tvid_iv_check(&pl.iv) == TVID_OK));
     if (tvid_pipeline_check(&pl) == TVID_OK)
     {
         return;
@@ -231,8 +247,10 @@ static void report(void)
     (void)fprintf(stderr,
                   "fuzz_pipeline: F4 %lu samples with P positive definite only in long double, %lu with P "
                   "not positive definite (float); F2 %lu with a moving-average residue from a wide-range trace; "
-                  "UD form %lu inputs, %lu samples, tvid_rls_check never failed, %lu floored, %lu reset\n",
-                  ill_conditioned, pd_lost, wide_range, ud_inputs, ud_samples, ud_floors, ud_resets);
+                  "UD form %lu inputs, %lu samples, tvid_rls_check never failed, %lu floored, %lu reset; "
+                  "IV %lu inputs, %lu samples, tvid_iv_check never failed, %lu restarts\n",
+                  ill_conditioned, pd_lost, wide_range, ud_inputs, ud_samples, ud_floors, ud_resets,
+                  iv_inputs, iv_samples, iv_resets);
 }
 
 static bool all_zero(const tvid_d2c_t *d)
@@ -302,6 +320,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     {
         ud_inputs++;
     }
+    const bool with_iv = cfg.estimator == TVID_ESTIMATOR_IV;
+    iv_inputs += with_iv ? 1UL : 0UL;
     bool was_confirmed[TVID_DETECTORS_MAX] = {false};
     uint32_t onset[TVID_DETECTORS_MAX] = {0U};
     uint32_t confirmation[TVID_DETECTORS_MAX] = {0U};
@@ -309,19 +329,25 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     {
         const tvid_real_t e = fuzz_real(&in);
         const tvid_real_t u = fuzz_real(&in);
+        /* With the IV, every 11th sample comes without ft (the IV is flushed). */
+        const bool has_ft = with_iv && ((n % 11U) != 10U);
+        const tvid_real_t ft = has_ft ? fuzz_real(&in) : (tvid_real_t)0;
         tvid_pipeline_output_t o;
         memcpy(&before, &pl, sizeof pl);
-        const tvid_status_t s = tvid_pipeline_step(&pl, e, u, (n % 7U == 6U) ? NULL : &o);
+        tvid_pipeline_output_t *const out = (n % 7U == 6U) ? NULL : &o;
+        const tvid_status_t s = has_ft ? tvid_pipeline_step_ft(&pl, e, u, ft, out) : tvid_pipeline_step(&pl, e, u, out);
+        before.scratch = pl.scratch; /* where a null output went: not state */
         for (uint32_t j = 0U; j < cfg.n_detectors; j++)
         {
             track_push(j, before.det[j].count, before.det[j].head, before.det[j].k);
         }
         tvid_status_t want = TVID_OK;
-        if (!isfinite(e) || !isfinite(u))
+        if (!isfinite(e) || !isfinite(u) || !isfinite(ft))
         {
             want = TVID_ERR_NONFINITE;
         }
-        else if ((fabs((double)e) > (double)cfg.rls.input_limit) || (fabs((double)u) > (double)cfg.rls.input_limit))
+        else if ((fabs((double)e) > (double)cfg.rls.input_limit) || (fabs((double)u) > (double)cfg.rls.input_limit) ||
+                 (fabs((double)ft) > (double)cfg.rls.input_limit))
         {
             want = TVID_ERR_RANGE;
         }
@@ -373,6 +399,11 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
                 confirmation[j] = d->confirmation;
             }
         }
+    }
+    if (with_iv)
+    {
+        iv_samples += accepted;
+        iv_resets += pl.iv.resets;
     }
     if (cfg.rls.form == TVID_RLS_FORM_UD)
     {
