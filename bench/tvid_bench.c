@@ -615,7 +615,7 @@ int main(int argc, char **argv)
 #endif
                  TVID_BENCH_BUILD_TYPE);
     const size_t calls[B_COUNT] = {d.n, d.n - d.first_est, d.n, d.n - d.first_est, d.n_est, d.n,
-                                   d.n, d.n - d.first_est};
+                                   d.n, d.n - d.first_est, d.n, d.n - d.first_est};
     for (unsigned b = 0U; b < B_COUNT; b++)
     {
         print_result(b, times[b], reps, calls[b]);
