@@ -8,10 +8,9 @@ the firmware's kernel receive filter passes only the two input identifiers, so f
 never reach the application (its ``foreign`` counter stays 0); the host feeds only those
 frames to its copy of the node (``SocketcanLink.reaches_node``).
 
-A full TV12F run (8192 samples) for the equivalence (the TV12S run, which takes the same
-SocketCAN path, runs over the pipe in tests/python/test_hil_pipe.py); the fault runs use the
-first N_FAULT samples so the whole file fits the emulated VM's time budget. Every wait is
-bounded.
+Full TV12F and TV12S runs (8192 samples) for the equivalence, over either bus as the bus issue
+asks; the fault runs use the first N_FAULT samples so the whole file fits the emulated VM's
+time budget. Every wait is bounded.
 """
 from __future__ import annotations
 
@@ -55,8 +54,9 @@ def clean(vcan_channel, fwp):
     return h, res, conf
 
 
-def test_vcan_full_run_bit_identical_to_offline_pipeline(vcan_channel, fwp, record_property):
-    h = hil.run(vcan_channel, condition="TV12F", seed=1, fw=fwp)
+@pytest.mark.parametrize("condition,seed", [("TV12F", 1), ("TV12S", 2)])
+def test_vcan_full_run_bit_identical_to_offline_pipeline(vcan_channel, fwp, condition, seed, record_property):
+    h = hil.run(vcan_channel, condition=condition, seed=seed, fw=fwp)
     assert h.decoded.n == N_FULL
     check_common(h)
     res, conf = offline_reference(h.e32, h.u32)
@@ -120,15 +120,15 @@ def test_vcan_fault_rejected_frames(vcan_channel, fwp, faults):
     assert (c["samples"], c["lost"], c["bridged"], c["gaps"]) == (x["samples"], x["lost"], x["bridged"], x["gaps"])
 
 
-def test_vcan_fault_flood_of_20000_foreign_frames(vcan_channel, fwp, clean, record_property):
+def test_vcan_fault_flood_of_100000_foreign_frames(vcan_channel, fwp, clean, record_property):
     _, res, conf = clean
     t = time.monotonic()
-    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[parse_fault("flood=20000")],
+    h = hil.run(vcan_channel, seed=1, samples=N_FAULT, fw=fwp, faults=[parse_fault("flood=100000")],
                 fault_seed=17, timeout=10.0)
     record_property("flood_run_s", round(time.monotonic() - t, 1))
     check_common(h)
     sent_foreign = sum(1 for f, tt in zip(h.stream.tx_frames, h.stream.tx_times) if f.kind == "foreign" and tt is not None)
-    assert sent_foreign == 20000
+    assert sent_foreign == 100000
     c = h.stream.fw_counters[0]
     assert c["frames"] == 2 * N_FAULT and c["foreign"] == 0
     same_as_offline(h, res, conf)
