@@ -361,6 +361,7 @@ static void test_rejection(void)
 {
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
+    (void)memset(&iv, 0, sizeof(iv)); /* defined padding: the state is compared byte by byte */
     loop_t L;
     CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
     loop_init(&L, 0.004, 3ULL);
@@ -382,7 +383,8 @@ static void test_rejection(void)
                                   TVID_ERR_RANGE,     TVID_ERR_RANGE,     TVID_ERR_RANGE};
     for (size_t i = 0U; i < sizeof(want) / sizeof(want[0]); i++)
     {
-        tvid_iv_t before = iv;
+        tvid_iv_t before;
+        (void)memcpy(&before, &iv, sizeof(iv));
         tvid_iv_output_t o;
         CHECK_STATUS(tvid_iv_step(&iv, in[i][0], in[i][1], in[i][2], NULL, &o), want[i]);
         CHECK_EQ_INT(iv.rejected, before.rejected + 1U);
@@ -577,9 +579,10 @@ static void test_flush_and_reset(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     tvid_iv_t fresh;
+    (void)memset(&iv, 0, sizeof(iv)); /* defined padding: the state is compared byte by byte */
     loop_t L;
     CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
-    fresh = iv;
+    (void)memcpy(&fresh, &iv, sizeof(iv));
     loop_init(&L, 0.004, 17ULL);
     tvid_iv_output_t o;
     for (uint32_t k = 0U; k < 1000U; k++)

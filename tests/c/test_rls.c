@@ -393,6 +393,7 @@ static void test_rejection(void)
     tvid_rls_config_t c = cfg_default();
     c.start_sample = 0U;
     tvid_rls_t r;
+    (void)memset(&r, 0, sizeof(r)); /* defined padding: the state is compared byte by byte */
     CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
     arx_gen_t g;
     gen_init(&g, theta_true, c.nk, 11ULL);
