@@ -285,13 +285,11 @@ static void measure_stages(void)
     }
 }
 
-/* The paper's pipeline with the UD form of the covariance update (tvid_rls.h), same run. */
-static void measure_pipeline_ud(void)
+/* One timed pass of the recorded run through the pipeline configured by @p cfg, with the
+ * forcing function @p ft per sample (NULL: tvid_pipeline_step), reported as @p name. */
+static void measure_pipeline_with(const tvid_pipeline_config_t *cfg, const tvid_real_t *ft, const char *name)
 {
-    tvid_pipeline_config_t cfg;
-    tvid_pipeline_config_default(&cfg);
-    cfg.rls.form = TVID_RLS_FORM_UD;
-    if (tvid_pipeline_init(&pl, &cfg) != TVID_OK)
+    if (tvid_pipeline_init(&pl, cfg) != TVID_OK)
     {
         status = 1;
     }
@@ -303,16 +301,36 @@ static void measure_pipeline_ud(void)
         tvid_pipeline_output_t o;
         const tvid_real_t e = sample(run_e_bits, i);
         const tvid_real_t u = sample(run_u_bits, i);
-        const uint32_t t0 = tvid_target_ticks_now();
-        (void)tvid_pipeline_step(&pl, e, u, &o);
-        const uint32_t t1 = tvid_target_ticks_now();
+        uint32_t t0;
+        uint32_t t1;
+        if (ft != NULL) /* decided outside the timed call */
+        {
+            t0 = tvid_target_ticks_now();
+            (void)tvid_pipeline_step_ft(&pl, e, u, ft[i], &o);
+            t1 = tvid_target_ticks_now();
+        }
+        else
+        {
+            t0 = tvid_target_ticks_now();
+            (void)tvid_pipeline_step(&pl, e, u, &o);
+            t1 = tvid_target_ticks_now();
+        }
         account(&c, tvid_target_ticks_elapsed(t0, t1), o.estimating);
     }
-    report("pipeline_step_ud", &c, stack_depth(sp));
+    report(name, &c, stack_depth(sp));
     if (tvid_pipeline_check(&pl) != TVID_OK)
     {
         status = 1;
     }
+}
+
+/* The paper's pipeline with the UD form of the covariance update (tvid_rls.h), same run. */
+static void measure_pipeline_ud(void)
+{
+    tvid_pipeline_config_t cfg;
+    tvid_pipeline_config_default(&cfg);
+    cfg.rls.form = TVID_RLS_FORM_UD;
+    measure_pipeline_with(&cfg, NULL, "pipeline_step_ud");
 }
 
 static void node_emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
@@ -447,28 +465,7 @@ static void measure_iv(void)
     tvid_pipeline_config_t cfg;
     tvid_pipeline_config_default(&cfg);
     cfg.estimator = TVID_ESTIMATOR_IV;
-    if (tvid_pipeline_init(&pl, &cfg) != TVID_OK)
-    {
-        status = 1;
-    }
-    cost_t cp = {0UL, 0UL, 0UL, 0UL, 0UL};
-    tvid_target_stack_paint();
-    const uint32_t sp2 = tvid_target_sp();
-    for (uint32_t i = 0U; i < RUN_N; i++)
-    {
-        tvid_pipeline_output_t o;
-        const tvid_real_t e = sample(run_e_bits, i);
-        const tvid_real_t u = sample(run_u_bits, i);
-        const uint32_t t0 = tvid_target_ticks_now();
-        (void)tvid_pipeline_step_ft(&pl, e, u, ft_stand_in[i], &o);
-        const uint32_t t1 = tvid_target_ticks_now();
-        account(&cp, tvid_target_ticks_elapsed(t0, t1), o.estimating);
-    }
-    report("pipeline_step_iv", &cp, stack_depth(sp2));
-    if (tvid_pipeline_check(&pl) != TVID_OK)
-    {
-        status = 1;
-    }
+    measure_pipeline_with(&cfg, ft_stand_in, "pipeline_step_iv");
 }
 
 int main(void)

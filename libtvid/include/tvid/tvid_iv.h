@@ -66,25 +66,21 @@
  * Kedot t90 after the adaptation midpoint 3.5 - 8.4 s (RLS-ARX 3.8 - 7.3 s), Ke t90 <= 1.04 s;
  * no divergence. Issue 11's targets (5 %, 20 %, t90 3 s, 2 % invalid) are not all met.
  *
- * Pipeline integration (not wired in yet). tvid_pipeline keeps its tvid_rls_t and adds a
- * tvid_iv_t configured with the same lambda, nk, start_sample, theta0, input_limit. In
- * tvid_pipeline_step_ft(), after tvid_rls_step() accepted the sample:
- *     tvid_iv_output_t ivo;
- *     (void)tvid_iv_step(&pl->iv, e, u, ft, pl->rls.theta, &ivo);   // same e, u; never rejects
- *                                                                   // what tvid_rls accepted
- *                                                                   // when ft passed its check
- *     d2c on ivo.theta when ivo.estimating (it equals pl->rls.theta on a DEGENERATE/RESET sample).
- * tvid_pipeline_step() (a sample without ft) and tvid_pipeline_flush() call tvid_iv_flush():
- * the instrument needs consecutive ft; tvid_pipeline_reset() calls tvid_iv_reset(). The IV
- * keeps its own e and instrument delay lines, so it does not read tvid_rls's (ft_line is then
- * not needed by the IV: only ft(k) enters, the delays act on eh).
+ * In the pipeline (tvid_pipeline.h, cfg.estimator = TVID_ESTIMATOR_IV): every accepted sample
+ * that came with ft steps the IV after tvid_rls_step(), with the ARX theta of the same sample
+ * as the fallback; the IV is configured with the RLS's nk and start_sample and an input_limit
+ * at least the RLS's (checked by tvid_pipeline_init()), so it never rejects what the RLS
+ * accepted. A sample without ft and tvid_pipeline_flush() call tvid_iv_flush() (the
+ * instrument needs consecutive ft); tvid_pipeline_reset() calls tvid_iv_reset(). The IV keeps
+ * its own e and instrument delay lines: only ft(k) enters, the delays act on eh.
  *
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
  * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
- * 800 instructions per steady-state step (the paper's pipeline step: 903), 4368 bytes of text,
- * 164 bytes of stack. Host (x86-64, double, -O2): pipeline step + tvid_iv_step about 2.05 -
- * 2.1 x the pipeline step alone. Memory: sizeof(tvid_iv_t), 856 bytes in float with
+ * 800 instructions per steady-state step, 4368 bytes of text, 164 bytes of stack (static
+ * bound); the pipeline step with it 1837 instructions (the paper's: 910). Host (tvid bench,
+ * x86-64 AMD EPYC guest, -O2): the pipeline step with the IV 2.07 x the paper's in double,
+ * 2.09 x in float. Memory: sizeof(tvid_iv_t), 856 bytes in float with
  * TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 82 reals and 12 words), caller-owned.
  */
 #ifndef TVID_IV_H
