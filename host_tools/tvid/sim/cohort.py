@@ -83,7 +83,7 @@ from tvid.sim.plant import LAPSE_MODES, REMNANT_AT, REMNANT_FILTERS, PilotParams
 
 __all__ = ["CONDITIONS", "RUN_INS", "REPETITIONS", "N_PARTICIPANTS", "Participant", "RunSpec",
            "Cohort", "CohortSpec", "COHORT_SPECS", "cohort_spec", "spread_report",
-           "HUMAN_SPREAD", "moving_deviation_spread", "format_spread_report", "parse_model",
+           "HUMAN_SPREAD", "SPREAD_MODES", "moving_deviation_spread", "format_spread_report", "parse_model",
            "MODEL_EFFECTS"]
 
 CONDITIONS = ("TV12F", "TV12S")
@@ -424,12 +424,22 @@ class Cohort:
         return [p.as_dict() for p in self.participants]
 
 
-def moving_deviation_spread(x: np.ndarray, window: int, valid: Optional[np.ndarray] = None) -> float:
-    """``sd(x - MA(x)) / median(x)``: ``MA`` the centred moving mean over ``window`` samples.
+SPREAD_MODES = ("trailing", "centred")
 
-    Only samples whose whole window lies inside ``x`` count; ``valid`` (bool) drops samples
-    from both the mean and the deviation (NaN-safe; a window needs half its samples valid).
+
+def moving_deviation_spread(x: np.ndarray, window: int, valid: Optional[np.ndarray] = None,
+                            mode: str = "trailing") -> float:
+    """``sd(x - MA(x)) / median(x)`` over the samples of ``x`` that have a moving mean.
+
+    ``mode="trailing"`` (default, the reconciled statistic, docs/PARTICIPANTS.md): ``MA(x)[k]``
+    is the causal mean of ``x[k - window + 1 .. k]``, like the detectors' MA, and a sample
+    counts only when all of its window is valid. ``"centred"``: the mean of the window centred
+    on ``k`` (the statistic before the reconciliation), a window needing half its samples
+    valid. Only windows inside ``x`` count; ``valid`` (bool) drops samples from the mean and
+    the deviation (NaN-safe).
     """
+    if mode not in SPREAD_MODES:
+        raise ValueError(f"mode must be one of {SPREAD_MODES}, got {mode!r}")
     x = np.asarray(x, dtype=np.float64)
     ok = np.isfinite(x) if valid is None else (np.asarray(valid, dtype=bool) & np.isfinite(x))
     xv = np.where(ok, x, 0.0)
@@ -437,27 +447,28 @@ def moving_deviation_spread(x: np.ndarray, window: int, valid: Optional[np.ndarr
     cn = np.concatenate([[0], np.cumsum(ok)])
     s = cs[window:] - cs[:-window]
     c = cn[window:] - cn[:-window]
-    centre = np.arange(len(s)) + window // 2
-    use = ok[centre] & (c >= window // 2)
+    trailing = mode == "trailing"
+    at = np.arange(len(s)) + (window - 1 if trailing else window // 2)
+    use = ok[at] & (c >= (window if trailing else window // 2))
     if not use.any():
         return math.nan
-    d = x[centre[use]] - s[use] / c[use]
+    d = x[at[use]] - s[use] / c[use]
     return float(np.std(d) / np.median(x[ok]))
 
 
 def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed: int = 1,
                   n_participants: int = N_PARTICIPANTS, n_reference: int = 8,
-                  window: float = 10.0, config=None) -> dict:
+                  window: float = 10.0, config=None, mode: str = "trailing") -> dict:
     """Spread of identified Ke/Kedot in a cohort's time-invariant (TI reference) runs.
 
     Per run: the libtvid pipeline (``tvid.lib.Pipeline(config)``, default = the paper's
     settings, as ``tvid identify``) on the run's ``e``, ``u``; on the measurement window the
     statistic ``moving_deviation_spread`` of the identified Ke and Kedot (deviation from the
-    ``window`` s centred moving mean: sd over median). Over the runs: the median and
-    IQR/median. The calibration target (HUMAN_SPREAD, Ke): median 0.40, IQR/median 0.37,
+    ``window`` s moving mean, trailing by default: sd over median). Over the runs: the median
+    and IQR/median. The calibration target (HUMAN_SPREAD, Ke): median 0.40, IQR/median 0.37,
     measured by the issue's author on 60 stationary trials of a published human data set.
-    Returns ``{"spec", "seed", "runs", "Ke": {...}, "Kedot": {...}}``, each with ``median``,
-    ``iqr_over_median`` and ``per_run``.
+    Returns ``{"spec", "seed", "runs", "mode", "e_rms_median", "Ke": {...}, "Kedot": {...}}``,
+    each with ``median``, ``iqr_over_median`` and ``per_run``.
     """
     from tvid.lib.pipeline import Pipeline   # noqa: PLC0415 (the compiled library, only here)
     c = Cohort(seed, n_participants=n_participants, n_reference=n_reference, spec=spec)
@@ -468,10 +479,10 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
         out = Pipeline(config).run(res.e, res.u)
         m = res.measurement()
         w = int(round(window * rs.scenario().fs))
-        per["Ke"].append(moving_deviation_spread(out.Ke[m], w, out.valid[m]))
-        per["Kedot"].append(moving_deviation_spread(out.Kedot[m], w, out.valid[m]))
+        for k in per:
+            per[k].append(moving_deviation_spread(getattr(out, k)[m], w, out.valid[m], mode))
         e_rms.append(float(np.sqrt(np.mean(res.e[m] ** 2))))
-    rep = {"spec": c.spec.name, "seed": int(seed), "runs": len(per["Ke"]),
+    rep = {"spec": c.spec.name, "seed": int(seed), "runs": len(per["Ke"]), "mode": mode,
            "e_rms_median": float(np.median(e_rms))}
     for k, v in per.items():
         a = np.asarray(v)
@@ -484,7 +495,8 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
 def format_spread_report(rep: dict) -> str:
     """One line per parameter of a ``spread_report`` result."""
     lines = [f"cohort {rep['spec']!r} seed {rep['seed']}: {rep['runs']} TI runs, identified "
-             "deviation from the 10 s moving mean, sd/median (median over runs, IQR/median)"]
+             f"deviation from the 10 s {rep['mode']} moving mean, sd/median (median over runs, "
+             "IQR/median)"]
     for k in ("Ke", "Kedot"):
         lines.append(f"  {k:6s} median {rep[k]['median']:.3f}  IQR/median {rep[k]['iqr_over_median']:.2f}")
     lines.append(f"  (e RMS, median over runs: {rep['e_rms_median']:.3f} deg)")
