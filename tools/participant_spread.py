@@ -116,6 +116,26 @@ def reconcile(n_seeds: int) -> str:
             + "\n".join(lines))
 
 
+def drift_factor(spec, seed: int, n_participants: int, n_reference: int) -> str:
+    """How the drift moves the pilot's gain in the TI runs: percentiles of Ke(t)/Ke over the
+    measurement window's attentive samples, and the share of time at the cap."""
+    from tvid.sim.cohort import Cohort  # noqa: PLC0415
+    from tvid.sim.plant import simulate  # noqa: PLC0415
+    fac, at_cap = [], []
+    for rs in Cohort(seed, n_participants=n_participants, n_reference=n_reference,
+                     spec=spec).references():
+        p = rs.pilot()
+        res = simulate(rs.scenario(), p)
+        m = res.measurement()
+        f = (res.ke[m] / p.ke_before)[~res.lapse[m]]
+        fac.append(f)
+        at_cap.append(float(np.mean(f >= p.drift_cap * (1.0 - 1e-12))))
+    q = np.percentile(np.concatenate(fac), [5, 25, 50, 75, 95])
+    return ("  drift: Ke(t)/Ke percentiles 5/25/50/75/95 " + " ".join(f"{v:.2f}" for v in q)
+            + f"; at the cap {np.median(at_cap):.0%} of the time (median over runs, "
+            f"largest {max(at_cap):.0%})")
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--seed", type=int, default=1)
@@ -142,6 +162,8 @@ def main() -> int:
             spec = replace(spec, **json.loads(a.override))
         print(format_spread_report(spread_report(spec, a.seed, a.participants, a.reference,
                                                  mode=a.mode)))
+        if spec.drift_sd[1] > 0:
+            print(drift_factor(spec, a.seed, a.participants, a.reference))
     print(f"target (issue's measurement, 60 stationary human trials): Ke median "
           f"{HUMAN_SPREAD['ke_median']:.2f}, IQR/median {HUMAN_SPREAD['ke_iqr_over_median']:.2f}")
     return 0

@@ -190,8 +190,10 @@ def parse_model(label: str) -> Tuple[str, str, str]:
     return parts[0], parts[1], parts[2]
 
 
+# Drift size calibrated on seed 1 to HUMAN_SPREAD with the trailing statistic
+# (docs/PARTICIPANTS.md "Calibration"); the other ranges are stated assumptions.
 _HUMAN_LIKE = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
-                   drift_sd=(0.3, 1.2), drift_band=1.0, drift_corr=1.0, drift_cap=1.5,
+                   drift_sd=(0.35, 1.35), drift_band=1.0, drift_corr=1.0, drift_cap=1.5,
                    lapse_rate=(0.5, 2.0), lapse_duration=(0.2, 0.6),
                    lapse_mode=("hold", "gain"), lapse_gain=(0.0, 0.5))
 
@@ -467,7 +469,7 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
     ``window`` s moving mean, trailing by default: sd over median). Over the runs: the median
     and IQR/median. The calibration target (HUMAN_SPREAD, Ke): median 0.40, IQR/median 0.37,
     measured by the issue's author on 60 stationary trials of a published human data set.
-    Returns ``{"spec", "seed", "runs", "mode", "e_rms_median", "Ke": {...}, "Kedot": {...}}``,
+    Returns ``{"spec", "seed", "runs", "mode", "e_rms_median", "e_rms_max", "Ke", "Kedot"}``,
     each with ``median``, ``iqr_over_median`` and ``per_run``.
     """
     from tvid.lib.pipeline import Pipeline   # noqa: PLC0415 (the compiled library, only here)
@@ -483,7 +485,7 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
             per[k].append(moving_deviation_spread(getattr(out, k)[m], w, out.valid[m], mode))
         e_rms.append(float(np.sqrt(np.mean(res.e[m] ** 2))))
     rep = {"spec": c.spec.name, "seed": int(seed), "runs": len(per["Ke"]), "mode": mode,
-           "e_rms_median": float(np.median(e_rms))}
+           "e_rms_median": float(np.median(e_rms)), "e_rms_max": float(np.max(e_rms))}
     for k, v in per.items():
         a = np.asarray(v)
         med = float(np.nanmedian(a))
@@ -499,5 +501,6 @@ def format_spread_report(rep: dict) -> str:
              "IQR/median)"]
     for k in ("Ke", "Kedot"):
         lines.append(f"  {k:6s} median {rep[k]['median']:.3f}  IQR/median {rep[k]['iqr_over_median']:.2f}")
-    lines.append(f"  (e RMS, median over runs: {rep['e_rms_median']:.3f} deg)")
+    lines.append(f"  (e RMS over runs: median {rep['e_rms_median']:.3f} deg, "
+                 f"largest {rep['e_rms_max']:.3f} deg)")
     return "\n".join(lines)
