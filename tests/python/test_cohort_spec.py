@@ -1,7 +1,8 @@
 # SPDX-License-Identifier: MIT
-"""Cohort specs (tvid.sim.cohort): the stationary cohort unchanged and the default, the
-human-like cohort's draws and their separate stream, spec round trip, and the human-like
-cohort's identified spread of time-invariant runs against the calibration figure."""
+"""Cohort specs (tvid.sim.cohort): the stationary cohort unchanged and Cohort()'s default, the
+human-like cohort's draws and their separate stream, spec round trip, the spread statistic and
+its reconciliation with the issue's figures, the human-like cohort's identified spread of
+time-invariant runs against the calibration figure, and tvid experiment's default cohort."""
 import json
 from dataclasses import replace
 
@@ -62,29 +63,77 @@ def test_spec_round_trip_and_validation(tmp_path):
 def test_moving_deviation_spread_statistic():
     t = np.arange(5000) * 0.01
     x = 2.0 + 0.1 * np.sin(2 * np.pi * t)                # 1 Hz: the 10 s mean removes nothing else
-    s = co.moving_deviation_spread(x, 1000)
-    assert s == pytest.approx(0.1 / np.sqrt(2) / 2.0, rel=1e-2)
-    v = np.ones(5000, dtype=bool)
-    v[100:200] = False
-    x2 = x.copy()
-    x2[100:200] = np.nan
-    assert co.moving_deviation_spread(x2, 1000, v) == pytest.approx(s, rel=2e-2)
+    for mode in co.SPREAD_MODES:
+        s = co.moving_deviation_spread(x, 1000, mode=mode)
+        assert s == pytest.approx(0.1 / np.sqrt(2) / 2.0, rel=1e-2)
+        v = np.ones(5000, dtype=bool)
+        v[100:200] = False
+        x2 = x.copy()
+        x2[100:200] = np.nan
+        assert co.moving_deviation_spread(x2, 1000, v, mode) == pytest.approx(s, rel=2e-2)
+    # A 20 s period against the 10 s window: the mean of the window attenuates by
+    # sinc = sin(pi/2)/(pi/2); centred it has no phase (deviation |1 - sinc|), trailing it lags
+    # by half a window, a quarter period (deviation |1 + i sinc|): the two modes differ 3.3x.
+    t = np.arange(40000) * 0.01
+    x = 2.0 + 0.1 * np.sin(2 * np.pi * t / 20.0)
+    sinc = 2.0 / np.pi
+    ref = 0.1 / np.sqrt(2) / 2.0
+    assert co.moving_deviation_spread(x, 1000, mode="centred") == pytest.approx(ref * (1 - sinc), rel=1e-2)
+    assert co.moving_deviation_spread(x, 1000) == pytest.approx(ref * np.hypot(1, sinc), rel=1e-2)
+    with pytest.raises(ValueError):
+        co.moving_deviation_spread(x, 1000, mode="forward")
+
+
+def test_trailing_statistic_reproduces_the_issues_simulator_figures():
+    """The reconciliation (docs/PARTICIPANTS.md): on the default pilot's TI runs at remnant
+    0.05/0.15/0.25 the issue's author measured 5/9/13 %; the trailing 10 s mean gives them within
+    15 % (12 seeds each), the centred one 20-30 % lower."""
+    import tvid  # noqa: PLC0415
+    from tvid.sim.plant import Scenario, simulate  # noqa: PLC0415
+    for r, issue in ((0.05, 0.05), (0.15, 0.09), (0.25, 0.13)):
+        got = {m: [] for m in co.SPREAD_MODES}
+        for seed in range(12):
+            res = simulate(Scenario("TI", run_in=10.0, seed=seed),
+                           PilotParams.default("TI", remnant_ratio=r))
+            out = tvid.Pipeline().run(res.e, res.u)
+            m = res.measurement()
+            for mode in got:
+                got[mode].append(co.moving_deviation_spread(out.Ke[m], 1000, out.valid[m], mode))
+        assert np.median(got["trailing"]) == pytest.approx(issue, rel=0.15), r
+        assert np.median(got["centred"]) < 0.85 * issue, r
 
 
 def test_human_like_identified_spread_reaches_the_calibration():
     """Calibration figure (HUMAN_SPREAD, the issue's measurement on 60 stationary trials of a
     published human data set): identified Ke deviation from its 10 s moving mean, sd 0.40 of
-    the median, IQR/median 0.37. The human-like cohort reaches 0.25 (seed 1, 64 runs;
-    docs/PARTICIPANTS.md): this test holds it to 0.18-0.32 on 32 runs, IQR/median to
-    0.37 +- 0.2, and at least 2.5x the stationary cohort's spread."""
+    the median, IQR/median 0.37. The human-like cohort, calibrated on seed 1 with the trailing
+    statistic, reaches 0.40 (64 runs; docs/PARTICIPANTS.md). On 32 runs of seed 1 this test
+    holds it to 0.40 +- 15 % (the centred statistic, or the drift halved, fall outside; 32 runs
+    cannot resolve the 5 % step from the previous drift range), IQR/median to 0.37 +- 0.15, at
+    least 3x the stationary spread, a stable loop in every run and a finite, moderate Kedot
+    spread."""
     hu = co.spread_report("human-like", seed=1, n_reference=4)
     st = co.spread_report("stationary", seed=1, n_reference=4)
-    assert hu["runs"] == st["runs"] == 32
-    assert 0.18 <= hu["Ke"]["median"] <= 0.32
-    assert abs(hu["Ke"]["iqr_over_median"] - co.HUMAN_SPREAD["ke_iqr_over_median"]) <= 0.2
-    assert hu["Ke"]["median"] >= 2.5 * st["Ke"]["median"]
-    assert st["Ke"]["median"] < 0.1                             # today's calm participants
+    assert hu["runs"] == st["runs"] == 32 and hu["mode"] == "trailing"
+    assert hu["Ke"]["median"] == pytest.approx(co.HUMAN_SPREAD["ke_median"], rel=0.15)
+    assert abs(hu["Ke"]["iqr_over_median"] - co.HUMAN_SPREAD["ke_iqr_over_median"]) <= 0.15
+    assert hu["Ke"]["median"] >= 3.0 * st["Ke"]["median"]
+    assert st["Ke"]["median"] < 0.13                            # today's calm participants
+    assert hu["e_rms_max"] < 1.5        # below the forcing function's RMS: control still helps
     assert np.isfinite(hu["Kedot"]["median"]) and 0.0 < hu["Kedot"]["median"] < 0.6
+
+
+def test_experiment_defaults_to_human_like_and_tune_keeps_stationary():
+    from tvid.cli import build_parser  # noqa: PLC0415
+    from tvid.cli.experiment import command_line  # noqa: PLC0415
+    ap = build_parser()
+    for cmd in ("experiment", "report"):
+        args = ap.parse_args([cmd])
+        assert args.cohort == "human-like"
+        assert "--cohort" not in command_line(cmd, args)
+        args = ap.parse_args([cmd, "--cohort", "stationary"])
+        assert command_line(cmd, args).startswith(f"tvid {cmd} --seed 1 --cohort stationary")
+    assert ap.parse_args(["tune"]).cohort == "stationary"
 
 
 def test_cli_experiment_takes_a_cohort_spec(tmp_path, capsys):

@@ -14,12 +14,16 @@ from tvid.experiment.runner import (DEFAULT_DETECT_FROM, Setting, load_setting, 
 from tvid.lib.pipeline import TvidError
 from tvid.sim.cohort import COHORT_SPECS, Cohort
 
+# The cohort of `tvid experiment` / `tvid report` (the issue: the human-like one; "stationary"
+# by name). `tvid tune` keeps its own training default (add_protocol_args(cohort=...)).
+DEFAULT_COHORT = "human-like"
 
-def add_protocol_args(p, with_seed: bool = True) -> None:
+
+def add_protocol_args(p, with_seed: bool = True, cohort: str = "stationary") -> None:
     g = p.add_argument_group("protocol")
     if with_seed:
         g.add_argument("--seed", type=int, default=1, help="cohort seed (default: %(default)s)")
-    g.add_argument("--cohort", default="stationary", metavar="NAME|SPEC.json",
+    g.add_argument("--cohort", default=cohort, metavar="NAME|SPEC.json",
                    help=f"synthetic participants: a named spec ({', '.join(COHORT_SPECS)}) or a "
                         "CohortSpec JSON file (docs/PARTICIPANTS.md; default: %(default)s)")
     g.add_argument("--participants", type=int, default=8, metavar="N",
@@ -83,6 +87,8 @@ def settings_from_args(args) -> List[Setting]:
 
 def command_line(prog: str, args, extra: Sequence[str] = ()) -> str:
     parts = [f"tvid {prog}", f"--seed {args.seed}"]
+    if args.cohort != DEFAULT_COHORT:
+        parts.append(f"--cohort {args.cohort}")
     if args.participants != 8:
         parts.append(f"--participants {args.participants}")
     if args.detect_from != str(DEFAULT_DETECT_FROM):
@@ -145,7 +151,8 @@ def add_parser(sub) -> None:
     """Register ``tvid experiment`` on an argparse subparsers object."""
     p = sub.add_parser(
         "experiment", help="the paper's protocol on synthetic participants: score, lags, report",
-        description="Run the paper's experiment on 8 synthetic participants (cohort from --seed): "
+        description="Run the paper's experiment on 8 synthetic participants (cohort from --seed; "
+                    "human-like by default, --cohort stationary for the calm ones): "
                     "time-invariant reference runs (TICA centres), then TV12F and TV12S at run-in "
                     "5/10/15 s x 3 repetitions (144 runs), all identified with one libtvid "
                     "pipeline configuration; score the paper's MA/TICA detectors and CUSUM (and "
@@ -153,7 +160,7 @@ def add_parser(sub) -> None:
                     "M < t_d < 60 s); print the Table-1-style confusion matrix beside the paper's, "
                     "the lag statistics, and write the report directory (summary.md, results.json, "
                     "Fig. 5-8 style PNGs). Ends with the wall time and runs per second.")
-    add_protocol_args(p)
+    add_protocol_args(p, cohort=DEFAULT_COHORT)
     add_report_args(p, "out/experiment")
     p.set_defaults(func=_cmd_experiment)
 

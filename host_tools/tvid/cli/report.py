@@ -2,7 +2,7 @@
 """``tvid report``: regenerate the experiment's report directory from the cohort seed."""
 from __future__ import annotations
 
-from tvid.cli.experiment import add_protocol_args, add_report_args, run_and_report
+from tvid.cli.experiment import DEFAULT_COHORT, add_protocol_args, add_report_args, run_and_report
 
 
 def _cmd_report(args) -> int:
@@ -20,7 +20,7 @@ def add_parser(sub) -> None:
                     "run: band, raw and confirmed detections, button press; TICA, MA, CUSUM) and "
                     "fig8 (lag distributions). Give tvid tune's tuned.json with --settings to "
                     "report a tuned setting beside the paper's.")
-    add_protocol_args(p)
+    add_protocol_args(p, cohort=DEFAULT_COHORT)
     add_report_args(p, "out/report")
     p.set_defaults(func=_cmd_report)
 
