@@ -42,22 +42,24 @@ Cohort specs (``Cohort(seed, spec=...)``; docs/PARTICIPANTS.md has sources and c
     A :class:`CohortSpec` names the mix of remnant models and human-like effects the
     participants are drawn from; ``COHORT_SPECS`` holds the named ones:
 
-    * ``"stationary"`` (the default): the table above, remnant motor noise at the NM input
-      through ``1/(0.2 s + 1)``, no drift, no lapses, remnant unchanged by the CE -- exactly the
-      cohort of before the specs existed (bit-identical participants and runs).
-    * ``"human-like"``: the same base draws plus, per participant (from a separate stream, so
-      the base parameters are those of the stationary cohort of the same seed, except the
-      remnant ratio, drawn from the spec's range with the same random number): a remnant
-      ratio ``U(0.20, 0.45)``, a remnant intensity factor after the CE change ``U(1.0, 1.5)``,
-      slow log-normal gain drift of Ke and Kedot together (sd ``U(0.3, 1.2)`` per participant,
-      band 1.0 rad/s, correlation 1: lead time constant; factor capped at 1.5 so that the
-      frozen TI loop stays stable), lapses of attention
-      ``U(0.5, 2.0)`` per minute of 0.2-0.6 s (stick held or gains dropped to ``U(0, 0.5)``).
-      The drift size is *calibrated* (not measured) against the issue's measurement on a
-      published human data set (``HUMAN_SPREAD``); see ``spread_report`` and
-      docs/PARTICIPANTS.md: it reaches identified-Ke spread 0.25 (IQR/median 0.37), short of
-      the human 0.40; more drift buys little once the gain is capped (and without the cap it
-      drives the loop past its stability limit and the identified Kedot through zero).
+    * ``"stationary"`` (``Cohort()``'s default and ``tvid tune``'s training cohort): the
+      table above, remnant motor noise at the NM input through ``1/(0.2 s + 1)``, no drift, no
+      lapses, remnant unchanged by the CE -- exactly the cohort of before the specs existed
+      (bit-identical participants and runs).
+    * ``"human-like"`` (the default of ``tvid experiment`` / ``tvid report``): the same base
+      draws plus, per participant (from a separate stream, so the base parameters are those of
+      the stationary cohort of the same seed, except the remnant ratio, drawn from the spec's
+      range with the same random number): a remnant ratio ``U(0.20, 0.45)``, a remnant
+      intensity factor after the CE change ``U(1.0, 1.5)``, slow log-normal gain drift of Ke
+      and Kedot together (sd ``U(0.35, 1.35)`` per participant, band 1.0 rad/s, correlation 1:
+      lead time constant; factor capped at 1.5 so that the frozen TI loop stays stable), lapses
+      of attention ``U(0.5, 2.0)`` per minute of 0.2-0.6 s (stick held or gains dropped to
+      ``U(0, 0.5)``). The drift size is *calibrated* (not measured) on seed 1 against the
+      issue's measurement on a published human data set (``HUMAN_SPREAD``, identified-Ke
+      spread 0.40, IQR/median 0.37) with the statistic reconciled to the issue's own figures
+      (``moving_deviation_spread``, trailing 10 s mean): it reaches 0.40 (IQR/median 0.42) on
+      seed 1, 0.41 on seeds 3 and 4 (docs/PARTICIPANTS.md). The other ranges are stated
+      assumptions.
 
     * ``"mixed"``: the human-like ranges, with four pilot/remnant models assigned round-robin
       (``CohortSpec.models``; two participants each of 8): ``nm/lp1/drift+lapse`` (the
@@ -190,8 +192,8 @@ def parse_model(label: str) -> Tuple[str, str, str]:
     return parts[0], parts[1], parts[2]
 
 
-# Drift size calibrated on seed 1 to HUMAN_SPREAD with the trailing statistic
-# (docs/PARTICIPANTS.md "Calibration"); the other ranges are stated assumptions.
+# Drift size calibrated on seed 1 to HUMAN_SPREAD with the trailing statistic; the other
+# ranges are stated assumptions (docs/PARTICIPANTS.md "Calibration").
 _HUMAN_LIKE = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
                    drift_sd=(0.35, 1.35), drift_band=1.0, drift_corr=1.0, drift_cap=1.5,
                    lapse_rate=(0.5, 2.0), lapse_duration=(0.2, 0.6),
@@ -339,8 +341,9 @@ class Cohort:
     run-in, repetition); ``references()`` the TI runs. ``n_participants``, ``run_ins``,
     ``repetitions`` and ``conditions`` shrink it (tests, quick looks); ``tm`` shortens the
     measurement window (tests only: the paper's scoring assumes 81.92 s). ``spec`` (a name in
-    ``COHORT_SPECS``, a dict or a :class:`CohortSpec`; default "stationary") names the mix of
-    remnant models and human-like effects.
+    ``COHORT_SPECS``, a dict or a :class:`CohortSpec`; default "stationary", the cohort of
+    before the specs; ``tvid experiment`` defaults to "human-like") names the mix of remnant
+    models and human-like effects.
     """
 
     def __init__(self, seed: int = 1, n_participants: int = N_PARTICIPANTS,
