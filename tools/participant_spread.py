@@ -20,7 +20,7 @@ from dataclasses import replace
 
 import numpy as np
 
-from tvid.sim.cohort import (HUMAN_SPREAD, cohort_spec, format_spread_report,
+from tvid.sim.cohort import (HUMAN_SPREAD, SPREAD_MODES, cohort_spec, format_spread_report,
                              moving_deviation_spread, spread_report)
 
 REMNANTS = (0.05, 0.15, 0.25)
@@ -144,7 +144,7 @@ def main() -> int:
     ap.add_argument("--spec", action="append",
                     help="cohort spec name or JSON file (repeatable; default both named specs)")
     ap.add_argument("--override", metavar="JSON", help="CohortSpec fields to replace in every spec")
-    ap.add_argument("--mode", choices=("trailing", "centred"), default="trailing",
+    ap.add_argument("--mode", choices=SPREAD_MODES, default="trailing",
                     help="moving mean of the statistic (default: the reconciled trailing one)")
     ap.add_argument("--reconcile", action="store_true",
                     help="print the windowing candidates against the issue's figures instead")

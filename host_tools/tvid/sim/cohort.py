@@ -85,8 +85,8 @@ from tvid.sim.plant import LAPSE_MODES, REMNANT_AT, REMNANT_FILTERS, PilotParams
 
 __all__ = ["CONDITIONS", "RUN_INS", "REPETITIONS", "N_PARTICIPANTS", "Participant", "RunSpec",
            "Cohort", "CohortSpec", "COHORT_SPECS", "cohort_spec", "spread_report",
-           "HUMAN_SPREAD", "SPREAD_MODES", "moving_deviation_spread", "format_spread_report", "parse_model",
-           "MODEL_EFFECTS"]
+           "HUMAN_SPREAD", "SPREAD_MODES", "moving_deviation_spread", "format_spread_report",
+           "parse_model", "MODEL_EFFECTS"]
 
 CONDITIONS = ("TV12F", "TV12S")
 RUN_INS = (5.0, 10.0, 15.0)
