@@ -78,8 +78,10 @@ def test_moving_deviation_spread_statistic():
     x = 2.0 + 0.1 * np.sin(2 * np.pi * t / 20.0)
     sinc = 2.0 / np.pi
     ref = 0.1 / np.sqrt(2) / 2.0
-    assert co.moving_deviation_spread(x, 1000, mode="centred") == pytest.approx(ref * (1 - sinc), rel=1e-2)
-    assert co.moving_deviation_spread(x, 1000) == pytest.approx(ref * np.hypot(1, sinc), rel=1e-2)
+    centred, trailing = (co.moving_deviation_spread(x, 1000, mode=m) for m in ("centred", "trailing"))
+    assert centred == pytest.approx(ref * (1 - sinc), rel=1e-2)
+    assert trailing == pytest.approx(ref * np.hypot(1, sinc), rel=1e-2)
+    assert co.moving_deviation_spread(x, 1000) == trailing                  # the default
     with pytest.raises(ValueError):
         co.moving_deviation_spread(x, 1000, mode="forward")
 
