@@ -9,6 +9,8 @@ whole file runs in a few seconds.
 import json
 import math
 import os
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -226,8 +228,10 @@ def test_first_confirmations_hand_made():
         assert (det.confirmation if det.confirmed else -1) == want
 
 
-@pytest.mark.parametrize("method", ex.METHODS)
+@pytest.mark.parametrize("method", ex.ALL_METHODS)
 def test_fast_path_matches_libtvid_detector(small_exp, method):
+    """The oracle of the tuning: the numpy replica against the C detector, every kind (a
+    population sigma with ddof 1, or a window that holds the sample itself, fails here)."""
     rng = np.random.default_rng(3)
     for p in ex.PARAMS:
         cands = tune.candidates(method, p)
@@ -236,16 +240,37 @@ def test_fast_path_matches_libtvid_detector(small_exp, method):
         assert n == 30 * 4 and bad == 0
 
 
+def test_window_sigma_is_libtvids_spread(small_exp):
+    """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
+    the previous n valid watched samples, population standard deviation; and the constants it
+    copies are the header's."""
+    r = small_exp.records[0]
+    w = ex.watch_mask(r, small_exp.detect_from)
+    x = r.Kedot[w & np.isfinite(r.Kedot)]
+    n = 250
+    s = tune.window_sigma(x, n)
+    assert s.size == x.size - n
+    ks = np.flatnonzero(w & np.isfinite(r.Kedot))
+    for j in (n, n + 1, n + 777, x.size - 1):
+        det = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n))
+        det.run(r.Kedot[:ks[j]], w[:ks[j]])                 # fed up to (not including) sample j
+        assert det.scale() == pytest.approx(s[j - n], rel=1e-13, abs=0)
+    assert tune.window_sigma(x[:n], n).size == 0
+    header = (Path(__file__).resolve().parents[2] / "libtvid/include/tvid/tvid_detect.h").read_text()
+    assert f"#define TVID_DETECT_SIGMA_FLOOR_ULPS {tune.SIGMA_FLOOR_ULPS}U" in header
+    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == tune.Z_MAX
+
+
 def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
     a = tune.tune_setting(small_exp)
     b = tune.tune_setting(small_exp)
     assert a.setting.detectors == b.setting.detectors
     assert a.n_candidates == tune.grid_size() and a.n_runs == 4
     small_exp.evaluate(a.setting)
-    assert tune.fast_path_agrees(a, small_exp) == (12, 0)
+    assert tune.fast_path_agrees(a, small_exp) == (2 * 2 * len(ex.ALL_METHODS), 0)
     for (m, p), d in a.setting.detectors.items():
         assert d.method == m and d.param == p
-        TraceDetector(d)                                    # libtvid accepts it
+        TraceDetector(a.setting.detector(m, p, 1.0))       # libtvid accepts it (any centre)
     with pytest.raises(ValueError):
         tune.tune_setting(small_exp, lag_constraint="TV12X")
 

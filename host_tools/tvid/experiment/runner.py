@@ -45,12 +45,20 @@ from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, TraceD
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import simulate
 
-__all__ = ["METHODS", "PARAMS", "DEFAULT_DETECT_FROM", "Setting", "paper_setting",
-           "identification_config", "RunRecord", "ExperimentResult", "Evaluation",
+__all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS", "PARAMS",
+           "DEFAULT_DETECT_FROM", "Setting", "paper_setting", "default_setting",
+           "identification_config", "run_experiments", "RunRecord", "ExperimentResult", "Evaluation",
            "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask",
            "check_pipeline_detections", "EXPECTED_SIDE"]
 
-METHODS = ("TICA", "MA", "CUSUM")
+METHODS = ("TICA", "MA", "CUSUM")                    # the paper's kinds and CUSUM (reports, figures)
+SF_METHODS = ("TICA-REL", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA")   # scale-free kinds (tvid_detect.h)
+ALL_METHODS = METHODS + SF_METHODS                   # what a setting and the tuning may hold
+FIXED_CENTRE = ("TICA", "TICA-REL")                  # centred on the participant's reference runs
+ESTIMATORS = ("arx", "iv")                           # Config.estimator
+# Zaal (2016) pre-change means, the cohort's centre (docs/PARTICIPANTS.md): the relative defaults
+# are the paper's absolute bands over them.
+NOMINAL = {"Ke": 0.095, "Kedot": 0.095 * 0.43}
 PARAMS = ("Ke", "Kedot")
 EXPECTED_SIDE = {"Ke": "below", "Kedot": "above"}   # the expected adaptation (paper 2.4)
 DEFAULT_DETECT_FROM = 5.0
@@ -71,10 +79,10 @@ class Setting:
 
     def detector(self, method: str, param: str, centre: float = 0.0) -> Detector:
         d = self.detectors[(method, param)]
-        return replace(d, centre=centre) if method == "TICA" else replace(d, centre=0.0)
+        return replace(d, centre=centre) if method in FIXED_CENTRE else replace(d, centre=0.0)
 
     def keys(self) -> List[Tuple[str, str]]:
-        return [(m, p) for m in METHODS for p in PARAMS if (m, p) in self.detectors]
+        return [(m, p) for m in ALL_METHODS for p in PARAMS if (m, p) in self.detectors]
 
     def to_json(self) -> dict:
         return {"name": self.name,
@@ -91,11 +99,12 @@ class Setting:
 
     def describe(self, method: str, param: str) -> str:
         d = self.detectors[(method, param)]
-        parts = [f"δ {d.delta:g}"]
-        if d.method == "CUSUM":
-            parts.append(f"h {d.h:g}")
+        unit = " σ" if d.method.endswith("-SIGMA") else "·|c|" if d.method.endswith("-REL") else ""
+        parts = [f"δ {d.delta:g}{unit}"]
+        if d.method.startswith("CUSUM"):
+            parts.append(f"h {d.h:g}{unit}")
         parts.append(f"ΔT {d.dT:g} s")
-        if d.method != "TICA":
+        if d.method not in FIXED_CENTRE:
             parts.append(f"n_s {d.n_s}")
         parts.append({"both": "two-sided", "above": "above", "below": "below"}[d.side])
         return ", ".join(parts)
@@ -115,10 +124,29 @@ def paper_setting() -> Setting:
     return Setting("default", dets)
 
 
-def identification_config(detect_from: Optional[float] = DEFAULT_DETECT_FROM) -> Config:
+def default_setting() -> Setting:
+    """:func:`paper_setting` and a priori defaults of the scale-free kinds, each the paper's
+    setting carried into its units: REL bands = the paper's band over the nominal pre-change
+    gain (:data:`NOMINAL`: Ke 0.63, Kedot 0.49); MA-SIGMA a 3 sigma band; CUSUM-SIGMA derived
+    from it as the CUSUM default is from the band (slack 1.5 sigma, h 50 x 3 sigma); the
+    paper's dT and n_s, two-sided."""
+    s = paper_setting()
+    for p in PARAMS:
+        rel = round(PAPER_DELTA[p] / NOMINAL[p], 2)
+        s.detectors[("TICA-REL", p)] = Detector(p, "TICA-REL", delta=rel)
+        s.detectors[("MA-REL", p)] = Detector(p, "MA-REL", delta=rel)
+        s.detectors[("MA-SIGMA", p)] = Detector(p, "MA-SIGMA", delta=3.0)
+        s.detectors[("CUSUM-SIGMA", p)] = Detector(p, "CUSUM-SIGMA", delta=1.5, dT=0.0, h=150.0)
+    return s
+
+
+def identification_config(detect_from: Optional[float] = DEFAULT_DETECT_FROM,
+                          estimator: str = "arx") -> Config:
     """The one pipeline configuration of the experiment: the paper's RLS-ARX settings
-    (lambda 0.99609, theta0, P0 1e4 I, nk 28, start 3 s) and the detection start."""
-    return Config(detect_from=0.0 if detect_from is None else float(detect_from), detectors=[])
+    (lambda 0.99609, theta0, P0 1e4 I, nk 28, start 3 s) and the detection start; with
+    ``estimator="iv"`` the bias-free IV estimate beside it (docs/ESTIMATORS.md)."""
+    return Config(detect_from=0.0 if detect_from is None else float(detect_from), detectors=[],
+                  estimator=estimator)
 
 
 def run_detect_from(detect_from: Optional[float], run_in: float) -> float:
@@ -158,28 +186,32 @@ class RunRecord:
         return self.Ke.size
 
 
-def _identify(job) -> Tuple[int, RunRecord]:
-    """Worker: simulate one run and identify it with the given pipeline config."""
-    idx, spec, config, precision = job
+def _identify(job) -> Tuple[int, List[RunRecord]]:
+    """Worker: simulate one run once and identify it with each of the given pipeline configs
+    (the simulation is the cost; an estimator more on the same run is nearly free)."""
+    idx, spec, configs, precision = job
     simr = simulate(spec.scenario(), spec.pilot())
-    pl = Pipeline(config, precision)
-    res = pl.run(simr.e, simr.u)
-    dets = {d.detector.name: ((d.onset, d.confirmation) if d.confirmed else None)
-            for d in res.detections}
-    m0 = int(round(spec.run_in / config.T))
-    sl = slice(m0, None, DECIMATE)
-    v, vnm = res.valid, res.valid_nm
-    dec = {"t": simr.t[sl] - spec.run_in, "ft": simr.ft[sl], "y": simr.y[sl], "u": simr.u[sl],
-           "e": simr.e[sl],
-           "Ke": np.where(v, res.Ke, np.nan)[sl], "Kedot": np.where(v, res.Kedot, np.nan)[sl],
-           "zeta": np.where(vnm, res.zeta, np.nan)[sl], "omega": np.where(vnm, res.omega, np.nan)[sl],
-           "ke_true": simr.ke[sl], "kedot_true": simr.kedot[sl],
-           "zeta_true": simr.zeta[sl], "omega_true": simr.omega[sl]}
-    rec = RunRecord(spec=spec, run_in=spec.run_in, t_change=simr.t_change, t_button=simr.t_button,
-                    T=config.T, Ke=res.Ke.copy(), Kedot=res.Kedot.copy(), valid=res.valid.copy(),
-                    pipeline=dets, remnant_ratio=simr.remnant_ratio, rejected=pl.rejected,
-                    check=pl.check(), dec=dec)
-    return idx, rec
+    recs = []
+    for config in configs:
+        pl = Pipeline(config, precision)
+        res = pl.run(simr.e, simr.u, ft=simr.ft if config.estimator == "iv" else None)
+        dets = {d.detector.name: ((d.onset, d.confirmation) if d.confirmed else None)
+                for d in res.detections}
+        m0 = int(round(spec.run_in / config.T))
+        sl = slice(m0, None, DECIMATE)
+        v, vnm = res.valid, res.valid_nm
+        dec = {"t": simr.t[sl] - spec.run_in, "ft": simr.ft[sl], "y": simr.y[sl], "u": simr.u[sl],
+               "e": simr.e[sl],
+               "Ke": np.where(v, res.Ke, np.nan)[sl], "Kedot": np.where(v, res.Kedot, np.nan)[sl],
+               "zeta": np.where(vnm, res.zeta, np.nan)[sl], "omega": np.where(vnm, res.omega, np.nan)[sl],
+               "ke_true": simr.ke[sl], "kedot_true": simr.kedot[sl],
+               "zeta_true": simr.zeta[sl], "omega_true": simr.omega[sl]}
+        recs.append(RunRecord(spec=spec, run_in=spec.run_in, t_change=simr.t_change,
+                              t_button=simr.t_button, T=config.T, Ke=res.Ke.copy(),
+                              Kedot=res.Kedot.copy(), valid=res.valid.copy(), pipeline=dets,
+                              remnant_ratio=simr.remnant_ratio, rejected=pl.rejected,
+                              check=pl.check(), dec=dec))
+    return idx, recs
 
 
 def _pool_context():
@@ -187,11 +219,13 @@ def _pool_context():
     return mp.get_context("fork" if "fork" in methods else "spawn")
 
 
-def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Config]], jobs: int = 2, progress: bool = True,
-                  desc: str = "runs", precision: str = "double", pool=None, bar=None) -> List[RunRecord]:
-    """Simulate and identify runs (in order); ``jobs`` worker processes (1 = in-process)."""
-    work = [(i, spec, cfg, precision) for i, (spec, cfg) in enumerate(jobs_list)]
-    out: List[Optional[RunRecord]] = [None] * len(work)
+def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Sequence[Config]]], jobs: int = 2,
+                  progress: bool = True, desc: str = "runs", precision: str = "double", pool=None,
+                  bar=None) -> List[List[RunRecord]]:
+    """Simulate and identify runs (in order), each once per config of its job: per run the list
+    of records, one per config; ``jobs`` worker processes (1 = in-process)."""
+    work = [(i, spec, tuple(cfgs), precision) for i, (spec, cfgs) in enumerate(jobs_list)]
+    out: List[Optional[List[RunRecord]]] = [None] * len(work)
     own_bar = bar is None
     if own_bar:
         from tqdm import tqdm
@@ -285,7 +319,7 @@ def evaluate(records: Sequence[RunRecord], centres: Dict[int, Dict[str, float]],
         for (m, p) in setting.keys():
             lst = []
             for r in recs:
-                centre = centres[r.spec.participant.pid][p] if m == "TICA" else 0.0
+                centre = centres[r.spec.participant.pid][p] if m in FIXED_CENTRE else 0.0
                 d = run_detector(r, setting.detector(m, p, centre), detect_from, precision)
                 lst.append(score_run(d.onset_time, d.confirmation_time, r.run_in, on,
                                      r.subjective_lag))
@@ -324,6 +358,7 @@ class ExperimentResult:
     on: str = "confirmation"
     precision: str = "double"
     jobs: int = 1
+    estimator: str = "arx"
 
     @property
     def n_runs(self) -> int:
@@ -337,10 +372,10 @@ class ExperimentResult:
 
     def ti_false_alarms(self, setting: Setting) -> Dict[Tuple[str, str], int]:
         """Detections on the reference (no-change) runs by the methods that need no reference
-        (MA, CUSUM): each is a false alarm by construction."""
+        (all but TICA, TICA-REL): each is a false alarm by construction."""
         out = {}
         for (m, p) in setting.keys():
-            if m == "TICA":
+            if m in FIXED_CENTRE:
                 continue
             out[(m, p)] = sum(int(run_detector(r, setting.detector(m, p), self.detect_from,
                                                self.precision).confirmed) for r in self.refs)
@@ -349,35 +384,55 @@ class ExperimentResult:
 
 def run_experiment(cohort: Cohort, settings: Sequence[Setting] = (), jobs: int = 2,
                    detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
-                   progress: bool = True, precision: str = "double") -> ExperimentResult:
+                   progress: bool = True, precision: str = "double",
+                   estimator: str = "arx") -> ExperimentResult:
     """Reference runs -> TICA centres -> protocol runs (paper detectors in the pipeline) ->
     evaluation of the paper setting and of each of ``settings``."""
+    return run_experiments(cohort, (estimator,), settings, jobs, detect_from, on, progress,
+                           precision)[estimator]
+
+
+def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
+                    settings: Sequence[Setting] = (), jobs: int = 2,
+                    detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
+                    progress: bool = True, precision: str = "double") -> Dict[str, ExperimentResult]:
+    """:func:`run_experiment` once per estimator on the same simulated runs (each run is
+    simulated once and identified by every estimator; the TICA centres of each estimator come
+    from its own identification of the reference runs)."""
     t0 = time.perf_counter()
-    base = identification_config(detect_from)
+    estimators = list(dict.fromkeys(estimators))
+    bad = [e for e in estimators if e not in ESTIMATORS]
+    if bad or not estimators:
+        raise ValueError(f"estimators must be among {ESTIMATORS}, got {estimators}")
+    bases = [identification_config(detect_from, e) for e in estimators]
     paper = paper_setting()
     refs_specs = cohort.references()
     specs = cohort.runs()
     jobs = max(1, int(jobs))
 
-    def cfg_for(spec: RunSpec, centres: Optional[Dict[str, float]]) -> Config:
+    def cfgs_for(spec: RunSpec, centres: Optional[List[Dict[int, Dict[str, float]]]]) -> List[Config]:
         df = run_detect_from(detect_from, spec.run_in)
-        if centres is None:
-            dets = [paper.detector("MA", p) for p in PARAMS]
-        else:
-            dets = [paper.detector(m, p, centres[p] if m == "TICA" else 0.0)
-                    for m in ("MA", "TICA") for p in PARAMS]
-        return replace(base, detect_from=df, detectors=dets)
+        out = []
+        for i, base in enumerate(bases):
+            if centres is None:
+                dets = [paper.detector("MA", p) for p in PARAMS]
+            else:
+                c = centres[i][spec.participant.pid]
+                dets = [paper.detector(m, p, c[p] if m == "TICA" else 0.0)
+                        for m in ("MA", "TICA") for p in PARAMS]
+            out.append(replace(base, detect_from=df, detectors=dets))
+        return out
 
     from tqdm import tqdm
     bar = tqdm(total=len(refs_specs) + len(specs), desc=f"experiment (seed {cohort.seed})",
                unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
-        refs = identify_runs([(s, cfg_for(s, None)) for s in refs_specs], jobs, progress,
+        refs = identify_runs([(s, cfgs_for(s, None)) for s in refs_specs], jobs, progress,
                              precision=precision, pool=pool, bar=bar)
-        centres = tica_centres(refs, detect_from)
+        centres = [tica_centres([r[i] for r in refs], detect_from) for i in range(len(bases))]
         t1 = time.perf_counter()
-        records = identify_runs([(s, cfg_for(s, centres[s.participant.pid])) for s in specs], jobs,
+        records = identify_runs([(s, cfgs_for(s, centres)) for s in specs], jobs,
                                 progress, precision=precision, pool=pool, bar=bar)
     finally:
         bar.close()
@@ -385,17 +440,22 @@ def run_experiment(cohort: Cohort, settings: Sequence[Setting] = (), jobs: int =
             pool.close()
             pool.join()
     t2 = time.perf_counter()
-    res = ExperimentResult(cohort, detect_from, base, centres, refs, records, on=on,
-                           precision=precision, jobs=jobs)
-    res.pipeline_check = check_pipeline_detections(records + refs, centres, paper, detect_from,
-                                                   precision)
-    res.evaluate(paper)
-    for s in settings:
-        res.evaluate(s)
+    out = {}
+    for i, (est, base) in enumerate(zip(estimators, bases)):
+        rf, rc = [r[i] for r in refs], [r[i] for r in records]
+        res = ExperimentResult(cohort, detect_from, base, centres[i], rf, rc, on=on,
+                               precision=precision, jobs=jobs, estimator=est)
+        res.pipeline_check = check_pipeline_detections(rc + rf, centres[i], paper, detect_from,
+                                                       precision)
+        res.evaluate(paper)
+        for s in settings:
+            res.evaluate(s)
+        out[est] = res
     t3 = time.perf_counter()
-    res.timings = {"references": t1 - t0, "protocol": t2 - t1, "evaluation": t3 - t2,
-                   "identify_total": t2 - t0}
-    return res
+    for res in out.values():
+        res.timings = {"references": t1 - t0, "protocol": t2 - t1, "evaluation": t3 - t2,
+                       "identify_total": t2 - t0}
+    return out
 
 
 # --- command line: tvid experiment --------------------------------------------------------------
@@ -423,10 +483,12 @@ def load_setting(path: str, name: Optional[str] = None) -> Setting:
         obj = obj["setting"]
     s = Setting.from_json(obj)
     for (m, p), d in s.detectors.items():
-        if m not in METHODS or p not in PARAMS:
+        if m not in ALL_METHODS or p not in PARAMS:
             raise ValueError(f"{path}: detector {m}-{p} is not one of the experiment's "
-                             f"{METHODS} x {PARAMS}")
-        TraceDetector(d)       # libtvid validates the hyperparameters (raises TvidError)
+                             f"{ALL_METHODS} x {PARAMS}")
+        # libtvid validates the hyperparameters (raises TvidError); a fixed centre is the
+        # user's reference data, not part of the setting (TICA-REL refuses a zero one)
+        TraceDetector(s.detector(m, p, 1.0))
     if name:
         s.name = name
     if s.name == "default":

@@ -2,8 +2,10 @@
 """Detector hyperparameter tuning (the paper's stated future work), train/test.
 
 ``tune_setting(train)`` searches a **fixed grid** (:data:`GRID`: delta, dT, n_s for MA; delta, dT
-for TICA; slack delta, decision interval h, n_s, dT for CUSUM; each two-sided or one-sided on
-the expected side, Ke below / Kedot above) on the identified traces of a *training* cohort and
+for TICA; slack delta, decision interval h, n_s, dT for CUSUM; the same for the scale-free kinds
+of tvid_detect.h in their own units: TICA-REL, MA-REL delta a fraction of the centre, MA-SIGMA
+delta in sigmas of the MA window, CUSUM-SIGMA slack and h in sigmas; each two-sided or one-sided
+on the expected side, Ke below / Kedot above) on the identified traces of a *training* cohort and
 picks, per method x parameter, the setting that maximises
 
     J = sum over TV12F and TV12S of (TP - fp_weight * FP)          (default fp_weight = 2)
@@ -29,10 +31,12 @@ with window n_s) does not depend on delta, h, dT or side, so it is computed once
 by the libtvid detector itself (:class:`tvid.TraceDetector`); the decision logic (raw = outside
 the band, or CUSUM sum above h; the first run of raw samples lasting dT; the CUSUM change-time
 estimate) is evaluated for all candidates at once in numpy, replicating tvid_detect.c sample for
-sample (invalid samples skipped, dwell counted in samples). The selected settings are re-scored
+sample (invalid samples skipped, dwell counted in samples). The sigma kinds' s, the population
+standard deviation of the same window, is computed in numpy (:func:`window_sigma`), with
+libtvid's floor (no band below it: a non-detection, no CUSUM update). The selected settings are re-scored
 with the C detectors (:func:`tvid.experiment.evaluate`) on both cohorts, and every reported
 number comes from that; :func:`crosscheck` compares the fast path with the C detector candidate
-by candidate (the test suite runs it).
+by candidate, for every kind (the test suite runs it).
 """
 from __future__ import annotations
 
@@ -46,12 +50,13 @@ import numpy as np
 
 from tvid.sim.cohort import CONDITIONS
 from tvid.lib.pipeline import Detector, TraceDetector
-from tvid.experiment.runner import (EXPECTED_SIDE, METHODS, PARAMS, ExperimentResult, RunRecord, Setting,
-                         watch_mask)
+from tvid.experiment.runner import (ALL_METHODS, EXPECTED_SIDE, FIXED_CENTRE, PARAMS, ExperimentResult,
+                                    RunRecord, Setting, watch_mask)
 from tvid.experiment.scoring import M, tp_mask
 
 __all__ = ["GRID", "candidates", "FastEvaluator", "TuneChoice", "TuneResult", "tune_setting",
-           "crosscheck", "LAG_CONSTRAINTS", "first_confirmations", "first_confirmations_2d", "grid_size"]
+           "crosscheck", "LAG_CONSTRAINTS", "first_confirmations", "first_confirmations_2d", "grid_size",
+           "window_sigma"]
 
 # The search space (fixed: reproducible and bounded).
 _DT = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0)
@@ -70,6 +75,30 @@ GRID = {
         "n_s": (500, 1000, 1500),
     },
 }
+# The scale-free kinds, each in its own units. REL: delta a fraction of the centre; the
+# adaptation is about -25 % on Ke and +100 % on Kedot, the identified traces of calm participants
+# spread by 5-13 % of their level and human ones by about 40 % (docs/PARTICIPANTS.md), so the
+# bands span 5-63 % (Ke: 0.63 is the paper's 0.06 over the nominal Ke) and 10-100 % (Kedot).
+_REL_KE = (0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.63)
+_REL_KEDOT = (0.1, 0.15, 0.2, 0.25, 0.3, 0.4, 0.49, 0.6, 0.75, 1.0)
+# SIGMA: delta in units of the window's standard deviation, from 1 (fires on noise) to 8.
+_SIGMA = (1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 6.0, 8.0)
+GRID.update({
+    "TICA-REL": {"delta": {"Ke": _REL_KE, "Kedot": _REL_KEDOT}, "dT": _DT},
+    "MA-REL": {"delta": {"Ke": _REL_KE, "Kedot": _REL_KEDOT}, "dT": _DT,
+               "n_s": GRID["MA"]["n_s"]},
+    "MA-SIGMA": {"delta": {"Ke": _SIGMA, "Kedot": _SIGMA}, "dT": _DT, "n_s": GRID["MA"]["n_s"]},
+    # CUSUM of z = deviation / sigma: slack 0.25-2 sigma; the identified trace is correlated
+    # over the estimator's memory (2.56 s = 256 samples), so a sustained shift of one sigma
+    # builds about 100 sigma per second above a slack of 0 and h spans 2-400.
+    "CUSUM-SIGMA": {
+        "delta": {"Ke": (0.25, 0.5, 1.0, 1.5, 2.0), "Kedot": (0.25, 0.5, 1.0, 1.5, 2.0)},
+        "h": {"Ke": (2.0, 5.0, 10.0, 20.0, 35.0, 50.0, 75.0, 100.0, 150.0, 200.0, 400.0),
+              "Kedot": (2.0, 5.0, 10.0, 20.0, 35.0, 50.0, 75.0, 100.0, 150.0, 200.0, 400.0)},
+        "dT": GRID["CUSUM"]["dT"],
+        "n_s": GRID["CUSUM"]["n_s"],
+    },
+})
 
 
 def _sides(param: str) -> Tuple[str, str]:
@@ -89,10 +118,14 @@ def candidates(method: str, param: str, grid=GRID) -> List[Detector]:
 
 
 def grid_size(grid=GRID) -> int:
-    return sum(len(candidates(m, p, grid)) for m in METHODS for p in PARAMS)
+    return sum(len(candidates(m, p, grid)) for m in ALL_METHODS for p in PARAMS if m in grid)
 
 
 # --- the decision logic of tvid_detect.c, vectorised over candidates --------------------------
+
+# tvid_detect.h's TVID_DETECT_SIGMA_FLOOR_ULPS and TVID_DETECT_Z_MAX (the test suite compares).
+SIGMA_FLOOR_ULPS = 64
+Z_MAX = 1.0e6
 
 def first_confirmations(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
                         dwells: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -176,16 +209,27 @@ class FastEvaluator:
         self._watch = [watch_mask(r, detect_from) for r in self.records]
 
     def _band(self, i: int, method: str, param: str, n_s: int):
-        """(kv, dev): band-valid watched sample indices and p - centre there."""
+        """(kv, dev, scale) of one run: the band-valid watched sample indices, p - centre there,
+        and the band's unit: None (absolute kinds), |centre| (REL), the window's sigma
+        (SIGMA kinds: NaN where libtvid has no band, below its floor)."""
         r = self.records[i]
         p = getattr(r, param)
         w = self._watch[i]
-        if method == "TICA":
+        if method in FIXED_CENTRE:
             kv = np.flatnonzero(w & np.isfinite(p))
-            return kv, p[kv] - self.centres[r.spec.participant.pid][param]
+            c = self.centres[r.spec.participant.pid][param]
+            return kv, p[kv] - c, (abs(c) if method == "TICA-REL" else None)
         det = TraceDetector(Detector(param, "MA", delta=1e300, dT=0.0, n_s=int(n_s)), r.T).run(p, w)
         kv = np.flatnonzero(np.isfinite(det.centre))
-        return kv, p[kv] - det.centre[kv]
+        c = det.centre[kv]
+        if method == "MA-REL":
+            return kv, p[kv] - c, np.abs(c)
+        if method.endswith("-SIGMA"):
+            x = p[w & np.isfinite(p)]          # the window holds the previous n_s such samples
+            sig = window_sigma(x, int(n_s))
+            floor = SIGMA_FLOOR_ULPS * np.finfo(np.float64).eps * np.abs(c)
+            return kv, p[kv] - c, np.where(np.isfinite(sig) & (sig > 0.0) & (sig > floor), sig, np.nan)
+        return kv, p[kv] - c, None
 
     def run(self, method: str, param: str, cands: Sequence[Detector]):
         """(onset, confirmation) arrays of shape (len(cands), len(records)), -1 = none."""
@@ -193,17 +237,18 @@ class FastEvaluator:
         onset = np.full((nc, nr), -1, dtype=np.int64)
         conf = np.full((nc, nr), -1, dtype=np.int64)
         T = self.records[0].T if self.records else 0.01
+        cusum = method.startswith("CUSUM")
         # Families sharing a band and a decision statistic: (n_s, side[, slack]); rows are
-        # delta (MA, TICA) or h (CUSUM), columns the dwell.
+        # delta (bands) or h (CUSUM kinds), columns the dwell.
         fam: Dict[tuple, Dict[str, list]] = {}
         where: List[tuple] = []
         for ci, d in enumerate(cands):
             if d.method != method or d.param != param:
                 raise ValueError(f"candidate {ci} is {d.name}, expected {method}-{param}")
-            ns = d.n_s if method != "TICA" else 0
-            key = (ns, d.side, d.delta) if method == "CUSUM" else (ns, d.side)
+            ns = d.n_s if method not in FIXED_CENTRE else 0
+            key = (ns, d.side, d.delta) if cusum else (ns, d.side)
             f = fam.setdefault(key, {"rows": [], "dw": []})
-            row = d.h if method == "CUSUM" else d.delta
+            row = d.h if cusum else d.delta
             dw = int(round(d.dT / T))
             if row not in f["rows"]:
                 f["rows"].append(row)
@@ -223,38 +268,76 @@ class FastEvaluator:
             members[key] = (ci, ri, di)
         for ns, keys in by_ns.items():
             for run in range(nr):
-                kv, dev = self._band(run, method, param, ns)
+                kv, dev, scale = self._band(run, method, param, ns)
+                usable = None
+                if method.endswith("-SIGMA"):
+                    # a valid sample without a usable sigma is a non-detection (ends a raw run)
+                    # and leaves the CUSUM sums as they were (tvid_detect.h)
+                    usable = np.isfinite(scale)
+                    if method == "CUSUM-SIGMA":
+                        with np.errstate(invalid="ignore", divide="ignore"):
+                            dev = np.clip(dev / scale, -Z_MAX, Z_MAX)
                 for key in keys:
                     side = key[1]
                     rows = np.asarray(fam[key]["rows"], dtype=np.float64)[:, None]
                     dws = np.asarray(fam[key]["dw"], dtype=np.int64)
-                    if method == "CUSUM":
-                        sl = key[2]
-                        if side == "above":
-                            g = _lindley(dev - sl)
-                            raw = g[None, :] > rows
-                            ov = _excursion_start(g, kv)
-                        elif side == "below":
-                            g = _lindley(-dev - sl)
-                            raw = g[None, :] > rows
-                            ov = _excursion_start(g, kv)
-                        else:
-                            gu = _lindley(dev - sl)
-                            gd = _lindley(-dev - sl)
-                            up = gu[None, :] > rows
-                            raw = up | (gd[None, :] > rows)
-                            zu = _excursion_start(gu, kv)
-                            zd = _excursion_start(gd, kv)
-                            ov = np.where(up, zu[None, :], zd[None, :])
+                    if cusum:
+                        raw, ov = _cusum_raw(dev, key[2], side, rows, kv, usable)
                     else:
                         s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
-                        raw = s[None, :] > rows
+                        if scale is None:
+                            raw = s[None, :] > rows
+                        else:
+                            with np.errstate(invalid="ignore"):
+                                raw = s[None, :] > rows * np.atleast_1d(scale)[None, :]  # NaN: False
                         ov = kv
+                    if usable is not None:
+                        raw &= usable[None, :]
                     o, c = first_confirmations_2d(kv, raw, ov, dws)
                     ci, ri, di = members[key]
                     onset[ci, run] = o[ri, di]
                     conf[ci, run] = c[ri, di]
         return onset, conf
+
+
+def _cusum_raw(dev: np.ndarray, slack: float, side: str, rows: np.ndarray, kv: np.ndarray,
+               usable: Optional[np.ndarray]):
+    """Page's two sums on ``dev`` (skipping the samples not ``usable``: no update there), the raw
+    decisions against each row's h, and the onset (change-time estimate) per sample."""
+    def sums(x):
+        if usable is not None:
+            x = np.where(usable, x, 0.0)       # g(k) = g(k-1): no update
+        return _lindley(x)
+    if side == "above":
+        g = sums(dev - slack)
+        return g[None, :] > rows, _excursion_start(g, kv)
+    if side == "below":
+        g = sums(-dev - slack)
+        return g[None, :] > rows, _excursion_start(g, kv)
+    gu = sums(dev - slack)
+    gd = sums(-dev - slack)
+    up = gu[None, :] > rows
+    raw = up | (gd[None, :] > rows)
+    ov = np.where(up, _excursion_start(gu, kv)[None, :], _excursion_start(gd, kv)[None, :])
+    return raw, ov
+
+
+def window_sigma(x: np.ndarray, n: int) -> np.ndarray:
+    """The sigma kinds' s as libtvid defines it: for each j >= n the population standard
+    deviation (ddof 0) of the n previous valid samples x[j-n:j] (x: the valid watched samples
+    in order; the sample itself is not in its window). Windowed sums of squares from prefix
+    sums in extended precision about a reference inside the data, so the cancellation
+    S2 - S1^2/n costs no digits that matter (libtvid keeps M2 exact to a few ulps)."""
+    if x.size <= n:
+        return np.empty(0)
+    y = (x - np.median(x)).astype(np.longdouble)
+    c1 = np.concatenate([[0], np.cumsum(y)])
+    c2 = np.concatenate([[0], np.cumsum(y * y)])
+    j = np.arange(n, x.size)
+    s1 = c1[j] - c1[j - n]
+    s2 = c2[j] - c2[j - n]
+    m2 = np.maximum(s2 - s1 * s1 / n, 0.0)
+    return np.sqrt(m2 / n).astype(np.float64)
 
 
 def _excursion_start(g: np.ndarray, kv: np.ndarray) -> np.ndarray:
@@ -373,7 +456,7 @@ def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on:
     choices: Dict[Tuple[str, str], TuneChoice] = {}
     dets: Dict[Tuple[str, str], Detector] = {}
     total = 0
-    keys = [(m, p) for m in METHODS for p in PARAMS]
+    keys = [(m, p) for m in ALL_METHODS for p in PARAMS if m in grid]
     bar = None
     if progress:
         import sys
@@ -434,7 +517,7 @@ def crosscheck(result: ExperimentResult, method: str, param: str, cands: Sequenc
     n = bad = 0
     for ci, d in enumerate(cands):
         for ri, r in enumerate(recs):
-            centre = result.centres[r.spec.participant.pid][param] if method == "TICA" else 0.0
+            centre = result.centres[r.spec.participant.pid][param] if method in FIXED_CENTRE else 0.0
             det = TraceDetector(replace(d, centre=centre), r.T).run(getattr(r, param),
                                                                     watch_mask(r, result.detect_from))
             want = (det.onset, det.confirmation) if det.confirmed else (-1, -1)
