@@ -410,19 +410,30 @@ def test_cli_tune_small(tmp_path, capsys):
     assert obj["tuning"]["train_seed"] == 1 and obj["tuning"]["test_seed"] == 3
     assert obj["tuning"]["folds"] == ["nm/lp1/none"]
     gens = obj["generalisation"]
-    assert [g["cohort"] for g in gens] == ["stationary", "mixed"]
+    assert [(g["cohort"], g["estimator"]) for g in gens] == [
+        ("stationary", "arx"), ("mixed", "arx"), ("stationary", "iv"), ("mixed", "iv")]
     models = list(co.COHORT_SPECS["mixed"].models[:2])
     assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3"]
                                                      + [f"LOMO {m}" for m in models])
     lomo = gens[1]["sets"][-1]
     assert lomo["runs"] == {"TV12F": 9, "TV12S": 9} and lomo["reference_runs"] == 3
+    # every kind is in the matrix, default and tuned, and on the no-change runs
+    assert {k.split("/")[1] for k in lomo["tuned"]} == set(ex.ALL_METHODS)
+    assert set(lomo["reference_false_alarms"]["default"]) == {
+        f"{m}-{p}" for m in ex.ALL_METHODS if m not in ex.FIXED_CENTRE for p in ex.PARAMS}
+    # the IV matrices score other traces than the ARX ones
+    assert gens[3]["sets"][0]["default"] != gens[1]["sets"][0]["default"]
     md = (out / "tune.md").read_text()
-    for needle in ("## Generalisation matrix: tuned on stationary seed 1",
-                   "## Generalisation matrix: tuned on mixed seed 1", "| tuned on mixed s1 |",
-                   f"LOMO {models[0]} (9)", "worst (TP−2FP)/72", "| reference runs (tuned on mixed s1) |"):
+    for needle in ("## Generalisation matrix: tuned on stationary seed 1 (ARX)",
+                   "## Generalisation matrix: tuned on mixed seed 1 (IV)", "| tuned on mixed s1 |",
+                   "| tuned on mixed s1 (IV) |", f"LOMO {models[0]} (9)", "worst (TP−2FP)/72",
+                   "| reference runs (tuned on mixed s1) |", "| pairing: estimator |",
+                   "| best pairing: tuned on |"):
         assert needle in md, needle
+    pair = [r for r in md.splitlines() if r.startswith("| ARX | mixed s1 |") or r.startswith("| IV | mixed s1 |")]
+    assert len(pair) == 2 * 2 * len(ex.ALL_METHODS)
     s = ex.load_setting(str(out / "tuned.json"))
-    assert len(s.detectors) == 6
+    assert len(s.detectors) == 2 * len(ex.ALL_METHODS)
     run = tmp_path / "run.csv"
     ref = tmp_path / "ti.csv"
     assert main(["simulate", "--condition", "TV12S", "--seed", "2", "--out", str(run)]) == 0

@@ -9,10 +9,11 @@ import time
 
 from tvid.cli.common import CliError
 from tvid.cli.experiment import add_protocol_args, cohort_from_args, detect_from_args
-from tvid.experiment.generalise import (generalisation, matrix_header, matrix_rows, reference_header,
-                                       reference_rows)
+from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, generalisation,
+                                        matrix_header, matrix_rows, pairing_rows, reference_header,
+                                        reference_rows)
 from tvid.experiment.report import check_targets, write_report
-from tvid.experiment.runner import run_experiment
+from tvid.experiment.runner import ESTIMATORS, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
 from tvid.experiment.tune_report import COMBINED_HEADER, combined_rows, tune_json, tune_markdown
 from tvid.tables import text_table
@@ -42,25 +43,34 @@ def _cmd_tune(args) -> int:
     # cohort (--gen-cohort, default "mixed": several pilot/remnant models, so that each can be
     # left out of training); each is tested on its own spec's other seeds and on the other's.
     specs = [args.cohort] + ([args.gen_cohort] if args.gen_cohort not in ("none", args.cohort) else [])
-    exps = {}
+    # Each run is simulated once and identified by every estimator (--estimators); the first
+    # gives the train/test tables and tuned.json, each gets its generalisation matrices.
+    ests = list(dict.fromkeys(args.estimators))
+    exps = {e: {} for e in ests}
     for sp in specs:
         args_sp = _with_cohort(args, sp)
-        exps[sp] = {seed: run_experiment(cohort_from_args(args_sp, seed), **kw)
-                    for seed in [args.train_seed, args.test_seed] + extra}
-    train, test = exps[args.cohort][args.train_seed], exps[args.cohort][args.test_seed]
-    caches = {sp: {} for sp in specs}
-    tres = tune_setting(train, progress=not args.no_progress, cache=caches[args.cohort], **tkw)
+        for seed in [args.train_seed, args.test_seed] + extra:
+            for e, res in run_experiments(cohort_from_args(args_sp, seed), ests, **kw).items():
+                exps[e].setdefault(sp, {})[seed] = res
+    first = exps[ests[0]]
+    train, test = first[args.cohort][args.train_seed], first[args.cohort][args.test_seed]
+    caches = {(e, sp): {} for e in ests for sp in specs}
+    tres = tune_setting(train, progress=not args.no_progress, cache=caches[(ests[0], args.cohort)], **tkw)
     train.evaluate(tres.setting)
     test.evaluate(tres.setting)
     agree = fast_path_agrees(tres, train)
     gens = []
-    for sp in specs:
-        tr_sp = exps[sp][args.train_seed]
-        tres_sp = tres if sp == args.cohort else tune_setting(tr_sp, cache=caches[sp], **tkw)
-        tests = [exps[sp][s] for s in [args.test_seed] + extra]
-        cross = [exps[o][s] for o in specs if o != sp for s in [args.test_seed] + extra]
-        gens.append(generalisation(tr_sp, tests, tres_sp, cross, cache=caches[sp], **tkw))
-    n_runs = sum(e.n_runs for d in exps.values() for e in d.values())
+    memo: dict = {}
+    for e in ests:
+        for sp in specs:
+            tr_sp = exps[e][sp][args.train_seed]
+            tres_sp = (tres if (e, sp) == (ests[0], args.cohort)
+                       else tune_setting(tr_sp, cache=caches[(e, sp)], **tkw))
+            tests = [exps[e][sp][s] for s in [args.test_seed] + extra]
+            cross = [exps[e][o][s] for o in specs if o != sp for s in [args.test_seed] + extra]
+            gens.append(generalisation(tr_sp, tests, tres_sp, cross, cache=caches[(e, sp)],
+                                       memo=memo, **tkw))
+    n_sim = sum(x.n_runs for d in first.values() for x in d.values())
 
     print(f"tuned on cohort seed {args.train_seed} ({tres.n_runs} runs), tested on seed "
           f"{args.test_seed}: {tres.n_candidates} candidates searched in {tres.seconds:.2f} s; "
@@ -77,12 +87,15 @@ def _cmd_tune(args) -> int:
     print(f"fast path vs libtvid re-score of the chosen settings on train: {agree[0]} compared, "
           f"{agree[1]} differing")
     for g in gens:
-        print(f"\ngeneralisation matrix, tuned on {g.cohort} seed {g.train_seed} (TP/FP/FN per "
+        print(f"\ngeneralisation matrix, tuned on {g.cohort} seed {g.train_seed}{g.tag} (TP/FP/FN per "
               f"condition, runs per condition in brackets; worst and mean of (TP - "
               f"{args.fp_weight:g} FP) per 72 runs over the held-out sets):")
         print(text_table(matrix_rows(g), matrix_header(g), right_from=4))
-        print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}:")
+        print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}{g.tag}:")
         print(text_table(reference_rows(g), reference_header(g), right_from=1))
+    print("\nestimator x detector on the held-out sets (worst and mean over sets and conditions):")
+    print(text_table(pairing_rows(gens), PAIRING_HEADER, right_from=4))
+    print(text_table(best_rows(gens), BEST_HEADER, right_from=4))
 
     cmd = (f"tvid tune --train-seed {args.train_seed} --test-seed {args.test_seed} "
            + (f"--extra-test-seeds {' '.join(map(str, extra))} " if extra != [4] else "")
@@ -92,7 +105,8 @@ def _cmd_tune(args) -> int:
            f"--lag-margin {args.lag_margin:g}"
            + (f" --participants {args.participants}" if args.participants != 8 else "")
            + (f" --detect-from {args.detect_from}" if detect_from != 5.0 else "")
-           + (f" --score-on {args.score_on}" if args.score_on != "confirmation" else ""))
+           + (f" --score-on {args.score_on}" if args.score_on != "confirmation" else "")
+           + (f" --estimators {' '.join(ests)}" if ests != list(ESTIMATORS) else ""))
     p_json = os.path.join(args.out_dir, "tuned.json")
     try:
         with open(p_json, "w", encoding="utf-8") as fh:
@@ -113,7 +127,8 @@ def _cmd_tune(args) -> int:
     except OSError as exc:
         raise CliError(f"cannot write to {args.out_dir}: {exc.strerror or exc}") from None
     print(f"wrote {', '.join(files)}")
-    print(f"tvid tune: {n_runs} runs identified, {tres.n_candidates} candidates, "
+    print(f"tvid tune: {n_sim} runs simulated, each identified by {' and '.join(e.upper() for e in ests)}, "
+          f"{tres.n_candidates} candidates, "
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
 
@@ -154,6 +169,11 @@ def add_parser(sub) -> None:
                    help="second training cohort of the generalisation matrix, with its "
                         "leave-one-model-out folds when it mixes pilot/remnant models "
                         "(default: %(default)s; none: only --cohort)")
+    p.add_argument("--estimators", nargs="+", choices=ESTIMATORS, default=list(ESTIMATORS),
+                   help="identify every run with each of these estimators (the paper's RLS-ARX, "
+                        "the bias-free IV of docs/ESTIMATORS.md) and tune and judge the detectors "
+                        "on each; the first gives the train/test tables and tuned.json "
+                        "(default: %(default)s)"),
     p.add_argument("--fp-weight", type=float, default=2.0, metavar="W",
                    help="objective J = TP - W FP (default: %(default)s)")
     p.add_argument("--lag-constraint", choices=LAG_CONSTRAINTS, default="Kedot",

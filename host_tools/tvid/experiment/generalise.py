@@ -17,6 +17,9 @@ traces, :func:`tvid.experiment.runner.evaluate`), and the false alarms on its no
 reference runs for the detectors that need no reference (MA, CUSUM; the TICA centres are
 computed from those very runs). The worst case and the mean over the held-out test sets are of
 the score (TP - w FP) per 72 runs of the condition, the training objective's unit.
+:func:`pairing_rows` condenses the matrices of every estimator and training cohort to one row
+per detector: the worst and mean held-out score over both conditions and the held-out false
+alarms on no-change runs; :func:`best_rows` names the best pairing per parameter.
 """
 from __future__ import annotations
 
@@ -25,17 +28,20 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from tvid.experiment.runner import (ExperimentResult, RunRecord, Setting, evaluate, paper_setting,
-                                    run_detector)
+from tvid.experiment.runner import (ALL_METHODS, FIXED_CENTRE, PARAMS, ExperimentResult, RunRecord,
+                                    Setting, default_setting, evaluate, run_detector)
 from tvid.experiment.scoring import Confusion
 from tvid.experiment.tune import TuneResult, tune_setting
 from tvid.sim.cohort import CONDITIONS
 
 __all__ = ["TestSet", "Generalisation", "generalisation", "matrix_rows", "matrix_header",
            "choice_rows", "choice_header",
-           "reference_rows", "reference_header", "REF_DETECTORS", "generalisation_json"]
+           "reference_rows", "reference_header", "REF_DETECTORS", "generalisation_json",
+           "lomo_rows", "lomo_header", "pairing_rows", "PAIRING_HEADER", "best_rows", "BEST_HEADER"]
 
-REF_DETECTORS = (("MA", "Ke"), ("MA", "Kedot"), ("CUSUM", "Ke"), ("CUSUM", "Kedot"))
+# The detectors scored on no-change runs: all but the fixed-centre kinds (whose centres are
+# computed from those very runs).
+REF_DETECTORS = tuple((m, p) for m in ALL_METHODS if m not in FIXED_CENTRE for p in PARAMS)
 PER = 72                          # scores are per 72 runs of a condition (the paper's count)
 
 
@@ -62,6 +68,12 @@ class Generalisation:
     sets: List[TestSet]
     tres: Optional[TuneResult] = None
     lomo: Dict[str, TuneResult] = field(default_factory=dict)
+    estimator: str = "arx"
+
+    @property
+    def tag(self) -> str:
+        """Label suffix of a table: none for the paper's estimator, " (IV)" otherwise."""
+        return "" if self.estimator == "arx" else f" ({self.estimator.upper()})"
 
 
 def _ref_fa(refs: Sequence[RunRecord], setting: Setting, detect_from, precision) -> Dict[Tuple[str, str], int]:
@@ -71,34 +83,45 @@ def _ref_fa(refs: Sequence[RunRecord], setting: Setting, detect_from, precision)
 
 
 def _test_set(label: str, kind: str, exp: ExperimentResult, records: Sequence[RunRecord],
-              refs: Sequence[RunRecord], tuned: Setting, default: Setting) -> TestSet:
+              refs: Sequence[RunRecord], tuned: Setting, default: Setting,
+              memo: Optional[dict] = None) -> TestSet:
     tables, fa = {}, {}
+    memo = {} if memo is None else memo
     for k, s in (("default", default), ("tuned", tuned)):
         full = len(records) == len(exp.records)
         ev = exp.evaluations.get(s.name) if full else None
-        if ev is None or ev.setting.detectors != s.detectors:
-            ev = evaluate(records, exp.centres, s, exp.detect_from, exp.on, exp.precision)
-        tables[k] = ev.table()
-        fa[k] = _ref_fa(refs, s, exp.detect_from, exp.precision)
+        # a setting on a whole cohort recurs in every matrix that holds the cohort out (the
+        # default always): scored once per command
+        mk = (id(exp), repr(sorted(s.detectors.items()))) if full else None
+        hit = memo.get(mk) if full else None
+        if hit is None:
+            if ev is None or ev.setting.detectors != s.detectors:
+                ev = evaluate(records, exp.centres, s, exp.detect_from, exp.on, exp.precision)
+            hit = (ev.table(), _ref_fa(refs, s, exp.detect_from, exp.precision))
+            if full:
+                memo[mk] = hit
+        tables[k], fa[k] = hit
     n = {c: sum(r.condition == c for r in records) for c in CONDITIONS}
     return TestSet(label, kind, n, len(refs), tables, fa, tuned)
 
 
 def generalisation(train: ExperimentResult, tests: Sequence[ExperimentResult], tres: TuneResult,
                    cross: Sequence[ExperimentResult] = (), cache: Optional[dict] = None,
-                   **tune_kw) -> Generalisation:
+                   memo: Optional[dict] = None, **tune_kw) -> Generalisation:
     """The matrix of :mod:`tvid.experiment.generalise` for the setting ``tres`` tuned on
     ``train``; ``tune_kw`` (fp_weight, on, lag_constraint, lag_margin) re-tune the
-    leave-one-model-out folds with the same procedure."""
-    default = paper_setting()
+    leave-one-model-out folds with the same procedure. ``memo``: a dict shared between the
+    matrices of one command (the default setting's scores on each whole cohort)."""
+    default = default_setting()
     tuned = tres.setting
+    memo = {} if memo is None else memo
     sets = [_test_set(f"train s{train.cohort.seed}", "train", train, train.records, train.refs,
-                      tuned, default)]
+                      tuned, default, memo)]
     for t in tests:
-        sets.append(_test_set(f"s{t.cohort.seed}", "seed", t, t.records, t.refs, tuned, default))
+        sets.append(_test_set(f"s{t.cohort.seed}", "seed", t, t.records, t.refs, tuned, default, memo))
     for t in cross:
         sets.append(_test_set(f"{t.cohort.spec.name} s{t.cohort.seed}", "cohort", t, t.records,
-                              t.refs, tuned, default))
+                              t.refs, tuned, default, memo))
     models = list(dict.fromkeys(r.spec.participant.model for r in train.records))
     lomo: Dict[str, TuneResult] = {}
     if len(models) > 1:
@@ -109,8 +132,9 @@ def generalisation(train: ExperimentResult, tests: Sequence[ExperimentResult], t
             lomo[mdl] = tr
             recs = [r for r in train.records if r.spec.participant.model == mdl]
             refs = [r for r in train.refs if r.spec.participant.model == mdl]
-            sets.append(_test_set(f"LOMO {mdl}", "model", train, recs, refs, tr.setting, default))
-    return Generalisation(train.cohort.spec.name, train.cohort.seed, tres.fp_weight, sets, tres, lomo)
+            sets.append(_test_set(f"LOMO {mdl}", "model", train, recs, refs, tr.setting, default, memo))
+    return Generalisation(train.cohort.spec.name, train.cohort.seed, tres.fp_weight, sets, tres, lomo,
+                          train.estimator)
 
 
 def _score(cf: Confusion, n: int, w: float) -> float:
@@ -118,7 +142,7 @@ def _score(cf: Confusion, n: int, w: float) -> float:
 
 
 def matrix_header(g: Generalisation) -> List[str]:
-    return ([f"tuned on {g.cohort} s{g.train_seed}", "condition", "method", "param"]
+    return ([f"tuned on {g.cohort} s{g.train_seed}{g.tag}", "condition", "method", "param"]
             + [f"{s.label} ({s.n[CONDITIONS[0]]})" for s in g.sets]
             + [f"worst (TP−{g.fp_weight:g}FP)/{PER}", "mean"])
 
@@ -155,12 +179,12 @@ def choice_rows(g: Generalisation) -> List[list]:
 
 
 def choice_header(g: Generalisation) -> List[str]:
-    return [f"method (tuned on {g.cohort} s{g.train_seed})", "param", "chosen",
+    return [f"method (tuned on {g.cohort} s{g.train_seed}{g.tag})", "param", "chosen",
             "J = worst fold", "mean fold", "lag constraint met"]
 
 
 def reference_header(g: Generalisation) -> List[str]:
-    return ([f"reference runs (tuned on {g.cohort} s{g.train_seed})", "runs"]
+    return ([f"reference runs (tuned on {g.cohort} s{g.train_seed}{g.tag})", "runs"]
             + [f"{m}-{p} default/tuned" for m, p in REF_DETECTORS])
 
 
@@ -175,8 +199,85 @@ def generalisation_json(g: Generalisation) -> dict:
     def tab(t):
         return {f"{c}/{m}/{p}": {"TP": cf.TP, "FP": cf.FP, "FN": cf.FN} for (c, m, p), cf in t.items()}
     return {"cohort": g.cohort, "train_seed": g.train_seed, "fp_weight": g.fp_weight,
+            "estimator": g.estimator,
             "sets": [{"label": s.label, "kind": s.kind, "runs": s.n, "reference_runs": s.n_refs,
                       "default": tab(s.tables["default"]), "tuned": tab(s.tables["tuned"]),
                       "reference_false_alarms": {k: {f"{m}-{p}": v for (m, p), v in fa.items()}
                                                  for k, fa in s.ref_fa.items()},
                       "tuned_setting": s.tuned.to_json()} for s in g.sets]}
+
+
+def lomo_header(g: Generalisation) -> List[str]:
+    return [f"LOMO fold ({g.cohort}{g.tag})"] + [f"{m} Kedot" for m in ALL_METHODS]
+
+
+def lomo_rows(g: Generalisation) -> List[list]:
+    """The Kedot settings chosen with each model left out of training."""
+    return [[f"without {mdl}"] + [tr.setting.describe(m, "Kedot") for m in ALL_METHODS]
+            for mdl, tr in g.lomo.items()]
+
+
+def _held_out(g: Generalisation, kind: str, m: str, p: str):
+    """Scores (TP - w FP per 72 runs) of one detector over every held-out set and condition,
+    with their labels, and its false alarms / runs on the held-out no-change runs."""
+    sc, fa, nref = [], 0, 0
+    for s in g.sets:
+        if not s.held_out:
+            continue
+        for c in CONDITIONS:
+            cf = s.tables[kind].get((c, m, p))
+            if cf is not None and s.n[c]:
+                sc.append((_score(cf, s.n[c], g.fp_weight), f"{s.label} {c}"))
+        if (m, p) in REF_DETECTORS:
+            fa += s.ref_fa[kind].get((m, p), 0)
+            nref += s.n_refs
+    return sc, fa, nref
+
+
+PAIRING_HEADER = ["pairing: estimator", "tuned on", "method", "param", "tuned: worst held-out",
+                  "tuned: mean", "default: worst", "default: mean", "tuned: FA on held-out no-change runs"]
+
+
+def pairing_rows(gens: Sequence[Generalisation]) -> List[list]:
+    """Per estimator, training cohort and detector: worst (and where) and mean held-out score of
+    the tuned setting over both conditions, the same for the default, and the tuned setting's
+    false alarms on the held-out sets' no-change runs (fixed-centre kinds: '-')."""
+    rows = []
+    for g in gens:
+        for (m, p) in g.tres.setting.keys():
+            row = [g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p]
+            for kind in ("tuned", "default"):
+                sc, fa, nref = _held_out(g, kind, m, p)
+                worst = min(sc, key=lambda x: x[0])
+                row += [f"{worst[0]:.1f} ({worst[1]})", f"{np.mean([x[0] for x in sc]):.1f}"]
+                if kind == "tuned":
+                    tuned_fa = f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-"
+            rows.append(row + [tuned_fa])
+    return rows
+
+
+BEST_HEADER = ["best pairing: tuned on", "param", "estimator", "method", "worst held-out", "mean",
+               "FA on held-out no-change runs"]
+
+
+def best_rows(gens: Sequence[Generalisation]) -> List[list]:
+    """Per training cohort and parameter, the tuned estimator x detector pairing with the
+    largest worst-case held-out score (ties: larger mean), every estimator competing."""
+    rows = []
+    cohorts = list(dict.fromkeys((g.cohort, g.train_seed) for g in gens))
+    for co, seed in cohorts:
+        for p in PARAMS:
+            cands = []
+            for g in gens:
+                if (g.cohort, g.train_seed) != (co, seed):
+                    continue
+                for (m, q) in g.tres.setting.keys():
+                    if q != p:
+                        continue
+                    sc, fa, nref = _held_out(g, "tuned", m, p)
+                    worst = min(x[0] for x in sc)
+                    cands.append((worst, float(np.mean([x[0] for x in sc])), g.estimator, m,
+                                  f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-"))
+            w, mean, est, m, fa = max(cands, key=lambda x: (x[0], x[1]))
+            rows.append([f"{co} s{seed}", p, est.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa])
+    return rows

@@ -41,6 +41,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
+from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
 from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, TraceDetector
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import simulate
@@ -55,7 +56,7 @@ METHODS = ("TICA", "MA", "CUSUM")                    # the paper's kinds and CUS
 SF_METHODS = ("TICA-REL", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA")   # scale-free kinds (tvid_detect.h)
 ALL_METHODS = METHODS + SF_METHODS                   # what a setting and the tuning may hold
 FIXED_CENTRE = ("TICA", "TICA-REL")                  # centred on the participant's reference runs
-ESTIMATORS = ("arx", "iv")                           # Config.estimator
+ESTIMATORS = tuple(LIB_ESTIMATORS)                   # Config.estimator: "arx", "iv"
 # Zaal (2016) pre-change means, the cohort's centre (docs/PARTICIPANTS.md): the relative defaults
 # are the paper's absolute bands over them.
 NOMINAL = {"Ke": 0.095, "Kedot": 0.095 * 0.43}

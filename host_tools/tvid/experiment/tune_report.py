@@ -9,9 +9,10 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from tvid.experiment.generalise import (choice_header, choice_rows, generalisation_json,
-                                        matrix_header, matrix_rows, reference_header,
-                                        reference_rows)
+from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, choice_header,
+                                        choice_rows, generalisation_json, lomo_header, lomo_rows,
+                                        matrix_header, matrix_rows, pairing_rows,
+                                        reference_header, reference_rows)
 from tvid.experiment.report import PAPER_TABLE1, eval_dict, targets_markdown
 from tvid.experiment.runner import METHODS, PARAMS, ExperimentResult
 from tvid.experiment.tune import GRID, TuneResult
@@ -119,7 +120,8 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
     L.append("## Targets on the test cohort\n")
     L.append(targets_markdown(ev) + "\n")
     for g in gens:
-        L.append(f"## Generalisation matrix: tuned on {g.cohort} seed {g.train_seed}\n")
+        L.append(f"## Generalisation matrix: tuned on {g.cohort} seed {g.train_seed}"
+                 f"{g.tag or ' (ARX)'}\n")
         L.append(f"Folds of the objective: {', '.join(g.tres.folds)}.\n")
         L.append(md_table(choice_rows(g), choice_header(g)) + "\n")
         L.append(f"TP/FP/FN per condition (runs per condition in brackets); `train` is in-sample, "
@@ -130,12 +132,21 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
         L.append(md_table(matrix_rows(g), matrix_header(g), "llll" + "r" * (len(g.sets) + 2)) + "\n")
         L.append("False alarms on the no-change reference runs, default/tuned (TICA: its centres "
                  "come from these runs):\n")
-        L.append(md_table(reference_rows(g), reference_header(g), "lr" + "r" * 4) + "\n")
+        L.append(md_table(reference_rows(g), reference_header(g),
+                          "lr" + "r" * (len(reference_header(g)) - 2)) + "\n")
         if g.lomo:
-            L.append("Leave-one-model-out settings (MA and CUSUM on Kedot):\n")
-            L.append(md_table([[f"without {m}", tr.setting.describe("MA", "Kedot"),
-                                tr.setting.describe("CUSUM", "Kedot")] for m, tr in g.lomo.items()],
-                              [f"LOMO fold ({g.cohort})", "MA Kedot", "CUSUM Kedot"]) + "\n")
+            L.append("Leave-one-model-out settings (Kedot):\n")
+            L.append(md_table(lomo_rows(g), lomo_header(g)) + "\n")
+    if gens:
+        L.append("## Estimator × detector on what it did not see\n")
+        L.append(f"Per estimator, training cohort and detector, the tuned setting's (and the "
+                 f"default's) worst and mean (TP − {gens[0].fp_weight:g} FP) per 72 runs over "
+                 f"every held-out column and both conditions of its matrix, and the tuned "
+                 f"setting's false alarms on the held-out no-change runs (TICA kinds: their "
+                 f"centres come from those runs). Then, per training cohort and parameter, the "
+                 f"pairing with the best worst case (ties: mean).\n")
+        L.append(md_table(pairing_rows(gens), PAIRING_HEADER, "llll" + "r" * 5) + "\n")
+        L.append(md_table(best_rows(gens), BEST_HEADER, "llll" + "r" * 3) + "\n")
     L.append("Full reports (Table 1 layout beside the paper, lag statistics, figures): `train/` and "
              "`test/` beside this file.\n")
     return "\n".join(L)
