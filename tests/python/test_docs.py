@@ -7,6 +7,8 @@ from pathlib import Path
 import pytest
 
 from tvid.cli import main
+from tvid.experiment.runner import ALL_METHODS, PARAMS
+from tvid.experiment.tune_report import SELECTED_TABLES, sync_document
 
 REPO = Path(__file__).resolve().parents[2]
 
@@ -17,8 +19,10 @@ HAND_TABLES = ("assumption",)
 TUNE_TABLES = ("condition", "Method", "target", "lags: condition",
                "tuned on stationary s1", "reference runs (tuned on stationary s1)",
                "method (tuned on mixed s1)", "tuned on mixed s1",
-               "reference runs (tuned on mixed s1)", "LOMO fold (mixed)")
-SELECTIONS = ("lags: condition",)
+               "reference runs (tuned on mixed s1)", "LOMO fold (mixed)",
+               "pairing: estimator", "best pairing: tuned on")
+SELECTIONS = SELECTED_TABLES
+N_KINDS = len(ALL_METHODS) * len(PARAMS)
 
 
 def _cells(line: str):
@@ -66,7 +70,7 @@ def test_experiment_md_results_table_is_what_tvid_tune_prints(tune_md):
     """EXPERIMENT.md's results table comes from `tvid tune` (train seed 1, test seed 3)."""
     printed = md_rows(tune_md, "condition")
     documented = md_rows((REPO / "EXPERIMENT.md").read_text(), "condition")
-    assert len(printed) == 12
+    assert len(printed) == 2 * N_KINDS
     assert documented == printed
 
 
@@ -92,11 +96,29 @@ def test_every_experiment_md_table_is_what_tvid_tune_prints(tune_md):
         else:
             assert rows == p_rows, name
     # the matrices have the shape the text describes
-    assert len(documented["tuned on mixed s1"][1]) == 24
+    assert len(documented["tuned on mixed s1"][1]) == 2 * 2 * N_KINDS
+    assert len(documented["pairing: estimator"][1]) == 2 * 2 * N_KINDS      # ARX, IV x 2 cohorts
     assert sum(h.startswith("LOMO ") for h in documented["tuned on mixed s1"][0]) == 4
     m = re.search(r"re-run with TraceDetector: (\d+) compared, (\d+) mismatches", tune_md)
     assert m and m.group(2) == "0"
     assert f"{m.group(1)} compared, 0 mismatches" in (REPO / "EXPERIMENT.md").read_text()
+
+
+def test_sync_document_rewrites_results_tables_only():
+    """`tvid tune --update-doc`: a printed table replaces the document's of the same first header
+    cell, a selection keeps the rows it names, a hand table and the prose stay."""
+    doc = ("Intro: 7 compared, 0 mismatches.\n\n| condition | x |\n| --- | --- |\n| old | 1 |\n\n"
+           "| lags: condition | detector | n |\n| --- | --- | ---: |\n| A | b | 0 |\n\n"
+           "| assumption | status |\n| --- | --- |\n| a | b |\nEnd.\n")
+    printed = ("re-run with TraceDetector: 12 compared, 0 mismatches.\n\n"
+               "| condition | x |\n| --- | ---: |\n| new | **2** |\n| new2 | 3 |\n\n"
+               "| lags: condition | detector | n |\n| --- | --- | ---: |\n| A | a | 5 |\n| A | b | 6 |\n")
+    text, done = sync_document(doc, printed)
+    assert done == ["condition", "lags: condition"]
+    assert "| new | **2** |\n| new2 | 3 |" in text and "old" not in text
+    assert "| A | b | 6 |" in text and "| A | a |" not in text
+    assert "| a | b |\nEnd.\n" in text and text.startswith("Intro: 12 compared, 0 mismatches.")
+    assert md_tables(text)["assumption"] == md_tables(doc)["assumption"]
 
 
 def test_estimators_md_holds_what_tvid_identify_eval_prints(capsys):

@@ -15,7 +15,8 @@ from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, 
 from tvid.experiment.report import check_targets, write_report
 from tvid.experiment.runner import ESTIMATORS, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
-from tvid.experiment.tune_report import COMBINED_HEADER, combined_rows, tune_json, tune_markdown
+from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
+                                         tune_markdown)
 from tvid.tables import text_table
 
 def _cmd_tune(args) -> int:
@@ -124,6 +125,14 @@ def _cmd_tune(args) -> int:
         with open(p_md, "w", encoding="utf-8") as fh:
             fh.write(tune_markdown(tres, train, test, cmd, wall, agree, gens))
         files.insert(0, p_md)
+        if args.update_doc:
+            with open(args.update_doc, "r", encoding="utf-8") as fh:
+                doc = fh.read()
+            with open(p_md, "r", encoding="utf-8") as fh:
+                text, done = sync_document(doc, fh.read())
+            with open(args.update_doc, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            files.append(f"{args.update_doc} ({len(done)} tables)")
     except OSError as exc:
         raise CliError(f"cannot write to {args.out_dir}: {exc.strerror or exc}") from None
     print(f"wrote {', '.join(files)}")
@@ -184,6 +193,11 @@ def add_parser(sub) -> None:
                    help="... at least S seconds earlier than the subjective median (default: %(default)s)")
     p.add_argument("--out-dir", default="out/tune", metavar="DIR",
                    help="output directory (default: %(default)s)")
+    p.add_argument("--update-doc", metavar="FILE.md",
+                   help="then rewrite FILE.md's results tables (those tune.md holds, by first "
+                        "header cell) and its pipeline-check count from this run's tune.md; "
+                        "prose and hand-written tables stay (EXPERIMENT.md: 'tvid tune "
+                        "--update-doc EXPERIMENT.md')")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures of the reports")
     p.add_argument("--no-reports", action="store_true", help="skip the train/ and test/ reports")
     p.set_defaults(func=_cmd_tune)

@@ -178,3 +178,66 @@ def tune_json(tres: TuneResult, train: ExperimentResult, test: ExperimentResult,
         "generalisation": [generalisation_json(g) for g in gens],
     }
 
+
+
+# --- EXPERIMENT.md from tune.md -----------------------------------------------------------------
+
+# Tables of EXPERIMENT.md that hold a selection of the printed rows (matched on their first two
+# cells, kept in printed order); every other results table is printed whole.
+SELECTED_TABLES = ("lags: condition",)
+_PIPELINE_CHECK = r"(\d+) compared, (\d+) mismatches"
+
+
+def _table_blocks(lines: List[str]):
+    """(start, end, first header cell) of every Markdown table in ``lines`` (end exclusive)."""
+    import re
+
+    out, i = [], 0
+    while i < len(lines):
+        if (lines[i].startswith("|") and i + 1 < len(lines)
+                and re.match(r"^\|[\s:|-]+\|$", lines[i + 1])):
+            j = i + 2
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            first = re.sub(r"\*\*(.*?)\*\*", r"\1", lines[i].strip("|").split("|")[0].strip())
+            out.append((i, j, first))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def _key(line: str) -> Tuple[str, str]:
+    cells = [c.strip() for c in line.strip().strip("|").split("|")]
+    return cells[0], cells[1]
+
+
+def sync_document(doc: str, printed: str) -> Tuple[str, List[str]]:
+    """``doc`` with each of its tables that ``printed`` (tune.md) also holds, by first header
+    cell, replaced by the printed one (tables in :data:`SELECTED_TABLES`: the printed rows whose
+    first two cells the document's rows name), and the in-pipeline check count replaced.
+    Tables ``printed`` lacks (hand-written ones) stay. Returns (text, names of the replaced)."""
+    import re
+
+    plines = printed.splitlines()
+    ptabs = {name: plines[a:b] for a, b, name in _table_blocks(plines)}
+    lines = doc.splitlines()
+    out, done, pos = [], [], 0
+    for a, b, name in _table_blocks(lines):
+        out += lines[pos:a]
+        pos = b
+        if name not in ptabs:
+            out += lines[a:b]
+            continue
+        new = ptabs[name]
+        if name in SELECTED_TABLES:
+            want = {_key(r) for r in lines[a + 2:b]}
+            new = new[:2] + [r for r in new[2:] if _key(r) in want]
+        out += new
+        done.append(name)
+    out += lines[pos:]
+    text = "\n".join(out) + ("\n" if doc.endswith("\n") else "")
+    m = re.search(r"re-run with TraceDetector: " + _PIPELINE_CHECK, printed)
+    if m:
+        text = re.sub(_PIPELINE_CHECK, f"{m.group(1)} compared, {m.group(2)} mismatches", text)
+    return text, done
