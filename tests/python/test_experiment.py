@@ -289,6 +289,21 @@ def test_worst_case_objective_and_leave_one_model_out():
     for ch in both.choices.values():
         assert ch.objective == min(ch.fold_objectives.values())
         assert ch.objective_mean == pytest.approx(np.mean(list(ch.fold_objectives.values())))
+    # recomputed from the candidates' detections: each fold's score scaled to all runs, the
+    # objective their minimum, and the choice (Ke: no lag constraint) the best minimum
+    for (m, p), ch in both.choices.items():
+        cands = tune.candidates(m, p)
+        conf = cache[(m, p, tuple(map(repr, cands)))][1]
+        J = []
+        for f in both.folds:
+            sel = np.array([r.spec.participant.model == f for r in two.records])
+            recs = [r for r, s in zip(two.records, sel) if s]
+            sc = tune._scores(conf[:, sel], recs)
+            J.append(sum(tp - 2 * fp for tp, fp, _ in sc.values()) * len(two.records) / len(recs))
+        Jmin = np.min(J, axis=0)
+        assert ch.objective == Jmin[cands.index(ch.detector)]
+        if p == "Ke":
+            assert ch.objective == Jmin.max()
     lomo = tune.tune_setting(two, leave_out=models[1], cache=cache)
     alone = tune.tune_setting(one)
     assert lomo.folds == [models[0]] and lomo.leave_out == models[1] and lomo.n_runs == 2

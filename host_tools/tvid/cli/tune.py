@@ -13,7 +13,7 @@ from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, 
                                         matrix_header, matrix_rows, pairing_rows, reference_header,
                                         reference_rows)
 from tvid.experiment.report import check_targets, write_report
-from tvid.experiment.runner import ESTIMATORS, run_experiments
+from tvid.experiment.runner import ESTIMATORS, default_setting, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
 from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
                                          tune_markdown)
@@ -57,8 +57,9 @@ def _cmd_tune(args) -> int:
     train, test = first[args.cohort][args.train_seed], first[args.cohort][args.test_seed]
     caches = {(e, sp): {} for e in ests for sp in specs}
     tres = tune_setting(train, progress=not args.no_progress, cache=caches[(ests[0], args.cohort)], **tkw)
-    train.evaluate(tres.setting)
-    test.evaluate(tres.setting)
+    for exp in (train, test):
+        exp.evaluate(default_setting())       # the paper's and the scale-free kinds' defaults
+        exp.evaluate(tres.setting)
     agree = fast_path_agrees(tres, train)
     gens = []
     memo: dict = {}
