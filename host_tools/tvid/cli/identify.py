@@ -52,8 +52,8 @@ def add_parser(sub) -> None:
     tg.add_argument("--settings", metavar="TUNED.json",
                     help="run this detector bank instead of --method and the detection "
                          "hyperparameter options: 'tvid tune''s tuned.json or a "
-                         "Setting.to_json() file (MA, TICA, CUSUM on Ke and Kedot; TICA needs "
-                         "--reference or --centre-*). The bank was tuned with detectors watching "
+                         "Setting.to_json() file (any of the detector kinds on Ke and Kedot; TICA "
+                         "and TICA-REL need --reference or --centre-*). The bank was tuned with detectors watching "
                          "from 5 s after the start of each recording: give --detect-from 5 to "
                          "match")
     tg.add_argument("--centre-ke", type=float, metavar="C", help="TICA band centre on Ke")

@@ -156,7 +156,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "tune", help="tune the detector hyperparameters on a training cohort, test on another",
         description="Search the detector hyperparameters (MA: delta, dT, n_s; TICA: delta, dT; "
-                    "CUSUM: slack, h, n_s, dT; each one- or two-sided) over a fixed grid on the "
+                    "CUSUM: slack, h, n_s, dT; the scale-free kinds TICA-REL, MA-REL, MA-SIGMA, "
+                    "CUSUM-SIGMA in their own units; each one- or two-sided) over a fixed grid on the "
                     "training cohort's identified traces, maximising TP - w FP (both conditions, "
                     "one setting per method x parameter) with the Kedot detectors' median TP lag "
                     "on TV12F a margin earlier than the median subjective lag; then score the chosen setting on a disjoint "
@@ -165,7 +166,9 @@ def add_parser(sub) -> None:
                     "Then the generalisation matrix: the setting tuned on --cohort and one tuned "
                     "on --gen-cohort (default mixed), each scored on other seeds, on the other "
                     "cohort, and (several models) with each model left out of training; worst "
-                    "case and mean per detector, false alarms on the no-change reference runs. "
+                    "case and mean per detector, false alarms on the no-change reference runs; "
+                    "all of it for each estimator (--estimators), and which estimator x detector "
+                    "pairing holds best on the held-out sets. "
                     "Writes tuned.json (for 'tvid experiment --settings' and 'tvid identify "
                     "--settings'), tune.md and full train/ and test/ reports.")
     add_protocol_args(p, with_seed=False)

@@ -217,9 +217,10 @@ def lomo_rows(g: Generalisation) -> List[list]:
             for mdl, tr in g.lomo.items()]
 
 
-def _held_out(g: Generalisation, kind: str, m: str, p: str):
-    """Scores (TP - w FP per 72 runs) of one detector over every held-out set and condition,
-    with their labels, and its false alarms / runs on the held-out no-change runs."""
+def _held_out(g: Generalisation, kind: str, m: str, p: str) -> Tuple[float, str, float, str]:
+    """One detector's (TP - w FP) per 72 runs over every held-out set and condition: the worst,
+    where, the mean; and its false alarms / runs on the held-out no-change runs ("-" for the
+    fixed-centre kinds)."""
     sc, fa, nref = [], 0, 0
     for s in g.sets:
         if not s.held_out:
@@ -228,10 +229,11 @@ def _held_out(g: Generalisation, kind: str, m: str, p: str):
             cf = s.tables[kind].get((c, m, p))
             if cf is not None and s.n[c]:
                 sc.append((_score(cf, s.n[c], g.fp_weight), f"{s.label} {c}"))
-        if (m, p) in REF_DETECTORS:
-            fa += s.ref_fa[kind].get((m, p), 0)
-            nref += s.n_refs
-    return sc, fa, nref
+        fa += s.ref_fa[kind].get((m, p), 0)
+        nref += s.n_refs
+    worst = min(sc, key=lambda x: x[0])
+    return (worst[0], worst[1], float(np.mean([x[0] for x in sc])),
+            f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-")
 
 
 PAIRING_HEADER = ["pairing: estimator", "tuned on", "method", "param", "tuned: worst held-out",
@@ -239,20 +241,15 @@ PAIRING_HEADER = ["pairing: estimator", "tuned on", "method", "param", "tuned: w
 
 
 def pairing_rows(gens: Sequence[Generalisation]) -> List[list]:
-    """Per estimator, training cohort and detector: worst (and where) and mean held-out score of
-    the tuned setting over both conditions, the same for the default, and the tuned setting's
-    false alarms on the held-out sets' no-change runs (fixed-centre kinds: '-')."""
+    """Per estimator, training cohort and detector: :func:`_held_out` of the tuned setting and
+    of the default, and the tuned setting's held-out false alarms."""
     rows = []
     for g in gens:
         for (m, p) in g.tres.setting.keys():
-            row = [g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p]
-            for kind in ("tuned", "default"):
-                sc, fa, nref = _held_out(g, kind, m, p)
-                worst = min(sc, key=lambda x: x[0])
-                row += [f"{worst[0]:.1f} ({worst[1]})", f"{np.mean([x[0] for x in sc]):.1f}"]
-                if kind == "tuned":
-                    tuned_fa = f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-"
-            rows.append(row + [tuned_fa])
+            tw, tat, tm, fa = _held_out(g, "tuned", m, p)
+            dw, dat, dm, _ = _held_out(g, "default", m, p)
+            rows.append([g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p,
+                         f"{tw:.1f} ({tat})", f"{tm:.1f}", f"{dw:.1f} ({dat})", f"{dm:.1f}", fa])
     return rows
 
 
@@ -264,20 +261,10 @@ def best_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per training cohort and parameter, the tuned estimator x detector pairing with the
     largest worst-case held-out score (ties: larger mean), every estimator competing."""
     rows = []
-    cohorts = list(dict.fromkeys((g.cohort, g.train_seed) for g in gens))
-    for co, seed in cohorts:
+    for co, seed in dict.fromkeys((g.cohort, g.train_seed) for g in gens):
         for p in PARAMS:
-            cands = []
-            for g in gens:
-                if (g.cohort, g.train_seed) != (co, seed):
-                    continue
-                for (m, q) in g.tres.setting.keys():
-                    if q != p:
-                        continue
-                    sc, fa, nref = _held_out(g, "tuned", m, p)
-                    worst = min(x[0] for x in sc)
-                    cands.append((worst, float(np.mean([x[0] for x in sc])), g.estimator, m,
-                                  f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-"))
-            w, mean, est, m, fa = max(cands, key=lambda x: (x[0], x[1]))
+            cands = [(_held_out(g, "tuned", m, p), g.estimator, m) for g in gens
+                     if (g.cohort, g.train_seed) == (co, seed) for (m, q) in g.tres.setting.keys() if q == p]
+            (w, _, mean, fa), est, m = max(cands, key=lambda x: (x[0][0], x[0][2]))
             rows.append([f"{co} s{seed}", p, est.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa])
     return rows

@@ -85,8 +85,8 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
     L = [f"# Detector tuning: train cohort seed {train.cohort.seed}, test cohort seed {test.cohort.seed}\n",
          f"Regenerate: `{command}`\n",
          "## Method\n",
-         f"- Exhaustive search of a fixed grid ({tres.n_candidates} candidates over the 6 method × "
-         f"parameter families) on the {tres.n_runs} protocol runs of the training cohort; "
+         f"- Exhaustive search of a fixed grid ({tres.n_candidates} candidates over the "
+         f"{len(tres.choices)} method × parameter families) on the {tres.n_runs} protocol runs of the training cohort; "
          f"objective J = min over the training cohort's pilot/remnant-model folds of Σ over "
          f"TV12F, TV12S of (TP − {tres.fp_weight:g} FP) (each fold scaled to the whole "
          f"training set; {len(tres.folds)} fold{'s' if len(tres.folds) != 1 else ''}: "
