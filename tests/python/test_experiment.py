@@ -198,6 +198,23 @@ def test_small_experiment_runs_and_reproduces_pipeline(small_exp):
     assert again.evaluations["default"].outcomes == e.evaluations["default"].outcomes
 
 
+def test_run_experiments_identifies_each_run_by_each_estimator(small_exp):
+    """One simulation per run, identified by ARX and by IV: the ARX result is the single-estimator
+    experiment's, the IV one sees the same runs (button, change) through other estimates, with
+    its own TICA centres."""
+    both = ex.run_experiments(_small(11), ("arx", "iv"), jobs=1, progress=False)
+    arx, iv = both["arx"], both["iv"]
+    assert arx.estimator == "arx" and iv.estimator == "iv" and iv.config.estimator == "iv"
+    for a, b, c in zip(small_exp.records, arx.records, iv.records):
+        np.testing.assert_array_equal(a.Kedot, b.Kedot)
+        assert (b.t_button, b.t_change, b.spec) == (c.t_button, c.t_change, c.spec)
+        assert not np.array_equal(np.nan_to_num(b.Kedot), np.nan_to_num(c.Kedot))
+    assert arx.evaluations["default"].outcomes == small_exp.evaluations["default"].outcomes
+    assert iv.centres != arx.centres and iv.pipeline_check[1] == 0
+    with pytest.raises(ValueError):
+        ex.run_experiments(_small(11), ("arx", "ud"), jobs=1, progress=False)
+
+
 def test_watch_mask_and_detect_from(small_exp):
     r = small_exp.records[0]
     w = ex.watch_mask(r, 5.0)

@@ -26,6 +26,11 @@ during the run-in (15 s and 10 s run-ins) is before M and so scores as an FP. Th
 measurement windows of the participant's reference runs, from t = 10 s on (the start-up
 transient excluded), never the true values (the identification is biased by the remnant: Kedot ~10 % low).
 
+**Estimators.** :func:`run_experiments` simulates each run once and identifies it with every
+estimator asked for (the paper's RLS-ARX, the bias-free IV of docs/ESTIMATORS.md, which is
+given the forcing function), one :class:`ExperimentResult` per estimator, each with the TICA
+centres of its own reference-run estimates.
+
 Runs are spread over ``jobs`` worker processes (fork where available) with a tqdm progress bar
 on stderr.
 """
