@@ -257,6 +257,27 @@ def test_fast_path_matches_libtvid_detector(small_exp, method):
         assert n == 30 * 4 and bad == 0
 
 
+@pytest.mark.parametrize("method", ("MA-SIGMA", "CUSUM-SIGMA"))
+def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
+    """A stretch held constant (a frozen estimate) gives s = 0: libtvid has no band there (a
+    non-detection that ends a raw run, no CUSUM update), and the jump out of it is many sigmas;
+    the fast path does the same, candidate by candidate."""
+    from dataclasses import replace as dc_replace
+
+    recs = []
+    for r in small_exp.records:
+        kedot = r.Kedot.copy()
+        kedot[3000:4200] = kedot[3000]            # > 2 n_s valid samples for n_s 250 and 500
+        recs.append(dc_replace(r, Kedot=kedot))
+    cands = [d for d in tune.candidates(method, "Kedot") if d.n_s in (250, 500)]
+    pick = [cands[i] for i in np.random.default_rng(5).choice(len(cands), 40, replace=False)]
+    n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
+    assert n == 40 * 4 and bad == 0
+    det = TraceDetector(Detector("Kedot", method, 3.0, 0.0, 250, h=5.0))
+    out = det.run(recs[0].Kedot, ex.watch_mask(recs[0], small_exp.detect_from))
+    assert np.isnan(out.centre[3000 + 2 * 250:4200]).all()      # no band while s = 0
+
+
 def test_window_sigma_is_libtvids_spread(small_exp):
     """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
     the previous n valid watched samples, population standard deviation; and the constants it
