@@ -5,6 +5,7 @@ the held-out evaluation :mod:`tvid.experiment.generalise`."""
 from __future__ import annotations
 
 import math
+import re
 from typing import List, Sequence, Tuple
 
 import numpy as np
@@ -190,8 +191,6 @@ _PIPELINE_CHECK = r"(\d+) compared, (\d+) mismatches"
 
 def _table_blocks(lines: List[str]):
     """(start, end, first header cell) of every Markdown table in ``lines`` (end exclusive)."""
-    import re
-
     out, i = [], 0
     while i < len(lines):
         if (lines[i].startswith("|") and i + 1 < len(lines)
@@ -217,8 +216,6 @@ def sync_document(doc: str, printed: str) -> Tuple[str, List[str]]:
     cell, replaced by the printed one (tables in :data:`SELECTED_TABLES`: the printed rows whose
     first two cells the document's rows name), and the in-pipeline check count replaced.
     Tables ``printed`` lacks (hand-written ones) stay. Returns (text, names of the replaced)."""
-    import re
-
     plines = printed.splitlines()
     ptabs = {name: plines[a:b] for a, b, name in _table_blocks(plines)}
     lines = doc.splitlines()
