@@ -9,6 +9,8 @@ whole file runs in a few seconds.
 import json
 import math
 import os
+import re
+from pathlib import Path
 
 import numpy as np
 import pytest
@@ -196,6 +198,23 @@ def test_small_experiment_runs_and_reproduces_pipeline(small_exp):
     assert again.evaluations["default"].outcomes == e.evaluations["default"].outcomes
 
 
+def test_run_experiments_identifies_each_run_by_each_estimator(small_exp):
+    """One simulation per run, identified by ARX and by IV: the ARX result is the single-estimator
+    experiment's, the IV one sees the same runs (button, change) through other estimates, with
+    its own TICA centres."""
+    both = ex.run_experiments(_small(11), ("arx", "iv"), jobs=1, progress=False)
+    arx, iv = both["arx"], both["iv"]
+    assert arx.estimator == "arx" and iv.estimator == "iv" and iv.config.estimator == "iv"
+    for a, b, c in zip(small_exp.records, arx.records, iv.records):
+        np.testing.assert_array_equal(a.Kedot, b.Kedot)
+        assert (b.t_button, b.t_change, b.spec) == (c.t_button, c.t_change, c.spec)
+        assert not np.array_equal(np.nan_to_num(b.Kedot), np.nan_to_num(c.Kedot))
+    assert arx.evaluations["default"].outcomes == small_exp.evaluations["default"].outcomes
+    assert iv.centres != arx.centres and iv.pipeline_check[1] == 0
+    with pytest.raises(ValueError):
+        ex.run_experiments(_small(11), ("arx", "ud"), jobs=1, progress=False)
+
+
 def test_watch_mask_and_detect_from(small_exp):
     r = small_exp.records[0]
     w = ex.watch_mask(r, 5.0)
@@ -226,8 +245,10 @@ def test_first_confirmations_hand_made():
         assert (det.confirmation if det.confirmed else -1) == want
 
 
-@pytest.mark.parametrize("method", ex.METHODS)
+@pytest.mark.parametrize("method", ex.ALL_METHODS)
 def test_fast_path_matches_libtvid_detector(small_exp, method):
+    """The oracle of the tuning: the numpy replica against the C detector, every kind (a
+    population sigma with ddof 1, or a window that holds the sample itself, fails here)."""
     rng = np.random.default_rng(3)
     for p in ex.PARAMS:
         cands = tune.candidates(method, p)
@@ -236,16 +257,58 @@ def test_fast_path_matches_libtvid_detector(small_exp, method):
         assert n == 30 * 4 and bad == 0
 
 
+@pytest.mark.parametrize("method", ("MA-SIGMA", "CUSUM-SIGMA"))
+def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
+    """A stretch held constant (a frozen estimate) gives s = 0: libtvid has no band there (a
+    non-detection that ends a raw run, no CUSUM update), and the jump out of it is many sigmas;
+    the fast path does the same, candidate by candidate."""
+    from dataclasses import replace as dc_replace
+
+    recs = []
+    for r in small_exp.records:
+        kedot = r.Kedot.copy()
+        kedot[3000:4200] = kedot[3000]            # > 2 n_s valid samples for n_s 250 and 500
+        recs.append(dc_replace(r, Kedot=kedot))
+    cands = [d for d in tune.candidates(method, "Kedot") if d.n_s in (250, 500)]
+    pick = [cands[i] for i in np.random.default_rng(5).choice(len(cands), 40, replace=False)]
+    n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
+    assert n == 40 * 4 and bad == 0
+    det = TraceDetector(Detector("Kedot", method, 3.0, 0.0, 250, h=5.0))
+    out = det.run(recs[0].Kedot, ex.watch_mask(recs[0], small_exp.detect_from))
+    assert np.isnan(out.centre[3000 + 2 * 250:4200]).all()      # no band while s = 0
+
+
+def test_window_sigma_is_libtvids_spread(small_exp):
+    """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
+    the previous n valid watched samples, population standard deviation; and the constants it
+    copies are the header's."""
+    r = small_exp.records[0]
+    w = ex.watch_mask(r, small_exp.detect_from)
+    x = r.Kedot[w & np.isfinite(r.Kedot)]
+    n = 250
+    s = tune.window_sigma(x, n)
+    assert s.size == x.size - n
+    ks = np.flatnonzero(w & np.isfinite(r.Kedot))
+    for j in (n, n + 1, n + 777, x.size - 1):
+        det = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n))
+        det.run(r.Kedot[:ks[j]], w[:ks[j]])                 # fed up to (not including) sample j
+        assert det.scale() == pytest.approx(s[j - n], rel=1e-13, abs=0)
+    assert tune.window_sigma(x[:n], n).size == 0
+    header = (Path(__file__).resolve().parents[2] / "libtvid/include/tvid/tvid_detect.h").read_text()
+    assert f"#define TVID_DETECT_SIGMA_FLOOR_ULPS {tune.SIGMA_FLOOR_ULPS}U" in header
+    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == tune.Z_MAX
+
+
 def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
     a = tune.tune_setting(small_exp)
     b = tune.tune_setting(small_exp)
     assert a.setting.detectors == b.setting.detectors
     assert a.n_candidates == tune.grid_size() and a.n_runs == 4
     small_exp.evaluate(a.setting)
-    assert tune.fast_path_agrees(a, small_exp) == (12, 0)
+    assert tune.fast_path_agrees(a, small_exp) == (2 * 2 * len(ex.ALL_METHODS), 0)
     for (m, p), d in a.setting.detectors.items():
         assert d.method == m and d.param == p
-        TraceDetector(d)                                    # libtvid accepts it
+        TraceDetector(a.setting.detector(m, p, 1.0))       # libtvid accepts it (any centre)
     with pytest.raises(ValueError):
         tune.tune_setting(small_exp, lag_constraint="TV12X")
 
@@ -264,6 +327,21 @@ def test_worst_case_objective_and_leave_one_model_out():
     for ch in both.choices.values():
         assert ch.objective == min(ch.fold_objectives.values())
         assert ch.objective_mean == pytest.approx(np.mean(list(ch.fold_objectives.values())))
+    # recomputed from the candidates' detections: each fold's score scaled to all runs, the
+    # objective their minimum, and the choice (Ke: no lag constraint) the best minimum
+    for (m, p), ch in both.choices.items():
+        cands = tune.candidates(m, p)
+        conf = cache[(m, p, tuple(map(repr, cands)))][1]
+        J = []
+        for f in both.folds:
+            sel = np.array([r.spec.participant.model == f for r in two.records])
+            recs = [r for r, s in zip(two.records, sel) if s]
+            sc = tune._scores(conf[:, sel], recs)
+            J.append(sum(tp - 2 * fp for tp, fp, _ in sc.values()) * len(two.records) / len(recs))
+        Jmin = np.min(J, axis=0)
+        assert ch.objective == Jmin[cands.index(ch.detector)]
+        if p == "Ke":
+            assert ch.objective == Jmin.max()
     lomo = tune.tune_setting(two, leave_out=models[1], cache=cache)
     alone = tune.tune_setting(one)
     assert lomo.folds == [models[0]] and lomo.leave_out == models[1] and lomo.n_runs == 2
@@ -385,19 +463,30 @@ def test_cli_tune_small(tmp_path, capsys):
     assert obj["tuning"]["train_seed"] == 1 and obj["tuning"]["test_seed"] == 3
     assert obj["tuning"]["folds"] == ["nm/lp1/none"]
     gens = obj["generalisation"]
-    assert [g["cohort"] for g in gens] == ["stationary", "mixed"]
+    assert [(g["cohort"], g["estimator"]) for g in gens] == [
+        ("stationary", "arx"), ("mixed", "arx"), ("stationary", "iv"), ("mixed", "iv")]
     models = list(co.COHORT_SPECS["mixed"].models[:2])
     assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3"]
                                                      + [f"LOMO {m}" for m in models])
     lomo = gens[1]["sets"][-1]
     assert lomo["runs"] == {"TV12F": 9, "TV12S": 9} and lomo["reference_runs"] == 3
+    # every kind is in the matrix, default and tuned, and on the no-change runs
+    assert {k.split("/")[1] for k in lomo["tuned"]} == set(ex.ALL_METHODS)
+    assert set(lomo["reference_false_alarms"]["default"]) == {
+        f"{m}-{p}" for m in ex.ALL_METHODS if m not in ex.FIXED_CENTRE for p in ex.PARAMS}
+    # the IV matrices score other traces than the ARX ones
+    assert gens[3]["sets"][0]["default"] != gens[1]["sets"][0]["default"]
     md = (out / "tune.md").read_text()
-    for needle in ("## Generalisation matrix: tuned on stationary seed 1",
-                   "## Generalisation matrix: tuned on mixed seed 1", "| tuned on mixed s1 |",
-                   f"LOMO {models[0]} (9)", "worst (TP−2FP)/72", "| reference runs (tuned on mixed s1) |"):
+    for needle in ("## Generalisation matrix: tuned on stationary seed 1 (ARX)",
+                   "## Generalisation matrix: tuned on mixed seed 1 (IV)", "| tuned on mixed s1 |",
+                   "| tuned on mixed s1 (IV) |", f"LOMO {models[0]} (9)", "worst (TP−2FP)/72",
+                   "| reference runs (tuned on mixed s1) |", "| pairing: estimator |",
+                   "| best pairing: tuned on |"):
         assert needle in md, needle
+    pair = [r for r in md.splitlines() if r.startswith("| ARX | mixed s1 |") or r.startswith("| IV | mixed s1 |")]
+    assert len(pair) == 2 * 2 * len(ex.ALL_METHODS)
     s = ex.load_setting(str(out / "tuned.json"))
-    assert len(s.detectors) == 6
+    assert len(s.detectors) == 2 * len(ex.ALL_METHODS)
     run = tmp_path / "run.csv"
     ref = tmp_path / "ti.csv"
     assert main(["simulate", "--condition", "TV12S", "--seed", "2", "--out", str(run)]) == 0

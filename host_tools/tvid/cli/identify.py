@@ -12,6 +12,7 @@ from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_ar
                              check_time_options, config_from_args, detectors_from_args, make_pipeline,
                              write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
+from tvid.experiment.runner import FIXED_CENTRE
 from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, RunResult
 from tvid.tables import fmt, text_table
 
@@ -51,8 +52,8 @@ def add_parser(sub) -> None:
     tg.add_argument("--settings", metavar="TUNED.json",
                     help="run this detector bank instead of --method and the detection "
                          "hyperparameter options: 'tvid tune''s tuned.json or a "
-                         "Setting.to_json() file (MA, TICA, CUSUM on Ke and Kedot; TICA needs "
-                         "--reference or --centre-*). The bank was tuned with detectors watching "
+                         "Setting.to_json() file (any of the detector kinds on Ke and Kedot; TICA "
+                         "and TICA-REL need --reference or --centre-*). The bank was tuned with detectors watching "
                          "from 5 s after the start of each recording: give --detect-from 5 to "
                          "match")
     tg.add_argument("--centre-ke", type=float, metavar="C", help="TICA band centre on Ke")
@@ -106,7 +107,7 @@ def detector_rows(res: RunResult, t0: float) -> List[dict]:
             "name": d.detector.name, "param": d.detector.param, "method": d.detector.method,
             "delta": d.detector.delta, "dT": d.detector.dT, "side": d.detector.side,
             "n_s": d.detector.n_s if d.detector.method == "MA" else None,
-            "centre": d.detector.centre if d.detector.method == "TICA" else None,
+            "centre": d.detector.centre if d.detector.method in FIXED_CENTRE else None,
             "confirmed": d.confirmed,
             "onset_time": None if d.onset_time is None else t0 + d.onset_time,
             "confirmation_time": None if d.confirmation_time is None else t0 + d.confirmation_time,
@@ -181,7 +182,7 @@ def run(args) -> int:
                          optional=("ft",) + (_TRUTH_COLUMNS if args.plot else ()))
     _need_ft(args, cols, args.inp)
     centres: Dict[str, float] = {}
-    if "TICA" in methods:
+    if any(m in FIXED_CENTRE for m in methods):
         if args.reference is not None:
             ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol, optional=("ft",))
             _need_ft(args, ref, args.reference)

@@ -9,12 +9,14 @@ import time
 
 from tvid.cli.common import CliError
 from tvid.cli.experiment import add_protocol_args, cohort_from_args, detect_from_args
-from tvid.experiment.generalise import (generalisation, matrix_header, matrix_rows, reference_header,
-                                       reference_rows)
+from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, generalisation,
+                                        matrix_header, matrix_rows, pairing_rows, reference_header,
+                                        reference_rows)
 from tvid.experiment.report import check_targets, write_report
-from tvid.experiment.runner import run_experiment
+from tvid.experiment.runner import ESTIMATORS, default_setting, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
-from tvid.experiment.tune_report import COMBINED_HEADER, combined_rows, tune_json, tune_markdown
+from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
+                                         tune_markdown)
 from tvid.tables import text_table
 
 def _cmd_tune(args) -> int:
@@ -42,25 +44,35 @@ def _cmd_tune(args) -> int:
     # cohort (--gen-cohort, default "mixed": several pilot/remnant models, so that each can be
     # left out of training); each is tested on its own spec's other seeds and on the other's.
     specs = [args.cohort] + ([args.gen_cohort] if args.gen_cohort not in ("none", args.cohort) else [])
-    exps = {}
+    # Each run is simulated once and identified by every estimator (--estimators); the first
+    # gives the train/test tables and tuned.json, each gets its generalisation matrices.
+    ests = list(dict.fromkeys(args.estimators))
+    exps = {e: {} for e in ests}
     for sp in specs:
         args_sp = _with_cohort(args, sp)
-        exps[sp] = {seed: run_experiment(cohort_from_args(args_sp, seed), **kw)
-                    for seed in [args.train_seed, args.test_seed] + extra}
-    train, test = exps[args.cohort][args.train_seed], exps[args.cohort][args.test_seed]
-    caches = {sp: {} for sp in specs}
-    tres = tune_setting(train, progress=not args.no_progress, cache=caches[args.cohort], **tkw)
-    train.evaluate(tres.setting)
-    test.evaluate(tres.setting)
+        for seed in [args.train_seed, args.test_seed] + extra:
+            for e, res in run_experiments(cohort_from_args(args_sp, seed), ests, **kw).items():
+                exps[e].setdefault(sp, {})[seed] = res
+    first = exps[ests[0]]
+    train, test = first[args.cohort][args.train_seed], first[args.cohort][args.test_seed]
+    caches = {(e, sp): {} for e in ests for sp in specs}
+    tres = tune_setting(train, progress=not args.no_progress, cache=caches[(ests[0], args.cohort)], **tkw)
+    for exp in (train, test):
+        exp.evaluate(default_setting())       # the paper's and the scale-free kinds' defaults
+        exp.evaluate(tres.setting)
     agree = fast_path_agrees(tres, train)
     gens = []
-    for sp in specs:
-        tr_sp = exps[sp][args.train_seed]
-        tres_sp = tres if sp == args.cohort else tune_setting(tr_sp, cache=caches[sp], **tkw)
-        tests = [exps[sp][s] for s in [args.test_seed] + extra]
-        cross = [exps[o][s] for o in specs if o != sp for s in [args.test_seed] + extra]
-        gens.append(generalisation(tr_sp, tests, tres_sp, cross, cache=caches[sp], **tkw))
-    n_runs = sum(e.n_runs for d in exps.values() for e in d.values())
+    memo: dict = {}
+    for e in ests:
+        for sp in specs:
+            tr_sp = exps[e][sp][args.train_seed]
+            tres_sp = (tres if (e, sp) == (ests[0], args.cohort)
+                       else tune_setting(tr_sp, cache=caches[(e, sp)], **tkw))
+            tests = [exps[e][sp][s] for s in [args.test_seed] + extra]
+            cross = [exps[e][o][s] for o in specs if o != sp for s in [args.test_seed] + extra]
+            gens.append(generalisation(tr_sp, tests, tres_sp, cross, cache=caches[(e, sp)],
+                                       memo=memo, **tkw))
+    n_sim = sum(x.n_runs for d in first.values() for x in d.values())
 
     print(f"tuned on cohort seed {args.train_seed} ({tres.n_runs} runs), tested on seed "
           f"{args.test_seed}: {tres.n_candidates} candidates searched in {tres.seconds:.2f} s; "
@@ -77,12 +89,15 @@ def _cmd_tune(args) -> int:
     print(f"fast path vs libtvid re-score of the chosen settings on train: {agree[0]} compared, "
           f"{agree[1]} differing")
     for g in gens:
-        print(f"\ngeneralisation matrix, tuned on {g.cohort} seed {g.train_seed} (TP/FP/FN per "
+        print(f"\ngeneralisation matrix, tuned on {g.cohort} seed {g.train_seed}{g.tag} (TP/FP/FN per "
               f"condition, runs per condition in brackets; worst and mean of (TP - "
               f"{args.fp_weight:g} FP) per 72 runs over the held-out sets):")
         print(text_table(matrix_rows(g), matrix_header(g), right_from=4))
-        print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}:")
+        print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}{g.tag}:")
         print(text_table(reference_rows(g), reference_header(g), right_from=1))
+    print("\nestimator x detector on the held-out sets (worst and mean over sets and conditions):")
+    print(text_table(pairing_rows(gens), PAIRING_HEADER, right_from=4))
+    print(text_table(best_rows(gens), BEST_HEADER, right_from=4))
 
     cmd = (f"tvid tune --train-seed {args.train_seed} --test-seed {args.test_seed} "
            + (f"--extra-test-seeds {' '.join(map(str, extra))} " if extra != [4] else "")
@@ -92,7 +107,8 @@ def _cmd_tune(args) -> int:
            f"--lag-margin {args.lag_margin:g}"
            + (f" --participants {args.participants}" if args.participants != 8 else "")
            + (f" --detect-from {args.detect_from}" if detect_from != 5.0 else "")
-           + (f" --score-on {args.score_on}" if args.score_on != "confirmation" else ""))
+           + (f" --score-on {args.score_on}" if args.score_on != "confirmation" else "")
+           + (f" --estimators {' '.join(ests)}" if ests != list(ESTIMATORS) else ""))
     p_json = os.path.join(args.out_dir, "tuned.json")
     try:
         with open(p_json, "w", encoding="utf-8") as fh:
@@ -110,10 +126,19 @@ def _cmd_tune(args) -> int:
         with open(p_md, "w", encoding="utf-8") as fh:
             fh.write(tune_markdown(tres, train, test, cmd, wall, agree, gens))
         files.insert(0, p_md)
+        if args.update_doc:
+            with open(args.update_doc, "r", encoding="utf-8") as fh:
+                doc = fh.read()
+            with open(p_md, "r", encoding="utf-8") as fh:
+                text, done = sync_document(doc, fh.read())
+            with open(args.update_doc, "w", encoding="utf-8") as fh:
+                fh.write(text)
+            files.append(f"{args.update_doc} ({len(done)} tables)")
     except OSError as exc:
         raise CliError(f"cannot write to {args.out_dir}: {exc.strerror or exc}") from None
     print(f"wrote {', '.join(files)}")
-    print(f"tvid tune: {n_runs} runs identified, {tres.n_candidates} candidates, "
+    print(f"tvid tune: {n_sim} runs simulated, each identified by {' and '.join(e.upper() for e in ests)}, "
+          f"{tres.n_candidates} candidates, "
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
 
@@ -131,7 +156,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "tune", help="tune the detector hyperparameters on a training cohort, test on another",
         description="Search the detector hyperparameters (MA: delta, dT, n_s; TICA: delta, dT; "
-                    "CUSUM: slack, h, n_s, dT; each one- or two-sided) over a fixed grid on the "
+                    "CUSUM: slack, h, n_s, dT; the scale-free kinds TICA-REL, MA-REL, MA-SIGMA, "
+                    "CUSUM-SIGMA in their own units; each one- or two-sided) over a fixed grid on the "
                     "training cohort's identified traces, maximising TP - w FP (both conditions, "
                     "one setting per method x parameter) with the Kedot detectors' median TP lag "
                     "on TV12F a margin earlier than the median subjective lag; then score the chosen setting on a disjoint "
@@ -140,7 +166,9 @@ def add_parser(sub) -> None:
                     "Then the generalisation matrix: the setting tuned on --cohort and one tuned "
                     "on --gen-cohort (default mixed), each scored on other seeds, on the other "
                     "cohort, and (several models) with each model left out of training; worst "
-                    "case and mean per detector, false alarms on the no-change reference runs. "
+                    "case and mean per detector, false alarms on the no-change reference runs; "
+                    "all of it for each estimator (--estimators), and which estimator x detector "
+                    "pairing holds best on the held-out sets. "
                     "Writes tuned.json (for 'tvid experiment --settings' and 'tvid identify "
                     "--settings'), tune.md and full train/ and test/ reports.")
     add_protocol_args(p, with_seed=False)
@@ -154,6 +182,11 @@ def add_parser(sub) -> None:
                    help="second training cohort of the generalisation matrix, with its "
                         "leave-one-model-out folds when it mixes pilot/remnant models "
                         "(default: %(default)s; none: only --cohort)")
+    p.add_argument("--estimators", nargs="+", choices=ESTIMATORS, default=list(ESTIMATORS),
+                   help="identify every run with each of these estimators (the paper's RLS-ARX, "
+                        "the bias-free IV of docs/ESTIMATORS.md) and tune and judge the detectors "
+                        "on each; the first gives the train/test tables and tuned.json "
+                        "(default: %(default)s)"),
     p.add_argument("--fp-weight", type=float, default=2.0, metavar="W",
                    help="objective J = TP - W FP (default: %(default)s)")
     p.add_argument("--lag-constraint", choices=LAG_CONSTRAINTS, default="Kedot",
@@ -164,6 +197,11 @@ def add_parser(sub) -> None:
                    help="... at least S seconds earlier than the subjective median (default: %(default)s)")
     p.add_argument("--out-dir", default="out/tune", metavar="DIR",
                    help="output directory (default: %(default)s)")
+    p.add_argument("--update-doc", metavar="FILE.md",
+                   help="then rewrite FILE.md's results tables (those tune.md holds, by first "
+                        "header cell) and its pipeline-check count from this run's tune.md; "
+                        "prose and hand-written tables stay (EXPERIMENT.md: 'tvid tune "
+                        "--update-doc EXPERIMENT.md')")
     p.add_argument("--no-plots", action="store_true", help="skip the PNG figures of the reports")
     p.add_argument("--no-reports", action="store_true", help="skip the train/ and test/ reports")
     p.set_defaults(func=_cmd_tune)

@@ -5,13 +5,15 @@ the held-out evaluation :mod:`tvid.experiment.generalise`."""
 from __future__ import annotations
 
 import math
+import re
 from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from tvid.experiment.generalise import (choice_header, choice_rows, generalisation_json,
-                                        matrix_header, matrix_rows, reference_header,
-                                        reference_rows)
+from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, choice_header,
+                                        choice_rows, generalisation_json, lomo_header, lomo_rows,
+                                        matrix_header, matrix_rows, pairing_rows,
+                                        reference_header, reference_rows)
 from tvid.experiment.report import PAPER_TABLE1, eval_dict, targets_markdown
 from tvid.experiment.runner import METHODS, PARAMS, ExperimentResult
 from tvid.experiment.tune import GRID, TuneResult
@@ -84,8 +86,8 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
     L = [f"# Detector tuning: train cohort seed {train.cohort.seed}, test cohort seed {test.cohort.seed}\n",
          f"Regenerate: `{command}`\n",
          "## Method\n",
-         f"- Exhaustive search of a fixed grid ({tres.n_candidates} candidates over the 6 method × "
-         f"parameter families) on the {tres.n_runs} protocol runs of the training cohort; "
+         f"- Exhaustive search of a fixed grid ({tres.n_candidates} candidates over the "
+         f"{len(tres.choices)} method × parameter families) on the {tres.n_runs} protocol runs of the training cohort; "
          f"objective J = min over the training cohort's pilot/remnant-model folds of Σ over "
          f"TV12F, TV12S of (TP − {tres.fp_weight:g} FP) (each fold scaled to the whole "
          f"training set; {len(tres.folds)} fold{'s' if len(tres.folds) != 1 else ''}: "
@@ -119,7 +121,8 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
     L.append("## Targets on the test cohort\n")
     L.append(targets_markdown(ev) + "\n")
     for g in gens:
-        L.append(f"## Generalisation matrix: tuned on {g.cohort} seed {g.train_seed}\n")
+        L.append(f"## Generalisation matrix: tuned on {g.cohort} seed {g.train_seed}"
+                 f"{g.tag or ' (ARX)'}\n")
         L.append(f"Folds of the objective: {', '.join(g.tres.folds)}.\n")
         L.append(md_table(choice_rows(g), choice_header(g)) + "\n")
         L.append(f"TP/FP/FN per condition (runs per condition in brackets); `train` is in-sample, "
@@ -130,12 +133,21 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
         L.append(md_table(matrix_rows(g), matrix_header(g), "llll" + "r" * (len(g.sets) + 2)) + "\n")
         L.append("False alarms on the no-change reference runs, default/tuned (TICA: its centres "
                  "come from these runs):\n")
-        L.append(md_table(reference_rows(g), reference_header(g), "lr" + "r" * 4) + "\n")
+        L.append(md_table(reference_rows(g), reference_header(g),
+                          "lr" + "r" * (len(reference_header(g)) - 2)) + "\n")
         if g.lomo:
-            L.append("Leave-one-model-out settings (MA and CUSUM on Kedot):\n")
-            L.append(md_table([[f"without {m}", tr.setting.describe("MA", "Kedot"),
-                                tr.setting.describe("CUSUM", "Kedot")] for m, tr in g.lomo.items()],
-                              [f"LOMO fold ({g.cohort})", "MA Kedot", "CUSUM Kedot"]) + "\n")
+            L.append("Leave-one-model-out settings (Kedot):\n")
+            L.append(md_table(lomo_rows(g), lomo_header(g)) + "\n")
+    if gens:
+        L.append("## Estimator × detector on what it did not see\n")
+        L.append(f"Per estimator, training cohort and detector, the tuned setting's (and the "
+                 f"default's) worst and mean (TP − {gens[0].fp_weight:g} FP) per 72 runs over "
+                 f"every held-out column and both conditions of its matrix, and the tuned "
+                 f"setting's false alarms on the held-out no-change runs (TICA kinds: their "
+                 f"centres come from those runs). Then, per training cohort and parameter, the "
+                 f"pairing with the best worst case (ties: mean).\n")
+        L.append(md_table(pairing_rows(gens), PAIRING_HEADER, "llll" + "r" * 5) + "\n")
+        L.append(md_table(best_rows(gens), BEST_HEADER, "llll" + "r" * 3) + "\n")
     L.append("Full reports (Table 1 layout beside the paper, lag statistics, figures): `train/` and "
              "`test/` beside this file.\n")
     return "\n".join(L)
@@ -167,3 +179,62 @@ def tune_json(tres: TuneResult, train: ExperimentResult, test: ExperimentResult,
         "generalisation": [generalisation_json(g) for g in gens],
     }
 
+
+
+# --- EXPERIMENT.md from tune.md -----------------------------------------------------------------
+
+# Tables of EXPERIMENT.md that hold a selection of the printed rows (matched on their first two
+# cells, kept in printed order); every other results table is printed whole.
+SELECTED_TABLES = ("lags: condition",)
+_PIPELINE_CHECK = r"(\d+) compared, (\d+) mismatches"
+
+
+def _table_blocks(lines: List[str]):
+    """(start, end, first header cell) of every Markdown table in ``lines`` (end exclusive)."""
+    out, i = [], 0
+    while i < len(lines):
+        if (lines[i].startswith("|") and i + 1 < len(lines)
+                and re.match(r"^\|[\s:|-]+\|$", lines[i + 1])):
+            j = i + 2
+            while j < len(lines) and lines[j].startswith("|"):
+                j += 1
+            first = re.sub(r"\*\*(.*?)\*\*", r"\1", lines[i].strip("|").split("|")[0].strip())
+            out.append((i, j, first))
+            i = j
+        else:
+            i += 1
+    return out
+
+
+def _key(line: str) -> Tuple[str, str]:
+    cells = [c.strip() for c in line.strip().strip("|").split("|")]
+    return cells[0], cells[1]
+
+
+def sync_document(doc: str, printed: str) -> Tuple[str, List[str]]:
+    """``doc`` with each of its tables that ``printed`` (tune.md) also holds, by first header
+    cell, replaced by the printed one (tables in :data:`SELECTED_TABLES`: the printed rows whose
+    first two cells the document's rows name), and the in-pipeline check count replaced.
+    Tables ``printed`` lacks (hand-written ones) stay. Returns (text, names of the replaced)."""
+    plines = printed.splitlines()
+    ptabs = {name: plines[a:b] for a, b, name in _table_blocks(plines)}
+    lines = doc.splitlines()
+    out, done, pos = [], [], 0
+    for a, b, name in _table_blocks(lines):
+        out += lines[pos:a]
+        pos = b
+        if name not in ptabs:
+            out += lines[a:b]
+            continue
+        new = ptabs[name]
+        if name in SELECTED_TABLES:
+            want = {_key(r) for r in lines[a + 2:b]}
+            new = new[:2] + [r for r in new[2:] if _key(r) in want]
+        out += new
+        done.append(name)
+    out += lines[pos:]
+    text = "\n".join(out) + ("\n" if doc.endswith("\n") else "")
+    m = re.search(r"re-run with TraceDetector: " + _PIPELINE_CHECK, printed)
+    if m:
+        text = re.sub(_PIPELINE_CHECK, f"{m.group(1)} compared, {m.group(2)} mismatches", text)
+    return text, done
