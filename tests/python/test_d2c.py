@@ -220,7 +220,7 @@ def test_logm_oracle_agrees_with_cont2discrete(systems):
     ((-1.9, float("inf"), 0.04, -0.04), "TVID_ERR_ARGUMENT", 0),
 ])
 def test_domain_failures_are_flagged_never_nan(precision, theta, status, valid):
-    lib = tvid.lib.pipeline._backend(precision)[1]
+    lib = tvid.lib.backend.backend(precision)[1]
     r = tvid.d2c(theta, T, precision=precision)
     assert r.status == getattr(lib, status) and r.valid == valid and not r.ok
     row = as_row(r)
@@ -241,7 +241,7 @@ def test_unstable_nm_pair_is_flagged(precision, theta):
     """Both poles on or outside the unit circle give a2c > 0 but a1c <= 0: a finite omega and a
     zeta <= 0 of no neuromuscular system. Flagged (once reported fully valid): no NM bit,
     zeta = omega = 0, TVID_ERR_UNSTABLE_NM; the model and the gains stay valid."""
-    lib = tvid.lib.pipeline._backend(precision)[1]
+    lib = tvid.lib.backend.backend(precision)[1]
     r = tvid.d2c(theta, T, precision=precision)
     assert r.status == lib.TVID_ERR_UNSTABLE_NM and r.nm_unstable and not r.ok
     assert r.valid == lib.TVID_D2C_VALID_CT | lib.TVID_D2C_VALID_GAINS
@@ -262,5 +262,5 @@ def test_stable_pair_next_to_the_unit_circle_is_valid(precision):
 
 
 def test_bad_sample_time():
-    assert tvid.d2c((-1.9, 0.92, 0.04, -0.04), 0.0).status == tvid.lib.pipeline._backend("double")[1].TVID_ERR_ARGUMENT
+    assert tvid.d2c((-1.9, 0.92, 0.04, -0.04), 0.0).status == tvid.lib.backend.backend("double")[1].TVID_ERR_ARGUMENT
     assert tvid.d2c((-1.9, 0.92, 0.04, -0.04), -0.01).valid == 0

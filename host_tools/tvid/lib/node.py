@@ -18,15 +18,13 @@ from __future__ import annotations
 
 from typing import Dict, List, Optional, Tuple
 
-from tvid.lib import _libtvid_f32, _libtvid_f64
+from tvid.lib.backend import backend
 from tvid.lib.pipeline import Config, TvidError, c_config, status_name
 
 __all__ = ["Node", "COUNTER_NAMES"]
 
-_BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
-
 # the exact counters of tvid_node_counters_t, in the header's order
-COUNTER_NAMES: Tuple[str, ...] = tuple(name for name, _ in _libtvid_f64.ffi.typeof("tvid_node_counters_t").fields)
+COUNTER_NAMES: Tuple[str, ...] = tuple(name for name, _ in backend("double")[0].typeof("tvid_node_counters_t").fields)
 
 
 class Node:
@@ -46,11 +44,7 @@ class Node:
                  gap_timeout_us: int = 1_000_000, id_base: Optional[int] = None,
                  plant_node: Optional[int] = None, node_id: Optional[int] = None,
                  ft: bool = False, precision: str = "double"):
-        try:
-            mod = _BACKENDS[precision]
-        except KeyError:
-            raise ValueError(f"precision must be 'double' or 'float', not {precision!r}") from None
-        self._ffi, self._lib = ffi, lib = mod.ffi, mod.lib
+        self._ffi, self._lib = ffi, lib = backend(precision)
         cfg = ffi.new("tvid_node_config_t *")
         lib.tvid_node_config_default(cfg)
         if id_base is not None:

@@ -18,9 +18,7 @@ from typing import List, Optional, Sequence
 
 import numpy as np
 
-from tvid.lib import _libtvid_f32, _libtvid_f64
-
-_BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
+from tvid.lib.backend import backend
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 ESTIMATORS = {"arx": "TVID_ESTIMATOR_ARX", "iv": "TVID_ESTIMATOR_IV"}   # Config.estimator -> C
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
@@ -62,16 +60,8 @@ class TvidError(ValueError):
         self.status = status
 
 
-def _backend(precision: str):
-    try:
-        mod = _BACKENDS[precision]
-    except KeyError:
-        raise ValueError(f"precision must be 'double' or 'float', not {precision!r}") from None
-    return mod.ffi, mod.lib
-
-
 def status_name(status: int, precision: str = "double") -> str:
-    ffi, lib = _backend(precision)
+    ffi, lib = backend(precision)
     return ffi.string(lib.tvid_status_name(status)).decode()
 
 
@@ -113,14 +103,14 @@ class D2C:
 
 
 # The C constants (the same in both precisions), for D2C's properties.
-_D2C_VALID_GAINS = _libtvid_f64.lib.TVID_D2C_VALID_GAINS
-_D2C_VALID_NM = _libtvid_f64.lib.TVID_D2C_VALID_NM
-_ERR_UNSTABLE_NM = _libtvid_f64.lib.TVID_ERR_UNSTABLE_NM
+_D2C_VALID_GAINS = backend("double")[1].TVID_D2C_VALID_GAINS
+_D2C_VALID_NM = backend("double")[1].TVID_D2C_VALID_NM
+_ERR_UNSTABLE_NM = backend("double")[1].TVID_ERR_UNSTABLE_NM
 
 
 def d2c(theta: Sequence[float], T: float = 0.01, precision: str = "double") -> D2C:
     """Inverse ZOH of one ARX estimate theta = (a1 a2 b0 b1) at sample time T."""
-    ffi, lib = _backend(precision)
+    ffi, lib = backend(precision)
     th = ffi.new("tvid_real_t[4]", [float(x) for x in theta])
     out = ffi.new("tvid_d2c_t *")
     s = lib.tvid_d2c(th, T, out)
@@ -131,7 +121,7 @@ def d2c(theta: Sequence[float], T: float = 0.01, precision: str = "double") -> D
 def _c_defaults():
     """The paper's settings as libtvid's tvid_pipeline_config_default() gives them: the one
     place they are written down (the Python defaults, the CLI and the benchmark read them here)."""
-    ffi, lib = _backend("double")
+    ffi, lib = backend("double")
     c = ffi.new("tvid_pipeline_config_t *")
     lib.tvid_pipeline_config_default(c)
     r, T = c.rls, float(c.t_s)
@@ -145,7 +135,7 @@ def _c_defaults():
 
 
 PAPER_RLS, PAPER_DETECTOR = _c_defaults()
-DETECTORS_MAX = int(_backend("double")[1].TVID_DETECTORS_MAX)   # detectors per pipeline
+DETECTORS_MAX = int(backend("double")[1].TVID_DETECTORS_MAX)   # detectors per pipeline
 
 
 @dataclass
@@ -271,7 +261,7 @@ class Step:
 def c_config(config: "Config", precision: str = "double"):
     """``config`` as a C ``tvid_pipeline_config_t *`` of the ``precision`` binding (what
     :class:`Pipeline` and :class:`tvid.lib.node.Node` initialise libtvid with)."""
-    ffi, lib = _backend(precision)
+    ffi, lib = backend(precision)
     c = config
     cfg = ffi.new("tvid_pipeline_config_t *")
     lib.tvid_pipeline_config_default(cfg)
@@ -317,7 +307,7 @@ class Pipeline:
         # it was built with (the C instance holds it too).
         self._config = copy.deepcopy(config if config is not None else Config())
         self.precision = precision
-        self._ffi, self._lib = _backend(precision)
+        self._ffi, self._lib = backend(precision)
         self._pl = self._ffi.new("tvid_pipeline_t *")
         s = self._lib.tvid_pipeline_init(self._pl, self._c_config())
         if s != 0:
@@ -481,7 +471,7 @@ class TraceDetector:
 
     def __init__(self, detector: Detector, T: float = 0.01, precision: str = "double"):
         self.detector, self.T, self.precision = detector, T, precision
-        self._ffi, self._lib = _backend(precision)
+        self._ffi, self._lib = backend(precision)
         cfg = self._ffi.new("tvid_detect_config_t *")
         _fill_detect_config(self._lib, cfg, detector, T)
         self._det = self._ffi.new("tvid_detector_t *")
