@@ -505,3 +505,36 @@ def test_cli_help_lists_commands(capsys):
         assert c in text
     for c in ("experiment", "tune", "report"):
         assert main([c, "--help"]) == 0
+
+
+@pytest.mark.parametrize("cohort, expect", [
+    ("stationary", "tvid experiment --seed 3 --cohort stationary --settings t/tuned.json"),
+    ("human-like", "tvid experiment --seed 3 --settings t/tuned.json"),
+    ("mixed", "tvid experiment --seed 3 --cohort mixed --settings t/tuned.json"),
+])
+def test_tune_regenerate_line_names_the_cohort(cohort, expect):
+    """tune trains on stationary by default, `tvid experiment` runs human-like by default: the
+    train/test reports' Regenerate line carries --cohort unless it is the experiment's default,
+    and parses back to tune's cohort and seed."""
+    from tvid.cli import build_parser
+    from tvid.cli.tune import experiment_command
+
+    args = build_parser().parse_args(["tune", "--cohort", cohort])
+    line = experiment_command(args, 3, "t/tuned.json")
+    assert line == expect
+    back = build_parser().parse_args(line.split()[1:])
+    assert (back.cohort, back.seed, back.settings) == (cohort, 3, ["t/tuned.json"])
+
+
+def test_cli_tune_reports_regenerate_the_test_cohort(tmp_path, capsys):
+    """The test/ report written by `tvid tune` (stationary by default) regenerates with --cohort
+    stationary, not with `tvid experiment`'s human-like default, and with tune's protocol
+    options (--participants)."""
+    out = tmp_path / "tune"
+    assert main(["tune", "--participants", "1", "--jobs", "1", "--no-progress", "--no-plots",
+                 "--gen-cohort", "none", "--estimators", "arx", "--extra-test-seeds",
+                 "--out-dir", str(out)]) == 0
+    capsys.readouterr()
+    text = "\n".join(p.read_text() for p in (out / "test").glob("*.md"))
+    assert (f"`tvid experiment --seed 3 --cohort stationary --participants 1 --settings "
+            f"{out / 'tuned.json'}`") in text

@@ -8,7 +8,7 @@ import os
 import time
 
 from tvid.cli.common import CliError
-from tvid.cli.experiment import add_protocol_args, cohort_from_args, detect_from_args
+from tvid.cli.experiment import add_protocol_args, cohort_from_args, command_line, detect_from_args
 from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, generalisation,
                                         matrix_header, matrix_rows, pairing_rows, reference_header,
                                         reference_rows)
@@ -118,7 +118,7 @@ def _cmd_tune(args) -> int:
         if not args.no_reports:
             for name, exp in (("train", train), ("test", test)):
                 out = write_report(exp, os.path.join(args.out_dir, name),
-                                   f"tvid experiment --seed {exp.cohort.seed} --settings {p_json}",
+                                   experiment_command(args, exp.cohort.seed, p_json),
                                    plots=not args.no_plots)
                 files.append(out[0])
         wall = time.perf_counter() - t0
@@ -141,6 +141,17 @@ def _cmd_tune(args) -> int:
           f"{tres.n_candidates} candidates, "
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
+
+def experiment_command(args, seed: int, settings: str) -> str:
+    """The `tvid experiment` line that reruns one of tune's cohorts with the tuned setting: the
+    protocol options of the run (--cohort whenever it is not the experiment's default, which
+    differs from tune's), the seed and the settings file."""
+    import argparse
+
+    ns = argparse.Namespace(**vars(args))
+    ns.seed, ns.settings = seed, [settings]
+    return command_line("experiment", ns)
+
 
 def _with_cohort(args, spec):
     import argparse
