@@ -8,7 +8,7 @@
     tvid bench                           per-sample cost of the C step beside padasip
     tvid experiment --seed 1             the paper's protocol on synthetic participants
     tvid tune --train-seed 1 --test-seed 3
-    tvid report --seed 3 --settings out/tune/tuned.json
+    tvid report --seed 3 --cohort stationary --settings out/tune/tuned.json
     tvid hil --bus pipe                  plant simulator against tvid-fw over CAN
     tvid hil-bench                       HIL latency and throughput
     tvid monitor --bus vcan0             live outputs of a running tvid-fw
