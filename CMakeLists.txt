@@ -31,6 +31,7 @@ set(TVID_SOURCES
     libtvid/src/tvid_d2c.c
     libtvid/src/tvid_detect.c
     libtvid/src/tvid_detect_sf.c
+    libtvid/src/tvid_sigma.c
     libtvid/src/tvid_pipeline.c)
 if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
     list(APPEND TVID_SOURCES libtvid/src/tvid_can.c) # CAN frame codec (pure, no OS)

@@ -23,6 +23,7 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
             cfg->det[i].dwell = 300U;
             cfg->det[i].ma_len = ((uint32_t)TVID_MA_LEN_MAX < 1500U) ? (uint32_t)TVID_MA_LEN_MAX : 1500U;
         }
+        tvid_sigma_config_default(&cfg->sigma);
     }
 }
 
@@ -46,6 +47,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
                 ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK) &&
                  (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
                  (cfg->iv.input_limit >= cfg->rls.input_limit)));
+    ok = ok && (tvid_sigma_config_check(&cfg->sigma) == TVID_OK);
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
         ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
@@ -65,6 +67,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
+        tvid_sigma_reset(&pl->sig, cfg->rls.lambda);
         status = TVID_OK;
     }
     return status;
@@ -85,6 +88,7 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
+        tvid_sigma_reset(&pl->sig, pl->cfg.rls.lambda);
     }
 }
 
@@ -170,6 +174,10 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
                                          TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
     const uint32_t k = pl->rls.k;
     const bool ft_ok = TVID_FABS(ft) <= pl->cfg.rls.input_limit; /* false for NaN, Inf too */
+    if (pl->cfg.sigma.enabled)
+    {
+        tvid_sigma_before(&pl->sig, &pl->rls);
+    }
     tvid_status_t status = tvid_rls_step(&pl->rls, ft_ok ? e : (tvid_real_t)NAN, u);
     if (status == TVID_OK)
     {
@@ -209,6 +217,20 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     else
     {
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
+    }
+    o->sigma_valid = 0U;
+    o->converging = false;
+    if (pl->cfg.sigma.enabled)
+    {
+        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, o->estimating, theta,
+                                         pl->cfg.t_s, &o->params, o->sigma, &o->converging);
+    }
+    else
+    {
+        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+        {
+            o->sigma[i] = TVID_R(0.0);
+        }
     }
     const bool watch = k >= pl->cfg.detect_start;
     for (uint32_t i = 0U; i < (uint32_t)TVID_DETECTORS_MAX; i++)

@@ -27,7 +27,8 @@ _BATCH_LOOP = r"""
 #include "tvid/tvid.h"
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
                 double *theta, double *params, uint8_t *valid, int8_t *status,
-                double *det_centre, uint8_t *det_flags, uint8_t *iv_event)
+                double *det_centre, uint8_t *det_flags, uint8_t *iv_event,
+                double *sigma, uint8_t *sig_flags)
 {
     const size_t nd = pl->cfg.n_detectors;
     tvid_pipeline_output_t o;
@@ -42,6 +43,8 @@ int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const dou
         for (size_t j = 0; j < 8; j++) params[8 * i + j] = (double)v[j];
         valid[i] = o.params.valid;
         iv_event[i] = (uint8_t)o.iv_event;
+        for (size_t j = 0; j < 4; j++) sigma[4 * i + j] = (double)o.sigma[j];
+        sig_flags[i] = (uint8_t)(o.sigma_valid | (o.converging ? 0x80u : 0u));
         for (size_t j = 0; j < nd; j++) {
             const tvid_detection_t *d = &o.det[j];
             det_centre[nd * i + j] = (double)d->centre;

@@ -116,6 +116,26 @@ tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_rea
 bool tvid_iv_plausible(const tvid_real_t theta[4]);
 tvid_status_t tvid_iv_check(const tvid_iv_t *iv);
 
+/* ---- tvid_sigma.h: standard deviations of the parameters, the converging flag ---- */
+#define TVID_SIGMA_WATCH_DEFAULT ...
+#define TVID_SIGMA_WATCH_ALL ...
+typedef struct {
+    bool enabled;
+    uint32_t watch;
+    tvid_real_t level[4];
+} tvid_sigma_config_t;
+typedef struct {
+    tvid_real_t lambda;
+    tvid_real_t v;
+    tvid_real_t w1;
+    tvid_real_t w2;
+    ...;
+} tvid_sigma_t;
+void tvid_sigma_config_default(tvid_sigma_config_t *cfg);
+tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg);
+uint8_t tvid_sigma_jacobian(const tvid_real_t theta[4], tvid_real_t t_s, const tvid_d2c_t *at,
+                            tvid_real_t jac[4][4], tvid_real_t probe_theta[4], tvid_d2c_t *probe);
+
 typedef enum { TVID_ESTIMATOR_ARX, TVID_ESTIMATOR_IV, ... } tvid_estimator_t;
 typedef struct {
     tvid_rls_config_t rls;
@@ -126,6 +146,7 @@ typedef struct {
     uint32_t n_detectors;
     tvid_param_t det_param[...];
     tvid_detect_config_t det[...];
+    tvid_sigma_config_t sigma;
 } tvid_pipeline_config_t;
 typedef struct {
     tvid_pipeline_config_t cfg;
@@ -134,6 +155,7 @@ typedef struct {
     uint32_t d2c_failures;
     tvid_iv_t iv;
     uint32_t ft_held;
+    tvid_sigma_t sig;
     ...;
 } tvid_pipeline_t;
 typedef struct {
@@ -144,6 +166,9 @@ typedef struct {
     tvid_status_t d2c_status;
     tvid_iv_event_t iv_event;
     tvid_detection_t det[...];
+    tvid_real_t sigma[4];
+    uint8_t sigma_valid;
+    bool converging;
 } tvid_pipeline_output_t;
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
 tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
@@ -160,10 +185,12 @@ tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
 
 /* Binding-only batch loop (defined in _build.py): one C call per run, outputs
  * straight into numpy buffers. det_flags bits: 1 band_valid, 2 raw, 4 confirmed.
- * ft NULL: tvid_pipeline_step; else tvid_pipeline_step_ft with ft[i]. */
+ * ft NULL: tvid_pipeline_step; else tvid_pipeline_step_ft with ft[i]. sigma: n x 4;
+ * sig_flags: sigma_valid bits, 0x80 converging. */
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
                 double *theta, double *params, uint8_t *valid, int8_t *status,
-                double *det_centre, uint8_t *det_flags, uint8_t *iv_event);
+                double *det_centre, uint8_t *det_flags, uint8_t *iv_event,
+                double *sigma, uint8_t *sig_flags);
 int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                    double *centre, uint8_t *flags);
 

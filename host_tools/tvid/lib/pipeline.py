@@ -145,6 +145,17 @@ def _c_defaults():
 
 
 PAPER_RLS, PAPER_DETECTOR = _c_defaults()
+
+
+def _c_sigma_defaults():
+    ffi, lib = _backend("double")
+    c = ffi.new("tvid_sigma_config_t *")
+    lib.tvid_sigma_config_default(c)
+    return {"level": float(c.level[0]),
+            "watch": tuple(p for i, p in enumerate(PARAMS) if c.watch & (1 << i))}
+
+
+PAPER_SIGMA = _c_sigma_defaults()
 DETECTORS_MAX = int(_backend("double")[1].TVID_DETECTORS_MAX)   # detectors per pipeline
 
 
@@ -196,6 +207,12 @@ class Config:
     rls_form: str = "conventional"            # covariance update: "conventional" (the paper's) or "ud" (Bierman)
     detect_from: float = 0.0                  # detectors ignore samples before [s]
     estimator: str = "arx"                    # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
+    # Uncertainty (tvid_sigma.h): first-order sigma of Ke Kedot zeta omega and the converging flag,
+    # off by default (the paper's path). sigma_level: converging while sigma_i > level_i |p_i|, one
+    # float for all four or a dict by name; sigma_watch: the parameters that decide converging.
+    sigma: bool = False
+    sigma_level: object = PAPER_SIGMA["level"]
+    sigma_watch: tuple = PAPER_SIGMA["watch"]
     detectors: List[Detector] = field(default_factory=_default_detectors)
 
     def with_detectors(self, *detectors: Detector) -> "Config":
@@ -248,6 +265,8 @@ class RunResult:
     status: np.ndarray         # per-sample status of the step (0 or rejected code)
     detections: List[Detection]
     iv_event: np.ndarray       # "iv" estimator: tvid_iv_event_t per sample (1 = theta is the IV's); 0 with "arx"
+    sigma: np.ndarray = None   # N x 4, sd of (Ke Kedot zeta omega), NaN where not computed (Config.sigma)
+    converging: np.ndarray = None  # Config.sigma: not to be trusted yet (a watched sigma missing or above level)
 
     def detection(self, name: str) -> Detection:
         for d in self.detections:
@@ -266,6 +285,17 @@ class Step:
     params: D2C
     raw: tuple
     confirmed: tuple
+
+
+def _fill_sigma_config(lib, cs, c: "Config") -> None:
+    cs.enabled = bool(c.sigma)
+    levels = c.sigma_level if isinstance(c.sigma_level, dict) else {p: c.sigma_level for p in PARAMS}
+    unknown = set(levels) - set(PARAMS) or set(c.sigma_watch) - set(PARAMS)
+    if unknown:
+        raise ValueError(f"sigma_level / sigma_watch: unknown parameter {sorted(unknown)}, expected {PARAMS}")
+    for i, p in enumerate(PARAMS):
+        cs.level[i] = float(levels.get(p, PAPER_SIGMA["level"]))
+    cs.watch = sum(1 << PARAMS.index(p) for p in set(c.sigma_watch))
 
 
 def c_config(config: "Config", precision: str = "double"):
@@ -298,6 +328,7 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.iv.start_sample = cfg.rls.start_sample
     cfg.t_s = c.T
     cfg.detect_start = _count(c.samples(c.detect_from), "detect_from")
+    _fill_sigma_config(lib, cfg.sigma, c)
     if len(c.detectors) > lib.TVID_DETECTORS_MAX:
         raise ValueError(f"at most {lib.TVID_DETECTORS_MAX} detectors, got {len(c.detectors)}")
     cfg.n_detectors = len(c.detectors)
@@ -401,21 +432,26 @@ class Pipeline:
         centre = np.empty((n, max(nd, 1)))
         flags = np.empty((n, max(nd, 1)), dtype=np.uint8)
         iv_event = np.empty(n, dtype=np.uint8)
+        sigma = np.empty((n, 4))
+        sig_flags = np.empty(n, dtype=np.uint8)
         ffi = self._ffi
         c_ft = ffi.NULL if ft is None else ffi.from_buffer("double[]", ft)
         self._lib.tvid_py_run(self._pl, ffi.from_buffer("double[]", e), ffi.from_buffer("double[]", u), c_ft, n,
                               ffi.from_buffer("double[]", theta), ffi.from_buffer("double[]", params),
                               ffi.from_buffer("uint8_t[]", valid), ffi.from_buffer("int8_t[]", status),
                               ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags),
-                              ffi.from_buffer("uint8_t[]", iv_event))
+                              ffi.from_buffer("uint8_t[]", iv_event),
+                              ffi.from_buffer("double[]", sigma), ffi.from_buffer("uint8_t[]", sig_flags))
         self._note_rows(status)
         gains = (valid & self._lib.TVID_D2C_VALID_GAINS) != 0
         nm = (valid & self._lib.TVID_D2C_VALID_NM) != 0
         dets = [self._detection(i, np.where((flags[:, i] & 1) != 0, centre[:, i], np.nan), (flags[:, i] & 2) != 0)
                 for i in range(nd)]
         t = (row0 + np.arange(n)) * self._config.T
+        sig_ok = (sig_flags[:, None] & (1 << np.arange(4))) != 0
         return RunResult(t, theta, params[:, :4], params[:, 4], params[:, 5], params[:, 6], params[:, 7],
-                         gains, nm, status, dets, iv_event)
+                         gains, nm, status, dets, iv_event, np.where(sig_ok, sigma, np.nan),
+                         (sig_flags & 0x80) != 0)
 
 
     @property

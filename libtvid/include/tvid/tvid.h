@@ -9,6 +9,7 @@
  * - tvid_iv.h       closed-loop recursive instrumental variables, the bias-free companion of tvid_rls
  * - tvid_d2c.h      discrete -> continuous model, Ke Kedot zeta_nm omega_nm
  * - tvid_detect.h   MA and TICA band detectors with dwell time
+ * - tvid_sigma.h    standard deviations of the parameters, the converging flag (opt-in)
  * - tvid_pipeline.h the per-sample chain of the three
  * - tvid_can.h      CAN frame codec of the bus protocol (protocol/tvid.dbc)
  * - tvid_node.h     the support computer's bus node: receive policy, pipeline, output bursts
@@ -27,6 +28,7 @@
 #include "tvid_node.h"
 #include "tvid_pipeline.h"
 #include "tvid_rls.h"
+#include "tvid_sigma.h"
 
 #define TVID_VERSION_MAJOR 0
 #define TVID_VERSION_MINOR 1

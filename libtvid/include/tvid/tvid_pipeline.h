@@ -39,6 +39,15 @@
  * an IV restart -- they see the ARX estimate and iv_event says why. A sample
  * without ft (tvid_pipeline_step()) flushes the IV: its instrument needs ft at
  * consecutive samples. The RLS-ARX outputs are those of the default estimator.
+ *
+ * Uncertainty (cfg.sigma.enabled, tvid_sigma.h; off by default, and then every other output
+ * is bit-identical to a pipeline without it): every estimating sample also yields the
+ * first-order standard deviations of Ke, Kedot, zeta_nm, omega_nm (output sigma, sigma_valid)
+ * from the RLS covariance and an online noise-variance estimate, and the converging flag,
+ * set while a watched sigma is above its level relative to its parameter: the start-up
+ * transient is then flagged instead of published as an estimate. The detectors are not
+ * affected. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md gives the
+ * Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it.
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H
@@ -48,6 +57,7 @@
 #include "tvid_detect.h"
 #include "tvid_iv.h"
 #include "tvid_rls.h"
+#include "tvid_sigma.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -75,6 +85,8 @@ typedef struct
     uint32_t n_detectors;                            /**< 0..TVID_DETECTORS_MAX */
     tvid_param_t det_param[TVID_DETECTORS_MAX];      /**< parameter watched by detector i */
     tvid_detect_config_t det[TVID_DETECTORS_MAX];    /**< settings of detector i */
+    tvid_sigma_config_t sigma;                       /**< uncertainty and converging flag (tvid_sigma.h);
+                                                          off by default */
 } tvid_pipeline_config_t;
 
 /**
@@ -96,6 +108,12 @@ typedef struct
     tvid_iv_event_t iv_event;     /**< TVID_ESTIMATOR_IV: what the IV did (UPDATED: theta is the
                                        IV estimate; otherwise the RLS-ARX one); IDLE with ARX */
     tvid_detection_t det[TVID_DETECTORS_MAX]; /**< detector i's result (first n_detectors) */
+    tvid_real_t sigma[TVID_PARAM_COUNT]; /**< cfg.sigma.enabled: first-order standard deviation of
+                                              Ke, Kedot, zeta_nm, omega_nm (tvid_param_t order) where
+                                              sigma_valid has the bit, else 0; always 0 with sigma off */
+    uint8_t sigma_valid;          /**< bit i: sigma[i] holds a value (tvid_sigma_step()) */
+    bool converging;              /**< cfg.sigma.enabled: a watched parameter is invalid, has no sigma
+                                       or sigma above its level: not to be trusted yet; false with sigma off */
 } tvid_pipeline_output_t;
 
 /** Pipeline instance; treat as opaque. */
@@ -113,13 +131,14 @@ typedef struct
                                                     of e(k) in rls.e_line (index rls.e_head);
                                                     slots not held are never read */
     uint32_t ft_held; /**< latest accepted samples, in a row, that carried ft (<= FT_LEN) */
+    tvid_sigma_t sig; /**< noise variance and scratch of the uncertainty (cfg.sigma.enabled only) */
 } tvid_pipeline_t;
 
 
 /**
  * @brief Paper defaults: tvid_rls_config_default(), t_s 0.01, detect_start 0,
  * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
- * Kedot (delta 0.02). Cost O(1). Cannot fail.
+ * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()). Cost O(1). Cannot fail.
  */
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
 

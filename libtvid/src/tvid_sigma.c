@@ -1,0 +1,255 @@
+/* SPDX-License-Identifier: MIT */
+#include "tvid/tvid_sigma.h"
+
+#include "tvid_math.h"
+#include "tvid_rls_ud.h"
+
+/* Forward-difference step as a fraction of each coordinate's scale: near sqrt(eps) would
+ * be optimal for an exact function, but tvid_d2c() rounds 1 + a1 + a2 to about eps/|1 + a1
+ * + a2| relative, so float needs a coarser step (truncation 0.8 %, rounding 0.1 %). */
+#if TVID_REAL_FLOAT
+#define SIGMA_FD_FRACTION TVID_R(0.0078125)
+#else
+#define SIGMA_FD_FRACTION TVID_R(9.5367431640625e-07)
+#endif
+
+void tvid_sigma_config_default(tvid_sigma_config_t *cfg)
+{
+    if (cfg != NULL)
+    {
+        cfg->enabled = false;
+        cfg->watch = TVID_SIGMA_WATCH_DEFAULT;
+        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+        {
+            cfg->level[i] = TVID_R(0.2);
+        }
+    }
+}
+
+tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg)
+{
+    bool ok = cfg != NULL;
+    if (ok && cfg->enabled)
+    {
+        ok = (cfg->watch & ~TVID_SIGMA_WATCH_ALL) == 0U;
+        for (uint32_t i = 0U; ok && (i < TVID_PARAM_COUNT); i++)
+        {
+            ok = tvid_finite(cfg->level[i]) && (cfg->level[i] > TVID_R(0.0));
+        }
+    }
+    return ok ? TVID_OK : TVID_ERR_ARGUMENT;
+}
+
+void tvid_sigma_reset(tvid_sigma_t *s, tvid_real_t lambda)
+{
+    if (s != NULL)
+    {
+        s->lambda = lambda;
+        s->v = TVID_R(0.0);
+        s->w1 = TVID_R(0.0);
+        s->w2 = TVID_R(0.0);
+    }
+}
+
+void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls)
+{
+    /* e_head still holds e(k-1): e(k - nk) is nk - 1 slots back (nk >= 1). */
+    s->phi[0] = -rls->u_prev[0];
+    s->phi[1] = -rls->u_prev[1];
+    s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk - 1U);
+    s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk);
+    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    {
+        s->theta_prior[i] = rls->theta[i];
+    }
+}
+
+static tvid_real_t residual(const tvid_real_t phi[TVID_RLS_NPARAM], const tvid_real_t theta[TVID_RLS_NPARAM],
+                            tvid_real_t u)
+{
+    return u - (((phi[0] * theta[0]) + (phi[1] * theta[1])) + ((phi[2] * theta[2]) + (phi[3] * theta[3])));
+}
+
+void tvid_sigma_observe(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t u)
+{
+    /* eps epost = eps^2 lambda / (lambda + phi' P phi) >= 0 in exact arithmetic. */
+    const tvid_real_t r = residual(s->phi, s->theta_prior, u) * residual(s->phi, rls->theta, u);
+    s->v = (s->lambda * s->v) + ((r > TVID_R(0.0)) ? r : TVID_R(0.0));
+    s->w1 = (s->lambda * s->w1) + TVID_R(1.0);
+    s->w2 = ((s->lambda * s->lambda) * s->w2) + TVID_R(1.0);
+    if (!tvid_finite(s->v))
+    {
+        /* an absurd residual would otherwise poison V for good (lambda inf = inf) */
+        tvid_sigma_reset(s, s->lambda);
+    }
+}
+
+tvid_status_t tvid_sigma_scale(const tvid_sigma_t *s, tvid_real_t *c)
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if ((s != NULL) && (c != NULL))
+    {
+        const tvid_real_t w11 = s->w1 * s->w1;
+        *c = TVID_R(0.0);
+        status = TVID_ERR_RANGE;
+        /* N_eff = W1^2/W2 >= 5, written without the division; W2 >= 1 after one sample */
+        if ((s->w2 > TVID_R(0.0)) && (w11 >= (TVID_R(5.0) * s->w2)))
+        {
+            *c = (s->v * s->w2) / (w11 - (TVID_R(4.0) * s->w2));
+            status = TVID_OK;
+        }
+    }
+    return status;
+}
+
+static tvid_real_t param_of(const tvid_d2c_t *d, uint32_t i)
+{
+    tvid_real_t v = d->omega;
+    if (i == (uint32_t)TVID_PARAM_KE)
+    {
+        v = d->ke;
+    }
+    else if (i == (uint32_t)TVID_PARAM_KEDOT)
+    {
+        v = d->kedot;
+    }
+    else if (i == (uint32_t)TVID_PARAM_ZETA)
+    {
+        v = d->zeta;
+    }
+    else
+    {
+        /* omega */
+    }
+    return v;
+}
+
+/* The tvid_param_t rows that d holds: Ke, Kedot with the gains, zeta, omega with the pair. */
+static uint8_t rows_of(const tvid_d2c_t *d)
+{
+    uint8_t rows = 0U;
+    if ((d->valid & TVID_D2C_VALID_GAINS) != 0U)
+    {
+        rows |= (uint8_t)((1U << (uint32_t)TVID_PARAM_KE) | (1U << (uint32_t)TVID_PARAM_KEDOT));
+    }
+    if ((d->valid & TVID_D2C_VALID_NM) != 0U)
+    {
+        rows |= (uint8_t)((1U << (uint32_t)TVID_PARAM_ZETA) | (1U << (uint32_t)TVID_PARAM_OMEGA));
+    }
+    return rows;
+}
+
+uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *at,
+                            tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM],
+                            tvid_real_t probe_theta[TVID_RLS_NPARAM], tvid_d2c_t *probe)
+{
+    uint8_t rows = 0U;
+    if ((theta != NULL) && (at != NULL) && (jac != NULL) && (probe_theta != NULL) && (probe != NULL) &&
+        (t_s > TVID_R(0.0)))
+    {
+        const tvid_real_t dc = (TVID_R(1.0) + theta[0]) + theta[1];
+        const tvid_real_t scale_a = SIGMA_FD_FRACTION * (TVID_FABS(dc) + TVID_EPS);
+        const tvid_real_t scale_b = SIGMA_FD_FRACTION * ((TVID_FABS(theta[2]) + TVID_FABS(theta[3])) + TVID_EPS);
+        rows = rows_of(at);
+        for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
+        {
+            for (uint32_t m = 0U; m < TVID_RLS_NPARAM; m++)
+            {
+                probe_theta[m] = theta[m];
+            }
+            tvid_real_t h = scale_b;
+            if (j < 2U)
+            {
+                h = (dc < TVID_R(0.0)) ? -scale_a : scale_a; /* away from an integrator */
+            }
+            probe_theta[j] = theta[j] + h;
+            h = probe_theta[j] - theta[j]; /* the step actually taken, exactly */
+            (void)tvid_d2c(probe_theta, t_s, probe);
+            rows &= rows_of(probe);
+            for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+            {
+                const tvid_real_t d = (param_of(probe, i) - param_of(at, i)) / h;
+                jac[i][j] = d;
+                if (!tvid_finite(d))
+                {
+                    rows &= (uint8_t)~(1U << i);
+                }
+            }
+        }
+        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+        {
+            if ((rows & (1U << i)) == 0U)
+            {
+                for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
+                {
+                    jac[i][j] = TVID_R(0.0);
+                }
+            }
+        }
+    }
+    return rows;
+}
+
+uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_real_t sigma[TVID_PARAM_COUNT])
+{
+    const tvid_real_t (*const p)[TVID_RLS_NPARAM] = s->p;
+    const tvid_real_t (*const jac)[TVID_RLS_NPARAM] = s->jac;
+    uint8_t ok = 0U;
+    for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+    {
+        sigma[i] = TVID_R(0.0);
+        if ((rows & (1U << i)) != 0U)
+        {
+            tvid_real_t q = TVID_R(0.0);
+            for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
+            {
+                const tvid_real_t t = ((p[j][0] * jac[i][0]) + (p[j][1] * jac[i][1])) +
+                                      ((p[j][2] * jac[i][2]) + (p[j][3] * jac[i][3]));
+                q += jac[i][j] * t;
+            }
+            q *= c;
+            if (tvid_finite(q) && (q >= TVID_R(0.0)))
+            {
+                sigma[i] = TVID_SQRT(q);
+                ok |= (uint8_t)(1U << i);
+            }
+        }
+    }
+    return ok;
+}
+
+uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
+                        bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
+{
+    uint8_t ok = 0U;
+    uint8_t rows = 0U;
+    tvid_real_t c = TVID_R(0.0);
+    if (estimating)
+    {
+        tvid_sigma_observe(s, rls, u);
+        if (tvid_sigma_scale(s, &c) == TVID_OK)
+        {
+            rows = tvid_sigma_jacobian(theta, t_s, params, s->jac, s->probe_theta, &s->probe);
+        }
+    }
+    if (rows != 0U)
+    {
+        (void)tvid_rls_covariance(rls, s->p);
+        ok = tvid_sigma_map(s, c, rows, sigma);
+    }
+    else
+    {
+        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+        {
+            sigma[i] = TVID_R(0.0);
+        }
+    }
+    bool conv = (cfg->watch & ~(uint32_t)ok) != 0U; /* a watched sigma missing */
+    for (uint32_t i = 0U; (!conv) && (i < TVID_PARAM_COUNT); i++)
+    {
+        conv = ((cfg->watch & (1U << i)) != 0U) && (sigma[i] > (cfg->level[i] * TVID_FABS(param_of(params, i))));
+    }
+    *converging = conv;
+    return ok;
+}
