@@ -24,14 +24,16 @@ static const char usage_text[] =
     "\n"
     "The libtvid adaptive support computer: receives e/u frames (protocol/tvid.dbc),\n"
     "runs the identification pipeline and sends one burst of 6 output frames\n"
-    "(Ke, Kedot, zeta_nm, omega_nm, detection, health) per sample.\n"
+    "(Ke, Kedot, zeta_nm, omega_nm, detection, health) per sample; 10 with --sigma\n"
+    "(their standard deviations, ids N+16..N+19, before detection and health).\n"
     "\n"
     "bus:\n"
     "  --bus pipe            candump -L lines on stdin, outputs as candump -L lines on\n"
     "                        stdout (default; replay a log with: tvid-fw < log)\n"
     "  --bus IFNAME          SocketCAN raw socket on IFNAME (e.g. vcan0)\n"
     "protocol:\n"
-    "  --id-base N           identifier base (default 200: e N, u N+1, outputs N+10..N+15)\n"
+    "  --id-base N           identifier base, 0..2028 (default 200: e N, u N+1, outputs\n"
+    "                        N+10..N+15, sigmas N+16..N+19)\n"
     "  --node-id N           our CANaerospace node-id (default 20)\n"
     "  --plant-node N        node-id e/u frames must carry (default 10)\n"
     "  --ft                  expect the forcing function (PlantFt, id N+2) too: a sample\n"
@@ -51,6 +53,10 @@ static const char usage_text[] =
     "  --t-s S               sample time [s] (0.01)\n"
     "  --input-limit X       largest accepted |e|, |u| (1e4)\n"
     "  --detect-from S       detectors ignore samples before [s] (0)\n"
+    "uncertainty (libtvid tvid_sigma.h; default off):\n"
+    "  --sigma               publish the sd of Ke, Kedot, zeta_nm, omega_nm and flag\n"
+    "                        Converging while the sd of Ke or Kedot exceeds the level\n"
+    "  --sigma-level X       that level, relative to the parameter (0.2); implies --sigma\n"
     "detectors (default: Ke,MA,delta=0.06 and Kedot,MA,delta=0.02):\n"
     "  --det SPEC            add a detector; the first --det replaces the default bank.\n"
     "                        SPEC = PARAM,METHOD[,delta=X][,dT=S][,n_s=N][,centre=X]\n"
@@ -335,7 +341,9 @@ enum
     OPT_DETECT_FROM,
     OPT_DET,
     OPT_THETA0,
-    OPT_FT
+    OPT_FT,
+    OPT_SIGMA,
+    OPT_SIGMA_LEVEL
 };
 
 static tvid_node_t node; /* about 52 kB: static, not on the stack */
@@ -361,6 +369,8 @@ int main(int argc, char **argv)
         {"det", required_argument, NULL, OPT_DET},
         {"theta0", required_argument, NULL, OPT_THETA0},
         {"ft", no_argument, NULL, OPT_FT},
+        {"sigma", no_argument, NULL, OPT_SIGMA},
+        {"sigma-level", required_argument, NULL, OPT_SIGMA_LEVEL},
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
@@ -390,10 +400,24 @@ int main(int argc, char **argv)
         case OPT_FT:
             cfg.ft = true;
             break;
+        case OPT_SIGMA:
+            cfg.pipeline.sigma.enabled = true;
+            break;
+        case OPT_SIGMA_LEVEL:
+            if ((parse_real(optarg, &v) != 0) || !(v > 0.0) || (v > 1e30))
+            {
+                return usage_error("--sigma-level: need a number > 0, got '%s'", optarg);
+            }
+            cfg.pipeline.sigma.enabled = true;
+            for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+            {
+                cfg.pipeline.sigma.level[i] = (tvid_real_t)v;
+            }
+            break;
         case OPT_ID_BASE:
             if ((parse_u32(optarg, 0x7FFUL, &u32) != 0) || (tvid_can_base_check(u32) != TVID_CAN_OK))
             {
-                return usage_error("--id-base: need 0..2032 (base + 15 must be an 11-bit identifier), got '%s'", optarg);
+                return usage_error("--id-base: need 0..2028 (base + 19 must be an 11-bit identifier), got '%s'", optarg);
             }
             cfg.id_base = u32;
             break;

@@ -19,9 +19,9 @@
 /* Which message an identifier is, per the header's table; -1 when none. */
 static int ref_msg(uint32_t id_base, uint32_t id)
 {
-    static const int offsets[9] = {0, 1, 2, 10, 11, 12, 13, 14, 15};
+    static const int offsets[13] = {0, 1, 2, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19};
     const uint32_t plain = id & ~TVID_CAN_FLAG_RTR;
-    for (int i = 0; i < 9; i++)
+    for (int i = 0; i < 13; i++)
     {
         if (plain == id_base + (uint32_t)offsets[i])
         {
@@ -33,7 +33,7 @@ static int ref_msg(uint32_t id_base, uint32_t id)
 
 static bool ref_float_kind(int m)
 {
-    return (m >= 0) && (m <= 13);
+    return (m >= 0) && ((m <= 13) || (m >= 16)); /* 14, 15: the UCHAR4 messages */
 }
 
 /* The documented precedence for one decoder: kind is "float", 14 or 15. */
@@ -77,7 +77,7 @@ static tvid_can_status_t ref_decode(const tvid_can_frame_t *f, uint32_t id_base,
     }
     if (kind == TVID_CAN_MSG_DETECTION)
     {
-        return ((f->data[7] & TVID_CAN_DET_RESERVED) != 0U) ? TVID_CAN_ERR_VALUE : TVID_CAN_OK;
+        return TVID_CAN_OK; /* every bit defined (bit 7 of byte 7: Converging) */
     }
     return (f->data[4] >= TVID_CAN_STATE_COUNT) ? TVID_CAN_ERR_VALUE : TVID_CAN_OK;
 }

@@ -22,7 +22,9 @@
  *   (a lost sample held at most one frame); rejected is the sum of its reasons;
  * - bursts == samples; bridged <= lost; input_rejected <= samples; gaps <= lost + resyncs;
  * - the callback gets exactly 6 frames (ids base+10..base+15 ascending, one code, each
- *   decodable by the codec with our node-id, floats finite) or 1 health frame (guard); every
+ *   decodable by the codec with our node-id, floats finite; with the uncertainty, on when the
+ *   start sample is odd, 10: the four sigma frames base+16..19 before detection and health;
+ *   off, Converging is never set) or 1 health frame (guard); every
  *   health frame carries the exact counters mod 256, and no carried counter advances by more
  *   than 255 between two health frames; health frames == bursts + health_extra;
  * - tvid_node_finish() twice: the second call emits nothing and changes no counter.
@@ -73,19 +75,21 @@ static void emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
 {
     FUZZ_ASSERT(ctx == &sink);
     sink.calls++;
-    FUZZ_ASSERT((n == TVID_NODE_BURST_LEN) || (n == 1U));
+    const bool sig = node.cfg.pipeline.sigma.enabled;
+    FUZZ_ASSERT((n == (sig ? TVID_NODE_BURST_SIGMA_LEN : TVID_NODE_BURST_LEN)) || (n == 1U));
     if (n == 1U)
     {
         check_health(&frames[0], 0U, false);
         return;
     }
     uint8_t code0 = 0U;
-    for (uint32_t i = 0U; i < 4U; i++)
+    const uint32_t n_float = sig ? 8U : 4U; /* Ke..omega, then their sigmas at ids base + 16..19 */
+    for (uint32_t i = 0U; i < n_float; i++)
     {
         tvid_can_msg_t m = TVID_CAN_MSG_E;
         uint8_t code = 0U;
         float v = 0.0F;
-        FUZZ_ASSERT(frames[i].id == (sink.id_base + 10U + i));
+        FUZZ_ASSERT(frames[i].id == (sink.id_base + ((i < 4U) ? 10U : 12U) + i));
         FUZZ_ASSERT(tvid_can_decode_float(&frames[i], sink.id_base, sink.node_id, &m, &code, &v) == TVID_CAN_OK);
         FUZZ_ASSERT(isfinite(v));
         if (i == 0U)
@@ -96,10 +100,11 @@ static void emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
     }
     tvid_can_detection_t d;
     uint8_t code = 0U;
-    FUZZ_ASSERT(tvid_can_decode_detection(&frames[4], sink.id_base, sink.node_id, &code, &d) == TVID_CAN_OK);
+    FUZZ_ASSERT(tvid_can_decode_detection(&frames[n_float], sink.id_base, sink.node_id, &code, &d) == TVID_CAN_OK);
     FUZZ_ASSERT(code == code0);
     FUZZ_ASSERT((d.raw >> node.cfg.pipeline.n_detectors) == 0U);
-    check_health(&frames[5], code0, true);
+    FUZZ_ASSERT(sig || ((d.flags & TVID_CAN_DET_CONVERGING) == 0U));
+    check_health(&frames[n_float + 1U], code0, true);
 }
 
 static uint64_t buckets(const tvid_node_counters_t *c)
@@ -190,7 +195,7 @@ static void read_config(fuzz_in_t *in, tvid_node_config_t *cfg)
     const uint8_t sel = fuzz_u8(in);
     if ((sel & 1U) != 0U)
     {
-        cfg->id_base = (uint32_t)fuzz_u8(in) * 8U; /* 0..2040: some beyond 2032 (init refuses) */
+        cfg->id_base = (uint32_t)fuzz_u8(in) * 8U; /* 0..2040: some beyond 2028 (init refuses) */
     }
     if ((sel & 2U) != 0U)
     {
@@ -202,6 +207,7 @@ static void read_config(fuzz_in_t *in, tvid_node_config_t *cfg)
     }
     cfg->pipeline.rls.nk = 1U + (fuzz_u8(in) % (uint32_t)TVID_NK_MAX);
     cfg->pipeline.rls.start_sample = fuzz_u8(in);
+    cfg->pipeline.sigma.enabled = (cfg->pipeline.rls.start_sample & 1U) != 0U; /* no byte of its own */
     cfg->pipeline.n_detectors = (uint32_t)((sel >> 3) % 3U);
     for (uint32_t i = 0U; i < cfg->pipeline.n_detectors; i++)
     {

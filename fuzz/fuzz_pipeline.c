@@ -17,7 +17,10 @@
  *  - the output is consistent: k counts accepted samples, estimating only from start_sample
  *    on, the retrieval's validity bits match its status, every valid field is finite,
  *    detections are latched (onset and confirmation never change once confirmed), raw only
- *    inside a band, unused detector slots cleared.
+ *    inside a band, unused detector slots cleared;
+ *  - the uncertainty (on when the start sample is odd): every sigma finite and >= 0, 0 where
+ *    its bit is clear, bits only for parameters the retrieval gave; converging whenever there
+ *    is no estimate; off: no sigma, never converging.
  * Built with small capacities (TVID_MA_LEN_MAX 64, TVID_NK_MAX 16) so that windows wrap
  * within a short input; the code paths are those of the full-size build.
  */
@@ -55,6 +58,7 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
     cfg->rls.form = ud ? TVID_RLS_FORM_UD : TVID_RLS_FORM_CONVENTIONAL;
     cfg->rls.nk = 1U + (fuzz_u8(in) % (uint32_t)TVID_NK_MAX);
     cfg->rls.start_sample = fuzz_u8(in);
+    cfg->sigma.enabled = (cfg->rls.start_sample & 1U) != 0U; /* no byte of its own: the seeds keep their meaning */
     cfg->rls.lambda = (tvid_real_t)(ud ? lambdas_all : lambdas)[a & 7U];
     cfg->rls.p0 = (tvid_real_t)(ud ? p0s_all : p0s)[(a >> 3) & 3U];
     cfg->rls.trace_max = (tvid_real_t)(4.0 * (double)cfg->rls.p0 * (1.0 + (double)(fuzz_u8(in) % 8U)));
@@ -259,6 +263,22 @@ static bool all_zero(const tvid_d2c_t *d)
            real_is_zero(d->ke) && real_is_zero(d->kedot) && real_is_zero(d->zeta) && real_is_zero(d->omega);
 }
 
+/* The uncertainty: finite and >= 0, 0 where not valid, only for parameters the retrieval gave;
+ * off: nothing; on: converging whenever there is no estimate. */
+static void check_sigma(const tvid_pipeline_output_t *o, bool enabled)
+{
+    const uint8_t given = (uint8_t)((((o->params.valid & TVID_D2C_VALID_GAINS) != 0U) ? 0x03U : 0U) |
+                                    (((o->params.valid & TVID_D2C_VALID_NM) != 0U) ? 0x0CU : 0U));
+    FUZZ_ASSERT((o->sigma_valid & (uint8_t)~given) == 0U);
+    for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+    {
+        FUZZ_ASSERT(isfinite(o->sigma[i]) && (o->sigma[i] >= (tvid_real_t)0));
+        FUZZ_ASSERT(((o->sigma_valid >> i) & 1U) != 0U || real_is_zero(o->sigma[i]));
+    }
+    FUZZ_ASSERT(enabled || ((o->sigma_valid == 0U) && !o->converging));
+    FUZZ_ASSERT(!enabled || o->estimating || o->converging);
+}
+
 static void check_params(const tvid_pipeline_output_t *o)
 {
     const tvid_d2c_t *d = &o->params;
@@ -375,6 +395,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             FUZZ_ASSERT(isfinite(o.theta[i]));
         }
         check_params(&o);
+        check_sigma(&o, cfg.sigma.enabled);
         for (uint32_t j = 0U; j < (uint32_t)TVID_DETECTORS_MAX; j++)
         {
             const tvid_detection_t *d = &o.det[j];

@@ -75,6 +75,10 @@ bool tvid_can_msg_is_float(tvid_can_msg_t msg)
     case TVID_CAN_MSG_KEDOT:
     case TVID_CAN_MSG_ZETA:
     case TVID_CAN_MSG_OMEGA:
+    case TVID_CAN_MSG_SIGMA_KE:
+    case TVID_CAN_MSG_SIGMA_KEDOT:
+    case TVID_CAN_MSG_SIGMA_ZETA:
+    case TVID_CAN_MSG_SIGMA_OMEGA:
         is_float = true;
         break;
     case TVID_CAN_MSG_DETECTION:
@@ -126,6 +130,18 @@ tvid_can_status_t tvid_can_classify(uint32_t id_base, uint32_t id, tvid_can_msg_
                 break;
             case 15U:
                 *msg = TVID_CAN_MSG_HEALTH;
+                break;
+            case 16U:
+                *msg = TVID_CAN_MSG_SIGMA_KE;
+                break;
+            case 17U:
+                *msg = TVID_CAN_MSG_SIGMA_KEDOT;
+                break;
+            case 18U:
+                *msg = TVID_CAN_MSG_SIGMA_ZETA;
+                break;
+            case 19U:
+                *msg = TVID_CAN_MSG_SIGMA_OMEGA;
                 break;
             default:
                 status = TVID_CAN_ERR_ID; /* 3..9: unassigned offsets */
@@ -285,16 +301,13 @@ tvid_can_status_t tvid_can_encode_detection(tvid_can_frame_t *f, uint32_t id_bas
     tvid_can_status_t status = TVID_CAN_ERR_ARGUMENT;
     if ((f != NULL) && (d != NULL) && (tvid_can_base_check(id_base) == TVID_CAN_OK))
     {
-        status = TVID_CAN_ERR_VALUE;
-        if ((d->flags & TVID_CAN_DET_RESERVED) == 0U)
-        {
-            put_header(f, id_base, TVID_CAN_MSG_DETECTION, node_id, (uint8_t)TVID_CAN_TYPE_UCHAR4, code);
-            f->data[4] = d->raw;
-            f->data[5] = d->confirmed;
-            f->data[6] = d->band_valid;
-            f->data[7] = d->flags;
-            status = TVID_CAN_OK;
-        }
+        /* every bit of every byte is defined (byte 7's last one is Converging) */
+        put_header(f, id_base, TVID_CAN_MSG_DETECTION, node_id, (uint8_t)TVID_CAN_TYPE_UCHAR4, code);
+        f->data[4] = d->raw;
+        f->data[5] = d->confirmed;
+        f->data[6] = d->band_valid;
+        f->data[7] = d->flags;
+        status = TVID_CAN_OK;
     }
     return status;
 }
@@ -306,10 +319,6 @@ tvid_can_status_t tvid_can_decode_detection(const tvid_can_frame_t *f, uint32_t 
     if ((f != NULL) && (code != NULL) && (d != NULL))
     {
         status = check_kind(f, id_base, node_id, TVID_CAN_MSG_DETECTION, (uint8_t)TVID_CAN_TYPE_UCHAR4);
-        if ((status == TVID_CAN_OK) && ((f->data[7] & TVID_CAN_DET_RESERVED) != 0U))
-        {
-            status = TVID_CAN_ERR_VALUE;
-        }
         if (status == TVID_CAN_OK)
         {
             *code = f->data[3];

@@ -153,14 +153,19 @@ static void guard(tvid_node_t *node)
 static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_output_t *out, bool accepted,
                        bool bridged)
 {
-    static const tvid_can_msg_t floats[4] = {TVID_CAN_MSG_KE, TVID_CAN_MSG_KEDOT, TVID_CAN_MSG_ZETA,
-                                             TVID_CAN_MSG_OMEGA};
-    const tvid_real_t vals[4] = {out->params.ke, out->params.kedot, out->params.zeta, out->params.omega};
+    static const tvid_can_msg_t floats[8] = {TVID_CAN_MSG_KE,       TVID_CAN_MSG_KEDOT,
+                                             TVID_CAN_MSG_ZETA,     TVID_CAN_MSG_OMEGA,
+                                             TVID_CAN_MSG_SIGMA_KE, TVID_CAN_MSG_SIGMA_KEDOT,
+                                             TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA};
+    const tvid_real_t vals[8] = {out->params.ke, out->params.kedot, out->params.zeta, out->params.omega,
+                                 out->sigma[0],  out->sigma[1],     out->sigma[2],    out->sigma[3]};
     tvid_can_frame_t *const burst = node->burst; /* in the instance, not on the stack */
     tvid_can_detection_t det = {0U, 0U, 0U, 0U};
     const bool stale = node->refill > 0U;
+    /* the sigma frames, when sent, sit before detection and health: health still ends a burst */
+    const uint32_t n_float = node->cfg.pipeline.sigma.enabled ? 8U : 4U;
 
-    for (uint32_t i = 0U; i < 4U; i++)
+    for (uint32_t i = 0U; i < n_float; i++)
     {
         (void)tvid_can_encode_float(&burst[i], node->cfg.id_base, floats[i], node->cfg.node_id, code,
                                     to_wire(vals[i]));
@@ -179,7 +184,8 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
     det.flags |= (uint8_t)(stale ? TVID_CAN_DET_STALE : 0U);
     det.flags |= (uint8_t)(bridged ? TVID_CAN_DET_BRIDGED : 0U);
     det.flags |= (uint8_t)(accepted ? 0U : TVID_CAN_DET_INPUT_REJECTED);
-    (void)tvid_can_encode_detection(&burst[4], node->cfg.id_base, node->cfg.node_id, code, &det);
+    det.flags |= (uint8_t)(out->converging ? TVID_CAN_DET_CONVERGING : 0U);
+    (void)tvid_can_encode_detection(&burst[n_float], node->cfg.id_base, node->cfg.node_id, code, &det);
 
     if (stale)
     {
@@ -198,9 +204,9 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
         node->last_state = (uint8_t)TVID_CAN_STATE_WAITING;
     }
     node->last_code = code;
-    encode_health(node, &burst[5]);
+    encode_health(node, &burst[n_float + 1U]);
     node->cnt.bursts++;
-    node->emit(node->emit_ctx, burst, TVID_NODE_BURST_LEN);
+    node->emit(node->emit_ctx, burst, (size_t)n_float + 2U);
 }
 
 /* ---- samples ----------------------------------------------------------- */

@@ -174,9 +174,9 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
                                          TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
     const uint32_t k = pl->rls.k;
     const bool ft_ok = TVID_FABS(ft) <= pl->cfg.rls.input_limit; /* false for NaN, Inf too */
-    if (pl->cfg.sigma.enabled)
+    if (pl->cfg.sigma.enabled && ft_ok)
     {
-        tvid_sigma_before(&pl->sig, &pl->rls);
+        tvid_sigma_before(&pl->sig, &pl->rls, e, u);
     }
     tvid_status_t status = tvid_rls_step(&pl->rls, ft_ok ? e : (tvid_real_t)NAN, u);
     if (status == TVID_OK)

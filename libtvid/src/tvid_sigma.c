@@ -51,16 +51,21 @@ void tvid_sigma_reset(tvid_sigma_t *s, tvid_real_t lambda)
     }
 }
 
-void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls)
+void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
 {
-    /* e_head still holds e(k-1): e(k - nk) is nk - 1 slots back (nk >= 1). */
-    s->phi[0] = -rls->u_prev[0];
-    s->phi[1] = -rls->u_prev[1];
-    s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk - 1U);
-    s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk);
-    for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+    /* tvid_rls_step()'s own acceptance test: a rejected sample must leave the instance as it was */
+    if (tvid_finite(e) && tvid_finite(u) && (TVID_FABS(e) <= rls->cfg.input_limit) &&
+        (TVID_FABS(u) <= rls->cfg.input_limit))
     {
-        s->theta_prior[i] = rls->theta[i];
+        /* e_head still holds e(k-1): e(k - nk) is nk - 1 slots back (nk >= 1). */
+        s->phi[0] = -rls->u_prev[0];
+        s->phi[1] = -rls->u_prev[1];
+        s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk - 1U);
+        s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk);
+        for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+        {
+            s->theta_prior[i] = rls->theta[i];
+        }
     }
 }
 

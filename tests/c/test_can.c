@@ -42,8 +42,8 @@ static void test_ids_and_base(void)
 {
     CHECK_CAN(tvid_can_base_check(0U), TVID_CAN_OK);
     CHECK_CAN(tvid_can_base_check(200U), TVID_CAN_OK);
-    CHECK_CAN(tvid_can_base_check(0x7FFU - 15U), TVID_CAN_OK);
-    CHECK_CAN(tvid_can_base_check(0x7FFU - 14U), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_base_check(0x7FFU - 19U), TVID_CAN_OK); /* the sigma frames end at base + 19 */
+    CHECK_CAN(tvid_can_base_check(0x7FFU - 18U), TVID_CAN_ERR_ARGUMENT);
     CHECK_CAN(tvid_can_base_check(0xFFFFFFFFU), TVID_CAN_ERR_ARGUMENT);
 
     /* The DBC's identifiers at the default base. */
@@ -56,11 +56,16 @@ static void test_ids_and_base(void)
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_OMEGA), 213);
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_DETECTION), 214);
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_HEALTH), 215);
+    CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_SIGMA_KE), 216);
+    CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_SIGMA_OMEGA), 219);
 
-    static const tvid_can_msg_t all[9] = {TVID_CAN_MSG_E,     TVID_CAN_MSG_U,     TVID_CAN_MSG_FT,
-                                          TVID_CAN_MSG_KE,    TVID_CAN_MSG_KEDOT, TVID_CAN_MSG_ZETA,
-                                          TVID_CAN_MSG_OMEGA, TVID_CAN_MSG_DETECTION, TVID_CAN_MSG_HEALTH};
-    static const uint32_t bases[4] = {0U, 200U, 1000U, 0x7FFU - 15U};
+    /* the FLOAT messages first (11 of them), then the two UCHAR4 ones */
+    static const tvid_can_msg_t all[13] = {TVID_CAN_MSG_E,          TVID_CAN_MSG_U,           TVID_CAN_MSG_FT,
+                                           TVID_CAN_MSG_KE,         TVID_CAN_MSG_KEDOT,       TVID_CAN_MSG_ZETA,
+                                           TVID_CAN_MSG_OMEGA,      TVID_CAN_MSG_SIGMA_KE,    TVID_CAN_MSG_SIGMA_KEDOT,
+                                           TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA, TVID_CAN_MSG_DETECTION,
+                                           TVID_CAN_MSG_HEALTH};
+    static const uint32_t bases[4] = {0U, 200U, 1000U, 0x7FFU - 19U};
     for (uint32_t b = 0U; b < 4U; b++)
     {
         uint32_t ours = 0U;
@@ -83,13 +88,13 @@ static void test_ids_and_base(void)
             }
             CHECK_CAN(tvid_can_classify(bases[b], id | TVID_CAN_FLAG_EXT, &m), TVID_CAN_ERR_ID);
         }
-        CHECK_EQ_INT(ours, 9U);
-        for (uint32_t i = 0U; i < 9U; i++)
+        CHECK_EQ_INT(ours, 13U);
+        for (uint32_t i = 0U; i < 13U; i++)
         {
             tvid_can_msg_t m = TVID_CAN_MSG_E;
             CHECK_CAN(tvid_can_classify(bases[b], tvid_can_id(bases[b], all[i]), &m), TVID_CAN_OK);
             CHECK_EQ_INT(m, all[i]);
-            CHECK(tvid_can_msg_is_float(all[i]) == (i < 7U));
+            CHECK(tvid_can_msg_is_float(all[i]) == (i < 11U));
         }
     }
     tvid_can_msg_t m = TVID_CAN_MSG_E;
@@ -248,7 +253,7 @@ static void test_float_rejections(void)
     CHECK_CAN(tvid_can_decode_float(&f, BASE, PLANT, &m, &c, &v), TVID_CAN_OK);
 
     /* identifiers: unassigned offsets, outside the window, extended, non-FLOAT messages */
-    static const uint32_t not_float[] = {199U, 203U, 205U, 209U, 214U, 215U, 216U, 0U, 0x7FFU,
+    static const uint32_t not_float[] = {199U, 203U, 205U, 209U, 214U, 215U, 220U, 0U, 0x7FFU,
                                          200U | TVID_CAN_FLAG_EXT};
     for (size_t i = 0U; i < (sizeof not_float / sizeof not_float[0]); i++)
     {
@@ -331,32 +336,25 @@ static void test_detection(void)
             tvid_can_detection_t in = {0U, 0U, 0U, 0U};
             uint8_t *fields[4] = {&in.raw, &in.confirmed, &in.band_valid, &in.flags};
             *fields[byte] = (uint8_t)(1U << bit);
-            const bool reserved = (byte == 3U) && (bit == 7U);
-            CHECK_CAN(tvid_can_encode_detection(&f, BASE, ASC, (uint8_t)(byte * 8U + bit), &in),
-                      reserved ? TVID_CAN_ERR_VALUE : TVID_CAN_OK);
-            if (!reserved)
+            CHECK_CAN(tvid_can_encode_detection(&f, BASE, ASC, (uint8_t)(byte * 8U + bit), &in), TVID_CAN_OK);
+            for (uint32_t j = 0U; j < 4U; j++)
             {
-                for (uint32_t j = 0U; j < 4U; j++)
-                {
-                    CHECK_EQ_INT(f.data[4U + j], (j == byte) ? (1U << bit) : 0U);
-                }
-                CHECK_EQ_INT(f.data[0], ASC);
-                CHECK_EQ_INT(f.data[1], TVID_CAN_TYPE_UCHAR4);
-                CHECK_EQ_INT(f.data[2], 0);
-                CHECK_EQ_INT(f.data[3], byte * 8U + bit);
-                CHECK_CAN(tvid_can_decode_detection(&f, BASE, ASC, &code, &d), TVID_CAN_OK);
-                CHECK_BYTES_EQ(&d, &in, sizeof d);
-                CHECK_EQ_INT(code, byte * 8U + bit);
+                CHECK_EQ_INT(f.data[4U + j], (j == byte) ? (1U << bit) : 0U);
             }
-            else
-            {
-                const uint8_t raw[8] = {ASC, 16U, 0U, 0U, 0U, 0U, 0U, 0x80U};
-                f = frame_of(214U, 8U, raw);
-                CHECK_CAN(tvid_can_decode_detection(&f, BASE, ASC, &code, &d), TVID_CAN_ERR_VALUE);
-            }
+            CHECK_EQ_INT(f.data[0], ASC);
+            CHECK_EQ_INT(f.data[1], TVID_CAN_TYPE_UCHAR4);
+            CHECK_EQ_INT(f.data[2], 0);
+            CHECK_EQ_INT(f.data[3], byte * 8U + bit);
+            CHECK_CAN(tvid_can_decode_detection(&f, BASE, ASC, &code, &d), TVID_CAN_OK);
+            CHECK_BYTES_EQ(&d, &in, sizeof d);
+            CHECK_EQ_INT(code, byte * 8U + bit);
         }
     }
-    const tvid_can_detection_t ones = {0xFFU, 0xFFU, 0xFFU, 0x7FU};
+    /* byte 7 bit 7 is Converging (was reserved) */
+    const tvid_can_detection_t conv = {0U, 0U, 0U, TVID_CAN_DET_CONVERGING};
+    CHECK_CAN(tvid_can_encode_detection(&f, BASE, ASC, 1U, &conv), TVID_CAN_OK);
+    CHECK_EQ_INT(f.data[7], 0x80U);
+    const tvid_can_detection_t ones = {0xFFU, 0xFFU, 0xFFU, 0xFFU};
     CHECK_CAN(tvid_can_encode_detection(&f, BASE, ASC, 255U, &ones), TVID_CAN_OK);
     CHECK_CAN(tvid_can_decode_detection(&f, BASE, ASC, &code, &d), TVID_CAN_OK);
     CHECK_BYTES_EQ(&d, &ones, sizeof d);

@@ -37,7 +37,7 @@ static void capture(void *ctx, const tvid_can_frame_t *frames, size_t n)
 {
     capture_t *c = ctx;
     c->calls++;
-    if (n == TVID_NODE_BURST_LEN)
+    if ((n == TVID_NODE_BURST_LEN) || (n == TVID_NODE_BURST_SIGMA_LEN))
     {
         c->bursts++;
     }
@@ -188,6 +188,7 @@ static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_ESTIMATING) != 0U, o->estimating);
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_INPUT_REJECTED) != 0U, st != TVID_OK);
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_STALE) != 0U, ora.refill > 0U);
+    CHECK_EQ_INT(d.flags & TVID_CAN_DET_CONVERGING, 0); /* the uncertainty is off */
     flags = d.flags;
     tvid_can_health_t h;
     CHECK_EQ_INT(tvid_can_decode_health(&cap.f[at + 5U], BASE, NODE, &c, &h), TVID_CAN_OK);
@@ -1048,6 +1049,63 @@ static void test_ft_loss_and_bridge(void)
     CHECK_EQ_INT(cap.n, at);
 }
 
+/* The uncertainty enabled: ten frames per burst -- the parameters, their four sigmas, detection,
+ * health last -- every sigma the float32 of the reference pipeline's, Converging its flag. */
+static void test_sigma_burst(void)
+{
+    tvid_node_config_t c = defaults();
+    c.pipeline.sigma.enabled = true;
+    for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+    {
+        c.pipeline.sigma.level[i] = 1.0F; /* white e and 1 % noise: Ke is known to tens of percent */
+    }
+    start(&c);
+    oracle_init(&c);
+    static const tvid_can_msg_t order[8] = {TVID_CAN_MSG_KE,       TVID_CAN_MSG_KEDOT,       TVID_CAN_MSG_ZETA,
+                                            TVID_CAN_MSG_OMEGA,    TVID_CAN_MSG_SIGMA_KE,    TVID_CAN_MSG_SIGMA_KEDOT,
+                                            TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA};
+    uint32_t converging = 0U;
+    uint32_t with_sigma = 0U;
+    long bad = 0;
+    for (uint32_t k = 0U; k < NS; k++)
+    {
+        const size_t at = cap.n;
+        const uint8_t code = (uint8_t)(k & 0xFFU);
+        rx_e(code, in_e[k], (uint64_t)k * T_US);
+        rx_u(code, in_u[k], (uint64_t)k * T_US);
+        CHECK_EQ_INT(cap.n, at + TVID_NODE_BURST_SIGMA_LEN);
+        tvid_pipeline_output_t o;
+        CHECK_STATUS(oracle_step(in_e[k], in_u[k], &o), TVID_OK);
+        const tvid_real_t vals[8] = {o.params.ke, o.params.kedot, o.params.zeta, o.params.omega,
+                                     o.sigma[0],  o.sigma[1],     o.sigma[2],    o.sigma[3]};
+        for (uint32_t i = 0U; i < 8U; i++)
+        {
+            tvid_can_msg_t m = TVID_CAN_MSG_E;
+            uint8_t cd = 0U;
+            float v = 0.0F;
+            if ((tvid_can_decode_float(&cap.f[at + i], BASE, NODE, &m, &cd, &v) != TVID_CAN_OK) || (m != order[i]) ||
+                (cd != code) || (tt_bits_of_f32(v) != tt_bits_of_f32((float)vals[i])))
+            {
+                bad++;
+            }
+        }
+        tvid_can_detection_t d;
+        tvid_can_health_t h;
+        uint8_t cd = 0U;
+        CHECK_EQ_INT(tvid_can_decode_detection(&cap.f[at + 8U], BASE, NODE, &cd, &d), TVID_CAN_OK);
+        CHECK_EQ_INT(tvid_can_decode_health(&cap.f[at + 9U], BASE, NODE, &cd, &h), TVID_CAN_OK);
+        CHECK_EQ_INT((d.flags & TVID_CAN_DET_CONVERGING) != 0U, o.converging);
+        converging += o.converging ? 1U : 0U;
+        with_sigma += (o.sigma_valid != 0U) ? 1U : 0U;
+    }
+    CHECK_EQ_INT(bad, 0);
+    CHECK_EQ_INT(cap.bursts, NS);
+    CHECK(converging >= 300U);           /* at least every sample before the start */
+    CHECK_MSG(converging < NS - 1000U, "converging %u", (unsigned)converging); /* and it ends */
+    CHECK(with_sigma > NS - 400U);
+    /* without the uncertainty the burst stays six frames and Converging 0 (test_equivalence_in_order) */
+}
+
 int main(void)
 {
     make_inputs();
@@ -1069,5 +1127,6 @@ int main(void)
     TT_RUN(test_ft_off_is_foreign);
     TT_RUN(test_ft_pairing);
     TT_RUN(test_ft_loss_and_bridge);
+    TT_RUN(test_sigma_burst);
     TT_MAIN_END();
 }

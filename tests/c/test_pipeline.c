@@ -784,6 +784,300 @@ static void test_ft_rejected(void)
     CHECK_STATUS(tvid_pipeline_check(&tmp), TVID_OK);
 }
 
+/* ---- uncertainty (tvid_sigma.h) ------------------------------------------ */
+
+/* ARX data with white equation error of standard deviation sd: the case the sigma is derived for. */
+typedef struct
+{
+    double e_hist[64];
+    double u1, u2;
+    uint32_t k;
+    tt_rng_t rng;
+    double sd;
+} noisy_gen_t;
+
+static void noisy_next(noisy_gen_t *g, tvid_real_t *e_out, tvid_real_t *u_out)
+{
+    const double e = (double)(tvid_real_t)tt_rng_white(&g->rng);
+    g->e_hist[g->k % 64U] = e;
+    const double e1 = (g->k >= 28U) ? g->e_hist[(g->k - 28U) % 64U] : 0.0;
+    const double e2 = (g->k >= 29U) ? g->e_hist[(g->k - 29U) % 64U] : 0.0;
+    const double u = (double)(tvid_real_t)((-theta_vec[0] * g->u1) - (theta_vec[1] * g->u2) + (theta_vec[2] * e1) +
+                                           (theta_vec[3] * e2) + (g->sd * tt_rng_white(&g->rng)));
+    g->u2 = g->u1;
+    g->u1 = u;
+    g->k++;
+    *e_out = (tvid_real_t)e;
+    *u_out = (tvid_real_t)u;
+}
+
+static void test_sigma_off_is_the_paper(void)
+{
+    static tvid_pipeline_t a;
+    static tvid_pipeline_t b;
+    tvid_pipeline_config_t c = cfg_default();
+    CHECK(!c.sigma.enabled);
+    CHECK_STATUS(tvid_pipeline_init(&a, &c), TVID_OK);
+    c.sigma.enabled = true;
+    CHECK_STATUS(tvid_pipeline_init(&b, &c), TVID_OK);
+    noisy_gen_t g;
+    memset(&g, 0, sizeof g);
+    g.rng.s = 77ULL;
+    g.sd = 0.01;
+    long differ = 0;
+    long sigma_set = 0;
+    for (uint32_t k = 0U; k < 4000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        noisy_next(&g, &e, &u);
+        tvid_pipeline_output_t oa;
+        tvid_pipeline_output_t ob;
+        memset(&oa, 0xA5, sizeof oa); /* the same fill: padding compares equal */
+        memset(&ob, 0xA5, sizeof ob);
+        CHECK_STATUS(tvid_pipeline_step(&a, e, u, &oa), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_step(&b, e, u, &ob), TVID_OK);
+        /* the uncertainty changes no other output, bit for bit */
+        if ((memcmp(oa.theta, ob.theta, sizeof oa.theta) != 0) || (memcmp(&oa.params, &ob.params, sizeof oa.params) != 0) ||
+            (oa.det[0].raw != ob.det[0].raw) || (oa.det[1].centre < ob.det[1].centre) || (oa.det[1].centre > ob.det[1].centre))
+        {
+            differ++;
+        }
+        /* sigma off: zeros, never converging */
+        if ((oa.sigma_valid != 0U) || oa.converging || (oa.sigma[0] > (tvid_real_t)0) || (oa.sigma[3] > (tvid_real_t)0))
+        {
+            sigma_set++;
+        }
+        if (k < c.rls.start_sample)
+        {
+            CHECK(ob.converging && (ob.sigma_valid == 0U)); /* no estimate yet: not to be trusted */
+        }
+    }
+    CHECK_EQ_INT(differ, 0);
+    CHECK_EQ_INT(sigma_set, 0);
+}
+
+static void test_sigma_white_noise(void)
+{
+    static tvid_pipeline_t pl;
+    tvid_pipeline_config_t c = cfg_default();
+    c.sigma.enabled = true;
+    c.rls.start_sample = 0U;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    noisy_gen_t g;
+    memset(&g, 0, sizeof g);
+    g.rng.s = 5ULL;
+    g.sd = 0.0005; /* white e has little power where Ke lives: a small noise */
+    uint32_t first_sigma = 0U;
+    uint32_t last_converging = 0U;
+    long bad = 0;
+    tvid_pipeline_output_t o;
+    for (uint32_t k = 0U; k < 20000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        noisy_next(&g, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        if ((o.sigma_valid != 0U) && (first_sigma == 0U))
+        {
+            first_sigma = k;
+        }
+        if (o.converging)
+        {
+            last_converging = k;
+        }
+        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+        {
+            const bool has = (o.sigma_valid & (1U << i)) != 0U;
+            /* valid: positive and finite; not valid: exactly 0 */
+            if (has ? !((o.sigma[i] > (tvid_real_t)0) && (o.sigma[i] < (tvid_real_t)1e30)) : (o.sigma[i] != (tvid_real_t)0))
+            {
+                bad++;
+            }
+        }
+    }
+    CHECK_EQ_INT(bad, 0);
+    /* the first estimating sample is k = nk + 1 = 29; N_eff >= 5 takes 6 updates (after 5 the
+     * forgetting leaves it at 4.98) */
+    CHECK_EQ_INT(first_sigma, 34U);
+    CHECK_MSG(last_converging < 2000U, "still converging at k %" PRIu32, last_converging);
+    CHECK_EQ_INT(o.sigma_valid, TVID_SIGMA_WATCH_ALL);
+    /* the noise variance with the forgetting's effective sample size: V/(W1 - 4 W2/W1) -> sd^2 */
+    const double w1 = (double)pl.sig.w1;
+    const double w2 = (double)pl.sig.w2;
+    const double lam = (double)c.rls.lambda;
+    CHECK_REL(w1 * w1 / w2, (1.0 + lam) / (1.0 - lam), 1e-3);
+    CHECK_REL((double)pl.sig.v / (w1 - 4.0 * w2 / w1), 0.0005 * 0.0005, 0.25);
+    /* steady state: cov(theta) ~= sd^2 P / (1 + lambda); the sigma of Ke follows from J P J' */
+    tvid_real_t scale = (tvid_real_t)0;
+    CHECK_STATUS(tvid_sigma_scale(&pl.sig, &scale), TVID_OK);
+    CHECK_REL((double)scale, 0.0005 * 0.0005 / (1.0 + lam), 0.25);
+    /* sigmas are a few percent of the parameters at this noise */
+    CHECK(o.sigma[0] < (tvid_real_t)(0.2 * TV_KE));
+    CHECK(o.sigma[3] < (tvid_real_t)(0.2 * TV_OMEGA));
+
+    /* reset empties the noise estimate, flush keeps it */
+    const tvid_real_t v = pl.sig.v;
+    tvid_pipeline_flush(&pl);
+    CHECK(pl.sig.v >= v && pl.sig.v <= v);
+    tvid_pipeline_reset(&pl);
+    CHECK(pl.sig.v <= (tvid_real_t)0 && pl.sig.w1 <= (tvid_real_t)0 && pl.sig.w2 <= (tvid_real_t)0);
+}
+
+static void test_sigma_levels(void)
+{
+    static tvid_pipeline_t pl;
+    tvid_pipeline_config_t c = cfg_default();
+    c.sigma.enabled = true;
+    for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+    {
+        c.sigma.level[i] = (tvid_real_t)1e-9; /* unreachable: always converging */
+    }
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    noisy_gen_t g;
+    memset(&g, 0, sizeof g);
+    g.rng.s = 9ULL;
+    g.sd = 0.02;
+    long converging = 0;
+    tvid_pipeline_output_t o;
+    for (uint32_t k = 0U; k < 3000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        noisy_next(&g, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        converging += o.converging ? 1 : 0;
+    }
+    CHECK_EQ_INT(converging, 3000);
+    /* watching nothing: never converging once estimating */
+    c.sigma.watch = 0U;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    converging = 0;
+    for (uint32_t k = 0U; k < 3000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        noisy_next(&g, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        converging += o.converging ? 1 : 0;
+    }
+    CHECK_EQ_INT(converging, 0);
+    /* a rejected sample: nothing advances, no sigma, converging */
+    const tvid_real_t w1 = pl.sig.w1;
+    CHECK_STATUS(tvid_pipeline_step(&pl, (tvid_real_t)NAN, (tvid_real_t)0, &o), TVID_ERR_NONFINITE);
+    CHECK(o.sigma_valid == 0U && (pl.sig.w1 >= w1) && (pl.sig.w1 <= w1));
+
+    /* validation: only an enabled configuration is checked */
+    tvid_pipeline_config_t bad = cfg_default();
+    bad.sigma.level[2] = (tvid_real_t)0;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_OK);
+    bad.sigma.enabled = true;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
+    bad.sigma.level[2] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
+    bad.sigma.level[2] = (tvid_real_t)0.2;
+    bad.sigma.watch = 0x10U;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_sigma_config_check(NULL), TVID_ERR_ARGUMENT);
+    tvid_sigma_config_default(NULL);
+    tvid_sigma_reset(NULL, (tvid_real_t)1);
+}
+
+static void test_sigma_jacobian(void)
+{
+    tvid_real_t th[4];
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        th[i] = (tvid_real_t)theta_vec[i];
+    }
+    tvid_d2c_t at;
+    tvid_d2c_t probe;
+    tvid_real_t pt[4];
+    tvid_real_t jac[4][4];
+    CHECK_STATUS(tvid_d2c(th, (tvid_real_t)T_S, &at), TVID_OK);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, &at, jac, pt, &probe), TVID_SIGMA_WATCH_ALL);
+    /* Ke = (b0 + b1)/D, D = 1 + a1 + a2: linear in b (exact), -Ke/D in a (forward difference) */
+    const double d = 1.0 + (double)th[0] + (double)th[1];
+    const double tol_a = (TVID_REAL_IS_FLOAT != 0) ? 2e-2 : 1e-5;
+    CHECK_REL((double)jac[0][2], 1.0 / d, (TVID_REAL_IS_FLOAT != 0) ? 1e-3 : 1e-7);
+    CHECK_REL((double)jac[0][3], 1.0 / d, (TVID_REAL_IS_FLOAT != 0) ? 1e-3 : 1e-7);
+    CHECK_REL((double)jac[0][0], -(double)at.ke / d, tol_a);
+    CHECK_REL((double)jac[0][1], -(double)at.ke / d, tol_a);
+    /* zeta and omega do not depend on the numerator */
+    CHECK(fabs((double)jac[2][2]) + fabs((double)jac[3][3]) <= 0.0);
+    /* a pole pair next to the unit circle: the probe of a2 leaves the NM domain, the gains stay */
+    tvid_real_t edge[4] = {(tvid_real_t)-1.9, (tvid_real_t)(1.0 - 5.9604644775390625e-08), (tvid_real_t)0.04,
+                           (tvid_real_t)-0.039};
+    CHECK_STATUS(tvid_d2c(edge, (tvid_real_t)T_S, &at), TVID_OK);
+    CHECK_EQ_INT(tvid_sigma_jacobian(edge, (tvid_real_t)T_S, &at, jac, pt, &probe), 0x03U);
+    CHECK(fabs((double)jac[2][0]) + fabs((double)jac[3][1]) <= 0.0); /* invalid rows are 0 */
+    /* D < 0 (a real pole beyond z = 1): the a-steps go the other way, the gains still have rows */
+    tvid_real_t beyond[4] = {(tvid_real_t)-2.02, (tvid_real_t)1.01, (tvid_real_t)0.04, (tvid_real_t)-0.039};
+    (void)tvid_d2c(beyond, (tvid_real_t)T_S, &at);
+    CHECK_EQ_INT(tvid_sigma_jacobian(beyond, (tvid_real_t)T_S, &at, jac, pt, &probe) & 0x03U,
+                 (at.valid & TVID_D2C_VALID_GAINS) != 0U ? 0x03U : 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(NULL, (tvid_real_t)T_S, &at, jac, pt, &probe), 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)0, &at, jac, pt, &probe), 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, NULL, jac, pt, &probe), 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, &at, NULL, pt, &probe), 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, &at, jac, NULL, &probe), 0U);
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, &at, jac, pt, NULL), 0U);
+}
+
+static void test_sigma_guards(void)
+{
+    static tvid_sigma_t s;
+    memset(&s, 0, sizeof s);
+    tvid_sigma_reset(&s, (tvid_real_t)0.99609);
+    tvid_real_t c = (tvid_real_t)1;
+    CHECK_STATUS(tvid_sigma_scale(&s, &c), TVID_ERR_RANGE); /* no sample yet */
+    CHECK(c <= (tvid_real_t)0);
+    CHECK_STATUS(tvid_sigma_scale(NULL, &c), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_sigma_scale(&s, NULL), TVID_ERR_ARGUMENT);
+    /* an overflowing residual restarts the estimate instead of poisoning it for good */
+    static tvid_rls_t r;
+    memset(&r, 0, sizeof r);
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        s.phi[i] = (tvid_real_t)2;
+        s.theta_prior[i] = (tvid_real_t)1e30;
+        r.theta[i] = (tvid_real_t)1e30;
+    }
+    tvid_sigma_observe(&s, &r, (tvid_real_t)0);
+    tvid_sigma_observe(&s, &r, (tvid_real_t)0);
+    CHECK(isfinite(s.v));
+    if (TVID_REAL_IS_FLOAT == 0)
+    {
+        CHECK(s.w1 > (tvid_real_t)1.9); /* (8e30)^2 is finite in double: kept */
+        for (uint32_t i = 0U; i < 4U; i++)
+        {
+            s.theta_prior[i] = (tvid_real_t)1e200;
+            r.theta[i] = (tvid_real_t)1e200;
+        }
+        tvid_sigma_observe(&s, &r, (tvid_real_t)0);
+    }
+    CHECK(isfinite(s.v) && (s.w1 <= (tvid_real_t)0)); /* the overflow restarted V, W1, W2 */
+    /* a negative quadratic form (P indefinite: finding F1 in float) gives no sigma */
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        for (uint32_t j = 0U; j < 4U; j++)
+        {
+            s.p[i][j] = (i == j) ? (tvid_real_t)-1 : (tvid_real_t)0;
+            s.jac[i][j] = (tvid_real_t)1;
+        }
+    }
+    tvid_real_t sig[4];
+    CHECK_EQ_INT(tvid_sigma_map(&s, (tvid_real_t)1, 0x0FU, sig), 0U);
+    CHECK(sig[0] <= (tvid_real_t)0 && sig[3] >= (tvid_real_t)0);
+    s.p[0][0] = (tvid_real_t)1;
+    s.p[1][1] = (tvid_real_t)1;
+    s.p[2][2] = (tvid_real_t)1;
+    s.p[3][3] = (tvid_real_t)1;
+    CHECK_EQ_INT(tvid_sigma_map(&s, (tvid_real_t)1, 0x05U, sig), 0x05U);
+    CHECK_REL((double)sig[0], 2.0, 1e-6);
+    CHECK(sig[1] <= (tvid_real_t)0);
+}
+
 int main(void)
 {
     TT_RUN(test_defaults);
@@ -798,5 +1092,10 @@ int main(void)
     TT_RUN(test_ft_carried);
     TT_RUN(test_ft_rejected);
     TT_RUN(test_iv_estimator);
+    TT_RUN(test_sigma_off_is_the_paper);
+    TT_RUN(test_sigma_white_noise);
+    TT_RUN(test_sigma_levels);
+    TT_RUN(test_sigma_jacobian);
+    TT_RUN(test_sigma_guards);
     TT_MAIN_END();
 }

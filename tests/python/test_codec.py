@@ -5,7 +5,7 @@ Both directions for every message: C encode -> cantools decode and cantools enco
 bit-exact, over every boundary of the payloads (float extremes and subnormals, signed zeros,
 message codes 0/255, every bit of the detection bytes, health counters 0/255 and every state),
 and every rejection (non-finite values, wrong length, data type, service code, node-id, remote
-frames, foreign identifiers, reserved bits) with its own status code. Runs on the double and
+frames, foreign identifiers, undefined health states) with its own status code. Runs on the double and
 the float build of the binding (the codec is the same C in both).
 """
 import math
@@ -29,10 +29,14 @@ FLOAT_MSGS = {  # DBC message -> (C enum name, payload signal, transmitter node)
     "AscKedot": ("TVID_CAN_MSG_KEDOT", "Kedot", ASC),
     "AscZetaNm": ("TVID_CAN_MSG_ZETA", "zeta_nm", ASC),
     "AscOmegaNm": ("TVID_CAN_MSG_OMEGA", "omega_nm", ASC),
+    "AscSigmaKe": ("TVID_CAN_MSG_SIGMA_KE", "sigma_Ke", ASC),
+    "AscSigmaKedot": ("TVID_CAN_MSG_SIGMA_KEDOT", "sigma_Kedot", ASC),
+    "AscSigmaZetaNm": ("TVID_CAN_MSG_SIGMA_ZETA", "sigma_zeta_nm", ASC),
+    "AscSigmaOmegaNm": ("TVID_CAN_MSG_SIGMA_OMEGA", "sigma_omega_nm", ASC),
 }
 DET_BYTES = [("Det{}Raw", "raw"), ("Det{}Confirmed", "confirmed"), ("Det{}BandValid", "band_valid")]
 DET_FLAGS = ["CtValid", "GainsValid", "NmValid", "Estimating", "Stale", "Bridged", "InputRejected",
-             "Reserved"]
+             "Converging"]
 CODES = (0, 1, 127, 128, 254, 255)
 
 # IEEE-754 single bit patterns at every boundary (all finite).
@@ -133,7 +137,7 @@ def test_dbc_loads_and_matches_the_c_constants(db, codec):
         lib.TVID_CAN_STATE_STALE: "STALE", lib.TVID_CAN_STATE_INPUT_REJECTED: "INPUT_REJECTED"}
     det = {s.name: s.start for s in db.get_message_by_name("AscDetection").signals if s.length == 1}
     flag_macros = ["CT_VALID", "GAINS_VALID", "NM_VALID", "ESTIMATING", "STALE", "BRIDGED",
-                   "INPUT_REJECTED", "RESERVED"]
+                   "INPUT_REJECTED", "CONVERGING"]
     for i, (name, macro) in enumerate(zip(DET_FLAGS, flag_macros)):
         assert det[name] == 56 + i and getattr(lib, "TVID_CAN_DET_" + macro) == 1 << i
 
@@ -208,7 +212,7 @@ def test_float_header_rejections(db, codec):
             assert s == (lib.TVID_CAN_OK if v == ok else err), (field, v)
     assert c_decode_float(ffi, lib, c_frame(ffi, 200 | lib.TVID_CAN_FLAG_RTR, good), PLANT)[0] == \
         lib.TVID_CAN_ERR_RTR
-    for frame_id in (199, 203, 209, 214, 215, 216, 200 | lib.TVID_CAN_FLAG_EXT):  # 202 is PlantFt
+    for frame_id in (199, 203, 209, 214, 215, 220, 200 | lib.TVID_CAN_FLAG_EXT):  # 202 is PlantFt
         assert c_decode_float(ffi, lib, c_frame(ffi, frame_id, good), PLANT)[0] == lib.TVID_CAN_ERR_ID
     # the node-id asked for is the transmitter's: an output frame decodes with the ASC's id only
     ke = db.get_message_by_name("AscKe").encode({**header(ASC, 2, 0), "Ke": 0.09})
@@ -228,7 +232,7 @@ def test_detection_every_bit_both_ways(db, codec):
     ffi, lib = codec
     cases = [(byte, name.format(i), field, i) for byte, (name, field) in enumerate(DET_BYTES)
              for i in range(8)]
-    cases += [(3, name, "flags", i) for i, name in enumerate(DET_FLAGS) if name != "Reserved"]
+    cases += [(3, name, "flags", i) for i, name in enumerate(DET_FLAGS)]
     for n, (byte, signal, field, bit) in enumerate(cases):
         code = CODES[n % len(CODES)]
         # C -> cantools: exactly that signal is 1
@@ -249,19 +253,17 @@ def test_detection_every_bit_both_ways(db, codec):
         assert c[0] == code
         assert [out.raw, out.confirmed, out.band_valid, out.flags] == \
             [(1 << bit) if k == byte else 0 for k in range(4)]
-    # all ones but the reserved bit; and the reserved bit, which both sides refuse
+    # all ones: every bit is defined since the reserved one became Converging
     m, values = det_signals(db, **{s.name: 1 for s in db.get_message_by_name("AscDetection").signals
-                                   if s.length == 1 and s.name != "Reserved"})
+                                   if s.length == 1})
     out, c = ffi.new("tvid_can_detection_t *"), ffi.new("uint8_t *")
     assert lib.tvid_can_decode_detection(c_frame(ffi, 214, m.encode(values)), BASE, ASC, c, out) == \
         lib.TVID_CAN_OK
-    assert [out.raw, out.confirmed, out.band_valid, out.flags] == [255, 255, 255, 127]
-    m, values = det_signals(db, Reserved=1)
-    assert lib.tvid_can_decode_detection(c_frame(ffi, 214, m.encode(values)), BASE, ASC, c, out) == \
-        lib.TVID_CAN_ERR_VALUE
-    d = ffi.new("tvid_can_detection_t *", {"flags": lib.TVID_CAN_DET_RESERVED})
-    assert lib.tvid_can_encode_detection(ffi.new("tvid_can_frame_t *"), BASE, ASC, 0, d) == \
-        lib.TVID_CAN_ERR_VALUE
+    assert [out.raw, out.confirmed, out.band_valid, out.flags] == [255, 255, 255, 255]
+    d = ffi.new("tvid_can_detection_t *", {"flags": 255})
+    f = ffi.new("tvid_can_frame_t *")
+    assert lib.tvid_can_encode_detection(f, BASE, ASC, 0, d) == lib.TVID_CAN_OK
+    assert m.decode(frame_bytes(f))["Converging"] == 1
 
 
 def test_health_boundaries_both_ways(db, codec):
@@ -325,14 +327,17 @@ def test_uchar4_header_rejections(db, codec):
 
 def test_id_base_shift(codec):
     ffi, lib = codec
-    assert lib.tvid_can_base_check(2032) == lib.TVID_CAN_OK
-    assert lib.tvid_can_base_check(2033) == lib.TVID_CAN_ERR_ARGUMENT
+    assert lib.TVID_CAN_ID_SPAN == 19                  # the sigma frames end at base + 19
+    assert lib.tvid_can_base_check(2028) == lib.TVID_CAN_OK
+    assert lib.tvid_can_base_check(2029) == lib.TVID_CAN_ERR_ARGUMENT
     f = ffi.new("tvid_can_frame_t *")
     assert lib.tvid_can_encode_float(f, 1000, lib.TVID_CAN_MSG_U, PLANT, 0, 1.0) == lib.TVID_CAN_OK
     assert f.id == 1001
     msg = ffi.new("tvid_can_msg_t *")
     assert lib.tvid_can_classify(1000, 1015, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_HEALTH
     assert lib.tvid_can_classify(1000, 215, msg) == lib.TVID_CAN_ERR_ID
+    assert lib.tvid_can_classify(1000, 1019, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_SIGMA_OMEGA
+    assert lib.tvid_can_classify(1000, 1020, msg) == lib.TVID_CAN_ERR_ID
 
 
 def test_status_names_distinct(codec):

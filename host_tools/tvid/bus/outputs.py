@@ -2,7 +2,8 @@
 """The firmware's output frames as per-sample arrays: bursts assembled and decoded.
 
 :func:`decode_outputs` groups the received frames into bursts (``AscKe``, ``AscKedot``,
-``AscZetaNm``, ``AscOmegaNm``, ``AscDetection``, ``AscHealth``, one message code) and decodes
+``AscZetaNm``, ``AscOmegaNm``, [the four ``AscSigma*`` of ``tvid-fw --sigma``], ``AscDetection``,
+``AscHealth``, one message code) and decodes
 them with :class:`tvid.bus.protocol.Protocol` into a :class:`Decoded`, indexed by host sample.
 """
 from __future__ import annotations
@@ -13,7 +14,7 @@ from typing import Dict, Optional, Sequence, Tuple
 import numpy as np
 
 from tvid.bus.links import RxFrame
-from tvid.bus.protocol import Protocol
+from tvid.bus.protocol import SIGMA_OUTPUTS, Protocol
 
 __all__ = ["Decoded", "decode_outputs"]
 
@@ -22,7 +23,7 @@ class Decoded:
     """Per-sample view of the firmware's outputs (index = host sample index)."""
     n: int
     have: np.ndarray           # a burst was received for the sample
-    bits: Dict[str, np.ndarray]   # Ke, Kedot, zeta, omega: uint32 float32 patterns
+    bits: Dict[str, np.ndarray]   # Ke, Kedot, zeta, omega (sigma_Ke ... sigma_omega): float32 patterns
     raw: np.ndarray            # detection byte 4
     confirmed: np.ndarray      # byte 5
     band_valid: np.ndarray     # byte 6
@@ -39,6 +40,10 @@ class Decoded:
     @property
     def gains_valid(self) -> np.ndarray:
         return self.have & ((self.flags & 2) != 0)
+
+    @property
+    def converging(self) -> np.ndarray:
+        return self.have & ((self.flags & 0x80) != 0)
 
     @property
     def nm_valid(self) -> np.ndarray:
@@ -66,8 +71,10 @@ class Decoded:
 
 
 def decode_outputs(proto: Protocol, rx: Sequence[RxFrame], n: int) -> Decoded:
-    """Assemble the bursts (6 frames with one code, ending in AscHealth) into per-sample arrays."""
-    bits = {k: np.zeros(n, np.uint32) for k in ("Ke", "Kedot", "zeta", "omega")}
+    """Assemble the bursts (6 frames with one code, ending in AscHealth; 10 with the sigma
+    frames) into per-sample arrays."""
+    sig = tuple(SIGMA_OUTPUTS.values())
+    bits = {k: np.zeros(n, np.uint32) for k in ("Ke", "Kedot", "zeta", "omega") + sig}
     have = np.zeros(n, bool)
     raw = np.zeros(n, np.uint8)
     conf = np.zeros(n, np.uint8)
@@ -75,6 +82,7 @@ def decode_outputs(proto: Protocol, rx: Sequence[RxFrame], n: int) -> Decoded:
     flags = np.zeros(n, np.uint8)
     state = np.zeros(n, np.uint8)
     order = ("Ke", "Kedot", "zeta", "omega", "detection", "health")
+    orders = {6: order, 10: order[:4] + sig + order[4:]}
     bursts = extra = stray = 0
     i = 0
     while i < len(rx):
@@ -88,19 +96,21 @@ def decode_outputs(proto: Protocol, rx: Sequence[RxFrame], n: int) -> Decoded:
             extra += 1
             i += 1
             continue
-        grp = rx[i:i + 6]
+        nb = 10 if o.kind == "Ke" and i + 4 < len(rx) and rx[i + 4].arbitration_id in proto.kinds \
+            and proto.kinds[rx[i + 4].arbitration_id] == sig[0] else 6
+        grp = rx[i:i + nb]
         outs = [proto.decode_output(g.arbitration_id, g.data) for g in grp]
-        if (len(grp) == 6 and all(x is not None for x in outs) and [x.kind for x in outs] == list(order)
+        if (len(grp) == nb and all(x is not None for x in outs) and [x.kind for x in outs] == list(orders[nb])
                 and len({x.code for x in outs}) == 1 and 0 <= r.sample < n):
             s = r.sample
             have[s] = True
-            for x in outs[:4]:
+            for x in outs[:-2]:
                 bits[x.kind][s] = x.bits
-            d = Protocol.detection_fields(outs[4].bits)
+            d = Protocol.detection_fields(outs[-2].bits)
             raw[s], conf[s], band[s], flags[s] = d["raw"], d["confirmed"], d["band_valid"], d["flags"]
-            state[s] = Protocol.health_fields(outs[5].bits)["state"]
+            state[s] = Protocol.health_fields(outs[-1].bits)["state"]
             bursts += 1
-            i += 6
+            i += nb
         else:
             stray += 1
             i += 1

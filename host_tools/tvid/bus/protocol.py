@@ -25,7 +25,7 @@ from typing import Dict, Optional, Tuple
 
 import numpy as np
 
-__all__ = ["REPO_ROOT", "DBC_PATH", "DATA_FLOAT", "DATA_UCHAR4", "FLOAT_OUTPUTS", "OUTPUT_MESSAGES",
+__all__ = ["REPO_ROOT", "DBC_PATH", "DATA_FLOAT", "DATA_UCHAR4", "FLOAT_OUTPUTS", "OUTPUT_MESSAGES", "SIGMA_OUTPUTS",
            "Output", "Protocol", "HealthCounts", "HEALTH_COUNTERS", "find_dbc", "load_dbc", "float_bits",
            "to_wire_bits"]
 
@@ -37,6 +37,9 @@ E_MESSAGE, U_MESSAGE, FT_MESSAGE = "PlantE", "PlantU", "PlantFt"
 # output message -> the name used on the host (tvid.RunResult attribute)
 FLOAT_OUTPUTS = {"AscKe": "Ke", "AscKedot": "Kedot", "AscZetaNm": "zeta", "AscOmegaNm": "omega"}
 OUTPUT_MESSAGES = ("AscKe", "AscKedot", "AscZetaNm", "AscOmegaNm", "AscDetection", "AscHealth")
+# the optional sigma frames (tvid-fw --sigma), sent after AscOmegaNm, before AscDetection
+SIGMA_OUTPUTS = {"AscSigmaKe": "sigma_Ke", "AscSigmaKedot": "sigma_Kedot", "AscSigmaZetaNm": "sigma_zeta",
+                 "AscSigmaOmegaNm": "sigma_omega"}
 # the three rolling 8-bit counters of AscHealth (bytes 5, 6, 7), as the host names them
 HEALTH_COUNTERS = ("rejected", "lost", "duplicates")
 
@@ -88,7 +91,8 @@ class Protocol:
         self.db = load_dbc(dbc)
         self.dbc_path = find_dbc(dbc)
         msgs = {m.name: m for m in self.db.messages}
-        missing = [n for n in (E_MESSAGE, U_MESSAGE, FT_MESSAGE) + OUTPUT_MESSAGES if n not in msgs]
+        missing = [n for n in (E_MESSAGE, U_MESSAGE, FT_MESSAGE) + OUTPUT_MESSAGES + tuple(SIGMA_OUTPUTS)
+                   if n not in msgs]
         if missing:
             raise ValueError(f"{self.dbc_path}: messages missing: {', '.join(missing)}")
         self.base_dbc = min(m.frame_id for m in self.db.messages)
@@ -101,6 +105,7 @@ class Protocol:
         self.output_ids = tuple(self.ids[n] for n in OUTPUT_MESSAGES)
         self.kinds: Dict[int, str] = {self.ids[n]: FLOAT_OUTPUTS.get(n, n[3:].lower())
                                       for n in OUTPUT_MESSAGES}
+        self.kinds.update({self.ids[n]: k for n, k in SIGMA_OUTPUTS.items()})
         nodes = {n.name: n for n in self.db.nodes}
 
         def node_id(name: str, default: int) -> int:
@@ -163,7 +168,7 @@ class Protocol:
         return {"raw": b4, "confirmed": b5, "band_valid": b6, "flags": b7, "ct_valid": b7 & 1,
                 "gains_valid": (b7 >> 1) & 1, "nm_valid": (b7 >> 2) & 1, "estimating": (b7 >> 3) & 1,
                 "stale": (b7 >> 4) & 1, "bridged": (b7 >> 5) & 1, "input_rejected": (b7 >> 6) & 1,
-                "reserved": (b7 >> 7) & 1}
+                "converging": (b7 >> 7) & 1}
 
     @staticmethod
     def health_fields(bits: int) -> dict:

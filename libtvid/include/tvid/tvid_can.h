@@ -30,11 +30,20 @@
  * | 13     | omega_nm      | support  | FLOAT     | [rad/s]                         |
  * | 14     | detection     | support  | UCHAR4    | tvid_can_detection_t            |
  * | 15     | health        | support  | UCHAR4    | tvid_can_health_t               |
+ * | 16     | sigma Ke      | support  | FLOAT     | sd of Ke [stick/deg], optional  |
+ * | 17     | sigma Kedot   | support  | FLOAT     | sd of Kedot [stick s/deg], opt. |
+ * | 18     | sigma zeta_nm | support  | FLOAT     | sd of zeta_nm [-], optional     |
+ * | 19     | sigma omega_nm| support  | FLOAT     | sd of omega_nm [rad/s], optional|
  *
+ * The sigma frames (tvid_sigma.h) are sent only by a node whose pipeline has the
+ * uncertainty enabled; each is one FLOAT like the parameter it qualifies, so a
+ * receiver decodes them with the same call and cantools with the same DBC rules
+ * (four float32 frames rather than packed half floats: CANaerospace has no
+ * half-float type, and the general message format leaves 4 payload bytes).
  * Decoders validate in a fixed order and report the first failure: identifier
  * (not one of ours, or not of the kind asked for; extended identifiers are never
  * ours), remote frame, length, data type, service code, node-id, then the payload
- * (non-finite float, reserved bit or unknown state). Encoders refuse what a
+ * (non-finite float or unknown state). Encoders refuse what a
  * decoder would reject, so no conforming node puts an invalid frame on the bus.
  * Floats are packed through memcpy into a uint32_t (no type punning through
  * pointers or unions); float must be IEEE-754 binary32, which tvid_can.c
@@ -54,8 +63,9 @@ extern "C" {
 #define TVID_CAN_DLC 8U
 /** Default identifier base (CANaerospace user-defined high-priority range 200..299). */
 #define TVID_CAN_ID_BASE_DEFAULT 200U
-/** Largest offset of a message from the base: id_base + 15 must be an 11-bit identifier. */
-#define TVID_CAN_ID_SPAN 15U
+/** Largest offset of a message from the base: id_base + 19 must be an 11-bit identifier
+ * (15 before the sigma frames: bases 2029..2032 are no longer accepted). */
+#define TVID_CAN_ID_SPAN 19U
 /** Largest 11-bit identifier. */
 #define TVID_CAN_SFF_MAX 0x7FFU
 /** Flag bits in tvid_can_frame_t.id, the values SocketCAN uses (CAN_EFF_FLAG, CAN_RTR_FLAG). */
@@ -79,7 +89,9 @@ extern "C" {
 #define TVID_CAN_DET_STALE 0x10U          /**< paused after a long gap, re-filling */
 #define TVID_CAN_DET_BRIDGED 0x20U        /**< lost samples just before were bridged by hold */
 #define TVID_CAN_DET_INPUT_REJECTED 0x40U /**< the estimator rejected this sample */
-#define TVID_CAN_DET_RESERVED 0x80U       /**< always 0 */
+#define TVID_CAN_DET_CONVERGING 0x80U     /**< the estimate is converging, not to be trusted
+                                               (tvid_pipeline_output_t.converging; 0 with the
+                                               uncertainty off). Was reserved (always 0). */
 
 /** Codec status: 0 is success, every failure is negative and distinct. */
 typedef enum
@@ -93,7 +105,7 @@ typedef enum
     TVID_CAN_ERR_DATA_TYPE = -35, /**< byte 1 is not the data type of that message */
     TVID_CAN_ERR_SERVICE = -36,   /**< byte 2 is not 0 (normal operation data) */
     TVID_CAN_ERR_NODE = -37,      /**< byte 0 is not the expected transmitter's node-id */
-    TVID_CAN_ERR_VALUE = -38      /**< reserved bit set, or an undefined health state */
+    TVID_CAN_ERR_VALUE = -38      /**< an undefined health state */
 } tvid_can_status_t;
 
 /** Messages of the protocol; the value is the identifier offset from id_base. */
@@ -107,7 +119,11 @@ typedef enum
     TVID_CAN_MSG_ZETA = 12,
     TVID_CAN_MSG_OMEGA = 13,
     TVID_CAN_MSG_DETECTION = 14,
-    TVID_CAN_MSG_HEALTH = 15
+    TVID_CAN_MSG_HEALTH = 15,
+    TVID_CAN_MSG_SIGMA_KE = 16,    /**< sd of Ke (with the uncertainty enabled) */
+    TVID_CAN_MSG_SIGMA_KEDOT = 17,
+    TVID_CAN_MSG_SIGMA_ZETA = 18,
+    TVID_CAN_MSG_SIGMA_OMEGA = 19
 } tvid_can_msg_t;
 
 /** Estimator state carried by the health frame (byte 4). */
@@ -139,7 +155,7 @@ typedef struct
     uint8_t raw;        /**< byte 4: raw detection at this sample */
     uint8_t confirmed;  /**< byte 5: a confirmed detection exists (latched) */
     uint8_t band_valid; /**< byte 6: a band centre existed and the sample was valid */
-    uint8_t flags;      /**< byte 7: TVID_CAN_DET_* (TVID_CAN_DET_RESERVED must be 0) */
+    uint8_t flags;      /**< byte 7: TVID_CAN_DET_* (every bit defined) */
 } tvid_can_detection_t;
 
 /** Payload of the health frame. The counters are rolling: the true count mod 256. */
@@ -178,7 +194,7 @@ uint32_t tvid_can_id(uint32_t id_base, tvid_can_msg_t msg);
 tvid_can_status_t tvid_can_classify(uint32_t id_base, uint32_t id, tvid_can_msg_t *msg);
 
 /**
- * @brief true when @p msg carries a FLOAT payload (e, u, Ke, Kedot, zeta_nm, omega_nm).
+ * @brief true when @p msg carries a FLOAT payload (e, u, ft, Ke, Kedot, zeta_nm, omega_nm and their sigmas).
  * Cost O(1).
  */
 bool tvid_can_msg_is_float(tvid_can_msg_t msg);
@@ -193,7 +209,7 @@ void tvid_can_put_f32(uint8_t dst[4], float v);
 float tvid_can_get_f32(const uint8_t src[4]);
 
 /**
- * @brief Encode a FLOAT message (e, u, Ke, Kedot, zeta_nm, omega_nm).
+ * @brief Encode a FLOAT message (e, u, ft, Ke, Kedot, zeta_nm, omega_nm, their sigmas).
  * @param f        written in full on success (id without flags, len 8); untouched on failure.
  * @param node_id  the transmitter's node-id, byte 0.
  * @param code     message code, byte 3.
@@ -205,9 +221,9 @@ tvid_can_status_t tvid_can_encode_float(tvid_can_frame_t *f, uint32_t id_base, t
                                         uint8_t node_id, uint8_t code, float value);
 
 /**
- * @brief Decode and validate a FLOAT message of any of the six kinds.
+ * @brief Decode and validate a FLOAT message of any of the eleven kinds.
  * @param node_id  the node-id the transmitter must have.
- * @param msg      which of the six messages it is; written on success only.
+ * @param msg      which of the FLOAT messages it is; written on success only.
  * @param code     message code (byte 3); written on success only.
  * @param value    the payload; written on success only.
  * @return TVID_CAN_OK; TVID_CAN_ERR_ARGUMENT (null pointer, bad id_base);
@@ -221,17 +237,16 @@ tvid_can_status_t tvid_can_decode_float(const tvid_can_frame_t *f, uint32_t id_b
 
 /**
  * @brief Encode the detection frame (UCHAR4).
- * @return TVID_CAN_OK; TVID_CAN_ERR_ARGUMENT (null pointer, bad id_base);
- *         TVID_CAN_ERR_VALUE when d->flags has TVID_CAN_DET_RESERVED set
- *         (@p f untouched on failure). Cost O(1).
+ * @return TVID_CAN_OK; TVID_CAN_ERR_ARGUMENT (null pointer, bad id_base; @p f untouched).
+ *         Every payload value is defined. Cost O(1).
  */
 tvid_can_status_t tvid_can_encode_detection(tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
                                             uint8_t code, const tvid_can_detection_t *d);
 
 /**
  * @brief Decode and validate the detection frame. Failures as tvid_can_decode_float()
- * (data type must be 16), TVID_CAN_ERR_VALUE for the reserved bit in place of
- * the non-finite check. @p code and @p d are written on success only. Cost O(1).
+ * (data type must be 16), without a payload check (every bit is defined).
+ * @p code and @p d are written on success only. Cost O(1).
  */
 tvid_can_status_t tvid_can_decode_detection(const tvid_can_frame_t *f, uint32_t id_base,
                                             uint8_t node_id, uint8_t *code, tvid_can_detection_t *d);

@@ -20,7 +20,8 @@
  *   timeout or after TVID_NODE_PAST_RESYNC consecutive frames in the past;
  * - runs tvid_pipeline_step() (tvid_pipeline_step_ft() with cfg.ft) on the
  *   received float32 values converted to tvid_real_t and encodes one burst of TVID_NODE_BURST_LEN frames (Ke,
- *   Kedot, zeta_nm, omega_nm, detection, health; tvid_can.h) per processed
+ *   Kedot, zeta_nm, omega_nm, detection, health; tvid_can.h; with the pipeline's uncertainty
+ *   enabled also the four sigma frames, before detection, and the Converging flag) per processed
  *   sample, plus an extra health frame whenever a carried counter has advanced
  *   by TVID_NODE_HEALTH_GUARD since the last one.
  *
@@ -51,6 +52,9 @@ extern "C" {
 
 /** Frames in one output burst: Ke, Kedot, zeta_nm, omega_nm, detection, health. */
 #define TVID_NODE_BURST_LEN 6U
+/** Frames in one output burst with the uncertainty enabled (cfg.pipeline.sigma.enabled): Ke,
+ * Kedot, zeta_nm, omega_nm, their four sigmas, detection, health. */
+#define TVID_NODE_BURST_SIGMA_LEN 10U
 /** Largest reorder window and hold limit accepted by tvid_node_init(). */
 #define TVID_NODE_REORDER_MAX 16U
 #define TVID_NODE_HOLD_MAX 100U
@@ -62,7 +66,7 @@ extern "C" {
 /** Application settings. tvid_node_config_default() gives the protocol defaults. */
 typedef struct
 {
-    uint32_t id_base;     /**< identifier base (200); id_base + 15 <= 0x7FF */
+    uint32_t id_base;     /**< identifier base (200); id_base + TVID_CAN_ID_SPAN (19) <= 0x7FF */
     uint8_t plant_node;   /**< node-id e/u frames must carry (10) */
     uint8_t node_id;      /**< node-id of our output frames (20) */
     uint32_t reorder;     /**< reorder window R in samples, 0..TVID_NODE_REORDER_MAX (0) */
@@ -98,8 +102,10 @@ typedef struct
 } tvid_node_counters_t;
 
 /**
- * Output sink: called with one burst (TVID_NODE_BURST_LEN frames, ids ascending) per
- * processed sample, or with a single health frame from the counter guard.
+ * Output sink: called with one burst per processed sample -- TVID_NODE_BURST_LEN frames, ids
+ * ascending; with cfg.pipeline.sigma.enabled TVID_NODE_BURST_SIGMA_LEN frames: the four
+ * parameters, their four sigmas (ids base + 16..19), detection, health, so that health ends
+ * every burst -- or with a single health frame from the counter guard.
  * The frames are valid only during the call.
  */
 typedef void (*tvid_node_emit_fn)(void *ctx, const tvid_can_frame_t *frames, size_t n);
@@ -136,7 +142,7 @@ typedef struct
     /* Scratch of the sample being processed, kept here rather than on the stack (it keeps the
      * deepest call chain of tvid_node_rx() within the library's 512 B stack budget). */
     tvid_pipeline_output_t out;                  /**< pipeline output of that sample */
-    tvid_can_frame_t burst[TVID_NODE_BURST_LEN]; /**< the frames given to emit */
+    tvid_can_frame_t burst[TVID_NODE_BURST_SIGMA_LEN]; /**< the frames given to emit */
 } tvid_node_t;
 
 /** @brief Fill @p cfg with the defaults listed in tvid_node_config_t (the unused detector

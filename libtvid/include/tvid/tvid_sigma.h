@@ -97,11 +97,12 @@ tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg);
 void tvid_sigma_reset(tvid_sigma_t *s, tvid_real_t lambda);
 
 /**
- * @brief Before tvid_rls_step(@p rls, e, u): keep theta and the regressor that step will use
- * if it updates, phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (nk >= 1: all already held).
- * Cost O(1).
+ * @brief Before tvid_rls_step(@p rls, @p e, @p u): keep theta and the regressor that step will
+ * use if it updates, phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (nk >= 1: all already held).
+ * Writes nothing when tvid_rls_step() will reject the sample (its own test: NaN, Inf, beyond
+ * input_limit), so a rejected sample leaves the instance untouched. Cost O(1).
  */
-void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls);
+void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 
 /**
  * @brief After a tvid_rls_step() that updated theta with stick @p u: add eps epost to V (a
