@@ -79,7 +79,10 @@ def config_from_args(args, detectors: List[Detector]) -> Config:
     return Config(lam=args.lam, theta0=tuple(args.theta0), p0=args.p0, nk=args.nk,
                   t_start=args.t_start, T=args.T, trace_max=args.trace_max,
                   input_limit=args.input_limit, detect_from=args.detect_from,
-                  detectors=detectors, estimator=getattr(args, "estimator", "arx"))
+                  detectors=detectors, estimator=getattr(args, "estimator", "arx"),
+                  sigma=bool(getattr(args, "sigma", False) or getattr(args, "sigma_level", None) is not None),
+                  sigma_level=Config().sigma_level if getattr(args, "sigma_level", None) is None
+                  else args.sigma_level)
 
 
 def detectors_from_args(args, methods: Sequence[str], centres: Dict[str, float]) -> List[Detector]:

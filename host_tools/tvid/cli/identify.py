@@ -27,8 +27,9 @@ def add_parser(sub) -> None:
                                    "pipeline with every sample (validated like e and u; it does not "
                                    "change today's estimate). Writes the "
                                    "per-sample estimates: t,a1,a2,b0,b1,Ke,Kedot,zeta,omega,valid,"
-                                   "valid_nm, then <detector>_centre,_raw,_confirmed for each "
-                                   "detector (e.g. MA-Kedot_raw). Detectors are built for Ke and "
+                                   "valid_nm (with --sigma: sigma_Ke, sigma_Kedot, sigma_zeta, "
+                                   "sigma_omega, converging), then <detector>_centre,_raw,_confirmed "
+                                   "for each detector (e.g. MA-Kedot_raw). Detectors are built for Ke and "
                                    "Kedot per --method. Prints each detector's onset and "
                                    "confirmation time (on the input's time base).")
     i.add_argument("--in", dest="inp", required=True, metavar="RUN.csv|RUN.mat",
@@ -43,6 +44,13 @@ def add_parser(sub) -> None:
                    help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
                         "estimator, bias-free under remnant (needs an ft column; docs/ESTIMATORS.md) "
                         "(default: %(default)s)")
+    i.add_argument("--sigma", action="store_true",
+                   help="also write the first-order standard deviations of Ke, Kedot, zeta, omega "
+                        "(sigma_* columns, nan where not computed) and the converging flag "
+                        "(libtvid tvid_sigma.h; white equation error assumed: docs/ESTIMATORS.md)")
+    i.add_argument("--sigma-level", type=float, default=None, metavar="X",
+                   help="converging while the sigma of Ke or Kedot exceeds X times the parameter "
+                        "(default: 0.2; implies --sigma)")
     add_detector_args(i)
     tg = i.add_argument_group("detection method and TICA reference")
     tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
@@ -77,8 +85,9 @@ def tica_centres(e: np.ndarray, u: np.ndarray, t: np.ndarray, config: Config,
     return {"Ke": float(np.mean(res.Ke[m])), "Kedot": float(np.mean(res.Kedot[m]))}, res
 
 
-def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01) -> Dict[str, np.ndarray]:
-    """Per-sample output columns of ``identify``: estimates, validity and each detector's
+def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool = False) -> Dict[str, np.ndarray]:
+    """Per-sample output columns of ``identify``: estimates, validity, with ``sigma`` the
+    standard deviations (NaN where not computed) and the converging flag, and each detector's
     band centre (NaN where the band is not valid), raw flag and confirmed flag
     (1 from the confirmation sample on, as an online consumer would see it)."""
     cols: Dict[str, np.ndarray] = {"t": t}
@@ -88,6 +97,10 @@ def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01) -> Dict[str
         cols[n] = getattr(res, n)
     cols["valid"] = res.valid
     cols["valid_nm"] = res.valid_nm
+    if sigma:
+        for i, n in enumerate(("Ke", "Kedot", "zeta", "omega")):
+            cols[f"sigma_{n}"] = res.sigma[:, i]
+        cols["converging"] = res.converging
     k = np.arange(t.size)
     k0 = int(round(res.t[0] / T))      # onset/confirmation are pipeline sample counts
     for d in res.detections:
@@ -206,13 +219,16 @@ def run(args) -> int:
     pl, res = run_bank(config, args.precision, cols["e"], cols["u"], cols["ft"] if has_ft else None)
     t = cols["t"]
     if args.out is not None:
-        write_output(args.out, "estimates", lambda p: write_columns(p, estimate_columns(t, res, config.T)))
+        write_output(args.out, "estimates", lambda p: write_columns(p, estimate_columns(t, res, config.T,
+                                                                                             config.sigma)))
 
     n = t.size
     nv, nnm = int(res.valid.sum()), int(res.valid_nm.sum())
     print(f"identified {n} samples ({t[0]:.2f}-{t[-1]:.2f} s, {args.precision}): Ke/Kedot valid on "
           f"{nv} ({100.0 * nv / n:.1f}%), zeta/omega on {nnm} ({100.0 * nnm / n:.1f}%), "
           f"{pl.rejected} rejected" + ("; ft passed" if has_ft else "") +
+          (f"; converging on {int(res.converging.sum())} samples, the last at "
+           f"{t[np.flatnonzero(res.converging)[-1]]:.2f} s" if config.sigma and res.converging.any() else "") +
           (f"; wrote {args.out}" if args.out else ""))
     rows = detector_rows(res, float(t[0]))
     print(text_table([[r["name"], fmt(r["centre"], ".4f", "moving mean"), f"{r['delta']:g}", r["side"],
