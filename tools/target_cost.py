@@ -283,9 +283,11 @@ def main(argv=None) -> int:
     lib_data = sum(o["data"] for o in objs.values())
     lib_bss = sum(o["bss"] for o in objs.values())
     # The paper's estimation chain: without the codec, the node, the scale-free detector kinds and
-    # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds).
+    # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds), the IV and
+    # the uncertainty (tvid_sigma, opt-in too).
     core_text = sum(o["text"] for n, o in objs.items()
-                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv"))
+                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv", "tvid_sigma"))
+    sigma_text = objs.get("tvid_sigma", {}).get("text", 0)
     iv_text = objs.get("tvid_iv", {}).get("text", 0)
     rls_ud_text = objs.get("tvid_rls_ud", {}).get("text", 0)
     node_text = objs.get("tvid_node", {}).get("text", 0)
@@ -328,7 +330,7 @@ def main(argv=None) -> int:
         "pipeline_t_2_detectors": probes.get((2, "pipeline")),
         "pipeline_t_4_detectors": probes.get((4, "pipeline")),
         "lib_text_without_node": budget_text, "node_text": node_text, "detect_sf_text": sf_text,
-        "rls_ud_text": rls_ud_text, "iv_text": iv_text,
+        "rls_ud_text": rls_ud_text, "iv_text": iv_text, "sigma_text": sigma_text,
     }
     if "pipeline_step_iv" in cost:  # the closed-loop IV, same samples, a stand-in ft
         res["instr_iv_step"] = round(per_call("iv_step"), 1)
@@ -338,6 +340,9 @@ def main(argv=None) -> int:
         res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
         res["instr_per_step_steady_ud"] = round(per_call("pipeline_step_ud"), 1)
         res["stack_measured"]["rls_step_ud"] = cost["rls_step_ud"]["stack"]
+    if "pipeline_step_sigma" in cost:  # the uncertainty (tvid_sigma), same samples
+        res["instr_per_step_steady_sigma"] = round(per_call("pipeline_step_sigma"), 1)
+        res["stack_measured"]["pipeline_step_sigma"] = cost["pipeline_step_sigma"]["stack"]
     if "node_rx_u_burst" in cost:
         res["instr_node_rx_e"] = round(per_call("node_rx_e"), 1)
         res["instr_node_rx_u_burst"] = round(per_call("node_rx_u_burst"), 1)
@@ -360,6 +365,10 @@ def main(argv=None) -> int:
         print(f"      tvid_rls_step in the UD form (Bierman, tvid_rls_ud) {res['instr_rls_step_ud']:.0f} "
               f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}; "
               f"the pipeline step with it {res['instr_per_step_steady_ud']:.0f}")
+    if "instr_per_step_steady_sigma" in res:
+        print(f"      the pipeline step with the uncertainty (tvid_sigma: 4 more tvid_d2c) "
+              f"{res['instr_per_step_steady_sigma']:.0f}; measured stack {res['stack_measured']['pipeline_step_sigma']}; "
+              f"text of tvid_sigma {res['sigma_text']} B")
     if "instr_per_step_steady_iv" in res:
         iv_met = res["instr_per_step_steady_iv"] <= TARGET_IV["instr_per_step"]
         print(f"  instructions per step, IV       {res['instr_per_step_steady_iv']:7.0f}  steady state, the pipeline "

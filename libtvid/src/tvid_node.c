@@ -157,18 +157,22 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
                                              TVID_CAN_MSG_ZETA,     TVID_CAN_MSG_OMEGA,
                                              TVID_CAN_MSG_SIGMA_KE, TVID_CAN_MSG_SIGMA_KEDOT,
                                              TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA};
-    const tvid_real_t vals[8] = {out->params.ke, out->params.kedot, out->params.zeta, out->params.omega,
-                                 out->sigma[0],  out->sigma[1],     out->sigma[2],    out->sigma[3]};
+    const tvid_real_t vals[4] = {out->params.ke, out->params.kedot, out->params.zeta, out->params.omega};
     tvid_can_frame_t *const burst = node->burst; /* in the instance, not on the stack */
     tvid_can_detection_t det = {0U, 0U, 0U, 0U};
     const bool stale = node->refill > 0U;
     /* the sigma frames, when sent, sit before detection and health: health still ends a burst */
     const uint32_t n_float = node->cfg.pipeline.sigma.enabled ? 8U : 4U;
 
-    for (uint32_t i = 0U; i < n_float; i++)
+    for (uint32_t i = 0U; i < 4U; i++)
     {
         (void)tvid_can_encode_float(&burst[i], node->cfg.id_base, floats[i], node->cfg.node_id, code,
                                     to_wire(vals[i]));
+    }
+    for (uint32_t i = 4U; i < n_float; i++)
+    {
+        (void)tvid_can_encode_float(&burst[i], node->cfg.id_base, floats[i], node->cfg.node_id, code,
+                                    to_wire(out->sigma[i - 4U]));
     }
     for (uint32_t i = 0U; i < node->cfg.pipeline.n_detectors; i++)
     {

@@ -2,6 +2,7 @@
 #include "tvid/tvid_pipeline.h"
 
 #include "tvid_math.h"
+#include "tvid_pipeline_impl.h"
 
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 {
@@ -67,7 +68,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
-        tvid_sigma_reset(&pl->sig, cfg->rls.lambda);
+        tvid_sigma_reset(&pl->sig, &pl->rls);
         status = TVID_OK;
     }
     return status;
@@ -88,7 +89,7 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
-        tvid_sigma_reset(&pl->sig, pl->cfg.rls.lambda);
+        tvid_sigma_reset(&pl->sig, &pl->rls);
     }
 }
 
@@ -165,19 +166,15 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
 }
 
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
- * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
+ * output, the uncertainty aside. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
-static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
-                               tvid_pipeline_output_t *o)
+tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                      bool has_ft, tvid_pipeline_output_t *o)
 {
     static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
                                          TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
     const uint32_t k = pl->rls.k;
     const bool ft_ok = TVID_FABS(ft) <= pl->cfg.rls.input_limit; /* false for NaN, Inf too */
-    if (pl->cfg.sigma.enabled && ft_ok)
-    {
-        tvid_sigma_before(&pl->sig, &pl->rls, e, u);
-    }
     tvid_status_t status = tvid_rls_step(&pl->rls, ft_ok ? e : (tvid_real_t)NAN, u);
     if (status == TVID_OK)
     {
@@ -196,6 +193,12 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
+    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_step_sigma() overwrites them */
+    o->sigma[1] = TVID_R(0.0);
+    o->sigma[2] = TVID_R(0.0);
+    o->sigma[3] = TVID_R(0.0);
+    o->sigma_valid = 0U;
+    o->converging = false;
     if ((pl->cfg.estimator == TVID_ESTIMATOR_IV) && (status == TVID_OK))
     {
         theta = step_iv(pl, e, u, ft, has_ft);
@@ -217,20 +220,6 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     else
     {
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
-    }
-    o->sigma_valid = 0U;
-    o->converging = false;
-    if (pl->cfg.sigma.enabled)
-    {
-        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, o->estimating, theta,
-                                         pl->cfg.t_s, &o->params, o->sigma, &o->converging);
-    }
-    else
-    {
-        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
-        {
-            o->sigma[i] = TVID_R(0.0);
-        }
     }
     const bool watch = k >= pl->cfg.detect_start;
     for (uint32_t i = 0U; i < (uint32_t)TVID_DETECTORS_MAX; i++)
@@ -262,14 +251,10 @@ static tvid_status_t step_any(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (pl != NULL)
     {
-        if (out != NULL)
-        {
-            status = step_into(pl, e, u, ft, has_ft, out);
-        }
-        else
-        {
-            status = step_into(pl, e, u, ft, has_ft, &pl->scratch); /* written in full */
-        }
+        tvid_pipeline_output_t *const o = (out != NULL) ? out : &pl->scratch; /* written in full */
+        /* two tail calls: the uncertainty lives in tvid_sigma.c, off the paper's path */
+        status = pl->cfg.sigma.enabled ? tvid_pipeline_step_sigma(pl, e, u, ft, has_ft, o)
+                                       : tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
     }
     return status;
 }

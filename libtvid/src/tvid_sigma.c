@@ -2,6 +2,7 @@
 #include "tvid/tvid_sigma.h"
 
 #include "tvid_math.h"
+#include "tvid_pipeline_impl.h"
 #include "tvid_rls_ud.h"
 
 /* Forward-difference step as a fraction of each coordinate's scale: near sqrt(eps) would
@@ -40,28 +41,15 @@ tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg)
     return ok ? TVID_OK : TVID_ERR_ARGUMENT;
 }
 
-void tvid_sigma_reset(tvid_sigma_t *s, tvid_real_t lambda)
+void tvid_sigma_reset(tvid_sigma_t *s, const tvid_rls_t *rls)
 {
-    if (s != NULL)
+    if ((s != NULL) && (rls != NULL))
     {
-        s->lambda = lambda;
+        s->lambda = rls->cfg.lambda;
         s->v = TVID_R(0.0);
         s->w1 = TVID_R(0.0);
         s->w2 = TVID_R(0.0);
-    }
-}
-
-void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
-{
-    /* tvid_rls_step()'s own acceptance test: a rejected sample must leave the instance as it was */
-    if (tvid_finite(e) && tvid_finite(u) && (TVID_FABS(e) <= rls->cfg.input_limit) &&
-        (TVID_FABS(u) <= rls->cfg.input_limit))
-    {
-        /* e_head still holds e(k-1): e(k - nk) is nk - 1 slots back (nk >= 1). */
-        s->phi[0] = -rls->u_prev[0];
-        s->phi[1] = -rls->u_prev[1];
-        s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk - 1U);
-        s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk);
+        s->u2 = rls->u_prev[1];
         for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
         {
             s->theta_prior[i] = rls->theta[i];
@@ -77,6 +65,12 @@ static tvid_real_t residual(const tvid_real_t phi[TVID_RLS_NPARAM], const tvid_r
 
 void tvid_sigma_observe(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t u)
 {
+    /* The regressor of the update just made, from after it: u(k-1) moved to u_prev[1], u(k-2)
+     * was kept in u2, e(k) sits at e_head. */
+    s->phi[0] = -rls->u_prev[1];
+    s->phi[1] = -s->u2;
+    s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk);
+    s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk + 1U);
     /* eps epost = eps^2 lambda / (lambda + phi' P phi) >= 0 in exact arithmetic. */
     const tvid_real_t r = residual(s->phi, s->theta_prior, u) * residual(s->phi, rls->theta, u);
     s->v = (s->lambda * s->v) + ((r > TVID_R(0.0)) ? r : TVID_R(0.0));
@@ -85,7 +79,9 @@ void tvid_sigma_observe(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t u)
     if (!tvid_finite(s->v))
     {
         /* an absurd residual would otherwise poison V for good (lambda inf = inf) */
-        tvid_sigma_reset(s, s->lambda);
+        s->v = TVID_R(0.0);
+        s->w1 = TVID_R(0.0);
+        s->w2 = TVID_R(0.0);
     }
 }
 
@@ -144,6 +140,31 @@ static uint8_t rows_of(const tvid_d2c_t *d)
     return rows;
 }
 
+/* Column j of the Jacobian: theta_j moved by h; @return @p rows without those the probe lost. */
+static uint8_t jacobian_column(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *at,
+                               uint32_t j, tvid_real_t h, tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM],
+                               tvid_real_t probe_theta[TVID_RLS_NPARAM], tvid_d2c_t *probe, uint8_t rows)
+{
+    for (uint32_t m = 0U; m < TVID_RLS_NPARAM; m++)
+    {
+        probe_theta[m] = theta[m];
+    }
+    probe_theta[j] = theta[j] + h;
+    const tvid_real_t step = probe_theta[j] - theta[j]; /* the step actually taken, exactly */
+    (void)tvid_d2c(probe_theta, t_s, probe);
+    uint8_t out = rows & rows_of(probe);
+    for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
+    {
+        const tvid_real_t d = (param_of(probe, i) - param_of(at, i)) / step;
+        jac[i][j] = d;
+        if (!tvid_finite(d))
+        {
+            out &= (uint8_t)~(1U << i);
+        }
+    }
+    return out;
+}
+
 uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *at,
                             tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM],
                             tvid_real_t probe_theta[TVID_RLS_NPARAM], tvid_d2c_t *probe)
@@ -154,41 +175,19 @@ uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_
     {
         const tvid_real_t dc = (TVID_R(1.0) + theta[0]) + theta[1];
         const tvid_real_t scale_a = SIGMA_FD_FRACTION * (TVID_FABS(dc) + TVID_EPS);
-        const tvid_real_t scale_b = SIGMA_FD_FRACTION * ((TVID_FABS(theta[2]) + TVID_FABS(theta[3])) + TVID_EPS);
+        const tvid_real_t h_a = (dc < TVID_R(0.0)) ? -scale_a : scale_a; /* away from an integrator */
+        const tvid_real_t h_b = SIGMA_FD_FRACTION * ((TVID_FABS(theta[2]) + TVID_FABS(theta[3])) + TVID_EPS);
         rows = rows_of(at);
         for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
         {
-            for (uint32_t m = 0U; m < TVID_RLS_NPARAM; m++)
-            {
-                probe_theta[m] = theta[m];
-            }
-            tvid_real_t h = scale_b;
-            if (j < 2U)
-            {
-                h = (dc < TVID_R(0.0)) ? -scale_a : scale_a; /* away from an integrator */
-            }
-            probe_theta[j] = theta[j] + h;
-            h = probe_theta[j] - theta[j]; /* the step actually taken, exactly */
-            (void)tvid_d2c(probe_theta, t_s, probe);
-            rows &= rows_of(probe);
-            for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
-            {
-                const tvid_real_t d = (param_of(probe, i) - param_of(at, i)) / h;
-                jac[i][j] = d;
-                if (!tvid_finite(d))
-                {
-                    rows &= (uint8_t)~(1U << i);
-                }
-            }
+            rows = jacobian_column(theta, t_s, at, j, (j < 2U) ? h_a : h_b, jac, probe_theta, probe, rows);
         }
         for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
         {
-            if ((rows & (1U << i)) == 0U)
+            const bool keep = (rows & (1U << i)) != 0U;
+            for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
             {
-                for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
-                {
-                    jac[i][j] = TVID_R(0.0);
-                }
+                jac[i][j] = keep ? jac[i][j] : TVID_R(0.0); /* invalid rows are 0 */
             }
         }
     }
@@ -224,7 +223,7 @@ uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_
 }
 
 uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
-                        bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                        bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
                         const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
 {
     uint8_t ok = 0U;
@@ -256,5 +255,23 @@ uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const t
         conv = ((cfg->watch & (1U << i)) != 0U) && (sigma[i] > (cfg->level[i] * TVID_FABS(param_of(params, i))));
     }
     *converging = conv;
+    if (accepted)
+    {
+        /* what the next update's residuals need (a rejected sample changes nothing) */
+        s->u2 = rls->u_prev[1];
+        for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+        {
+            s->theta_prior[i] = rls->theta[i];
+        }
+    }
     return ok;
+}
+
+tvid_status_t tvid_pipeline_step_sigma(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                       bool has_ft, tvid_pipeline_output_t *o)
+{
+    const tvid_status_t status = tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
+    o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating,
+                                     o->theta, pl->cfg.t_s, &o->params, o->sigma, &o->converging);
+    return status;
 }

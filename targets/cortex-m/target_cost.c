@@ -333,6 +333,15 @@ static void measure_pipeline_ud(void)
     measure_pipeline_with(&cfg, NULL, "pipeline_step_ud");
 }
 
+/* The paper's pipeline with the uncertainty enabled (tvid_sigma.h), same run. */
+static void measure_pipeline_sigma(void)
+{
+    tvid_pipeline_config_t cfg;
+    tvid_pipeline_config_default(&cfg);
+    cfg.sigma.enabled = true;
+    measure_pipeline_with(&cfg, NULL, "pipeline_step_sigma");
+}
+
 static void node_emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
 {
     node_sink_t *s = ctx;
@@ -475,6 +484,7 @@ int main(void)
     measure_pipeline();
     measure_stages();
     measure_pipeline_ud();
+    measure_pipeline_sigma();
     measure_node();
     measure_iv();
     (void)printf("size tvid_iv_t %lu\n", (unsigned long)sizeof(tvid_iv_t));

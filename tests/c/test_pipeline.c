@@ -980,7 +980,7 @@ static void test_sigma_levels(void)
     CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
     CHECK_STATUS(tvid_sigma_config_check(NULL), TVID_ERR_ARGUMENT);
     tvid_sigma_config_default(NULL);
-    tvid_sigma_reset(NULL, (tvid_real_t)1);
+    tvid_sigma_reset(NULL, &pl.rls);
 }
 
 static void test_sigma_jacobian(void)
@@ -1016,6 +1016,11 @@ static void test_sigma_jacobian(void)
     (void)tvid_d2c(beyond, (tvid_real_t)T_S, &at);
     CHECK_EQ_INT(tvid_sigma_jacobian(beyond, (tvid_real_t)T_S, &at, jac, pt, &probe) & 0x03U,
                  (at.valid & TVID_D2C_VALID_GAINS) != 0U ? 0x03U : 0U);
+    /* a derivative that overflows clears its row (white box: an `at` far from the probe's value) */
+    CHECK_STATUS(tvid_d2c(th, (tvid_real_t)T_S, &at), TVID_OK);
+    at.ke = (TVID_REAL_IS_FLOAT != 0) ? (tvid_real_t)-3e38 : (tvid_real_t)-1.7e308;
+    CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, &at, jac, pt, &probe), 0x0EU);
+    CHECK(fabs((double)jac[0][0]) + fabs((double)jac[0][3]) <= 0.0);
     CHECK_EQ_INT(tvid_sigma_jacobian(NULL, (tvid_real_t)T_S, &at, jac, pt, &probe), 0U);
     CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)0, &at, jac, pt, &probe), 0U);
     CHECK_EQ_INT(tvid_sigma_jacobian(th, (tvid_real_t)T_S, NULL, jac, pt, &probe), 0U);
@@ -1027,19 +1032,38 @@ static void test_sigma_jacobian(void)
 static void test_sigma_guards(void)
 {
     static tvid_sigma_t s;
+    static tvid_rls_t r;
     memset(&s, 0, sizeof s);
-    tvid_sigma_reset(&s, (tvid_real_t)0.99609);
+    memset(&r, 0, sizeof r);
+    r.cfg.lambda = (tvid_real_t)0.99609;
+    r.cfg.nk = 1U;
+    tvid_sigma_reset(&s, &r);
     tvid_real_t c = (tvid_real_t)1;
     CHECK_STATUS(tvid_sigma_scale(&s, &c), TVID_ERR_RANGE); /* no sample yet */
     CHECK(c <= (tvid_real_t)0);
     CHECK_STATUS(tvid_sigma_scale(NULL, &c), TVID_ERR_ARGUMENT);
     CHECK_STATUS(tvid_sigma_scale(&s, NULL), TVID_ERR_ARGUMENT);
     /* an overflowing residual restarts the estimate instead of poisoning it for good */
-    static tvid_rls_t r;
-    memset(&r, 0, sizeof r);
+    s.u2 = (tvid_real_t)2;
+    r.u_prev[1] = (tvid_real_t)2;
+    r.e_line[TVID_RLS_DELAY_LEN - 1U] = (tvid_real_t)-2; /* phi = (-2 -2 -2 -2): no cancellation */
+    r.e_line[TVID_RLS_DELAY_LEN - 2U] = (tvid_real_t)-2;
     for (uint32_t i = 0U; i < 4U; i++)
     {
-        s.phi[i] = (tvid_real_t)2;
+        s.theta_prior[i] = (tvid_real_t)1e30;
+        r.theta[i] = (tvid_real_t)1e30;
+    }
+    /* residuals of opposite sign (possible only through rounding) add nothing to V */
+    r.theta[0] = (tvid_real_t)-1e30;
+    r.theta[1] = (tvid_real_t)-1e30;
+    r.theta[2] = (tvid_real_t)-1e30;
+    r.theta[3] = (tvid_real_t)-1e30;
+    tvid_sigma_observe(&s, &r, (tvid_real_t)0);
+    CHECK((s.v <= (tvid_real_t)0) && (s.w1 >= (tvid_real_t)1) && (s.w1 <= (tvid_real_t)1));
+    tvid_sigma_reset(&s, &r);
+    tvid_sigma_reset(&s, NULL); /* ignored */
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
         s.theta_prior[i] = (tvid_real_t)1e30;
         r.theta[i] = (tvid_real_t)1e30;
     }
@@ -1076,6 +1100,9 @@ static void test_sigma_guards(void)
     CHECK_EQ_INT(tvid_sigma_map(&s, (tvid_real_t)1, 0x05U, sig), 0x05U);
     CHECK_REL((double)sig[0], 2.0, 1e-6);
     CHECK(sig[1] <= (tvid_real_t)0);
+    /* an overflowing quadratic form gives no sigma either */
+    CHECK_EQ_INT(tvid_sigma_map(&s, (TVID_REAL_IS_FLOAT != 0) ? (tvid_real_t)3e38 : (tvid_real_t)1.7e308, 0x01U, sig),
+                 0U);
 }
 
 int main(void)

@@ -155,6 +155,11 @@ def test_config_and_result_fields(tv12f_run):
     strict = tvid.Pipeline(tvid.Config(sigma=True, sigma_level={"omega": 1e-6},
                                        sigma_watch=("Ke", "Kedot", "omega"))).run(run.e, run.u)
     assert strict.converging.all()
+    # one sample at a time: the same as the batch run
+    pl = tvid.Pipeline(tvid.Config(sigma=True))
+    steps = [pl.step(e, u) for e, u in zip(run.e[:600], run.u[:600])]
+    assert np.array_equal(np.array([st.sigma for st in steps]), on.sigma[:600], equal_nan=True)
+    assert [st.converging for st in steps] == list(on.converging[:600])
     with pytest.raises(ValueError):
         tvid.Pipeline(tvid.Config(sigma=True, sigma_level={"Kee": 0.1}))
     with pytest.raises(TvidError):

@@ -285,6 +285,8 @@ class Step:
     params: D2C
     raw: tuple
     confirmed: tuple
+    sigma: tuple = (float("nan"),) * 4   # Config.sigma: sd of Ke Kedot zeta omega, NaN where not computed
+    converging: bool = False
 
 
 def _fill_sigma_config(lib, cs, c: "Config") -> None:
@@ -405,7 +407,9 @@ class Pipeline:
                     D2C(p.a1c, p.a2c, p.b0c, p.b1c, p.ke, p.kedot, p.zeta, p.omega, p.valid,
                         o.d2c_status, status_name(o.d2c_status, self.precision)),
                     tuple(bool(o.det[i].raw) for i in range(n)),
-                    tuple(bool(o.det[i].confirmed) for i in range(n)))
+                    tuple(bool(o.det[i].confirmed) for i in range(n)),
+                    tuple(float(o.sigma[i]) if o.sigma_valid & (1 << i) else float("nan") for i in range(4)),
+                    bool(o.converging))
 
     def run(self, e, u, ft=None) -> RunResult:
         """Process whole arrays e, u (one C call); the pipeline continues from its state.

@@ -116,7 +116,6 @@ typedef void (*tvid_node_emit_fn)(void *ctx, const tvid_can_frame_t *frames, siz
 typedef struct
 {
     tvid_node_config_t cfg;
-    tvid_pipeline_t pl;
     tvid_node_counters_t cnt;
     tvid_node_emit_fn emit;
     void *emit_ctx;
@@ -143,6 +142,9 @@ typedef struct
      * deepest call chain of tvid_node_rx() within the library's 512 B stack budget). */
     tvid_pipeline_output_t out;                  /**< pipeline output of that sample */
     tvid_can_frame_t burst[TVID_NODE_BURST_SIGMA_LEN]; /**< the frames given to emit */
+    /* Last: the pipeline is 26 kB, and what follows it would sit beyond the 4 kB reach of the
+     * Cortex-M's load/store offsets (every access to the slots cost an address computation). */
+    tvid_pipeline_t pl;
 } tvid_node_t;
 
 /** @brief Fill @p cfg with the defaults listed in tvid_node_config_t (the unused detector

@@ -74,8 +74,9 @@ typedef struct
     tvid_real_t v;                      /**< V = sum lambda^(N-k) eps_k epost_k */
     tvid_real_t w1;                     /**< W1 = sum lambda^(N-k) */
     tvid_real_t w2;                     /**< W2 = sum lambda^(2(N-k)) */
-    tvid_real_t phi[TVID_RLS_NPARAM];   /**< regressor of the sample being taken */
-    tvid_real_t theta_prior[TVID_RLS_NPARAM]; /**< theta before it */
+    tvid_real_t u2;                     /**< u_prev[1] after the last accepted sample: u(k-2) of the next */
+    tvid_real_t theta_prior[TVID_RLS_NPARAM]; /**< theta after the last accepted sample: before the next update */
+    tvid_real_t phi[TVID_RLS_NPARAM];   /**< regressor of the last update */
     tvid_real_t p[TVID_RLS_NPARAM][TVID_RLS_NPARAM];   /**< P of the RLS */
     tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM]; /**< d(Ke Kedot zeta omega)/d theta */
     tvid_real_t probe_theta[TVID_RLS_NPARAM];
@@ -92,22 +93,16 @@ void tvid_sigma_config_default(tvid_sigma_config_t *cfg);
  */
 tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg);
 
-/** @brief Empty the noise-variance estimate (V = W1 = W2 = 0) for forgetting factor
- * @p lambda. Null is ignored. Cost O(1). */
-void tvid_sigma_reset(tvid_sigma_t *s, tvid_real_t lambda);
+/** @brief Empty the noise-variance estimate (V = W1 = W2 = 0), take the forgetting factor,
+ * theta and u(k-1) of @p rls (just initialised, reset or flushed). Null is ignored. Cost O(1). */
+void tvid_sigma_reset(tvid_sigma_t *s, const tvid_rls_t *rls);
 
 /**
- * @brief Before tvid_rls_step(@p rls, @p e, @p u): keep theta and the regressor that step will
- * use if it updates, phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (nk >= 1: all already held).
- * Writes nothing when tvid_rls_step() will reject the sample (its own test: NaN, Inf, beyond
- * input_limit), so a rejected sample leaves the instance untouched. Cost O(1).
- */
-void tvid_sigma_before(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
-
-/**
- * @brief After a tvid_rls_step() that updated theta with stick @p u: add eps epost to V (a
- * negative product, possible only through rounding, counts as 0) and forget V, W1, W2.
- * Cost O(1), no division.
+ * @brief After a tvid_rls_step() that updated theta with stick @p u: rebuild that update's
+ * regressor phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (u(k-2) from s->u2), take the a-priori
+ * residual with s->theta_prior and the a-posteriori one with the new theta, add their product
+ * to V (a negative product, possible only through rounding, counts as 0) and forget V, W1, W2;
+ * an overflow of V empties them. Cost O(1), no division.
  */
 void tvid_sigma_observe(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t u);
 
@@ -145,17 +140,18 @@ uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_
 uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_real_t sigma[TVID_PARAM_COUNT]);
 
 /**
- * @brief One sample of the pipeline (tvid_pipeline.h): after tvid_sigma_before() and the
- * tvid_rls_step() that took stick @p u, when @p estimating (theta updated) observe the
- * residual, then map P through the Jacobian at @p theta (the estimate the retrieval saw,
- * @p params its tvid_d2c()) into @p sigma; set @p converging as the file comment says.
+ * @brief One sample of the pipeline (tvid_pipeline.h), after the step whose tvid_rls_step() took
+ * stick @p u: when @p estimating (theta updated) observe the residual, then map P through the
+ * Jacobian at @p theta (the estimate the retrieval saw, @p params its tvid_d2c()) into @p sigma;
+ * set @p converging as the file comment says; when @p accepted keep theta and u(k-1) for the
+ * next sample (a rejected sample leaves @p s untouched).
  * @return the TVID_PARAM bits whose sigma is valid (the others 0); 0 when not estimating,
  *         before N_eff reaches 5, or for a parameter the retrieval did not give.
  * Cost: while estimating, tvid_rls_covariance(), four tvid_d2c() calls, one division and
  * four square roots (Cortex-M4F: docs/ESTIMATORS.md); otherwise O(1).
  */
 uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
-                        bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                        bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
                         const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging);
 
 #ifdef __cplusplus
