@@ -166,8 +166,9 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
 }
 
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
- * output, the uncertainty aside. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
- * advances, the rejection is counted and o is written as for any rejected sample. */
+ * output, the uncertainty aside. A rejected ft takes the estimator's own rejection path (a
+ * non-finite e): nothing advances, the rejection is counted and o is written as for any
+ * rejected sample. */
 tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
                                       bool has_ft, tvid_pipeline_output_t *o)
 {
