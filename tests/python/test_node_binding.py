@@ -64,3 +64,43 @@ def test_node_ft_frames_foreign_unless_expected():
     assert plain.counters["foreign"] == 400 and with_ft.counters["foreign"] == 0
     assert plain.counters["samples"] == with_ft.counters["samples"] == 400
     assert with_ft.ft and not plain.ft
+
+
+def test_node_sigma_burst_against_cantools_and_the_pipeline(tv12f_run):
+    """With Config(sigma=True) every burst is 10 frames, health last; cantools decodes the four
+    sigma frames from the DBC to the float32 of the offline pipeline's sigma (same float32 inputs),
+    Converging is the pipeline's flag, and the host's burst decoder reads the same."""
+    import numpy as np
+
+    import tvid
+    from tvid.bus.links import RxFrame
+    from tvid.bus.outputs import decode_outputs
+    from tvid.bus.protocol import Protocol
+    from tvid.lib.node import Node
+
+    proto = Protocol()
+    run = tv12f_run
+    n = 700
+    e32, u32 = run.e[:n].astype(np.float32), run.u[:n].astype(np.float32)
+    node = Node(tvid.Config(sigma=True))
+    frames = []
+    for k in range(n):
+        fe, fu = proto.sample_frames(k, float(e32[k]), float(u32[k]))
+        assert node.rx(proto.e_id, fe, k * 10000) == []
+        burst = node.rx(proto.u_id, fu, k * 10000)
+        assert [i for i, _ in burst] == [210, 211, 212, 213, 216, 217, 218, 219, 214, 215]
+        frames.append(burst)
+    ref = tvid.Pipeline(tvid.Config(sigma=True)).run(e32.astype(float), u32.astype(float))
+    names = ("sigma_Ke", "sigma_Kedot", "sigma_zeta_nm", "sigma_omega_nm")
+    for k in (350, 500, 699):
+        got = {i: proto.decode(i, d) for i, d in frames[k]}
+        for j, name in enumerate(names):
+            want = 0.0 if np.isnan(ref.sigma[k, j]) else ref.sigma[k, j]
+            assert np.float32(got[216 + j][name]) == np.float32(want), (k, name)
+        assert got[214]["Converging"] == int(ref.converging[k])
+    rx = [RxFrame(0.0, 0.0, i, bytes(d), sample=k) for k, b in enumerate(frames) for i, d in b]
+    dec = decode_outputs(proto, rx, n)
+    assert dec.bursts == n and dec.stray == 0
+    assert np.array_equal(dec.converging, ref.converging)
+    ok = np.isfinite(ref.sigma[:, 0])
+    assert ok.sum() > 300 and np.array_equal(dec.value("sigma_Ke")[ok], ref.sigma[ok, 0].astype(np.float32))
