@@ -240,15 +240,8 @@ uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const t
     if (rows != 0U)
     {
         (void)tvid_rls_covariance(rls, s->p);
-        ok = tvid_sigma_map(s, c, rows, sigma);
     }
-    else
-    {
-        for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
-        {
-            sigma[i] = TVID_R(0.0);
-        }
-    }
+    ok = tvid_sigma_map(s, c, rows, sigma); /* rows 0: only writes the zeros */
     bool conv = (cfg->watch & ~(uint32_t)ok) != 0U; /* a watched sigma missing */
     for (uint32_t i = 0U; (!conv) && (i < TVID_PARAM_COUNT); i++)
     {

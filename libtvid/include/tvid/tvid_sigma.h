@@ -4,12 +4,12 @@
  * @brief First-order standard deviations of Ke, Kedot, zeta_nm and omega_nm, and the
  * converging flag (issue 11 item 5). Opt-in through tvid_pipeline_config_t.sigma.
  *
- * What P means under forgetting (derivation: docs/ESTIMATORS.md, "Uncertainty"). The RLS
+ * What P means under forgetting (derivation: docs/ESTIMATORS.md, "Uncertainty of the estimate"). The RLS
  * estimate minimises sum_k lambda^(N-k) (u_k - phi_k' theta)^2, and P is the inverse of the
  * weighted information sum_k lambda^(N-k) phi_k phi_k' (the prior P0 aside). P is therefore
  * not cov(theta): with white equation error of variance s^2,
  *
- *     cov(theta) = s^2 P Q P,   Q = sum_k lambda^(2(N-k)) phi_k phi_k'  ~=  s^2 (W2/W1) P
+ *     cov(theta) = s^2 P Q P  ~=  s^2 (W2/W1) P,   Q = sum_k lambda^(2(N-k)) phi_k phi_k'
  *
  * for stationary regressors, with W1 = sum lambda^(N-k) and W2 = sum lambda^(2(N-k)). The
  * noise variance comes from the weighted residual sum with the same forgetting,
@@ -39,6 +39,14 @@
  * Converging: an estimate is flagged converging (not to be trusted yet) unless every watched
  * parameter is valid, has a computed sigma and sigma_i <= level_i |p_i| (levels relative to
  * the parameter, so one setting fits pilots of any gain). With sigma off it is never set.
+ *
+ * Measured (tests/python/test_sigma.py, Monte Carlo, empirical sd / predicted sigma, Ke Kedot
+ * zeta omega): white equation error 0.92 1.02 0.98 0.98 (calibrated); the simulator's closed
+ * loop at remnant ratio 0.15, remnant nm 4.8 3.8 2.6 3.6, stick-lp3 3.3 2.6 1.6 2.5 (the
+ * coloured equation error makes the sigma too small: read it as a lower bound). The demo's
+ * start-up transient (Ke -10.8 .. +4.2, t = 3.0 .. 3.4 s) is flagged converging until 3.69 s.
+ *
+ * Cost: COSTPLACEHOLDER
  */
 #ifndef TVID_SIGMA_H
 #define TVID_SIGMA_H
