@@ -204,3 +204,22 @@ def test_identify_writes_sigma_columns(tmp_path, tv12f_run):
     assert main(["identify", "--in", str(src), "--out", str(out2)]) == 0
     with open(out2) as f:
         assert "sigma_Ke" not in next(csv.reader(f))
+
+
+def test_sigma_with_the_iv_estimator(tv12f_run):
+    """TVID_ESTIMATOR_IV: the sigma is the RLS-ARX one mapped at the theta the retrieval saw
+    (tvid_sigma.h): the IV estimates are unchanged by it, and the sigma differs from the ARX
+    run's only through the Jacobian's point."""
+    run = tv12f_run
+    iv = tvid.Config(estimator="iv")
+    off = tvid.Pipeline(iv).run(run.e, run.u, ft=run.ft)
+    on = tvid.Pipeline(tvid.Config(estimator="iv", sigma=True)).run(run.e, run.u, ft=run.ft)
+    arx = tvid.Pipeline(tvid.Config(sigma=True)).run(run.e, run.u)
+    assert np.array_equal(off.theta, on.theta) and np.array_equal(off.Ke, on.Ke)
+    used_iv = on.iv_event == 1
+    assert used_iv.sum() > 5000
+    same_theta = np.all(on.theta == arx.theta, axis=1)
+    both = np.isfinite(on.sigma[:, 0]) & np.isfinite(arx.sigma[:, 0])
+    assert np.array_equal(on.sigma[both & same_theta], arx.sigma[both & same_theta])
+    assert not np.array_equal(on.sigma[both & used_iv], arx.sigma[both & used_iv])
+    assert np.isfinite(on.sigma[used_iv & on.valid, 0]).mean() > 0.95

@@ -80,9 +80,14 @@ def config_from_args(args, detectors: List[Detector]) -> Config:
                   t_start=args.t_start, T=args.T, trace_max=args.trace_max,
                   input_limit=args.input_limit, detect_from=args.detect_from,
                   detectors=detectors, estimator=getattr(args, "estimator", "arx"),
-                  sigma=bool(getattr(args, "sigma", False) or getattr(args, "sigma_level", None) is not None),
-                  sigma_level=Config().sigma_level if getattr(args, "sigma_level", None) is None
-                  else args.sigma_level)
+                  **_sigma_options(args))
+
+
+def _sigma_options(args) -> dict:
+    """identify's --sigma / --sigma-level (a level implies --sigma); other commands have neither."""
+    level = getattr(args, "sigma_level", None)
+    on = bool(getattr(args, "sigma", False)) or level is not None
+    return {"sigma": on, **({} if level is None else {"sigma_level": level})}
 
 
 def detectors_from_args(args, methods: Sequence[str], centres: Dict[str, float]) -> List[Detector]:
