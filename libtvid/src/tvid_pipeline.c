@@ -2,6 +2,7 @@
 #include "tvid/tvid_pipeline.h"
 
 #include "tvid_math.h"
+#include "tvid_pipeline_impl.h"
 
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 {
@@ -23,6 +24,7 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
             cfg->det[i].dwell = 300U;
             cfg->det[i].ma_len = ((uint32_t)TVID_MA_LEN_MAX < 1500U) ? (uint32_t)TVID_MA_LEN_MAX : 1500U;
         }
+        tvid_sigma_config_default(&cfg->sigma);
     }
 }
 
@@ -46,6 +48,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
                 ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK) &&
                  (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
                  (cfg->iv.input_limit >= cfg->rls.input_limit)));
+    ok = ok && (tvid_sigma_config_check(&cfg->sigma) == TVID_OK);
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
         ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
@@ -65,6 +68,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
+        tvid_sigma_reset(&pl->sig, &pl->rls);
         status = TVID_OK;
     }
     return status;
@@ -85,6 +89,7 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
         }
         pl->d2c_failures = 0U;
         pl->ft_held = 0U;
+        tvid_sigma_reset(&pl->sig, &pl->rls);
     }
 }
 
@@ -161,10 +166,11 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
 }
 
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
- * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
- * advances, the rejection is counted and o is written as for any rejected sample. */
-static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
-                               tvid_pipeline_output_t *o)
+ * output, the uncertainty aside. A rejected ft takes the estimator's own rejection path (a
+ * non-finite e): nothing advances, the rejection is counted and o is written as for any
+ * rejected sample. */
+tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                      bool has_ft, tvid_pipeline_output_t *o)
 {
     static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
                                          TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
@@ -188,6 +194,12 @@ static tvid_status_t step_into(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
+    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_step_sigma() overwrites them */
+    o->sigma[1] = TVID_R(0.0);
+    o->sigma[2] = TVID_R(0.0);
+    o->sigma[3] = TVID_R(0.0);
+    o->sigma_valid = 0U;
+    o->converging = false;
     if ((pl->cfg.estimator == TVID_ESTIMATOR_IV) && (status == TVID_OK))
     {
         theta = step_iv(pl, e, u, ft, has_ft);
@@ -240,14 +252,10 @@ static tvid_status_t step_any(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
     tvid_status_t status = TVID_ERR_ARGUMENT;
     if (pl != NULL)
     {
-        if (out != NULL)
-        {
-            status = step_into(pl, e, u, ft, has_ft, out);
-        }
-        else
-        {
-            status = step_into(pl, e, u, ft, has_ft, &pl->scratch); /* written in full */
-        }
+        tvid_pipeline_output_t *const o = (out != NULL) ? out : &pl->scratch; /* written in full */
+        /* two tail calls: the uncertainty lives in tvid_sigma.c, off the paper's path */
+        status = pl->cfg.sigma.enabled ? tvid_pipeline_step_sigma(pl, e, u, ft, has_ft, o)
+                                       : tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
     }
     return status;
 }

@@ -79,7 +79,15 @@ def config_from_args(args, detectors: List[Detector]) -> Config:
     return Config(lam=args.lam, theta0=tuple(args.theta0), p0=args.p0, nk=args.nk,
                   t_start=args.t_start, T=args.T, trace_max=args.trace_max,
                   input_limit=args.input_limit, detect_from=args.detect_from,
-                  detectors=detectors, estimator=getattr(args, "estimator", "arx"))
+                  detectors=detectors, estimator=getattr(args, "estimator", "arx"),
+                  **_sigma_options(args))
+
+
+def _sigma_options(args) -> dict:
+    """identify's --sigma / --sigma-level (a level implies --sigma); other commands have neither."""
+    level = getattr(args, "sigma_level", None)
+    on = bool(getattr(args, "sigma", False)) or level is not None
+    return {"sigma": on, **({} if level is None else {"sigma_level": level})}
 
 
 def detectors_from_args(args, methods: Sequence[str], centres: Dict[str, float]) -> List[Detector]:
