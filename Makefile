@@ -12,7 +12,7 @@ LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*
 PKG_SOURCES := $(LIB_SOURCES) \
                host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h host_tools/pyproject.toml host_tools/setup.py
 
-.PHONY: demo test test-c test-python test-hil bench deps build clean
+.PHONY: demo test test-c test-python test-hil test-python-assure bench deps build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
 
 # The offline demo, then the same run plant -> bus -> tvid-fw -> back: over vcan0 where it
@@ -24,7 +24,16 @@ demo: $(VENV)/.installed build
 	$(VENV)/bin/tvid hil --bus $$bus --fw $(BUILD)/firmware_sim/tvid-fw --run-in 10 --seed 1 \
 	    --log out/demo/hil.log --no-progress
 
-test: test-c test-python test-hil assure
+# The HIL VM runs beside the pytest suite and the assurance stages: it holds about one core for
+# ten minutes, much of it in emulated syscalls, and shares no file with them. -O keeps each
+# stage's output in one piece (the VM's appears when it ends); assure runs its stages in order.
+# Its Debian packages are installed first: the VM's runner installs its own meanwhile, and two
+# apt-get runs at once fail on dpkg's lock.
+test: test-c deps-assure
+	$(MAKE) --no-print-directory -j2 -O test-hil test-python-assure
+
+test-python-assure: test-python
+	$(MAKE) --no-print-directory -j1 assure
 
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
