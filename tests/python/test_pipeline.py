@@ -224,7 +224,7 @@ def test_detection_times_are_input_rows_when_samples_are_rejected(tv12f_run, pre
     assert pl2.run(e[at + 100:], u[at + 100:]).detections[0].confirmation == dirty.confirmation
 
 
-# ---- the forcing function ft: an optional third input, carried, not used (issue 11 item 2) ----
+# ---- the forcing function ft: an optional third input, carried, not used by the ARX path ----
 
 @pytest.mark.parametrize("precision", ["double", "float"])
 def test_ft_round_trip_estimate_unchanged(tv12f_run, precision):

@@ -2,7 +2,7 @@
 /**
  * @file tvid_iv.h
  * @brief Closed-loop recursive instrumental variables (IV) for the ARX(2,2,nk) pilot model:
- * a bias-free companion of tvid_rls (issue 11 item 3).
+ * a bias-free companion of tvid_rls.
  *
  * Why. In closed loop the pilot's remnant reaches e through the vehicle, and with a
  * coloured remnant it is correlated with u(k-1), u(k-2) directly: RLS-ARX is biased

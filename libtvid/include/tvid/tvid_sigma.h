@@ -2,7 +2,7 @@
 /**
  * @file tvid_sigma.h
  * @brief First-order standard deviations of Ke, Kedot, zeta_nm and omega_nm, and the
- * converging flag (issue 11 item 5). Opt-in through tvid_pipeline_config_t.sigma.
+ * converging flag. Opt-in through tvid_pipeline_config_t.sigma.
  *
  * What P means under forgetting (derivation: docs/ESTIMATORS.md, "Uncertainty of the estimate"). The RLS
  * estimate minimises sum_k lambda^(N-k) (u_k - phi_k' theta)^2, and P is the inverse of the
