@@ -6,7 +6,7 @@
 
 #include "tvid/tvid_pipeline.h"
 
-/* One step without the uncertainty (tvid_pipeline.c): everything but the sigma fields of o. */
+/* One step without the uncertainty (tvid_pipeline.c): every field of o, the sigma ones zeroed. */
 tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
                                       bool has_ft, tvid_pipeline_output_t *o);
 
