@@ -61,7 +61,6 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         {
             (void)tvid_iv_init(&pl->iv, &cfg->iv);
         }
-        pl->iv_out.event = TVID_IV_IDLE;
         for (uint32_t i = 0U; i < cfg->n_detectors; i++)
         {
             (void)tvid_detector_init(&pl->det[i], &cfg->det[i]);
@@ -145,22 +144,29 @@ static void clear_detection(tvid_detection_t *d)
 
 /* TVID_ESTIMATOR_IV, an accepted sample: step the IV (with ft) or flush it (without), and
  * return the estimate the retrieval sees: the IV's where it updated, else the ARX one. The
- * IV accepts every sample tvid_rls accepted (same input_limit, ft checked before). */
-static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft)
+ * IV accepts every sample tvid_rls accepted (same input_limit, ft checked before). No
+ * tvid_iv_output_t (its copy cost about 40 instructions a sample on the M4F): an accepted sample's event is
+ * iv.last_event, an UPDATED sample's theta is iv.theta, and on any other the output's theta
+ * would be the fallback, the ARX theta the retrieval sees anyway. */
+static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
+                                  tvid_iv_event_t *event)
 {
     const tvid_real_t *theta = pl->rls.theta;
+    *event = TVID_IV_IDLE;
     if (has_ft)
     {
-        (void)tvid_iv_step(&pl->iv, e, u, ft, pl->rls.theta, &pl->iv_out);
-        if (pl->iv_out.event == TVID_IV_UPDATED)
+        if (tvid_iv_step(&pl->iv, e, u, ft, pl->rls.theta, NULL) == TVID_OK)
         {
-            theta = pl->iv_out.theta;
+            *event = pl->iv.last_event;
+        }
+        if (*event == TVID_IV_UPDATED)
+        {
+            theta = pl->iv.theta;
         }
     }
     else
     {
         tvid_iv_flush(&pl->iv);
-        pl->iv_out.event = TVID_IV_IDLE;
     }
     return theta;
 }
@@ -191,7 +197,7 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
         /* the estimator's status stands */
     }
     o->k = k;
-    o->estimating = (status == TVID_OK) && tvid_rls_estimating(&pl->rls);
+    o->estimating = (status == TVID_OK) && pl->rls.last_updated; /* tvid_rls_estimating(), inline */
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
     o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_step_sigma() overwrites them */
@@ -202,8 +208,7 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
     o->converging = false;
     if ((pl->cfg.estimator == TVID_ESTIMATOR_IV) && (status == TVID_OK))
     {
-        theta = step_iv(pl, e, u, ft, has_ft);
-        o->iv_event = pl->iv_out.event;
+        theta = step_iv(pl, e, u, ft, has_ft, &o->iv_event);
     }
     for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
     {
@@ -223,25 +228,29 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
     }
     const bool watch = k >= pl->cfg.detect_start;
-    for (uint32_t i = 0U; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+    const uint32_t n_det = pl->cfg.n_detectors;
+    if (status == TVID_OK)
     {
-        if (i >= pl->cfg.n_detectors)
-        {
-            clear_detection(&o->det[i]);
-        }
-        else if (status == TVID_OK)
+        for (uint32_t i = 0U; i < n_det; i++)
         {
             bool valid = false;
             const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
             tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]); /* writes all of it */
         }
-        else
+    }
+    else
+    {
+        for (uint32_t i = 0U; i < n_det; i++)
         {
             clear_detection(&o->det[i]);
             o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
             o->det[i].onset = pl->det[i].onset;
             o->det[i].confirmation = pl->det[i].confirmation;
         }
+    }
+    for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+    {
+        clear_detection(&o->det[i]);
     }
     return status;
 }

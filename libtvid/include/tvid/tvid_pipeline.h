@@ -124,7 +124,6 @@ typedef struct
     tvid_detector_t det[TVID_DETECTORS_MAX];
     uint32_t d2c_failures; /**< estimating samples whose retrieval was not fully valid */
     tvid_iv_t iv;          /**< the IV estimator (initialised and used with TVID_ESTIMATOR_IV only) */
-    tvid_iv_output_t iv_out; /**< its last output (in the instance: no stack on the hot path) */
     tvid_pipeline_output_t scratch; /**< where a step with a null output writes (not on the
                                          stack: the bus node's call chain has 512 B) */
     tvid_real_t ft_line[TVID_PIPELINE_FT_LEN]; /**< ring of past ft; ft(k) sits at the slot
