@@ -33,11 +33,15 @@ set(TVID_SOURCES
     libtvid/src/tvid_detect_sf.c
     libtvid/src/tvid_sigma.c
     libtvid/src/tvid_pipeline.c)
-if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
+# The CAN codec and the bus node built on it are optional: OFF gives the bias-free image (the
+# estimation chain + tvid_iv) without them, 12 KB of text on the Cortex-M4F (ASSURANCE.md, cost);
+# their headers stay installed, their functions are absent, their tests and tvid-fw not built.
+option(TVID_CAN "Build the CAN codec (tvid_can.c) and the bus node (tvid_node.c) into libtvid" ON)
+if(TVID_CAN AND EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
     list(APPEND TVID_SOURCES libtvid/src/tvid_can.c) # CAN frame codec (pure, no OS)
-endif()
-if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_node.c)
-    list(APPEND TVID_SOURCES libtvid/src/tvid_node.c) # the bus node: receive policy, pipeline, bursts
+    if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_node.c)
+        list(APPEND TVID_SOURCES libtvid/src/tvid_node.c) # the bus node: receive policy, pipeline, bursts
+    endif()
 endif()
 if(TVID_BAREMETAL)
     # The RLS update's fixed 4x4 loops fully peeled (what -O3 does to them, without -O3's growth
@@ -94,7 +98,7 @@ install(FILES ${PROJECT_BINARY_DIR}/tvidConfig.cmake ${PROJECT_BINARY_DIR}/tvidC
         DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/tvid)
 
 option(TVID_BUILD_FIRMWARE "Build firmware_sim (tvid-fw, Linux only)" ${PROJECT_IS_TOP_LEVEL})
-if(TVID_BUILD_FIRMWARE AND CMAKE_SYSTEM_NAME STREQUAL "Linux" AND EXISTS ${PROJECT_SOURCE_DIR}/firmware_sim/CMakeLists.txt)
+if(TVID_BUILD_FIRMWARE AND TVID_CAN AND CMAKE_SYSTEM_NAME STREQUAL "Linux" AND EXISTS ${PROJECT_SOURCE_DIR}/firmware_sim/CMakeLists.txt)
     add_subdirectory(firmware_sim)
 endif()
 

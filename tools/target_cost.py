@@ -24,7 +24,8 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 tvid_detect_sf.c (where they live) on its own line
   IV            tvid_iv_step alone, and the pipeline step with TVID_ESTIMATOR_IV, on the recorded
                 run with a stand-in forcing function; the bias-free image's text (the paper's
-                chain + tvid_iv + the CAN codec) against the estimator issue's 12 KB, reported
+                chain + tvid_iv + the CAN codec) against the estimator issue's 12 KB, reported,
+                and without the codec (the library configured with -DTVID_CAN=OFF)
 Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the paper's
 pipeline), > 8192 bytes of text in the paper's estimation chain (tvid_common,
 tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 24576 bytes in the whole library (with the CAN
@@ -389,7 +390,8 @@ def main(argv=None) -> int:
     iv_image = core_text + iv_text + can_text
     print(f"         bias-free image          {iv_image:7d}  bytes (the chain + tvid_iv {iv_text} + the codec "
           f"{can_text}; the estimator issue's target {TARGET_IV['text']}: "
-          f"{'met' if iv_image <= TARGET_IV['text'] else 'NOT met'}; without the codec {core_text + iv_text})")
+          f"{'met' if iv_image <= TARGET_IV['text'] else 'NOT met'}; without the codec, cmake -DTVID_CAN=OFF, "
+          f"{core_text + iv_text}: {'met' if core_text + iv_text <= TARGET_IV['text'] else 'NOT met'})")
     print(f"         libtvid, all of it       {lib_text:7d}  bytes (budget {BUDGET['text_all']})")
     print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
     print("      linked whole, with what it pulls in: " +

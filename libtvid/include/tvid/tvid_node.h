@@ -33,7 +33,8 @@
  * No OS calls, no heap, no global state: time comes with every frame, output
  * goes through a callback, the instance is caller-owned. Not reentrant per
  * instance (the callback must not call back into the same instance); any
- * number of instances may coexist. Tested by tests/c/test_node.c.
+ * number of instances may coexist. Tested by tests/c/test_node.c. Optional, with
+ * the codec it needs: absent from a libtvid configured with -DTVID_CAN=OFF (tvid_can.h).
  */
 #ifndef TVID_NODE_H
 #define TVID_NODE_H
