@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 #include "tvid/tvid_iv.h"
 
+#include "tvid_iv_impl.h"
 #include "tvid_math.h"
 
 #define NP TVID_IV_NPARAM
@@ -436,6 +437,14 @@ static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_
     iv->y_prev[0] = y;
     iv->k++;
     return event;
+}
+
+tvid_iv_event_t tvid_iv_step_valid(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                   const tvid_real_t fallback[TVID_IV_NPARAM])
+{
+    const tvid_real_t *const fb = all_finite(fallback, NP) ? fallback : iv->cfg.theta0;
+    iv->last_event = accept(iv, e, u, ft, fb);
+    return iv->last_event;
 }
 
 tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,

@@ -1,6 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 #include "tvid/tvid_pipeline.h"
 
+#include "tvid_iv_impl.h"
 #include "tvid_math.h"
 #include "tvid_pipeline_impl.h"
 
@@ -142,23 +143,32 @@ static void clear_detection(tvid_detection_t *d)
     d->confirmation = 0U;
 }
 
+/* A rejected sample: detectors 0..n-1 not raw, their latched confirmation reported. */
+static void latched_detections(const tvid_pipeline_t *pl, tvid_pipeline_output_t *o, uint32_t n)
+{
+    for (uint32_t i = 0U; i < n; i++)
+    {
+        clear_detection(&o->det[i]);
+        o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
+        o->det[i].onset = pl->det[i].onset;
+        o->det[i].confirmation = pl->det[i].confirmation;
+    }
+}
+
 /* TVID_ESTIMATOR_IV, an accepted sample: step the IV (with ft) or flush it (without), and
- * return the estimate the retrieval sees: the IV's where it updated, else the ARX one. The
- * IV accepts every sample tvid_rls accepted (same input_limit, ft checked before). No
- * tvid_iv_output_t (its copy cost about 40 instructions a sample on the M4F): an accepted sample's event is
- * iv.last_event, an UPDATED sample's theta is iv.theta, and on any other the output's theta
- * would be the fallback, the ARX theta the retrieval sees anyway. */
+ * return the estimate the retrieval sees: the IV's where it updated, else the ARX one.
+ * tvid_iv_step_valid(), not tvid_iv_step(): the IV accepts every sample tvid_rls accepted
+ * (same input_limit, ft checked before), so its input checks and its output copy (about 70
+ * instructions a sample on the M4F) would only repeat what is known here: the event is
+ * returned, an UPDATED sample's theta is iv.theta, and on any other the output's theta would
+ * be the fallback, the ARX theta the retrieval sees anyway. */
 static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
                                   tvid_iv_event_t *event)
 {
     const tvid_real_t *theta = pl->rls.theta;
-    *event = TVID_IV_IDLE;
     if (has_ft)
     {
-        if (tvid_iv_step(&pl->iv, e, u, ft, pl->rls.theta, NULL) == TVID_OK)
-        {
-            *event = pl->iv.last_event;
-        }
+        *event = tvid_iv_step_valid(&pl->iv, e, u, ft, pl->rls.theta);
         if (*event == TVID_IV_UPDATED)
         {
             theta = pl->iv.theta;
@@ -167,6 +177,7 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
     else
     {
         tvid_iv_flush(&pl->iv);
+        *event = TVID_IV_IDLE;
     }
     return theta;
 }
@@ -240,13 +251,7 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
     }
     else
     {
-        for (uint32_t i = 0U; i < n_det; i++)
-        {
-            clear_detection(&o->det[i]);
-            o->det[i].confirmed = pl->det[i].confirmed; /* latched, whatever this sample was */
-            o->det[i].onset = pl->det[i].onset;
-            o->det[i].confirmation = pl->det[i].confirmation;
-        }
+        latched_detections(pl, o, n_det);
     }
     for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
     {
