@@ -77,10 +77,11 @@
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
  * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
- * 800 instructions per steady-state step, 4368 bytes of text, 164 bytes of stack (static
- * bound); the pipeline step with it 1837 instructions (the paper's: 910). Host (tvid bench,
- * x86-64 AMD EPYC guest, -O2): the pipeline step with the IV 2.07 x the paper's in double,
- * 2.09 x in float. Memory: sizeof(tvid_iv_t), 856 bytes in float with
+ * 803 instructions per steady-state step, 4436 bytes of text, 188 bytes of stack (static
+ * bound); the pipeline step with it 1736 instructions (the paper's: 887), the pipeline
+ * stepping it through a private entry without the input checks it has already made. Host
+ * (tvid bench, x86-64 AMD EPYC guest, -O3): the pipeline step with the IV 2.02 x the paper's
+ * in double, 2.11 x in float (medians of 9 runs, BENCHMARKS.md). Memory: sizeof(tvid_iv_t), 856 bytes in float with
  * TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 82 reals and 12 words), caller-owned.
  */
 #ifndef TVID_IV_H
