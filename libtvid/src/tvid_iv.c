@@ -13,6 +13,8 @@
 #define IV_DEGENERATE_TOL TVID_R(1.0e-6)
 #define IV_CE_TRACE_CAP TVID_R(3.0)  /* trace(Pce) <= 3 p0_ce */
 #define IV_RESET_FACTOR TVID_R(10.0) /* max |P_ij| > 10 p_max restarts the IV */
+#define IV_BOOST_GATE2 TVID_R(1.0e-4) /* boost while the CE one-step error^2 > 1e-4 mean(dy^2) */
+#define IV_BOOST_FROM 1000U           /* no boost in the CE model's own start-up (samples) */
 
 static bool iv_config_valid(const tvid_iv_config_t *cfg);
 static void pce_restart(tvid_iv_t *iv);
@@ -33,7 +35,10 @@ void tvid_iv_config_default(tvid_iv_config_t *cfg)
         TVID_R(20.0),                                                                     /* guard */
         TVID_R(1.0e4),                                                                    /* input_limit */
         28U,                                                                              /* nk */
-        300U                                                                              /* start_sample */
+        300U,                                                                             /* start_sample */
+        TVID_R(0.0),                                                                      /* boost_lambda: off */
+        300U,                                                                             /* boost_samples */
+        false                                                                             /* hold */
     };
     if (cfg != NULL)
     {
@@ -78,6 +83,8 @@ static bool iv_config_valid(const tvid_iv_config_t *cfg)
     ok = ok && (cfg->guard > TVID_R(0.0)) && (cfg->input_limit > TVID_R(0.0));
     ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
     ok = ok && tvid_iv_plausible(cfg->theta_aux0);
+    ok = ok && tvid_finite(cfg->boost_lambda) && (cfg->boost_lambda >= TVID_R(0.0)) &&
+         (cfg->boost_lambda <= TVID_R(1.0));
     return ok;
 }
 
@@ -94,6 +101,13 @@ tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg)
         iv->cfg = *cfg;
         iv->inv_lambda = TVID_R(1.0) / cfg->lambda;
         iv->inv_lambda_ce = TVID_R(1.0) / cfg->lambda_ce;
+        iv->inv_boost_ab = iv->inv_lambda;
+        iv->inv_boost_b = iv->inv_lambda;
+        if (cfg->boost_lambda > TVID_R(0.0))
+        {
+            iv->inv_boost_ab = TVID_R(1.0) / TVID_SQRT(cfg->lambda * cfg->boost_lambda);
+            iv->inv_boost_b = TVID_R(1.0) / cfg->boost_lambda;
+        }
         iv->rejected = 0U;
         tvid_iv_reset(iv);
         status = TVID_OK;
@@ -163,6 +177,11 @@ void tvid_iv_reset(tvid_iv_t *iv)
         iv->ce_resets = 0U;
         iv->last_event = TVID_IV_IDLE;
         iv->started = false;
+        iv->ms_dy = TVID_R(0.0);
+        iv->boost_left = 0U;
+        iv->boosted = 0U;
+        iv->held = 0U;
+        iv->aux_estimated = false;
     }
 }
 
@@ -241,6 +260,14 @@ static void ce_update(tvid_iv_t *iv, tvid_real_t y)
     const tvid_real_t n11 = (m[1][1] - (g1 * v1)) * scale;
     const tvid_real_t n12 = (m[1][2] - (g1 * v2)) * scale;
     const tvid_real_t n22 = (m[2][2] - (g2 * v2)) * scale;
+    if (iv->cfg.boost_lambda > TVID_R(0.0)) /* tracking option: the vehicle is changing */
+    {
+        iv->ms_dy = (IV_RMS_POLE * iv->ms_dy) + ((TVID_R(1.0) - IV_RMS_POLE) * (f0 * f0));
+        if ((iv->k >= IV_BOOST_FROM) && ((err * err) > (IV_BOOST_GATE2 * iv->ms_dy)))
+        {
+            iv->boost_left = iv->cfg.boost_samples;
+        }
+    }
     iv->pce[0][0] = n00;
     iv->pce[0][1] = n01;
     iv->pce[1][0] = n01;
@@ -297,15 +324,16 @@ static void aux_step(tvid_iv_t *iv, tvid_real_t ft, tvid_real_t *uh_k, tvid_real
     *yh_k = yh;
 }
 
-/* Row i of P: (row - g_i fp) scale, in place; returns norm + sum |new entries| (a non-finite
- * entry makes the sum non-finite, so one test covers all 16). */
+/* Row i of P: (row - g_i fp) scale, in place (columns 0, 1 by scale_a, 2, 3 by scale_b: the
+ * boost's per-parameter forgetting); returns norm + sum |new entries| (a non-finite entry makes
+ * the sum non-finite, so one test covers all 16). */
 static inline tvid_real_t p_row_update(tvid_real_t row[NP], tvid_real_t gi, const tvid_real_t fp[NP],
-                                       tvid_real_t scale, tvid_real_t norm)
+                                       tvid_real_t scale_a, tvid_real_t scale_b, tvid_real_t norm)
 {
-    const tvid_real_t r0 = (row[0] - (gi * fp[0])) * scale;
-    const tvid_real_t r1 = (row[1] - (gi * fp[1])) * scale;
-    const tvid_real_t r2 = (row[2] - (gi * fp[2])) * scale;
-    const tvid_real_t r3 = (row[3] - (gi * fp[3])) * scale;
+    const tvid_real_t r0 = (row[0] - (gi * fp[0])) * scale_a;
+    const tvid_real_t r1 = (row[1] - (gi * fp[1])) * scale_a;
+    const tvid_real_t r2 = (row[2] - (gi * fp[2])) * scale_b;
+    const tvid_real_t r3 = (row[3] - (gi * fp[3])) * scale_b;
     row[0] = r0;
     row[1] = r1;
     row[2] = r2;
@@ -352,16 +380,26 @@ static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const
         const tvid_real_t th[NP] = {iv->theta[0] + (g[0] * err), iv->theta[1] + (g[1] * err),
                                     iv->theta[2] + (g[2] * err), iv->theta[3] + (g[3] * err)};
         tvid_real_t scale = iv->inv_lambda;
-        if ((iv->p_norm * scale) > iv->cfg.p_max)
+        tvid_real_t scale_ab = iv->inv_lambda; /* off the boost all three are 1/lambda */
+        tvid_real_t scale_b = iv->inv_lambda;
+        if (iv->boost_left > 0U)
+        {
+            scale_ab = iv->inv_boost_ab;
+            scale_b = iv->inv_boost_b;
+            iv->boosted++;
+        }
+        if ((iv->p_norm * ((scale_b > scale) ? scale_b : scale)) > iv->cfg.p_max)
         {
             scale = TVID_R(1.0);
+            scale_ab = TVID_R(1.0);
+            scale_b = TVID_R(1.0);
             iv->holds++;
         }
         tvid_real_t norm = TVID_R(0.0);
-        for (uint32_t i = 0U; i < NP; i++)
-        {
-            norm = p_row_update(p[i], g[i], fp, scale, norm);
-        }
+        norm = p_row_update(p[0], g[0], fp, scale, scale_ab, norm);
+        norm = p_row_update(p[1], g[1], fp, scale, scale_ab, norm);
+        norm = p_row_update(p[2], g[2], fp, scale_ab, scale_b, norm);
+        norm = p_row_update(p[3], g[3], fp, scale_ab, scale_b, norm);
         const tvid_real_t lim = iv->cfg.theta_limit;
         /* Every comparison is false for NaN, and a NaN or Inf entry makes norm NaN or Inf. */
         const bool ok = (norm <= (IV_RESET_FACTOR * iv->cfg.p_max)) &&
@@ -409,6 +447,7 @@ static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_
         {
             iv->aux[i] = iv->theta[i];
         }
+        iv->aux_estimated = true;
     }
     if (iv->filled >= 3U) /* y(k-2) and u(k-2) are from this stream */
     {
@@ -434,6 +473,10 @@ static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_
     iv->u_prev[0] = u;
     iv->y_prev[1] = iv->y_prev[0];
     iv->y_prev[0] = y;
+    if (iv->boost_left > 0U)
+    {
+        iv->boost_left--;
+    }
     iv->k++;
     return event;
 }
@@ -467,12 +510,20 @@ tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_rea
     {
         iv->rejected++;
     }
+    /* Tracking option hold: an update that left theta implausible outputs the last plausible one. */
+    const bool held = (iv != NULL) && (event == TVID_IV_UPDATED) && iv->cfg.hold && iv->aux_estimated &&
+                      (!tvid_iv_plausible(iv->theta));
+    if (held)
+    {
+        iv->held++;
+    }
     if ((out != NULL) && (iv != NULL))
     {
         const bool use_fb = (event == TVID_IV_DEGENERATE) || (event == TVID_IV_RESET);
+        const tvid_real_t *const src = held ? iv->aux : iv->theta;
         for (uint32_t i = 0U; i < NP; i++)
         {
-            out->theta[i] = (use_fb && (fb != NULL)) ? fb[i] : iv->theta[i];
+            out->theta[i] = (use_fb && (fb != NULL)) ? fb[i] : src[i];
         }
         out->event = event;
         out->estimating = event != TVID_IV_IDLE;
@@ -521,6 +572,8 @@ tvid_status_t tvid_iv_check(const tvid_iv_t *iv)
         ok = ok && tvid_finite(iv->ms_e) && tvid_finite(iv->ms_u) && (iv->ms_e >= TVID_R(0.0)) &&
              (iv->ms_u >= TVID_R(0.0));
         ok = ok && (iv->head < LEN) && (iv->filled <= LEN) && (iv->started || (iv->updates == 0U));
+        ok = ok && tvid_finite(iv->ms_dy) && (iv->ms_dy >= TVID_R(0.0)) &&
+             (iv->boost_left <= iv->cfg.boost_samples);
         status = ok ? TVID_OK : TVID_ERR_INVARIANT;
     }
     return status;

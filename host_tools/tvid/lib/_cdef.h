@@ -96,6 +96,9 @@ typedef struct {
     tvid_real_t input_limit;
     uint32_t nk;
     uint32_t start_sample;
+    tvid_real_t boost_lambda;
+    uint32_t boost_samples;
+    bool hold;
 } tvid_iv_config_t;
 typedef struct {
     tvid_real_t theta[4];
@@ -103,6 +106,7 @@ typedef struct {
     tvid_real_t aux[4];
     tvid_real_t ce[3];
     uint32_t k, updates, degenerate, resets, holds, aux_restarts, rejected;
+    uint32_t boost_left, boosted, held;
     ...;
 } tvid_iv_t;
 typedef struct { tvid_real_t theta[4]; tvid_iv_event_t event; bool estimating; } tvid_iv_output_t;

@@ -197,6 +197,12 @@ class Config:
     rls_form: str = "conventional"            # covariance update: "conventional" (the paper's) or "ud" (Bierman)
     detect_from: float = 0.0                  # detectors ignore samples before [s]
     estimator: str = "arx"                    # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
+    # IV tracking options (tvid_iv.h, off by default): iv_boost > 0 forgets b0, b1 with that lambda
+    # while the identified vehicle changes and iv_boost_samples after; iv_hold outputs the last
+    # plausible IV theta where an update leaves an implausible one (docs/ESTIMATORS.md, "IV-T").
+    iv_boost: float = 0.0
+    iv_boost_samples: int = 300
+    iv_hold: bool = False
     # Uncertainty (tvid_sigma.h): first-order sigma of Ke Kedot zeta omega and the converging flag,
     # off by default (the paper's path). sigma_level: converging while sigma_i > level_i |p_i|, one
     # float for all four or a dict by name; sigma_watch: the parameters that decide converging.
@@ -318,6 +324,9 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.iv.input_limit = c.input_limit
     cfg.iv.nk = cfg.rls.nk
     cfg.iv.start_sample = cfg.rls.start_sample
+    cfg.iv.boost_lambda = float(c.iv_boost)
+    cfg.iv.boost_samples = _count(c.iv_boost_samples, "iv_boost_samples")
+    cfg.iv.hold = bool(c.iv_hold)
     cfg.t_s = c.T
     cfg.detect_start = _count(c.samples(c.detect_from), "detect_from")
     _fill_sigma_config(lib, cfg.sigma, c)

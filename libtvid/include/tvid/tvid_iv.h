@@ -66,6 +66,21 @@
  * Kedot t90 after the adaptation midpoint 3.5 - 8.4 s (RLS-ARX 3.8 - 7.3 s), Ke t90 <= 1.04 s;
  * no divergence. Issue 11's targets (5 %, 20 %, t90 3 s, 2 % invalid) are not all met.
  *
+ * Tracking options (opt-in; off, every output is bit-identical to a build without them;
+ * tools/forgetting_study.py chose them, docs/ESTIMATORS.md measures them as "IV-T"):
+ * - boost (boost_lambda > 0): the pilot's adaptation changes his gains, i.e. b0 and b1 with the
+ *   neuromuscular A fixed, about 1.5 s after the vehicle changes. While the identified vehicle's
+ *   one-step error exceeds 1 % of RMS(dy) (running, 10 s; not in the first 1000 samples, the CE
+ *   model's own start-up) and for boost_samples after, P is scaled after the update by
+ *   s_i s_j, s = (1/sqrt(lambda), 1/sqrt(lambda), 1/sqrt(boost_lambda), 1/sqrt(boost_lambda)):
+ *   per-parameter forgetting of B only, a congruence with a positive diagonal (it keeps a
+ *   symmetric P positive definite; here it is the vector-forgetting recursion of P/lambda).
+ *   The p_max rule holds it as it holds lambda (decided with the largest s_i s_j).
+ * - hold: an UPDATED sample whose theta is not tvid_iv_plausible() outputs the auxiliary pilot
+ *   (the last plausible IV theta, once there has been one) instead; the IV's own state is not
+ *   changed (counted in held). A held estimate is stale by construction: its share is the
+ *   invalid share of the IV without hold (docs/ESTIMATORS.md).
+ *
  * In the pipeline (tvid_pipeline.h, cfg.estimator = TVID_ESTIMATOR_IV): every accepted sample
  * that came with ft steps the IV after tvid_rls_step(), with the ARX theta of the same sample
  * as the fallback; the IV is configured with the RLS's nk and start_sample and an input_limit
@@ -126,6 +141,12 @@ typedef struct
     tvid_real_t input_limit;               /**< largest accepted |e|, |u|, |ft|, > 0 (1e4) */
     uint32_t nk;                           /**< input delay, 1..TVID_NK_MAX (28) */
     uint32_t start_sample;                 /**< first sample that updates theta (300) */
+    tvid_real_t boost_lambda;              /**< tracking option: forgetting of b0, b1 while the identified
+                                                vehicle changes and boost_samples after; 0 = off (default),
+                                                else 0 < . <= 1 (tools/forgetting_study.py: 0.98) */
+    uint32_t boost_samples;                /**< length of the boost after the last trigger (300) */
+    bool hold;                             /**< tracking option: an update that leaves theta implausible
+                                                outputs the last plausible IV theta instead (false) */
 } tvid_iv_config_t;
 
 /** Estimator instance. Treat as opaque; read it through the accessors below. */
@@ -160,6 +181,13 @@ typedef struct
     uint32_t rejected;                             /**< rejected samples since init (kept by reset) */
     tvid_iv_event_t last_event;
     bool started;
+    tvid_real_t inv_boost_ab;                      /**< 1/sqrt(lambda boost_lambda) (boost on) */
+    tvid_real_t inv_boost_b;                       /**< 1/boost_lambda (boost on) */
+    tvid_real_t ms_dy;                             /**< running mean square of dy (boost on) */
+    uint32_t boost_left;                           /**< samples of boost still to run */
+    uint32_t boosted;                              /**< updates made with the boost */
+    uint32_t held;                                 /**< UPDATED samples whose output was the held theta */
+    bool aux_estimated;                            /**< aux holds an IV estimate (not theta_aux0) */
 } tvid_iv_t;
 
 /** One sample's result. */
