@@ -72,6 +72,16 @@ static double loop_ft(uint32_t k)
            (0.2 * sin(4.1 * t - 0.4)) + (0.05 * sin(10.3 * t + 1.9));
 }
 
+/* The vehicle of the loop becomes Kc/(s^2 + wc s) from the next sample on (its state kept). */
+static void loop_set_ce(loop_t *L, double kc, double wc)
+{
+    const double T = 0.01;
+    L->E = exp(-wc * T);
+    L->g = (1.0 - L->E) / wc;
+    L->h1 = kc * L->g;
+    L->h2 = kc * (T - L->g) / wc;
+}
+
 /* One sample: writes e(k), u(k), ft(k); u_override (if not NULL) replaces the stick. */
 static void loop_next(loop_t *L, double *e, double *u, double *ft, const double *u_override)
 {
@@ -137,6 +147,9 @@ static void test_config_default(void)
     CHECK_NEAR(c.p0, 100.0, 0.0);
     CHECK_EQ_INT(c.nk, 28);
     CHECK_EQ_INT(c.start_sample, 300);
+    CHECK_NEAR(c.boost_lambda, 0.0, 0.0); /* the tracking options are off by default */
+    CHECK_EQ_INT(c.boost_samples, 300);
+    CHECK(!c.hold);
     CHECK(tvid_iv_plausible(c.theta_aux0));
     CHECK(!tvid_iv_plausible(c.theta0)); /* theta0 has a pole at z = 1 */
     CHECK_STATUS(tvid_iv_config_check(NULL), TVID_ERR_ARGUMENT);
@@ -175,6 +188,9 @@ static void test_config_validation(void)
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->ce0[1] = (tvid_real_t)NAN, "ce0 NaN");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta_aux0[1] = TVID_R(1.0), "aux0 unstable");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta_aux0[2] = TVID_R(-1.0), "aux0 negative gain");
+    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->boost_lambda = TVID_R(-0.5), "boost_lambda < 0");
+    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->boost_lambda = TVID_R(1.01), "boost_lambda > 1");
+    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->boost_lambda = (tvid_real_t)NAN, "boost_lambda NaN");
     for (size_t i = 0U; i < n; i++)
     {
         tvid_iv_t iv;
@@ -648,6 +664,124 @@ static void test_check_detects_corruption(void)
     CHECK_STATUS(tvid_iv_check(&x), TVID_ERR_INVARIANT);
 }
 
+/* Tracking option boost: a noise-free loop whose vehicle changes at sample 6000 (Kc 90 -> 30,
+ * wc 6 -> 0.2) and whose pilot changes b0, b1 only (A kept: Kedot 0.036 -> 0.08 at the same Ke)
+ * 150 samples later. Nothing is boosted before the change (the CE model is exact), the boost
+ * runs after it, the invariants hold, and Kedot (tvid_d2c) 3 s after the pilot's change is much
+ * closer to the new pilot's than with the plain forgetting factor; both end at the exact new theta
+ * (the boost has moved the B estimate fast while A, perturbed by the change, recovers slowly). */
+static double run_change(const tvid_iv_config_t *c, uint32_t *boosted, uint32_t *boosted_before, double *err_at)
+{
+    static const double b_new[2] = {0.09768467, -0.09659942}; /* Kedot 0.08, same Ke and A */
+    tvid_iv_t iv;
+    loop_t L;
+    CHECK_STATUS(tvid_iv_init(&iv, c), TVID_OK);
+    loop_init(&L, 0.0, 3ULL);
+    tvid_iv_output_t o;
+    *err_at = 0.0;
+    for (uint32_t k = 0U; k < 14000U; k++)
+    {
+        double e;
+        double u;
+        double ft;
+        if (k == 6000U)
+        {
+            loop_set_ce(&L, 30.0, 0.2);
+            *boosted_before = iv.boosted;
+        }
+        if (k == 6150U)
+        {
+            L.theta[2] = b_new[0];
+            L.theta[3] = b_new[1];
+        }
+        loop_next(&L, &e, &u, &ft, NULL);
+        CHECK_STATUS(tvid_iv_step(&iv, (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, NULL, &o), TVID_OK);
+        CHECK(iv.boost_left <= iv.cfg.boost_samples);
+        if ((k % 250U) == 0U)
+        {
+            CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
+        }
+        if (k == 6450U) /* 3 s after the pilot's change */
+        {
+            tvid_d2c_t d;
+            (void)tvid_d2c(iv.theta, TVID_R(0.01), &d);
+            *err_at = fabs((double)d.kedot - 0.08) / 0.08;
+        }
+    }
+    CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
+    CHECK_REL(iv.theta[2], b_new[0], TT_TOL(1e-5, 5e-2));
+    CHECK_REL(iv.theta[3], b_new[1], TT_TOL(1e-5, 5e-2));
+    CHECK_REL(iv.theta[1], theta_true[1], TT_TOL(1e-6, 1e-2));
+    *boosted = iv.boosted;
+    return (double)iv.theta[2];
+}
+
+static void test_tracking_boost(void)
+{
+    tvid_iv_config_t c = cfg_default();
+    uint32_t boosted = 0U;
+    uint32_t before = 0U;
+    double err_plain = 0.0;
+    double err_boost = 0.0;
+    (void)run_change(&c, &boosted, &before, &err_plain);
+    CHECK_EQ_INT(boosted, 0);
+    c.boost_lambda = TVID_R(0.98);
+    CHECK_STATUS(tvid_iv_config_check(&c), TVID_OK);
+    (void)run_change(&c, &boosted, &before, &err_boost);
+    CHECK_EQ_INT(before, 0);
+    CHECK_MSG(boosted >= c.boost_samples, "only %u boosted updates after the change", (unsigned)boosted);
+    CHECK_MSG(err_boost < (0.5 * err_plain), "boost: Kedot error %.4f 3 s after the change, plain %.4f", err_boost,
+              err_plain);
+    CHECK_MSG(err_boost < 0.06, "boost: Kedot error %.4f 3 s after the change", err_boost);
+}
+
+/* Tracking option hold: an update that leaves theta implausible outputs the auxiliary pilot (the
+ * last plausible estimate); without hold it outputs the implausible theta; the state is the same. */
+static void test_tracking_hold(void)
+{
+    tvid_iv_config_t c = cfg_default();
+    tvid_iv_t iv[2];
+    loop_t L;
+    c.p0 = TVID_R(1.0e-6); /* a small P: one update cannot undo the corruption below */
+    c.p_max = TVID_R(1.0e-5);
+    for (int i = 0; i < 4; i++)
+    {
+        c.theta0[i] = (tvid_real_t)theta_true[i]; /* plausible from the start */
+    }
+    CHECK_STATUS(tvid_iv_init(&iv[0], &c), TVID_OK);
+    c.hold = true;
+    CHECK_STATUS(tvid_iv_init(&iv[1], &c), TVID_OK);
+    loop_init(&L, 0.0, 4ULL);
+    for (uint32_t k = 0U; k < 400U; k++)
+    {
+        double e;
+        double u;
+        double ft;
+        tvid_iv_output_t o[2];
+        if (k == 350U) /* an implausible estimate (a2 > 1) in the state of both instances */
+        {
+            iv[0].theta[1] = TVID_R(1.2);
+            iv[1].theta[1] = TVID_R(1.2);
+        }
+        loop_next(&L, &e, &u, &ft, NULL);
+        for (int j = 0; j < 2; j++)
+        {
+            CHECK_STATUS(tvid_iv_step(&iv[j], (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, NULL, &o[j]), TVID_OK);
+            CHECK_BYTES_EQ(o[j].theta, (k >= 350U) && (j == 1) ? iv[j].aux : iv[j].theta, sizeof(o[j].theta));
+        }
+        CHECK_BYTES_EQ(iv[0].theta, iv[1].theta, sizeof(iv[0].theta)); /* hold leaves the state alone */
+        if (k >= 350U)
+        {
+            CHECK(!tvid_iv_plausible(iv[0].theta));
+            CHECK(tvid_iv_plausible(o[1].theta));
+            CHECK_EQ_INT(o[1].event, TVID_IV_UPDATED);
+        }
+    }
+    CHECK_EQ_INT(iv[0].held, 0);
+    CHECK_EQ_INT(iv[1].held, 50);
+    CHECK_STATUS(tvid_iv_check(&iv[1]), TVID_OK);
+}
+
 int main(void)
 {
     TT_RUN(test_config_default);
@@ -663,5 +797,7 @@ int main(void)
     TT_RUN(test_nan_inputs_interleaved);
     TT_RUN(test_flush_and_reset);
     TT_RUN(test_check_detects_corruption);
+    TT_RUN(test_tracking_boost);
+    TT_RUN(test_tracking_hold);
     TT_MAIN_END();
 }

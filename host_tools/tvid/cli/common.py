@@ -80,7 +80,14 @@ def config_from_args(args, detectors: List[Detector]) -> Config:
                   t_start=args.t_start, T=args.T, trace_max=args.trace_max,
                   input_limit=args.input_limit, detect_from=args.detect_from,
                   detectors=detectors, estimator=getattr(args, "estimator", "arx"),
-                  **_sigma_options(args))
+                  **_sigma_options(args), **_iv_options(args))
+
+
+def _iv_options(args) -> dict:
+    """identify's IV tracking options (tvid_iv.h boost and hold); other commands have none."""
+    return {"iv_boost": float(getattr(args, "iv_boost", 0.0)),
+            "iv_boost_samples": int(getattr(args, "iv_boost_samples", 300)),
+            "iv_hold": bool(getattr(args, "iv_hold", False))}
 
 
 def _sigma_options(args) -> dict:

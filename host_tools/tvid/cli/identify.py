@@ -45,6 +45,15 @@ def add_parser(sub) -> None:
                    help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
                         "estimator, bias-free under remnant (needs an ft column; docs/ESTIMATORS.md) "
                         "(default: %(default)s)")
+    i.add_argument("--iv-boost", type=float, default=0.0, metavar="LAMBDA",
+                   help="with --estimator iv: forget b0, b1 with LAMBDA while the identified vehicle "
+                        "changes and --iv-boost-samples after (0.98 recommended: Kedot t90 about 2 s "
+                        "instead of 6-7 s; docs/ESTIMATORS.md, IV-T) (default: %(default)s, off)")
+    i.add_argument("--iv-boost-samples", type=int, default=300, metavar="N",
+                   help="samples the boost lasts after the vehicle's change (default: %(default)s)")
+    i.add_argument("--iv-hold", action="store_true",
+                   help="with --estimator iv: where an update leaves an implausible theta, output "
+                        "the last plausible IV estimate (stale, but no invalid retrieval)")
     i.add_argument("--sigma", action="store_true",
                    help="also write the first-order standard deviations of Ke, Kedot, zeta, omega "
                         "(sigma_* columns, nan where not computed) and the converging flag "

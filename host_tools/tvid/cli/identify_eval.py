@@ -3,8 +3,10 @@
 the simulator's truth, per remnant model and remnant ratio (tvid.experiment.identify_eval)."""
 from __future__ import annotations
 
+import argparse
+
 from tvid.cli.common import EXIT_OK, CliError, write_json
-from tvid.experiment.identify_eval import (RATIOS, REMNANT_MODELS, estimators, format_evaluation,
+from tvid.experiment.identify_eval import (RATIOS, REMNANT_MODELS, TRACKING, estimators, format_evaluation,
                                            run_evaluation, to_json)
 
 
@@ -13,8 +15,13 @@ def _cmd(args) -> int:
         raise CliError("--pilots must be at least 1")
     if any(not 0.0 <= r < 1.0 for r in args.ratio):
         raise CliError("--ratio must be in [0, 1)")
+    if not 0.0 <= args.iv_boost <= 1.0:
+        raise CliError("--iv-boost must be in [0, 1] (0: off)")
+    if args.iv_boost_samples < 0:
+        raise CliError("--iv-boost-samples must be at least 0")
     ev = run_evaluation(n_pilots=args.pilots, seed=args.seed, models=args.remnant, ratios=args.ratio,
-                        precision=args.precision)
+                        precision=args.precision,
+                        configs=estimators(args.iv_boost, args.iv_boost_samples, args.iv_hold))
     print(f"tvid identify-eval: {len(ev.runs)} runs (seed {args.seed}, {args.pilots} pilots per remnant "
           f"model, ratio and condition), estimators {', '.join(ev.names)}, {args.precision}\n")
     print(format_evaluation(ev))
@@ -42,5 +49,13 @@ def add_parser(sub) -> None:
                    help="remnant ratios var(n)/var(u) (default: %(default)s)")
     p.add_argument("--precision", choices=("double", "float"), default="double",
                    help="libtvid build to run (default: %(default)s)")
+    p.add_argument("--iv-boost", type=float, default=TRACKING["iv_boost"], metavar="LAMBDA",
+                   help="IV-T: forgetting of b0, b1 while the identified vehicle changes (0: no boost; "
+                        "default: %(default)s)")
+    p.add_argument("--iv-boost-samples", type=int, default=TRACKING["iv_boost_samples"], metavar="N",
+                   help="IV-T: samples the boost lasts after the change (default: %(default)s)")
+    p.add_argument("--iv-hold", action=argparse.BooleanOptionalAction, default=TRACKING["iv_hold"],
+                   help="IV-T: output the last plausible estimate where an update leaves an "
+                        "implausible one (default: on)")
     p.add_argument("--json", metavar="PATH", help="also write every cell as JSON")
     p.set_defaults(func=_cmd)

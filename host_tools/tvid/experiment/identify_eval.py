@@ -46,10 +46,18 @@ HOLD = 1.0             # s an estimate must stay past a settling level
 EXACT_TAU = 0.27       # s: nk_true = 28, the paper's nk (PilotParams.constant's test vector)
 
 
-def estimators() -> Dict[str, Config]:
+TRACKING = dict(iv_boost=0.98, iv_boost_samples=300, iv_hold=True)   # IV-T (tools/forgetting_study.py)
+
+
+def estimators(iv_boost: float = TRACKING["iv_boost"], iv_boost_samples: int = TRACKING["iv_boost_samples"],
+               iv_hold: bool = TRACKING["iv_hold"]) -> Dict[str, Config]:
     """The estimators to compare, by name (identification only, no detectors): the paper's
-    RLS-ARX, and the closed-loop IV (tvid_iv, fed the forcing function)."""
-    return {"ARX": Config(detectors=[]), "IV": Config(detectors=[], estimator="iv")}
+    RLS-ARX, the closed-loop IV (tvid_iv, fed the forcing function), and the IV with its tracking
+    options (IV-T: the B-only forgetting boost while the identified vehicle changes, and the hold
+    of the last plausible estimate)."""
+    return {"ARX": Config(detectors=[]), "IV": Config(detectors=[], estimator="iv"),
+            "IV-T": Config(detectors=[], estimator="iv", iv_boost=iv_boost,
+                           iv_boost_samples=iv_boost_samples, iv_hold=iv_hold)}
 
 
 @dataclass(frozen=True)
