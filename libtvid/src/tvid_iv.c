@@ -379,13 +379,12 @@ static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const
         const tvid_real_t g[NP] = {pz[0] * inv, pz[1] * inv, pz[2] * inv, pz[3] * inv};
         const tvid_real_t th[NP] = {iv->theta[0] + (g[0] * err), iv->theta[1] + (g[1] * err),
                                     iv->theta[2] + (g[2] * err), iv->theta[3] + (g[3] * err)};
+        const bool boost = iv->boost_left > 0U; /* off the boost all three scales are 1/lambda */
         tvid_real_t scale = iv->inv_lambda;
-        tvid_real_t scale_ab = iv->inv_lambda; /* off the boost all three are 1/lambda */
-        tvid_real_t scale_b = iv->inv_lambda;
-        if (iv->boost_left > 0U)
+        tvid_real_t scale_ab = boost ? iv->inv_boost_ab : scale;
+        tvid_real_t scale_b = boost ? iv->inv_boost_b : scale;
+        if (boost)
         {
-            scale_ab = iv->inv_boost_ab;
-            scale_b = iv->inv_boost_b;
             iv->boosted++;
         }
         if ((iv->p_norm * ((scale_b > scale) ? scale_b : scale)) > iv->cfg.p_max)
