@@ -336,6 +336,9 @@ def main(argv=None) -> int:
         res["instr_iv_step"] = round(per_call("iv_step"), 1)
         res["instr_per_step_steady_iv"] = round(per_call("pipeline_step_iv"), 1)
         res["stack_measured"]["pipeline_step_iv"] = cost["pipeline_step_iv"]["stack"]
+    if "pipeline_step_iv_t" in cost:  # the IV with its tracking options (boost, hold)
+        res["instr_per_step_steady_iv_t"] = round(per_call("pipeline_step_iv_t"), 1)
+        res["stack_measured"]["pipeline_step_iv_t"] = cost["pipeline_step_iv_t"]["stack"]
     if "rls_step_ud" in cost:  # the UD form of the covariance update, same samples
         res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
         res["instr_per_step_steady_ud"] = round(per_call("pipeline_step_ud"), 1)
@@ -374,6 +377,9 @@ def main(argv=None) -> int:
         print(f"  instructions per step, IV       {res['instr_per_step_steady_iv']:7.0f}  steady state, the pipeline "
               f"with TVID_ESTIMATOR_IV (target {TARGET_IV['instr_per_step']}: {'met' if iv_met else 'NOT met'}); "
               f"tvid_iv_step alone {res['instr_iv_step']:.0f}; measured stack {res['stack_measured']['pipeline_step_iv']}")
+    if "instr_per_step_steady_iv_t" in res:
+        print(f"      the pipeline step with the IV's tracking options (boost 0.98, hold) "
+              f"{res['instr_per_step_steady_iv_t']:.0f}; measured stack {res['stack_measured']['pipeline_step_iv_t']}")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"

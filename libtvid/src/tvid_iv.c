@@ -395,6 +395,7 @@ static tvid_iv_event_t iv_update(tvid_iv_t *iv, const tvid_real_t phi[NP], const
             iv->holds++;
         }
         tvid_real_t norm = TVID_R(0.0);
+        /* rows of a1, a2: columns by (s_AA, s_AB); rows of b0, b1: by (s_AB, s_BB) */
         norm = p_row_update(p[0], g[0], fp, scale, scale_ab, norm);
         norm = p_row_update(p[1], g[1], fp, scale, scale_ab, norm);
         norm = p_row_update(p[2], g[2], fp, scale_ab, scale_b, norm);

@@ -475,6 +475,9 @@ static void measure_iv(void)
     tvid_pipeline_config_default(&cfg);
     cfg.estimator = TVID_ESTIMATOR_IV;
     measure_pipeline_with(&cfg, ft_stand_in, "pipeline_step_iv");
+    cfg.iv.boost_lambda = (tvid_real_t)0.98F; /* the tracking options (IV-T of docs/ESTIMATORS.md) */
+    cfg.iv.hold = true;
+    measure_pipeline_with(&cfg, ft_stand_in, "pipeline_step_iv_t");
 }
 
 int main(void)

@@ -92,11 +92,13 @@
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
  * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
- * 800 instructions per steady-state step, 4368 bytes of text, 164 bytes of stack (static
- * bound); the pipeline step with it 1837 instructions (the paper's: 910). Host (tvid bench,
+ * 797 instructions per steady-state step, 5164 bytes of text, 172 bytes of stack (static
+ * bound); the pipeline step with it 1836 instructions (the paper's: 916), with the tracking
+ * options (boost 0.98, hold) 1813 (2026-12-19; before them 800, 4368 B, 164 B, 1837). Host (tvid bench,
  * x86-64 AMD EPYC guest, -O2): the pipeline step with the IV 2.07 x the paper's in double,
- * 2.09 x in float. Memory: sizeof(tvid_iv_t), 856 bytes in float with
- * TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 82 reals and 12 words), caller-owned.
+ * 2.09 x in float (host figures not re-measured with the tracking options). Memory:
+ * sizeof(tvid_iv_t), 896 bytes in float with TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 88 reals,
+ * 15 words and 3 bools, padded), caller-owned (856 before the tracking options).
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H
