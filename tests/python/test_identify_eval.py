@@ -35,7 +35,7 @@ def test_settling_ignores_excursions_shorter_than_the_hold_and_invalid_samples()
 
 def test_without_remnant_both_estimates_are_exact_and_with_stick_remnant_only_iv_stays_close():
     ev = ie.run_evaluation(n_pilots=1, models=["nm", "stick-lp1"], ratios=[0.0, 0.15])
-    assert len(ev.runs) == 8 and ev.names == ("ARX", "IV")
+    assert len(ev.runs) == 8 and ev.names == ("ARX", "IV", "IV-T")
     for name in ev.names:
         for model in ("nm", "stick-lp1"):
             for p in ie.PARAMS:
@@ -67,11 +67,12 @@ def test_cli_prints_three_tables_and_writes_json(tmp_path, capsys):
     text = capsys.readouterr().out
     assert "Median bias" in text and "Spread" in text and "Kedot t90" in text
     doc = json.loads(out.read_text())
-    assert doc["runs"] == 2 and [(r["remnant"], r["estimator"]) for r in doc["rows"]] == [("stick-lp3", "ARX"), ("stick-lp3", "IV")]
+    assert doc["runs"] == 2 and [(r["remnant"], r["estimator"]) for r in doc["rows"]] == [("stick-lp3", "ARX"), ("stick-lp3", "IV"), ("stick-lp3", "IV-T")]
     assert {"Ke_bias_before", "Kedot_t90", "invalid"} <= set(doc["rows"][0])
 
 
-@pytest.mark.parametrize("argv", [["--pilots", "0"], ["--ratio", "1.5"], ["--remnant", "lp2"]])
+@pytest.mark.parametrize("argv", [["--pilots", "0"], ["--ratio", "1.5"], ["--remnant", "lp2"], ["--iv-boost", "1.5"],
+                                  ["--iv-boost-samples", "-1"]])
 def test_cli_rejects_bad_options(argv, capsys):
     assert main(["identify-eval"] + argv) == 2
     assert "error" in capsys.readouterr().err
