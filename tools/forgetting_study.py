@@ -22,7 +22,13 @@ b1: Ke and Kedot, with A fixed, are linear in them) with lambda_b. A congruence 
 diagonal, so a symmetric positive-definite P stays so (and in UD form: U_ij s_i/s_j, D_i s_i^2).
 Boost ("bst"): lambda_b replaced by boost_lam while the identified vehicle's one-step error
 exceeds 1 % of RMS(dy) and for boost_n samples after (the IV's own CE identification: knowledge
-the support computer has), A untouched.
+the support computer has), A untouched ("bst" with boost_a: all four, the earlier study's).
+Gate ("gate"): IV updates paused for gate_n samples while the vehicle changes. Prefilter ("pf"):
+data and instruments through (1 + a1 + a2)/A(q) of the auxiliary pilot (simplified refined IV).
+Hold ("hold"): an updated but implausible IV theta is output as the last plausible one.
+libtvid implements "IV/bstB.98/hold" (tvid_iv.h tracking options, identify-eval's IV-T); the
+Python IV here equals the C step bit for bit, options on or off (tests/python/test_iv_tracking.py).
+Measured trade-offs and the variants dropped: docs/ESTIMATORS.md, "Tracking options of the IV".
 """
 from __future__ import annotations
 
