@@ -159,20 +159,16 @@ static void latched_detections(const tvid_pipeline_t *pl, tvid_pipeline_output_t
  * return the estimate the retrieval sees: the IV's where it updated, else the ARX one.
  * tvid_iv_step_valid(), not tvid_iv_step(): the IV accepts every sample tvid_rls accepted
  * (same input_limit, ft checked before), so its input checks and its output copy (about 70
- * instructions a sample on the M4F) would only repeat what is known here: the event is
- * returned, an UPDATED sample's theta is iv.theta, and on any other the output's theta would
- * be the fallback, the ARX theta the retrieval sees anyway. */
+ * instructions a sample on the M4F) would only repeat what is known here. It returns the
+ * estimate tvid_iv_step() would output on UPDATED (iv.theta, or the held one with the hold
+ * option), and on any other event the fallback, the ARX theta the retrieval sees anyway. */
 static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
                                   tvid_iv_event_t *event)
 {
     const tvid_real_t *theta = pl->rls.theta;
     if (has_ft)
     {
-        *event = tvid_iv_step_valid(&pl->iv, e, u, ft, pl->rls.theta);
-        if (*event == TVID_IV_UPDATED)
-        {
-            theta = pl->iv.theta;
-        }
+        theta = tvid_iv_step_valid(&pl->iv, e, u, ft, pl->rls.theta, event);
     }
     else
     {
