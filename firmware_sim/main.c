@@ -61,7 +61,7 @@ static const char usage_text[] =
     "  --det SPEC            add a detector; the first --det replaces the default bank.\n"
     "                        SPEC = PARAM,METHOD[,delta=X][,dT=S][,n_s=N][,centre=X]\n"
     "                               [,side=both|above|below][,h=X]\n"
-    "                        PARAM Ke|Kedot|zeta|omega, METHOD MA|TICA|CUSUM; defaults as\n"
+    "                        PARAM Ke|Kedot|zeta|omega|TL, METHOD MA|TICA|CUSUM; defaults as\n"
     "                        tvid.Detector: delta 0.02, dT 3, n_s 1500, centre 0, both, h 0\n"
     "  --det none            an empty bank (parameters only, no detection)\n"
     "  -q, --quiet           no start-up line on stderr\n"
@@ -162,6 +162,10 @@ static int parse_det(const char *spec, det_spec_t *d)
     else if ((strcmp(tok, "omega") == 0) || (strcmp(tok, "omega_nm") == 0))
     {
         d->param = TVID_PARAM_OMEGA;
+    }
+    else if (strcmp(tok, "TL") == 0)
+    {
+        d->param = TVID_PARAM_TL;
     }
     else
     {

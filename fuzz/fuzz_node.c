@@ -212,7 +212,7 @@ static void read_config(fuzz_in_t *in, tvid_node_config_t *cfg)
     for (uint32_t i = 0U; i < cfg->pipeline.n_detectors; i++)
     {
         const uint8_t d = fuzz_u8(in);
-        cfg->pipeline.det_param[i] = (tvid_param_t)(d & 3U);
+        cfg->pipeline.det_param[i] = (tvid_param_t)((uint32_t)d % 5U); /* Ke Kedot zeta omega TL */
         cfg->pipeline.det[i].kind = ((d & 4U) != 0U) ? TVID_DETECT_TICA : TVID_DETECT_MA;
         cfg->pipeline.det[i].centre = (tvid_real_t)0.036;
         cfg->pipeline.det[i].ma_len = 1U + (fuzz_u8(in) % (uint32_t)TVID_MA_LEN_MAX);

@@ -87,7 +87,7 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
     {
         const uint8_t b = fuzz_u8(in);
         tvid_detect_config_t *d = &cfg->det[i];
-        cfg->det_param[i] = (tvid_param_t)(b & 3U);
+        cfg->det_param[i] = (tvid_param_t)((uint32_t)b % 5U); /* Ke Kedot zeta omega TL */
         d->kind = (tvid_detect_kind_t)((b >> 2) % 3U);
         d->side = (tvid_side_t)((b >> 4) % 3U);
         d->delta = (tvid_real_t)((double)fuzz_u8(in) / 512.0);

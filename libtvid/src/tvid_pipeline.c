@@ -31,7 +31,7 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 static bool param_valid(tvid_param_t p)
 {
     return (p == TVID_PARAM_KE) || (p == TVID_PARAM_KEDOT) || (p == TVID_PARAM_ZETA) ||
-           (p == TVID_PARAM_OMEGA);
+           (p == TVID_PARAM_OMEGA) || (p == TVID_PARAM_TL);
 }
 
 tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg)
@@ -118,6 +118,11 @@ static tvid_real_t select_param(const tvid_d2c_t *d, tvid_param_t which, bool *v
     case TVID_PARAM_KEDOT:
         v = d->kedot;
         *valid = (d->valid & TVID_D2C_VALID_GAINS) != 0U;
+        break;
+    case TVID_PARAM_TL:
+        /* TL = Kedot / Ke: only where the gains are valid and Ke > 0 (no division otherwise) */
+        *valid = ((d->valid & TVID_D2C_VALID_GAINS) != 0U) && (d->ke > TVID_R(0.0));
+        v = *valid ? (d->kedot / d->ke) : TVID_R(0.0);
         break;
     case TVID_PARAM_ZETA:
         v = d->zeta;

@@ -372,6 +372,85 @@ static void test_four_detectors(void)
     }
 }
 
+/*
+ * TVID_PARAM_TL: a detector on TL = Kedot / Ke sees exactly that ratio, valid where the gains
+ * are and Ke > 0. A standalone detector fed o.params.kedot / o.params.ke must agree with the
+ * pipeline's sample for sample (bit-identical: same division, same detector); with a
+ * negative-gain pilot (Ke < 0, gains valid) the TL detector never has a band. Pilot 1 doubles
+ * Kedot at 80 s (TL x 2): the MA detector on TL above confirms after the change.
+ */
+static void test_tl_param(void)
+{
+    const double ke_of_run[2] = {TV_KE, -TV_KE};
+    for (int run = 0; run < 2; run++)
+    {
+        tvid_pipeline_config_t c = cfg_default();
+        c.n_detectors = 1U;
+        c.detect_start = 2000U;
+        c.det_param[0] = TVID_PARAM_TL;
+        c.det[0].kind = TVID_DETECT_MA;
+        c.det[0].side = TVID_SIDE_ABOVE;
+        c.det[0].delta = (tvid_real_t)0.1; /* [s] on TL = 0.43 s before, 0.86 s after */
+        c.det[0].dwell = 100U;
+        c.det[0].ma_len = 1500U;
+        static tvid_pipeline_t pl;
+        CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+        static tvid_detector_t ref;
+        CHECK_STATUS(tvid_detector_init(&ref, &c.det[0]), TVID_OK);
+        const ct_t c_before = ct_of_pilot(ke_of_run[run], TV_KEDOT, TV_ZETA, TV_OMEGA);
+        const ct_t c_after = ct_of_pilot(ke_of_run[run], 2.0 * TV_KEDOT, TV_ZETA, TV_OMEGA);
+        double th_before[4];
+        double th_after[4];
+        zoh_forward(&c_before, T_S, th_before);
+        zoh_forward(&c_after, T_S, th_after);
+        arx_gen_t g;
+        gen_init(&g, th_before, c.rls.nk, 700ULL + (unsigned long long)run);
+        tvid_pipeline_output_t o;
+        tvid_detection_t want;
+        long differ = 0;
+        long gains = 0;
+        long bands = 0;
+        for (uint32_t k = 0U; k < 12000U; k++)
+        {
+            if (k == 8000U)
+            {
+                memcpy(g.theta, th_after, sizeof(g.theta));
+            }
+            tvid_real_t e;
+            tvid_real_t u;
+            gen_next(&g, &e, &u);
+            CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+            const bool gv = (o.params.valid & TVID_D2C_VALID_GAINS) != 0U;
+            const bool ok = gv && (o.params.ke > (tvid_real_t)0);
+            gains += gv ? 1 : 0;
+            bands += o.det[0].band_valid ? 1 : 0;
+            tvid_detector_step(&ref, ok ? (o.params.kedot / o.params.ke) : (tvid_real_t)0,
+                               ok && (k >= c.detect_start), &want);
+            const tvid_detection_t *got = &o.det[0];
+            differ += ((memcmp(&want.centre, &got->centre, sizeof(want.centre)) == 0) &&
+                       (want.band_valid == got->band_valid) && (want.raw == got->raw) &&
+                       (want.confirmed == got->confirmed) && (want.confirmed_now == got->confirmed_now) &&
+                       (want.onset == got->onset) && (want.confirmation == got->confirmation))
+                          ? 0
+                          : 1;
+        }
+        CHECK_EQ_INT(differ, 0);
+        CHECK(gains > 10000L);
+        if (run == 0)
+        {
+            CHECK(bands > 0L);
+            CHECK_MSG(o.det[0].confirmed && (o.det[0].onset >= 8000U), "TL: onset %" PRIu32, o.det[0].onset);
+            CHECK_REL(o.params.kedot / o.params.ke, 2.0 * TV_KEDOT / TV_KE, 1e-3); /* still converging */
+        }
+        else
+        {
+            CHECK(o.params.ke < (tvid_real_t)0);
+            CHECK_EQ_INT(bands, 0L);
+            CHECK(!o.det[0].confirmed);
+        }
+    }
+}
+
 /* Invalid configurations: TVID_ERR_ARGUMENT, the pipeline untouched (memcmp). */
 static void test_config_validation(void)
 {
@@ -398,7 +477,7 @@ static void test_config_validation(void)
     BAD(c->t_s = (tvid_real_t)NAN, "t_s NaN");
     BAD(c->t_s = (tvid_real_t)INFINITY, "t_s Inf");
     BAD(c->n_detectors = (uint32_t)TVID_DETECTORS_MAX + 1U, "n_detectors > TVID_DETECTORS_MAX");
-    BAD(c->det_param[1] = (tvid_param_t)4, "unknown parameter 4");
+    BAD(c->det_param[1] = (tvid_param_t)5, "unknown parameter 5");
     BAD(c->det_param[0] = (tvid_param_t)-1, "unknown parameter -1");
     BAD(c->det[0].ma_len = 0U, "detector 0 ma_len 0");
     BAD(c->det[1].delta = (tvid_real_t)-1, "detector 1 delta < 0");
@@ -1112,6 +1191,7 @@ int main(void)
     TT_RUN(test_rejected_sample);
     TT_RUN(test_detect_start);
     TT_RUN(test_four_detectors);
+    TT_RUN(test_tl_param);
     TT_RUN(test_config_validation);
     TT_RUN(test_flush);
     TT_RUN(test_reset);

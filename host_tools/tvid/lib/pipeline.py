@@ -22,7 +22,11 @@ from tvid.lib.backend import backend
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 ESTIMATORS = {"arx": "TVID_ESTIMATOR_ARX", "iv": "TVID_ESTIMATOR_IV"}   # Config.estimator -> C
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
-               "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA"}
+               "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA",
+               # derived for the detectors: lead time constant TL = Kedot / Ke [s], valid where
+               # the gains are and Ke > 0 (no uncertainty of its own)
+               "TL": "TVID_PARAM_TL"}
+DETECT_PARAMS = tuple(_PARAM_ENUM)   # what a Detector may watch: PARAMS and TL
 # tvid_rls.h: the paper's update of P, or Bierman's U D U' factors (positive definite by construction)
 _RLS_FORMS = {"conventional": "TVID_RLS_FORM_CONVENTIONAL", "ud": "TVID_RLS_FORM_UD"}
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
@@ -156,7 +160,8 @@ class Detector:
     method "MA" (moving average of the trace's previous n_s valid samples),
     "TICA" (fixed centre) or "CUSUM" (Page's CUSUM of the deviation from the moving
     average: slack ``delta``, decision interval ``h``); side "both", "above" or
-    "below"; dT in seconds.
+    "below"; dT in seconds. ``param``: "Ke", "Kedot", "zeta", "omega" or "TL" (the lead
+    time constant Kedot / Ke in s, valid where Ke > 0).
 
     Scale-free methods (libtvid's tvid_detect.h has the equations): "MA-REL" and
     "TICA-REL" (band ``delta * |c|``: delta a fraction of the moving average, or of the
@@ -326,7 +331,7 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.n_detectors = len(c.detectors)
     for i, d in enumerate(c.detectors):
         if d.param not in _PARAM_ENUM:
-            raise ValueError(f"detector {i}: unknown parameter {d.param!r}, expected one of {PARAMS}")
+            raise ValueError(f"detector {i}: unknown parameter {d.param!r}, expected one of {DETECT_PARAMS}")
         cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
         _fill_detect_config(lib, cfg.det[i], d, c.T)
     return cfg

@@ -91,10 +91,15 @@ typedef enum
     TVID_PARAM_KE = 0,
     TVID_PARAM_KEDOT = 1,
     TVID_PARAM_ZETA = 2,
-    TVID_PARAM_OMEGA = 3
+    TVID_PARAM_OMEGA = 3,
+    /** Lead time constant TL = Kedot / Ke [s], derived for the detectors: valid where Ke and
+     *  Kedot are and Ke > 0. Not one of the TVID_PARAM_COUNT identified parameters (no
+     *  uncertainty, no sigma row or watch bit). */
+    TVID_PARAM_TL = 4
 } tvid_param_t;
 
-/** Number of tvid_param_t values. */
+/** Number of identified parameters, TVID_PARAM_KE .. TVID_PARAM_OMEGA (the rows of the
+ *  uncertainty, tvid_sigma.h); TVID_PARAM_TL, derived from two of them, is not counted. */
 /* cppcheck-suppress misra-c2012-2.5 ; deviation D1: public API macro, used by applications */
 #define TVID_PARAM_COUNT 4U
 
