@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 from tvid.cli import main
-from tvid.experiment.runner import ALL_METHODS, PARAMS
+from tvid.experiment.runner import DETECTOR_KEYS
 from tvid.experiment.tune_report import SELECTED_TABLES, sync_document
 
 REPO = Path(__file__).resolve().parents[2]
@@ -22,7 +22,7 @@ TUNE_TABLES = ("condition", "Method", "target", "lags: condition",
                "reference runs (tuned on mixed s1)", "LOMO fold (mixed)",
                "pairing: estimator", "best pairing: tuned on")
 SELECTIONS = SELECTED_TABLES
-N_KINDS = len(ALL_METHODS) * len(PARAMS)
+N_KINDS = len(DETECTOR_KEYS)      # every kind on Ke and Kedot, three on TL
 
 
 def _cells(line: str):

@@ -248,9 +248,10 @@ def test_first_confirmations_hand_made():
 @pytest.mark.parametrize("method", ex.ALL_METHODS)
 def test_fast_path_matches_libtvid_detector(small_exp, method):
     """The oracle of the tuning: the numpy replica against the C detector, every kind (a
-    population sigma with ddof 1, or a window that holds the sample itself, fails here)."""
+    population sigma with ddof 1, or a window that holds the sample itself, fails here), on
+    every parameter it watches (TL: the kinds of TL_METHODS)."""
     rng = np.random.default_rng(3)
-    for p in ex.PARAMS:
+    for p in [q for m, q in ex.DETECTOR_KEYS if m == method]:
         cands = tune.candidates(method, p)
         pick = [cands[i] for i in rng.choice(len(cands), 30, replace=False)]
         n, bad = tune.crosscheck(small_exp, method, p, pick)
@@ -305,7 +306,7 @@ def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
     assert a.setting.detectors == b.setting.detectors
     assert a.n_candidates == tune.grid_size() and a.n_runs == 4
     small_exp.evaluate(a.setting)
-    assert tune.fast_path_agrees(a, small_exp) == (2 * 2 * len(ex.ALL_METHODS), 0)
+    assert tune.fast_path_agrees(a, small_exp) == (2 * len(ex.DETECTOR_KEYS), 0)
     for (m, p), d in a.setting.detectors.items():
         assert d.method == m and d.param == p
         TraceDetector(a.setting.detector(m, p, 1.0))       # libtvid accepts it (any centre)
@@ -466,14 +467,15 @@ def test_cli_tune_small(tmp_path, capsys):
     assert [(g["cohort"], g["estimator"]) for g in gens] == [
         ("stationary", "arx"), ("mixed", "arx"), ("stationary", "iv"), ("mixed", "iv")]
     models = list(co.COHORT_SPECS["mixed"].models[:2])
-    assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3"]
+    assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3", "human-like-corr0 s3",
+                                                      "human-like-corr0.5 s3"]
                                                      + [f"LOMO {m}" for m in models])
     lomo = gens[1]["sets"][-1]
     assert lomo["runs"] == {"TV12F": 9, "TV12S": 9} and lomo["reference_runs"] == 3
     # every kind is in the matrix, default and tuned, and on the no-change runs
     assert {k.split("/")[1] for k in lomo["tuned"]} == set(ex.ALL_METHODS)
     assert set(lomo["reference_false_alarms"]["default"]) == {
-        f"{m}-{p}" for m in ex.ALL_METHODS if m not in ex.FIXED_CENTRE for p in ex.PARAMS}
+        f"{m}-{p}" for m, p in ex.DETECTOR_KEYS if m not in ex.FIXED_CENTRE}
     # the IV matrices score other traces than the ARX ones
     assert gens[3]["sets"][0]["default"] != gens[1]["sets"][0]["default"]
     md = (out / "tune.md").read_text()
@@ -484,9 +486,9 @@ def test_cli_tune_small(tmp_path, capsys):
                    "| best pairing: tuned on |"):
         assert needle in md, needle
     pair = [r for r in md.splitlines() if r.startswith("| ARX | mixed s1 |") or r.startswith("| IV | mixed s1 |")]
-    assert len(pair) == 2 * 2 * len(ex.ALL_METHODS)
+    assert len(pair) == 2 * len(ex.DETECTOR_KEYS)
     s = ex.load_setting(str(out / "tuned.json"))
-    assert len(s.detectors) == 2 * len(ex.ALL_METHODS)
+    assert len(s.detectors) == len(ex.DETECTOR_KEYS)
     run = tmp_path / "run.csv"
     ref = tmp_path / "ti.csv"
     assert main(["simulate", "--condition", "TV12S", "--seed", "2", "--out", str(run)]) == 0

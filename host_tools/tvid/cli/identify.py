@@ -78,12 +78,17 @@ def add_parser(sub) -> None:
 def tica_centres(e: np.ndarray, u: np.ndarray, t: np.ndarray, config: Config,
                  precision: str = "double", t_from: float = 10.0, ft=None) -> Tuple[Dict[str, float], RunResult]:
     """TICA band centres from a time-invariant reference run: the mean of the valid identified
-    ``Ke`` and ``Kedot`` at ``t >= t_from`` (paper §2.4: a-priori, from time-invariant runs)."""
+    ``Ke`` and ``Kedot`` at ``t >= t_from`` (paper §2.4: a-priori, from time-invariant runs), and
+    of the lead time constant ``TL`` = Kedot / Ke where Ke > 0 (for a TICA detector on TL)."""
     res = make_pipeline(replace(config, detectors=[]), precision).run(e, u, ft)
     m = res.valid & (np.asarray(t) >= t_from)
     if not m.any():
         raise CliError(f"the reference run has no valid identified samples after t = {t_from:g} s")
-    return {"Ke": float(np.mean(res.Ke[m])), "Kedot": float(np.mean(res.Kedot[m]))}, res
+    out = {"Ke": float(np.mean(res.Ke[m])), "Kedot": float(np.mean(res.Kedot[m]))}
+    mt = m & (res.Ke > 0.0)
+    if mt.any():
+        out["TL"] = float(np.mean(res.Kedot[mt] / res.Ke[mt]))
+    return out, res
 
 
 def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool = False) -> Dict[str, np.ndarray]:
@@ -207,6 +212,8 @@ def run(args) -> int:
         for p, v in (("Ke", args.centre_ke), ("Kedot", args.centre_kedot)):
             if v is not None:
                 centres[p] = v      # an explicit centre overrides the reference
+        if "TL" not in centres and centres.get("Ke", 0.0) > 0.0 and "Kedot" in centres:
+            centres["TL"] = centres["Kedot"] / centres["Ke"]    # no reference: their ratio
         missing = [f"--centre-{p.lower()}" for p in DETECTED_PARAMS if p not in centres]
         if missing:
             raise CliError(f"TICA needs a fixed band centre: give {' and '.join(missing)} "

@@ -4,8 +4,10 @@ from __future__ import annotations
 
 import json
 import math
+import multiprocessing as mp
 import os
 import time
+from typing import Optional
 
 from tvid.cli.common import CliError
 from tvid.cli.experiment import add_protocol_args, cohort_from_args, command_line, detect_from_args
@@ -18,6 +20,9 @@ from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
 from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
                                          tune_markdown)
 from tvid.tables import text_table
+
+CORR_COHORTS = ("human-like-corr0", "human-like-corr0.5")
+
 
 def _cmd_tune(args) -> int:
 
@@ -44,6 +49,9 @@ def _cmd_tune(args) -> int:
     # cohort (--gen-cohort, default "mixed": several pilot/remnant models, so that each can be
     # left out of training); each is tested on its own spec's other seeds and on the other's.
     specs = [args.cohort] + ([args.gen_cohort] if args.gen_cohort not in ("none", args.cohort) else [])
+    # Held-out cohorts whose gains drift with a correlation below 1 (--corr-cohorts), at the
+    # test seed: scored by every matrix, never trained on.
+    corr_specs = [c for c in dict.fromkeys(args.corr_cohorts) if c != "none" and c not in specs]
     # Each run is simulated once and identified by every estimator (--estimators); the first
     # gives the train/test tables and tuned.json, each gets its generalisation matrices.
     ests = list(dict.fromkeys(args.estimators))
@@ -53,25 +61,38 @@ def _cmd_tune(args) -> int:
         for seed in [args.train_seed, args.test_seed] + extra:
             for e, res in run_experiments(cohort_from_args(args_sp, seed), ests, **kw).items():
                 exps[e].setdefault(sp, {})[seed] = res
+    for sp in corr_specs:
+        for e, res in run_experiments(cohort_from_args(_with_cohort(args, sp), args.test_seed), ests,
+                                      **kw).items():
+            exps[e].setdefault(sp, {})[args.test_seed] = res
     first = exps[ests[0]]
     train, test = first[args.cohort][args.train_seed], first[args.cohort][args.test_seed]
-    caches = {(e, sp): {} for e in ests for sp in specs}
-    tres = tune_setting(train, progress=not args.no_progress, cache=caches[(ests[0], args.cohort)], **tkw)
+    keys = [(e, sp) for e in ests for sp in specs]
+    _JOB.update(exps=exps, specs=specs, corr_specs=corr_specs, seeds=[args.test_seed] + extra,
+                train_seed=args.train_seed, tkw=tkw)
+    out = {}
+    try:
+        if args.jobs > 1 and len(keys) > 1 and "fork" in mp.get_all_start_methods():
+            # The matrices are independent: tuned and judged in forked workers that read the
+            # identified runs from this process's memory (the cohorts with leave-one-model-out
+            # folds first, the longest jobs). Single-process: one memo for every matrix.
+            order = sorted(keys, key=lambda k: -len({r.spec.participant.model
+                                                      for r in exps[k[0]][k[1]][args.train_seed].records}))
+            with mp.get_context("fork").Pool(min(args.jobs, len(keys))) as pool:
+                for k, tr, g in pool.imap_unordered(_matrix, order):
+                    out[k] = (tr, g)
+        else:
+            memo: dict = {}
+            for k in keys:
+                out[k] = _matrix(k, memo, progress=not args.no_progress and k == keys[0])[1:]
+    finally:
+        _JOB.clear()
+    tres = out[(ests[0], args.cohort)][0]
+    gens = [out[k][1] for k in keys]
     for exp in (train, test):
         exp.evaluate(default_setting())       # the paper's and the scale-free kinds' defaults
         exp.evaluate(tres.setting)
     agree = fast_path_agrees(tres, train)
-    gens = []
-    memo: dict = {}
-    for e in ests:
-        for sp in specs:
-            tr_sp = exps[e][sp][args.train_seed]
-            tres_sp = (tres if (e, sp) == (ests[0], args.cohort)
-                       else tune_setting(tr_sp, cache=caches[(e, sp)], **tkw))
-            tests = [exps[e][sp][s] for s in [args.test_seed] + extra]
-            cross = [exps[e][o][s] for o in specs if o != sp for s in [args.test_seed] + extra]
-            gens.append(generalisation(tr_sp, tests, tres_sp, cross, cache=caches[(e, sp)],
-                                       memo=memo, **tkw))
     n_sim = sum(x.n_runs for d in first.values() for x in d.values())
 
     print(f"tuned on cohort seed {args.train_seed} ({tres.n_runs} runs), tested on seed "
@@ -103,6 +124,8 @@ def _cmd_tune(args) -> int:
            + (f"--extra-test-seeds {' '.join(map(str, extra))} " if extra != [4] else "")
            + (f"--cohort {args.cohort} " if args.cohort != "stationary" else "")
            + (f"--gen-cohort {args.gen_cohort} " if args.gen_cohort != "mixed" else "")
+           + (f"--corr-cohorts {' '.join(args.corr_cohorts)} " if list(args.corr_cohorts) != list(CORR_COHORTS)
+              else "")
            + f"--fp-weight {args.fp_weight:g} --lag-constraint {args.lag_constraint} "
            f"--lag-margin {args.lag_margin:g}"
            + (f" --participants {args.participants}" if args.participants != 8 else "")
@@ -141,6 +164,26 @@ def _cmd_tune(args) -> int:
           f"{tres.n_candidates} candidates, "
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
+
+_JOB: dict = {}      # what the matrix workers read (set before they fork, cleared after)
+
+
+def _matrix(key, memo: Optional[dict] = None, progress: bool = False):
+    """One estimator x training cohort: the setting tuned on its training seed and its
+    generalisation matrix (held-out seeds, the other training cohorts, the drift-correlation
+    cohorts, leave-one-model-out)."""
+    j = _JOB
+    e, sp = key
+    exps, seeds = j["exps"][e], j["seeds"]
+    tr_sp = exps[sp][j["train_seed"]]
+    cache: dict = {}
+    tres_sp = tune_setting(tr_sp, progress=progress, cache=cache, **j["tkw"])
+    tests = [exps[sp][s] for s in seeds]
+    cross = [exps[o][s] for o in j["specs"] if o != sp for s in seeds]
+    corr = [exps[c][seeds[0]] for c in j["corr_specs"]]
+    return key, tres_sp, generalisation(tr_sp, tests, tres_sp, cross, cache=cache, memo=memo,
+                                        corr=corr, **j["tkw"])
+
 
 def experiment_command(args, seed: int, settings: str) -> str:
     """The `tvid experiment` line that reruns one of tune's cohorts with the tuned setting: the
@@ -193,6 +236,10 @@ def add_parser(sub) -> None:
                    help="second training cohort of the generalisation matrix, with its "
                         "leave-one-model-out folds when it mixes pilot/remnant models "
                         "(default: %(default)s; none: only --cohort)")
+    p.add_argument("--corr-cohorts", nargs="+", default=list(CORR_COHORTS), metavar="NAME|none",
+                   help="held-out cohorts (at the test seed) whose Ke and Kedot drift with a "
+                        "correlation below the training cohorts' 1, scored by every matrix and "
+                        "reported apart (default: %(default)s; none: no such cohort)")
     p.add_argument("--estimators", nargs="+", choices=ESTIMATORS, default=list(ESTIMATORS),
                    help="identify every run with each of these estimators (the paper's RLS-ARX, "
                         "the bias-free IV of docs/ESTIMATORS.md) and tune and judge the detectors "

@@ -28,8 +28,9 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
-from tvid.experiment.runner import (ALL_METHODS, FIXED_CENTRE, PARAMS, ExperimentResult, RunRecord,
-                                    Setting, default_setting, evaluate, run_detector)
+from tvid.experiment.runner import (ALL_METHODS, DETECT_PARAMS, DETECTOR_KEYS, FIXED_CENTRE,
+                                    ExperimentResult, RunRecord, Setting, default_setting, evaluate,
+                                    run_detector)
 from tvid.experiment.scoring import Confusion
 from tvid.experiment.tune import TuneResult, tune_setting
 from tvid.sim.cohort import CONDITIONS
@@ -41,14 +42,15 @@ __all__ = ["TestSet", "Generalisation", "generalisation", "matrix_rows", "matrix
 
 # The detectors scored on no-change runs: all but the fixed-centre kinds (whose centres are
 # computed from those very runs).
-REF_DETECTORS = tuple((m, p) for m in ALL_METHODS if m not in FIXED_CENTRE for p in PARAMS)
+REF_DETECTORS = tuple((m, p) for m, p in DETECTOR_KEYS if m not in FIXED_CENTRE)
 PER = 72                          # scores are per 72 runs of a condition (the paper's count)
 
 
 @dataclass
 class TestSet:
     label: str                    # "train s1", "s3", "stationary s3", "LOMO e/lp1/drift+lapse"
-    kind: str                     # "train" (in-sample), "seed", "cohort", "model"
+    kind: str                     # "train" (in-sample), "seed", "cohort", "model", "corr"
+    #                               ("corr": a cohort whose Ke and Kedot drift with drift_corr < 1)
     n: Dict[str, int]             # protocol runs per condition
     n_refs: int
     tables: Dict[str, Dict[Tuple[str, str, str], Confusion]]   # "default"/"tuned" -> table
@@ -107,11 +109,14 @@ def _test_set(label: str, kind: str, exp: ExperimentResult, records: Sequence[Ru
 
 def generalisation(train: ExperimentResult, tests: Sequence[ExperimentResult], tres: TuneResult,
                    cross: Sequence[ExperimentResult] = (), cache: Optional[dict] = None,
-                   memo: Optional[dict] = None, **tune_kw) -> Generalisation:
+                   memo: Optional[dict] = None, corr: Sequence[ExperimentResult] = (),
+                   **tune_kw) -> Generalisation:
     """The matrix of :mod:`tvid.experiment.generalise` for the setting ``tres`` tuned on
     ``train``; ``tune_kw`` (fp_weight, on, lag_constraint, lag_margin) re-tune the
     leave-one-model-out folds with the same procedure. ``memo``: a dict shared between the
-    matrices of one command (the default setting's scores on each whole cohort)."""
+    matrices of one command (the default setting's scores on each whole cohort). ``corr``:
+    held-out cohorts whose gains drift with a correlation below the training cohorts' 1
+    (kind "corr"; :func:`pairing_rows` reports their worst case apart)."""
     default = default_setting()
     tuned = tres.setting
     memo = {} if memo is None else memo
@@ -121,6 +126,9 @@ def generalisation(train: ExperimentResult, tests: Sequence[ExperimentResult], t
         sets.append(_test_set(f"s{t.cohort.seed}", "seed", t, t.records, t.refs, tuned, default, memo))
     for t in cross:
         sets.append(_test_set(f"{t.cohort.spec.name} s{t.cohort.seed}", "cohort", t, t.records,
+                              t.refs, tuned, default, memo))
+    for t in corr:
+        sets.append(_test_set(f"{t.cohort.spec.name} s{t.cohort.seed}", "corr", t, t.records,
                               t.refs, tuned, default, memo))
     models = list(dict.fromkeys(r.spec.participant.model for r in train.records))
     lomo: Dict[str, TuneResult] = {}
@@ -159,7 +167,7 @@ def matrix_rows(g: Generalisation) -> List[list]:
             for s in g.sets:
                 cf = s.tables[kind][k]
                 row.append(f"{cf.TP}/{cf.FP}/{cf.FN}")
-                if s.held_out:
+                if s.held_out and s.kind != "corr":      # the corr < 1 sets: pairing_rows
                     sc.append((_score(cf, s.n[k[0]], g.fp_weight), s.label))
             if sc:
                 worst = min(sc, key=lambda x: x[0])
@@ -217,13 +225,15 @@ def lomo_rows(g: Generalisation) -> List[list]:
             for mdl, tr in g.lomo.items()]
 
 
-def _held_out(g: Generalisation, kind: str, m: str, p: str) -> Tuple[float, str, float, str]:
-    """One detector's (TP - w FP) per 72 runs over every held-out set and condition: the worst,
+def _held_out(g: Generalisation, kind: str, m: str, p: str, corr: Optional[bool] = False
+              ) -> Tuple[float, str, float, str]:
+    """One detector's (TP - w FP) per 72 runs over the held-out sets and conditions: the worst,
     where, the mean; and its false alarms / runs on the held-out no-change runs ("-" for the
-    fixed-centre kinds)."""
+    fixed-centre kinds). ``corr``: False the sets of drift correlation 1 (every kind but
+    "corr"), True the "corr" sets only, None all of them."""
     sc, fa, nref = [], 0, 0
     for s in g.sets:
-        if not s.held_out:
+        if not s.held_out or (corr is not None and (s.kind == "corr") != corr):
             continue
         for c in CONDITIONS:
             cf = s.tables[kind].get((c, m, p))
@@ -231,40 +241,63 @@ def _held_out(g: Generalisation, kind: str, m: str, p: str) -> Tuple[float, str,
                 sc.append((_score(cf, s.n[c], g.fp_weight), f"{s.label} {c}"))
         fa += s.ref_fa[kind].get((m, p), 0)
         nref += s.n_refs
+    if not sc:
+        return (float("nan"), "-", float("nan"), "-")
     worst = min(sc, key=lambda x: x[0])
     return (worst[0], worst[1], float(np.mean([x[0] for x in sc])),
             f"{fa}/{nref}" if (m, p) in REF_DETECTORS else "-")
 
 
 PAIRING_HEADER = ["pairing: estimator", "tuned on", "method", "param", "tuned: worst held-out",
-                  "tuned: mean", "default: worst", "default: mean", "tuned: FA on held-out no-change runs"]
+                  "tuned: mean", "default: worst", "default: mean", "tuned: FA on held-out no-change runs",
+                  "tuned: worst, drift corr < 1", "tuned: FA, drift corr < 1"]
+
+
+def _fmt_worst(w: float, at: str) -> str:
+    return "-" if at == "-" else f"{w:.1f} ({at})"
 
 
 def pairing_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per estimator, training cohort and detector: :func:`_held_out` of the tuned setting and
-    of the default, and the tuned setting's held-out false alarms."""
+    of the default over the held-out sets of drift correlation 1, the tuned setting's held-out
+    false alarms; then the tuned setting's worst case and false alarms on the "corr" sets
+    (cohorts whose Ke and Kedot drift independently or partly so)."""
     rows = []
     for g in gens:
         for (m, p) in g.tres.setting.keys():
             tw, tat, tm, fa = _held_out(g, "tuned", m, p)
             dw, dat, dm, _ = _held_out(g, "default", m, p)
+            cw, cat, _, cfa = _held_out(g, "tuned", m, p, corr=True)
             rows.append([g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p,
-                         f"{tw:.1f} ({tat})", f"{tm:.1f}", f"{dw:.1f} ({dat})", f"{dm:.1f}", fa])
+                         f"{tw:.1f} ({tat})", f"{tm:.1f}", f"{dw:.1f} ({dat})", f"{dm:.1f}", fa,
+                         _fmt_worst(cw, cat), cfa])
     return rows
 
 
 BEST_HEADER = ["best pairing: tuned on", "param", "estimator", "method", "worst held-out", "mean",
-               "FA on held-out no-change runs"]
+               "FA on held-out no-change runs", "its worst, drift corr < 1", "best worst, drift corr < 1"]
 
 
 def best_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per training cohort and parameter, the tuned estimator x detector pairing with the
-    largest worst-case held-out score (ties: larger mean), every estimator competing."""
+    largest worst-case held-out score over the sets of drift correlation 1 (ties: larger mean),
+    every estimator competing; beside it that pairing's worst case on the "corr" sets and the
+    best worst case any pairing of the parameter reaches there (with its name)."""
     rows = []
     for co, seed in dict.fromkeys((g.cohort, g.train_seed) for g in gens):
-        for p in PARAMS:
-            cands = [(_held_out(g, "tuned", m, p), g.estimator, m) for g in gens
-                     if (g.cohort, g.train_seed) == (co, seed) for (m, q) in g.tres.setting.keys() if q == p]
-            (w, _, mean, fa), est, m = max(cands, key=lambda x: (x[0][0], x[0][2]))
-            rows.append([f"{co} s{seed}", p, est.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa])
+        for p in DETECT_PARAMS:
+            cands = [(_held_out(g, "tuned", m, p), _held_out(g, "tuned", m, p, corr=True), g.estimator, m)
+                     for g in gens if (g.cohort, g.train_seed) == (co, seed)
+                     for (m, q) in g.tres.setting.keys() if q == p]
+            if not cands:
+                continue
+            (w, _, mean, fa), (cw, cat, _, _), est, m = max(cands, key=lambda x: (x[0][0], x[0][2]))
+            with_corr = [x for x in cands if x[1][1] != "-"]
+            if with_corr:
+                b = max(with_corr, key=lambda x: (x[1][0], x[1][2]))
+                best = f"{b[1][0]:.1f} ({b[2].upper()} {b[3]})"
+            else:
+                best = "-"
+            rows.append([f"{co} s{seed}", p, est.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa,
+                         "-" if cat == "-" else f"{cw:.1f}", best])
     return rows

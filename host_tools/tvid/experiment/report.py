@@ -48,7 +48,7 @@ TARGETS = ("MA on Kedot: >= 65 of 72 TP and <= 4 FP, per condition",
 
 
 def _param_label(p: str) -> str:
-    return {"Ke": "Ke", "Kedot": "Kedot"}[p]
+    return {"Ke": "Ke", "Kedot": "Kedot", "TL": "TL"}[p]
 
 
 # --- tables ---------------------------------------------------------------------------------

@@ -55,7 +55,8 @@ __all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS",
            "DEFAULT_DETECT_FROM", "Setting", "paper_setting", "default_setting",
            "identification_config", "run_experiments", "RunRecord", "ExperimentResult", "Evaluation",
            "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask",
-           "check_pipeline_detections", "EXPECTED_SIDE"]
+           "check_pipeline_detections", "EXPECTED_SIDE", "DETECT_PARAMS", "DETECTOR_KEYS",
+           "TL_METHODS"]
 
 METHODS = ("TICA", "MA", "CUSUM")                    # the paper's kinds and CUSUM (reports, figures)
 SF_METHODS = ("TICA-REL", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA")   # scale-free kinds (tvid_detect.h)
@@ -64,9 +65,18 @@ FIXED_CENTRE = ("TICA", "TICA-REL")                  # centred on the participan
 ESTIMATORS = tuple(LIB_ESTIMATORS)                   # Config.estimator: "arx", "iv"
 # Zaal (2016) pre-change means, the cohort's centre (docs/PARTICIPANTS.md): the relative defaults
 # are the paper's absolute bands over them.
-NOMINAL = {"Ke": 0.095, "Kedot": 0.095 * 0.43}
+NOMINAL = {"Ke": 0.095, "Kedot": 0.095 * 0.43, "TL": 0.43}
 PARAMS = ("Ke", "Kedot")
-EXPECTED_SIDE = {"Ke": "below", "Kedot": "above"}   # the expected adaptation (paper 2.4)
+# The lead time constant TL = Kedot / Ke [s] (libtvid TVID_PARAM_TL): rises when Ke falls and/or
+# Kedot rises (the adaptation multiplies it by about 2.7). Free of the gain by construction, so
+# it is watched by MA and TICA (an absolute band in seconds) and by CUSUM-SIGMA (the kind that
+# transfers best on Kedot), not by the relative kinds (a band relative to a gain-free level adds
+# nothing) nor, to bound the grid (tvid tune <= 3 min), by CUSUM and MA-SIGMA (TL_METHODS).
+TL_METHODS = ("TICA", "MA", "CUSUM-SIGMA")
+DETECT_PARAMS = PARAMS + ("TL",)
+DETECTOR_KEYS = tuple((m, p) for m in ALL_METHODS for p in DETECT_PARAMS
+                      if p != "TL" or m in TL_METHODS)
+EXPECTED_SIDE = {"Ke": "below", "Kedot": "above", "TL": "above"}   # the expected adaptation (paper 2.4)
 DEFAULT_DETECT_FROM = 5.0
 DECIMATE = 10                                        # 10 Hz copies for the average-trace figure
 PAPER_DELTA = PAPER_DETECTOR["delta"]
@@ -88,7 +98,7 @@ class Setting:
         return replace(d, centre=centre) if method in FIXED_CENTRE else replace(d, centre=0.0)
 
     def keys(self) -> List[Tuple[str, str]]:
-        return [(m, p) for m in ALL_METHODS for p in PARAMS if (m, p) in self.detectors]
+        return [k for k in DETECTOR_KEYS if k in self.detectors]
 
     def to_json(self) -> dict:
         return {"name": self.name,
@@ -135,7 +145,8 @@ def default_setting() -> Setting:
     setting carried into its units: REL bands = the paper's band over the nominal pre-change
     gain (:data:`NOMINAL`: Ke 0.63, Kedot 0.49); MA-SIGMA a 3 sigma band; CUSUM-SIGMA derived
     from it as the CUSUM default is from the band (slack 1.5 sigma, h 50 x 3 sigma); the
-    paper's dT and n_s, two-sided."""
+    paper's dT and n_s, two-sided. TL (:data:`TL_METHODS`): a 0.2 s band for MA and TICA (the
+    relative Kedot band times the nominal TL), CUSUM-SIGMA as above."""
     s = paper_setting()
     for p in PARAMS:
         rel = round(PAPER_DELTA[p] / NOMINAL[p], 2)
@@ -143,6 +154,12 @@ def default_setting() -> Setting:
         s.detectors[("MA-REL", p)] = Detector(p, "MA-REL", delta=rel)
         s.detectors[("MA-SIGMA", p)] = Detector(p, "MA-SIGMA", delta=3.0)
         s.detectors[("CUSUM-SIGMA", p)] = Detector(p, "CUSUM-SIGMA", delta=1.5, dT=0.0, h=150.0)
+    # TL: no paper value; a band of 0.2 s = the paper's relative Kedot band (0.49) times the
+    # nominal TL (0.43 s), for MA and TICA with the paper's dT and n_s
+    tl = round(0.49 * NOMINAL["TL"], 2)
+    s.detectors[("TICA", "TL")] = Detector("TL", "TICA", delta=tl)
+    s.detectors[("MA", "TL")] = Detector("TL", "MA", delta=tl)
+    s.detectors[("CUSUM-SIGMA", "TL")] = Detector("TL", "CUSUM-SIGMA", delta=1.5, dT=0.0, h=150.0)
     return s
 
 
@@ -190,6 +207,18 @@ class RunRecord:
     @property
     def n(self) -> int:
         return self.Ke.size
+
+    @property
+    def TL(self) -> np.ndarray:
+        """Lead time constant Kedot / Ke [s] as libtvid's TVID_PARAM_TL gives it: NaN where the
+        gains are invalid or Ke <= 0 (the same IEEE division of the same doubles)."""
+        tl = self.__dict__.get("_tl")
+        if tl is None:
+            ok = self.valid & (self.Ke > 0.0)
+            tl = np.full(self.Ke.shape, np.nan)
+            tl[ok] = self.Kedot[ok] / self.Ke[ok]
+            self.__dict__["_tl"] = tl
+        return tl
 
 
 def _identify(job) -> Tuple[int, List[RunRecord]]:
@@ -270,13 +299,14 @@ def tica_centres(refs: Sequence[RunRecord], detect_from: Optional[float]) -> Dic
     for r in refs:
         w = watch_mask(r, detect_from)
         w[:int(round(max(r.run_in, REF_FROM) / r.T))] = False   # measurement window, t >= 10 s
-        d = by.setdefault(r.spec.participant.pid, {"Ke": [], "Kedot": []})
-        for p in PARAMS:
-            d[p].append(getattr(r, p)[w])
+        d = by.setdefault(r.spec.participant.pid, {p: [] for p in DETECT_PARAMS})
+        for p in DETECT_PARAMS:
+            x = getattr(r, p)
+            d[p].append(x[w & np.isfinite(x)])
     out = {}
     for pid, d in by.items():
         out[pid] = {}
-        for p in PARAMS:
+        for p in DETECT_PARAMS:
             x = np.concatenate(d[p])
             if x.size == 0:
                 raise ValueError(f"participant {pid}: no valid reference samples for {p}")
@@ -489,9 +519,9 @@ def load_setting(path: str, name: Optional[str] = None) -> Setting:
         obj = obj["setting"]
     s = Setting.from_json(obj)
     for (m, p), d in s.detectors.items():
-        if m not in ALL_METHODS or p not in PARAMS:
+        if (m, p) not in DETECTOR_KEYS:
             raise ValueError(f"{path}: detector {m}-{p} is not one of the experiment's "
-                             f"{ALL_METHODS} x {PARAMS}")
+                             f"{ALL_METHODS} x {PARAMS} or {TL_METHODS} x TL")
         # libtvid validates the hyperparameters (raises TvidError); a fixed centre is the
         # user's reference data, not part of the setting (TICA-REL refuses a zero one)
         TraceDetector(s.detector(m, p, 1.0))

@@ -50,13 +50,13 @@ import numpy as np
 
 from tvid.sim.cohort import CONDITIONS
 from tvid.lib.pipeline import Detector, TraceDetector
-from tvid.experiment.runner import (ALL_METHODS, EXPECTED_SIDE, FIXED_CENTRE, PARAMS, ExperimentResult,
+from tvid.experiment.runner import (DETECTOR_KEYS, EXPECTED_SIDE, FIXED_CENTRE, ExperimentResult,
                                     RunRecord, Setting, watch_mask)
 from tvid.experiment.scoring import M, tp_mask
 
 __all__ = ["GRID", "candidates", "FastEvaluator", "TuneChoice", "TuneResult", "tune_setting",
            "crosscheck", "LAG_CONSTRAINTS", "first_confirmations", "first_confirmations_2d", "grid_size",
-           "window_sigma"]
+           "window_sigma", "grid_keys"]
 
 # The search space (fixed: reproducible and bounded).
 _DT = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0)
@@ -99,6 +99,18 @@ GRID.update({
         "n_s": GRID["CUSUM"]["n_s"],
     },
 })
+# TL = Kedot / Ke [s] (runner.TL_METHODS): about 0.43 s before the change and x 2.7 after, so an
+# absolute band in seconds is meaningful: MA/TICA bands 0.05-0.6 s; CUSUM-SIGMA in sigmas as
+# for Ke and Kedot.
+GRID["TICA"]["delta"]["TL"] = (0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.4, 0.5, 0.6)
+GRID["MA"]["delta"]["TL"] = GRID["TICA"]["delta"]["TL"]
+GRID["CUSUM-SIGMA"]["delta"]["TL"] = GRID["CUSUM-SIGMA"]["delta"]["Kedot"]
+GRID["CUSUM-SIGMA"]["h"]["TL"] = GRID["CUSUM-SIGMA"]["h"]["Kedot"]
+
+
+def grid_keys(grid=GRID) -> List[Tuple[str, str]]:
+    """The (method, parameter) families of ``grid``, in runner.DETECTOR_KEYS order."""
+    return [(m, p) for m, p in DETECTOR_KEYS if m in grid and p in grid[m]["delta"]]
 
 
 def _sides(param: str) -> Tuple[str, str]:
@@ -118,7 +130,7 @@ def candidates(method: str, param: str, grid=GRID) -> List[Detector]:
 
 
 def grid_size(grid=GRID) -> int:
-    return sum(len(candidates(m, p, grid)) for m in ALL_METHODS for p in PARAMS if m in grid)
+    return sum(len(candidates(m, p, grid)) for m, p in grid_keys(grid))
 
 
 # --- the decision logic of tvid_detect.c, vectorised over candidates --------------------------
@@ -456,7 +468,7 @@ def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on:
     choices: Dict[Tuple[str, str], TuneChoice] = {}
     dets: Dict[Tuple[str, str], Detector] = {}
     total = 0
-    keys = [(m, p) for m in ALL_METHODS for p in PARAMS if m in grid]
+    keys = grid_keys(grid)
     bar = None
     if progress:
         import sys
@@ -477,7 +489,8 @@ def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on:
         for c, (_, _, med) in sc.items():
             lag += np.where(np.isnan(med), 1e3, med)
         feas = np.ones(len(cands), dtype=bool)
-        constrained = lag_constraint == "all" or (lag_constraint == "Kedot" and p == "Kedot")
+        # "Kedot": the detectors of the adaptation's main signal, Kedot and TL = Kedot / Ke
+        constrained = lag_constraint == "all" or (lag_constraint == "Kedot" and p in ("Kedot", "TL"))
         Jf = []
         for f, sel in folds.items():
             J = np.zeros(len(cands))

@@ -208,6 +208,12 @@ COHORT_SPECS: Dict[str, CohortSpec] = {
     # leave-one-model-out generalisation matrix.
     "mixed": CohortSpec(name="mixed", models=("nm/lp1/drift+lapse", "stick/lp3/drift+lapse",
                                               "e/lp1/drift+lapse", "nm/lp1/none"), **_HUMAN_LIKE),
+    # The human-like cohort with Ke and Kedot drifting independently (drift_corr 0) and partly
+    # together (0.5): held-out tests of the assumption drift_corr = 1 (one gain drift, lead time
+    # constant), on which a detector of TL = Kedot / Ke relies. Not calibrated otherwise: the
+    # Ke drift is the human-like one, Kedot's drift has the same size.
+    "human-like-corr0": CohortSpec(name="human-like-corr0", **{**_HUMAN_LIKE, "drift_corr": 0.0}),
+    "human-like-corr0.5": CohortSpec(name="human-like-corr0.5", **{**_HUMAN_LIKE, "drift_corr": 0.5}),
 }
 
 
