@@ -11,7 +11,7 @@ from typing import Optional
 
 from tvid.cli.common import CliError
 from tvid.cli.experiment import add_protocol_args, cohort_from_args, command_line, detect_from_args
-from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, generalisation,
+from tvid.experiment.generalise import (best_header, best_rows, generalisation, pairing_header,
                                         matrix_header, matrix_rows, pairing_rows, reference_header,
                                         reference_rows)
 from tvid.experiment.report import check_targets, write_report
@@ -21,7 +21,7 @@ from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_do
                                          tune_markdown)
 from tvid.tables import text_table
 
-CORR_COHORTS = ("human-like-corr0", "human-like-corr0.5")
+CORR_COHORTS = ("human-like", "human-like-corr0.5", "human-like-corr0")
 
 
 def _cmd_tune(args) -> int:
@@ -117,8 +117,8 @@ def _cmd_tune(args) -> int:
         print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}{g.tag}:")
         print(text_table(reference_rows(g), reference_header(g), right_from=1))
     print("\nestimator x detector on the held-out sets (worst and mean over sets and conditions):")
-    print(text_table(pairing_rows(gens), PAIRING_HEADER, right_from=4))
-    print(text_table(best_rows(gens), BEST_HEADER, right_from=4))
+    print(text_table(pairing_rows(gens), pairing_header(gens), right_from=4))
+    print(text_table(best_rows(gens), best_header(gens), right_from=4))
 
     cmd = (f"tvid tune --train-seed {args.train_seed} --test-seed {args.test_seed} "
            + (f"--extra-test-seeds {' '.join(map(str, extra))} " if extra != [4] else "")

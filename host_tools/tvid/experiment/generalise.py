@@ -38,7 +38,8 @@ from tvid.sim.cohort import CONDITIONS
 __all__ = ["TestSet", "Generalisation", "generalisation", "matrix_rows", "matrix_header",
            "choice_rows", "choice_header",
            "reference_rows", "reference_header", "REF_DETECTORS", "generalisation_json",
-           "lomo_rows", "lomo_header", "pairing_rows", "PAIRING_HEADER", "best_rows", "BEST_HEADER"]
+           "lomo_rows", "lomo_header", "pairing_rows", "PAIRING_HEADER", "best_rows", "BEST_HEADER",
+           "pairing_header", "best_header"]
 
 # The detectors scored on no-change runs: all but the fixed-centre kinds (whose centres are
 # computed from those very runs).
@@ -249,55 +250,82 @@ def _held_out(g: Generalisation, kind: str, m: str, p: str, corr: Optional[bool]
 
 
 PAIRING_HEADER = ["pairing: estimator", "tuned on", "method", "param", "tuned: worst held-out",
-                  "tuned: mean", "default: worst", "default: mean", "tuned: FA on held-out no-change runs",
-                  "tuned: worst, drift corr < 1", "tuned: FA, drift corr < 1"]
+                  "tuned: mean", "default: worst", "default: mean", "tuned: FA on held-out no-change runs"]
 
 
-def _fmt_worst(w: float, at: str) -> str:
-    return "-" if at == "-" else f"{w:.1f} ({at})"
+def _corr_labels(gens: Sequence[Generalisation]) -> List[str]:
+    return list(dict.fromkeys(s.label for g in gens for s in g.sets if s.kind == "corr"))
+
+
+def _corr_worst(g: Generalisation, kind: str, m: str, p: str, label: str) -> str:
+    """Worst (TP - w FP) per 72 runs over the conditions of one "corr" set, "-" if absent."""
+    sc = [_score(s.tables[kind][(c, m, p)], s.n[c], g.fp_weight) for s in g.sets
+          if s.kind == "corr" and s.label == label for c in CONDITIONS
+          if (c, m, p) in s.tables[kind] and s.n[c]]
+    return f"{min(sc):.1f}" if sc else "-"
+
+
+def pairing_header(gens: Sequence[Generalisation]) -> List[str]:
+    """:data:`PAIRING_HEADER` and, per drift-correlation cohort, the tuned setting's worst case
+    there; then its false alarms on their no-change runs."""
+    return PAIRING_HEADER + [f"tuned: worst on {lb}" for lb in _corr_labels(gens)] + (
+        ["tuned: FA on their no-change runs"] if _corr_labels(gens) else [])
 
 
 def pairing_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per estimator, training cohort and detector: :func:`_held_out` of the tuned setting and
-    of the default over the held-out sets of drift correlation 1, the tuned setting's held-out
-    false alarms; then the tuned setting's worst case and false alarms on the "corr" sets
-    (cohorts whose Ke and Kedot drift independently or partly so)."""
+    of the default over the held-out sets but the drift-correlation cohorts, the tuned
+    setting's held-out false alarms; then the tuned setting's worst case on each
+    drift-correlation cohort ("corr" sets: the human-like cohort at the test seed with its Ke
+    and Kedot drifts correlated 1, 0.5, 0) and its false alarms on their no-change runs."""
     rows = []
+    labels = _corr_labels(gens)
     for g in gens:
         for (m, p) in g.tres.setting.keys():
             tw, tat, tm, fa = _held_out(g, "tuned", m, p)
             dw, dat, dm, _ = _held_out(g, "default", m, p)
-            cw, cat, _, cfa = _held_out(g, "tuned", m, p, corr=True)
-            rows.append([g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p,
-                         f"{tw:.1f} ({tat})", f"{tm:.1f}", f"{dw:.1f} ({dat})", f"{dm:.1f}", fa,
-                         _fmt_worst(cw, cat), cfa])
+            row = [g.estimator.upper(), f"{g.cohort} s{g.train_seed}", m, p,
+                   f"{tw:.1f} ({tat})", f"{tm:.1f}", f"{dw:.1f} ({dat})", f"{dm:.1f}", fa]
+            if labels:
+                row += [_corr_worst(g, "tuned", m, p, lb) for lb in labels]
+                row.append(_held_out(g, "tuned", m, p, corr=True)[3])
+            rows.append(row)
     return rows
 
 
 BEST_HEADER = ["best pairing: tuned on", "param", "estimator", "method", "worst held-out", "mean",
-               "FA on held-out no-change runs", "its worst, drift corr < 1", "best worst, drift corr < 1"]
+               "FA on held-out no-change runs"]
+
+
+def best_header(gens: Sequence[Generalisation]) -> List[str]:
+    """:data:`BEST_HEADER` and, per drift-correlation cohort, the chosen pairing's worst case
+    there and the best worst case any pairing of the parameter reaches there."""
+    out = list(BEST_HEADER)
+    for lb in _corr_labels(gens):
+        out += [f"its worst on {lb}", f"best on {lb}"]
+    return out
 
 
 def best_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per training cohort and parameter, the tuned estimator x detector pairing with the
-    largest worst-case held-out score over the sets of drift correlation 1 (ties: larger mean),
-    every estimator competing; beside it that pairing's worst case on the "corr" sets and the
-    best worst case any pairing of the parameter reaches there (with its name)."""
+    largest worst-case held-out score over the held-out sets but the drift-correlation cohorts
+    (ties: larger mean), every estimator competing; then per drift-correlation cohort that
+    pairing's worst case there, and the best any pairing of the parameter reaches there (name)."""
     rows = []
+    labels = _corr_labels(gens)
     for co, seed in dict.fromkeys((g.cohort, g.train_seed) for g in gens):
         for p in DETECT_PARAMS:
-            cands = [(_held_out(g, "tuned", m, p), _held_out(g, "tuned", m, p, corr=True), g.estimator, m)
-                     for g in gens if (g.cohort, g.train_seed) == (co, seed)
-                     for (m, q) in g.tres.setting.keys() if q == p]
+            cands = [(_held_out(g, "tuned", m, p), g, m) for g in gens
+                     if (g.cohort, g.train_seed) == (co, seed) for (m, q) in g.tres.setting.keys() if q == p]
             if not cands:
                 continue
-            (w, _, mean, fa), (cw, cat, _, _), est, m = max(cands, key=lambda x: (x[0][0], x[0][2]))
-            with_corr = [x for x in cands if x[1][1] != "-"]
-            if with_corr:
-                b = max(with_corr, key=lambda x: (x[1][0], x[1][2]))
-                best = f"{b[1][0]:.1f} ({b[2].upper()} {b[3]})"
-            else:
-                best = "-"
-            rows.append([f"{co} s{seed}", p, est.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa,
-                         "-" if cat == "-" else f"{cw:.1f}", best])
+            (w, _, mean, fa), gb, m = max(cands, key=lambda x: (x[0][0], x[0][2]))
+            row = [f"{co} s{seed}", p, gb.estimator.upper(), m, f"{w:.1f}", f"{mean:.1f}", fa]
+            for lb in labels:
+                row.append(_corr_worst(gb, "tuned", m, p, lb))
+                sc = [(float(v), f"{x[1].estimator.upper()} {x[2]}") for x in cands
+                      for v in (_corr_worst(x[1], "tuned", x[2], p, lb),) if v != "-"]
+                b = max(sc, key=lambda t: t[0]) if sc else None       # ties: the first in order
+                row.append(f"{b[0]:.1f} ({b[1]})" if b else "-")
+            rows.append(row)
     return rows

@@ -10,7 +10,7 @@ from typing import List, Sequence, Tuple
 
 import numpy as np
 
-from tvid.experiment.generalise import (BEST_HEADER, PAIRING_HEADER, best_rows, choice_header,
+from tvid.experiment.generalise import (best_header, best_rows, choice_header, pairing_header,
                                         choice_rows, generalisation_json, lomo_header, lomo_rows,
                                         matrix_header, matrix_rows, pairing_rows,
                                         reference_header, reference_rows)
@@ -146,8 +146,8 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
                  f"setting's false alarms on the held-out no-change runs (TICA kinds: their "
                  f"centres come from those runs). Then, per training cohort and parameter, the "
                  f"pairing with the best worst case (ties: mean).\n")
-        L.append(md_table(pairing_rows(gens), PAIRING_HEADER, "llll" + "r" * 5) + "\n")
-        L.append(md_table(best_rows(gens), BEST_HEADER, "llll" + "r" * 3) + "\n")
+        L.append(md_table(pairing_rows(gens), pairing_header(gens), "llll" + "r" * (len(pairing_header(gens)) - 4)) + "\n")
+        L.append(md_table(best_rows(gens), best_header(gens), "llll" + "r" * (len(best_header(gens)) - 4)) + "\n")
     L.append("Full reports (Table 1 layout beside the paper, lag statistics, figures): `train/` and "
              "`test/` beside this file.\n")
     return "\n".join(L)
