@@ -66,9 +66,10 @@ def settings_of(obj: dict, best_only: bool = True):
         if best_only:
             score = {}
             for k in keys:
-                sc = [(t["tuned"][f"{c}/{k[0]}/{k[1]}"]["TP"] - g["fp_weight"] * t["tuned"][f"{c}/{k[0]}/{k[1]}"]["FP"])
-                      * 72.0 / t["runs"][c]
-                      for t in g["sets"] if t["kind"] not in ("train", "corr") for c in t["runs"] if t["runs"][c]]
+                sc = [(cf["TP"] - g["fp_weight"] * cf["FP"]) * 72.0 / t["runs"][c]
+                      for t in g["sets"] if t["kind"] not in ("train", "corr")
+                      for c in t["runs"] if t["runs"][c]
+                      for cf in (t["tuned"][f"{c}/{k[0]}/{k[1]}"],)]
                 score[k] = (min(sc), float(np.mean(sc)))
             keys = [max((k for k in keys if k[1] == p), key=lambda k: score[k])
                     for p in dict.fromkeys(q for _, q in keys)]

@@ -60,10 +60,27 @@ def md_rows(text: str, first_header_cell: str):
 
 
 @pytest.fixture(scope="module")
-def tune_md(tmp_path_factory):
+def tune_dir(tmp_path_factory):
     out = tmp_path_factory.mktemp("tune")
     assert main(["tune", "--out-dir", str(out), "--no-reports", "--no-plots", "--no-progress"]) == 0
-    return (out / "tune.md").read_text()
+    return out
+
+
+@pytest.fixture(scope="module")
+def tune_md(tune_dir):
+    return (tune_dir / "tune.md").read_text()
+
+
+def test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints(tune_dir):
+    """EXPERIMENT.md's false alarms per hour of no-change tracking: tools/fa_per_hour.py on the
+    tuned.json of the same `tvid tune` run, its table verbatim in a text block."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(REPO / "tools" / "fa_per_hour.py"), "--settings",
+                          str(tune_dir / "tuned.json")], check=True, capture_output=True, text=True).stdout
+    blocks = re.findall(r"```text\n(.*?)\n```", (REPO / "EXPERIMENT.md").read_text(), re.S)
+    assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/fa_per_hour.py prints"
 
 
 def test_experiment_md_results_table_is_what_tvid_tune_prints(tune_md):

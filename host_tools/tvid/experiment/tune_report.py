@@ -146,8 +146,9 @@ def tune_markdown(tres: TuneResult, train: ExperimentResult, test: ExperimentRes
                  f"setting's false alarms on the held-out no-change runs (TICA kinds: their "
                  f"centres come from those runs). Then, per training cohort and parameter, the "
                  f"pairing with the best worst case (ties: mean).\n")
-        L.append(md_table(pairing_rows(gens), pairing_header(gens), "llll" + "r" * (len(pairing_header(gens)) - 4)) + "\n")
-        L.append(md_table(best_rows(gens), best_header(gens), "llll" + "r" * (len(best_header(gens)) - 4)) + "\n")
+        ph, bh = pairing_header(gens), best_header(gens)
+        L.append(md_table(pairing_rows(gens), ph, "llll" + "r" * (len(ph) - 4)) + "\n")
+        L.append(md_table(best_rows(gens), bh, "llll" + "r" * (len(bh) - 4)) + "\n")
     L.append("Full reports (Table 1 layout beside the paper, lag statistics, figures): `train/` and "
              "`test/` beside this file.\n")
     return "\n".join(L)
