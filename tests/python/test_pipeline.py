@@ -186,6 +186,30 @@ def test_tv12f_adaptation_is_detected(tv12f_run, precision):
     assert tica.confirmation_time - tica.onset_time == pytest.approx(3.0)
 
 
+def test_tl_detector_sees_kedot_over_ke(tv12f_run):
+    """TVID_PARAM_TL: a detector on "TL" in the pipeline sees Kedot / Ke where the gains are
+    valid and Ke > 0, sample for sample the same as a TraceDetector fed that ratio (the
+    experiment's RunRecord.TL); the adaptation raises TL and a one-sided MA on it confirms."""
+    r = tv12f_run
+    found = {}
+    for det in (tvid.Detector("TL", "MA", 0.2, dT=1.0, side="above"),
+                tvid.Detector("TL", "CUSUM-SIGMA", 2.0, dT=0.0, h=100.0, side="above")):
+        res = tvid.Pipeline(tvid.Config(detectors=[det]), "double").run(r.e, r.u)
+        ok = res.valid & (res.Ke > 0)
+        tl = np.full(res.Ke.shape, np.nan)
+        tl[ok] = res.Kedot[ok] / res.Ke[ok]
+        ref = tvid.TraceDetector(det).run(tl, ok)
+        got = res.detections[0]
+        np.testing.assert_array_equal(got.centre, ref.centre)
+        np.testing.assert_array_equal(got.raw, ref.raw)
+        assert (got.confirmed, got.onset, got.confirmation) == (ref.confirmed, ref.onset, ref.confirmation)
+        found[det.method] = got
+    pre = (r.t > 20) & (r.t < r.t_change) & ok
+    post = (r.t > r.t_change + 15) & ok
+    assert np.median(tl[post]) > 1.8 * np.median(tl[pre])
+    assert found["MA"].confirmed and found["MA"].onset_time > r.t_change
+
+
 def test_config_changed_after_construction_is_not_seen(tv12f_run):
     """Regression: the pipeline kept the caller's Config and sized its buffers from it, so
     emptying cfg.detectors afterwards made the C batch loop write past them (segfault)."""
