@@ -92,12 +92,13 @@
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
  * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
- * 803 instructions per steady-state step, 4436 bytes of text, 188 bytes of stack (static
- * bound); the pipeline step with it 1736 instructions (the paper's: 887), the pipeline
- * stepping it through a private entry without the input checks it has already made. Host
+ * 798 instructions per steady-state step, 5308 bytes of text; the pipeline step with it 1740
+ * instructions (the paper's: 890), 1714 with the tracking options (boost 0.98, hold), the
+ * pipeline stepping it through a private entry without the input checks it has already made. Host
  * (tvid bench, x86-64 AMD EPYC guest, -O3): the pipeline step with the IV 2.02 x the paper's
- * in double, 2.11 x in float (medians of 9 runs, BENCHMARKS.md). Memory: sizeof(tvid_iv_t), 856 bytes in float with
- * TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 82 reals and 12 words), caller-owned.
+ * in double, 2.11 x in float (medians of 9 runs before the tracking options, BENCHMARKS.md). Memory: sizeof(tvid_iv_t),
+ * 896 bytes in float with TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 88 reals, 15 words and 3 bools,
+ * padded), caller-owned.
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H
