@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """How much of the detection problem is the estimator's: the detectors on the true gains.
 
-    .venv/bin/python tools/detectability.py [--cohort human-like] [--seed 3] [--jobs 2]
+    .venv/bin/python tools/detectability.py [--cohort human-like] [--seed 3] [--lam L] [--jobs 2]
 
 For one cohort (the protocol runs: 72 per condition, and its 24 reference runs for the TICA
 centres), every run is simulated once and scored twice with the same detector grid as
@@ -12,11 +12,14 @@ valid everywhere). Each is tuned **in sample** (the setting is chosen on the ver
 scored on, no lag constraint), so each figure is an upper bound of what a tuned setting of
 that kind can reach on that cohort, not a result to compare with the held-out matrices of
 EXPERIMENT.md. The gap between the two rows is what the identification costs the detector;
-the "truth" row is what the cohort's participants themselves allow.
+the "truth" row is what the cohort's participants themselves allow. ``--lam``: the RLS
+forgetting factor of the identification (default the paper's), to see how far the estimator's
+memory moves the gap.
 """
 from __future__ import annotations
 
 import argparse
+import dataclasses
 import sys
 import time
 
@@ -31,6 +34,7 @@ from tvid.sim.cohort import COHORT_SPECS, Cohort
 from tvid.tables import text_table
 
 PARAMS = ("Ke", "Kedot")
+PAPER_LAM = identification_config().lam
 
 
 def _truth(job):
@@ -44,21 +48,21 @@ def _truth(job):
                         pipeline={}, remnant_ratio=simr.remnant_ratio, rejected=0, check=0, dec={})
 
 
-def _records(specs, traces: str, jobs: int, pool):
+def _records(specs, traces: str, jobs: int, pool, lam: float):
     if traces == "truth":
         it = pool.imap(_truth, list(enumerate(specs))) if pool else map(_truth, enumerate(specs))
         return [r for _, r in sorted(it, key=lambda x: x[0])]
-    cfg = identification_config(DEFAULT_DETECT_FROM, "arx")
+    cfg = dataclasses.replace(identification_config(DEFAULT_DETECT_FROM, "arx"), lam=lam)
     return [r[0] for r in identify_runs([(s, [cfg]) for s in specs], jobs, progress=False,
                                         pool=pool)]
 
 
-def bound(cohort: Cohort, traces: str, jobs: int = 2) -> dict:
+def bound(cohort: Cohort, traces: str, jobs: int = 2, lam: float = PAPER_LAM) -> dict:
     """In-sample tuned (TP, FP, FN) per (condition, method, param) on ``traces``."""
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
-        refs = _records(cohort.references(), traces, jobs, pool)
-        recs = _records(cohort.runs(), traces, jobs, pool)
+        refs = _records(cohort.references(), traces, jobs, pool, lam)
+        recs = _records(cohort.runs(), traces, jobs, pool, lam)
     finally:
         if pool is not None:
             pool.close()
@@ -79,11 +83,13 @@ def main(argv=None) -> int:
     ap.add_argument("--cohort", default="human-like", choices=sorted(COHORT_SPECS),
                     help="cohort spec (default: human-like)")
     ap.add_argument("--seed", type=int, default=3, help="cohort seed (default: 3, a test seed of tvid tune)")
+    ap.add_argument("--lam", type=float, default=PAPER_LAM,
+                    help=f"RLS forgetting factor of the identification (default: the paper's {PAPER_LAM:g})")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     cohort = Cohort(seed=a.seed, spec=a.cohort)
-    res = {tr: bound(cohort, tr, a.jobs) for tr in ("identified", "truth")}
+    res = {tr: bound(cohort, tr, a.jobs, a.lam) for tr in ("identified", "truth")}
     rows = []
     for param in PARAMS:
         for method in sorted({k[1] for k in res["truth"]}):
@@ -94,7 +100,8 @@ def main(argv=None) -> int:
                     cells.append(f"{tp}/{fp}/{fn}")
             rows.append([param, method] + cells)
     n = len(cohort.runs()) // 2
-    print(f"detectability: cohort {a.cohort} seed {a.seed}; TP/FP/FN of {n} runs per condition, "
+    lam = "" if a.lam == PAPER_LAM else f", RLS lambda {a.lam:g}"
+    print(f"detectability: cohort {a.cohort} seed {a.seed}{lam}; TP/FP/FN of {n} runs per condition, "
           f"each kind tuned in sample on the RLS-ARX-identified and on the true gains")
     print(text_table(rows, ["param", "method", "TV12F identified", "TV12F truth", "TV12S identified",
                             "TV12S truth"]))
