@@ -21,7 +21,7 @@ demo: $(VENV)/.installed build
 	$(VENV)/bin/tvid demo --out-dir out/demo
 	@bus=pipe; if ip link show vcan0 >/dev/null 2>&1; then bus=vcan0; fi; \
 	echo "tvid hil --bus $$bus"; \
-	$(VENV)/bin/tvid hil --bus $$bus --fw $(BUILD)/firmware_sim/tvid-fw --run-in 10 --seed 1 \
+	$(VENV)/bin/tvid hil --bus $$bus --fw $(BUILD)/firmware_sim/tvid-fw --run-in 10 --seed 1 --sigma \
 	    --log out/demo/hil.log --no-progress
 
 # The HIL VM runs beside the pytest suite and the assurance stages: it holds about one core for
@@ -35,8 +35,13 @@ test: test-c deps-assure
 test-python-assure: test-python
 	$(MAKE) --no-print-directory -j1 assure
 
+# Then the library configured without the CAN codec and the bus node (-DTVID_CAN=OFF, the
+# README's option for an image without a bus): it must build warning-free and pass its tests.
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
+	cmake -S . -B $(BUILD)-nocan -DCMAKE_BUILD_TYPE=Release -DTVID_CAN=OFF
+	cmake --build $(BUILD)-nocan -j2
+	ctest --test-dir $(BUILD)-nocan --output-on-failure --no-tests=error
 
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
 test-python: $(VENV)/.installed build
@@ -73,7 +78,7 @@ $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
 	touch $@
 
 clean:
-	rm -rf $(BUILD) out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so
+	rm -rf $(BUILD) $(BUILD)-nocan out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so
 	rm -rf build-analysis build-cov build-asan build-valgrind build-fuzz build-m4f build-m3
 
 # ---------------------------------------------------------------------------------------------

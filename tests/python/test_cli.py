@@ -7,6 +7,7 @@ SystemExit); one runs the installed console script in a subprocess.
 import csv
 import json
 import os
+import re
 import shutil
 import subprocess
 import sys
@@ -335,6 +336,13 @@ def test_demo_writes_png_and_prints_summary(tmp_path, capsys):
         onset, confirmed = float(rows[name][2]), float(rows[name][3])
         assert 50.96 < confirmed < 70.0 and confirmed - onset == pytest.approx(3.0)
     assert (out_dir / "run.csv").exists() and (out_dir / "estimates.csv").exists()
+    # the uncertainty flags the start-up transient as converging, and only that
+    m = re.search(r"uncertainty: (\d+) valid estimates flagged converging .*the last at t = ([\d.]+) s", printed)
+    assert m and int(m.group(1)) > 0 and 3.0 < float(m.group(2)) < 5.0, printed
+    est = np.genfromtxt(out_dir / "estimates.csv", delimiter=",", names=True)
+    conv = est["converging"].astype(bool)
+    assert conv.sum() >= int(m.group(1)) and not conv[est["t"] > 5.0].any()
+    assert np.isfinite(est["sigma_Ke"][est["t"] > 5.0]).mean() > 0.95
 
 
 def test_demo_no_plot_float(tmp_path, capsys):

@@ -192,6 +192,38 @@ def test_full_run_bit_identical_to_offline_pipeline(fw, condition, seed, clean_t
         assert (on, cf) == ((d.onset, d.confirmation) if d.confirmed else (None, None)), d.detector.name
 
 
+def test_full_run_with_sigma_bit_identical_and_decoded_by_cantools(fw, proto):
+    """tvid hil --sigma: tvid-fw --sigma-level publishes the four sigma frames and Converging;
+    they are the offline pipeline's (Config(sigma=True)) bit for bit, the other outputs stay the
+    paper's, and cantools decodes the sigma frames from the DBC to the same float32 values."""
+    cfg = Config(sigma=True, sigma_level=0.3)
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=2000)
+    assert h.offline["identical"], h.offline
+    assert h.offline["converging"] == 2000 and h.offline["sigma_Kedot"] == 2000
+    ref = tvid_pipeline_on(h, cfg)
+    plain = tvid_pipeline_on(h, Config())
+    assert np.array_equal(ref.Ke, plain.Ke) and np.array_equal(ref.Kedot, plain.Kedot)
+    dec = h.decoded
+    conv = np.flatnonzero(dec.converging)
+    assert conv.size > 0 and np.array_equal(dec.converging, ref.converging)
+    ok = np.isfinite(ref.sigma[:, 1])
+    assert ok.sum() > 1000
+    assert np.array_equal(dec.value("sigma_Kedot")[ok], ref.sigma[ok, 1].astype(np.float32))
+    # cantools on the received frames, in order (lockstep, one burst per sample): each sample's
+    # AscSigmaKedot decodes from the DBC to the float32 tvid's decoder gave it
+    sid = proto.db.get_message_by_name("AscSigmaKedot").frame_id
+    vals = [proto.db.decode_message(sid, r.data)["sigma_Kedot"] for r in h.stream.rx if r.arbitration_id == sid]
+    assert len(vals) == 2000
+    assert np.array_equal(np.float32(vals), np.float32(dec.value("sigma_Kedot")))
+    with pytest.raises(ValueError, match="one --sigma-level"):
+        hil.run("pipe", fw=fw, config=Config(sigma=True, sigma_level={"Ke": 0.2, "Kedot": 0.3}), samples=10)
+
+
+def tvid_pipeline_on(h, cfg):
+    from tvid import Pipeline
+    return Pipeline(cfg).run(np.float32(h.e32).astype(np.float64), np.float32(h.u32).astype(np.float64))
+
+
 # ---------------------------------------------------------------------------------------------
 # Faults
 # ---------------------------------------------------------------------------------------------

@@ -78,7 +78,7 @@ def find_firmware(path: Optional[os.PathLike] = None) -> Path:
 def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
                         gap_timeout: float = 1.0, quiet: bool = False, ft: bool = False) -> List[str]:
     """tvid-fw options that configure it exactly like ``config`` (``repr`` keeps every double);
-    ``ft``: ``--ft`` (expect PlantFt)."""
+    ``ft``: ``--ft`` (expect PlantFt); ``config.sigma``: ``--sigma-level`` (the sigma frames)."""
     c = config
     args = ["--lambda", repr(float(c.lam)), "--p0", repr(float(c.p0)), "--nk", str(int(c.nk)),
             "--t-start", repr(float(c.t_start)), "--t-s", repr(float(c.T)),
@@ -94,6 +94,12 @@ def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
                           f"centre={d.centre!r},side={d.side},h={d.h!r}"]
     if not c.detectors:
         raise ValueError("tvid-fw needs at least one detector (its default bank is MA Ke, MA Kedot)")
+    if c.sigma:
+        d = Config()
+        if isinstance(c.sigma_level, dict) or tuple(c.sigma_watch) != tuple(d.sigma_watch):
+            raise ValueError("tvid-fw has one --sigma-level for all four parameters and watches "
+                             f"{', '.join(d.sigma_watch)}: set Config.sigma_level to one number")
+        args += ["--sigma-level", repr(float(c.sigma_level))]   # implies --sigma
     if ft:
         args.append("--ft")
     if quiet:

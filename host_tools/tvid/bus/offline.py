@@ -11,7 +11,7 @@ from typing import Dict, Optional
 import numpy as np
 
 from tvid.bus.outputs import Decoded
-from tvid.bus.protocol import to_wire_bits
+from tvid.bus.protocol import SIGMA_OUTPUTS, to_wire_bits
 from tvid.lib.pipeline import Config, Pipeline
 
 __all__ = ["offline_reference", "compare_offline"]
@@ -38,7 +38,8 @@ def offline_reference(e32: np.ndarray, u32: np.ndarray, config: Optional[Config]
 
 def compare_offline(dec: Decoded, res, conf: np.ndarray) -> Dict[str, object]:
     """Bitwise comparison of the firmware's outputs with the offline run (every sample must have
-    a burst). Returns counts per field and the first mismatching sample of each."""
+    a burst; with the offline run's sigma, its four sigma frames and Converging too). Returns
+    counts per field and the first mismatching sample of each."""
     out: Dict[str, object] = {"samples": int(dec.n), "bursts": int(dec.have.sum())}
     ok_all = bool(dec.have.all())
     for name in ("Ke", "Kedot", "zeta", "omega"):
@@ -59,6 +60,18 @@ def compare_offline(dec: Decoded, res, conf: np.ndarray) -> Dict[str, object]:
         bad = np.flatnonzero(~dec.have | (a != b))
         out[name] = int(dec.n - bad.size)
         out[name + "_first_bad"] = int(bad[0]) if bad.size else None
+        ok_all &= bad.size == 0
+    if res.sigma is not None:          # Config.sigma: the four sigma frames and the Converging bit
+        for j, name in enumerate(SIGMA_OUTPUTS.values()):
+            got = dec.bits.get(name)
+            bad = (np.arange(dec.n) if got is None
+                   else np.flatnonzero(~dec.have | (got != to_wire_bits(res.sigma[:, j]))))
+            out[name] = int(dec.n - bad.size)
+            out[name + "_first_bad"] = int(bad[0]) if bad.size else None
+            ok_all &= bad.size == 0
+        bad = np.flatnonzero(~dec.have | (dec.converging != res.converging))
+        out["converging"] = int(dec.n - bad.size)
+        out["converging_first_bad"] = int(bad[0]) if bad.size else None
         ok_all &= bad.size == 0
     gv = dec.gains_valid
     bad = np.flatnonzero(~dec.have | (gv != res.valid) | (dec.nm_valid != res.valid_nm))

@@ -8,7 +8,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from tvid.bus.hil import HilRun
-from tvid.bus.protocol import Protocol
+from tvid.bus.protocol import SIGMA_OUTPUTS, Protocol
 from tvid.bus.runner import counters_add
 from tvid.experiment.scoring import TP_LIMIT, classify, window_time
 from tvid.lib.node import COUNTER_NAMES
@@ -100,8 +100,14 @@ def summary(h: HilRun, out=None) -> Dict[str, object]:
         o = h.offline
         p(f"offline tvid.Pipeline on the float32 inputs: Ke {o['Ke']}/{o['samples']}, Kedot "
           f"{o['Kedot']}, zeta {o['zeta']}, omega {o['omega']}, detection bits {o['raw']}/"
-          f"{o['confirmed']}/{o['band_valid']} bit-identical -> "
-          f"{'IDENTICAL' if o['identical'] else 'DIFFERENT'}")
+          f"{o['confirmed']}/{o['band_valid']}"
+          + (f", sigma {'/'.join(str(o[k]) for k in SIGMA_OUTPUTS.values())}, converging "
+             f"{o['converging']}" if "converging" in o else "")
+          + f" bit-identical -> {'IDENTICAL' if o['identical'] else 'DIFFERENT'}")
+    if h.config.sigma:
+        conv = np.flatnonzero(h.decoded.converging)
+        p(f"uncertainty (tvid-fw --sigma): {conv.size} samples flagged Converging"
+          + (f", the last at t = {conv[-1] * h.config.T:.2f} s" if conv.size else ""))
     lat = st.latencies() if h.mode == "realtime" else np.array([])
     pc = _percentiles(lat * 1e3) if lat.size else None
     if pc:

@@ -2,8 +2,11 @@
 """``tvid demo``: simulate, identify and plot one run with the paper's settings."""
 from __future__ import annotations
 
+import dataclasses
 import os
 import time
+
+import numpy as np
 
 from tvid.cli.common import (EXIT_OK, CliError, add_detector_args, add_rls_args, check_time_options,
                              config_from_args, detectors_from_args, make_pipeline, write_output)
@@ -56,7 +59,10 @@ def run(args) -> int:
         raise CliError(str(exc)) from None
     base = config_from_args(args, [])
     centres, _ = tica_centres(ref.e, ref.u, ref.t, base, args.precision, t_from=run_in)
-    config = config_from_args(args, detectors_from_args(args, ("MA", "TICA"), centres))
+    # The uncertainty on (host: no cycle budget): it flags the start-up transient as converging,
+    # and leaves every other output as it is (tvid_sigma.h).
+    config = dataclasses.replace(config_from_args(args, detectors_from_args(args, ("MA", "TICA"), centres)),
+                                 sigma=True)
     pl = make_pipeline(config, args.precision)
     res = pl.run(sim.e, sim.u)
 
@@ -79,6 +85,13 @@ def run(args) -> int:
     nv = int(res.valid.sum())
     print(f"Ke/Kedot valid on {nv} of {t.size} samples ({100.0 * nv / t.size:.1f}%; "
           f"estimation starts at {config.t_start:g} s)")
+    conv = np.flatnonzero(res.converging & res.valid)
+    sd = [median_where(res.sigma[:, j] / np.abs(getattr(res, p)), before & res.valid & ~res.converging)
+          for j, p in enumerate(("Ke", "Kedot"))]
+    print(f"uncertainty: {conv.size} valid estimates flagged converging (sigma of Ke or Kedot above "
+          f"{config.sigma_level:g} of the value)" + (f", the last at t = {t[conv[-1]]:.2f} s" if conv.size else "")
+          + f"; median sigma before the change: Ke {fmt(100 * sd[0], '.1f')} %, Kedot {fmt(100 * sd[1], '.1f')} % "
+          "(a lower bound: docs/ESTIMATORS.md)")
 
     t_hi = run_in + TP_LIMIT
     drows, verdicts = [], {}
@@ -97,7 +110,7 @@ def run(args) -> int:
 
     write_output(os.path.join(out_dir, "run.csv"), "run", sim.to_csv)
     write_output(os.path.join(out_dir, "estimates.csv"), "estimates",
-           lambda p: write_columns(p, estimate_columns(t, res, config.T)))
+           lambda p: write_columns(p, estimate_columns(t, res, config.T, sigma=True)))
     written = ["run.csv", "estimates.csv"]
     if not args.no_plot:
         from tvid.experiment.plots import plot_run

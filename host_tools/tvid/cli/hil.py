@@ -41,7 +41,9 @@ def _hil_config(args) -> Config:
         raise CliError("--method TICA needs --centre-ke and --centre-kedot (the firmware's fixed centres)")
     return Config(lam=args.lam, p0=args.p0, nk=args.nk, t_start=args.t_start, T=args.T,
                   trace_max=args.trace_max, input_limit=args.input_limit, detect_from=args.detect_from,
-                  detectors=detectors_from_args(args, args.method, centres))
+                  detectors=detectors_from_args(args, args.method, centres),
+                  sigma=args.sigma or args.sigma_level is not None,
+                  **({} if args.sigma_level is None else {"sigma_level": args.sigma_level}))
 
 
 def _cmd_hil(args) -> int:
@@ -142,6 +144,11 @@ def add_parser(subparsers) -> None:
     eg.add_argument("--input-limit", type=float, default=d.input_limit, metavar="X", help="largest |e|, |u| (default: %(default)g)")
     eg.add_argument("--T", dest="T", type=float, default=d.T, metavar="S", help="sample time [s] (default: %(default)s)")
     add_detector_args(h)
+    eg.add_argument("--sigma", action="store_true",
+                    help="tvid-fw --sigma: publish the sd of Ke, Kedot, zeta_nm, omega_nm (four more "
+                         "frames per burst) and the Converging flag; compared with the offline run too")
+    eg.add_argument("--sigma-level", type=float, default=None, metavar="X",
+                    help="converging while a watched sd exceeds X |p| (default: libtvid's 0.2); implies --sigma")
     tg = h.add_argument_group("detection method")
     tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=["MA"],
                     help="detector bank of the firmware (default: MA, as tvid-fw's default)")

@@ -94,11 +94,11 @@
  * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
  * 798 instructions per steady-state step, 5308 bytes of text; the pipeline step with it 1740
  * instructions (the paper's: 890), 1714 with the tracking options (boost 0.98, hold), the
- * pipeline stepping it through a private entry without the input checks it has already made. Host
- * (tvid bench, x86-64 AMD EPYC guest, -O3): the pipeline step with the IV 2.02 x the paper's
- * in double, 2.11 x in float (medians of 9 runs before the tracking options, BENCHMARKS.md). Memory: sizeof(tvid_iv_t),
- * 896 bytes in float with TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 88 reals, 15 words and 3 bools,
- * padded), caller-owned.
+ * pipeline stepping it through a private entry without the input checks it has already made.
+ * Host (tvid bench, x86-64 AMD EPYC guest, -O3): the pipeline step with the IV 2.07 x the
+ * paper's in double, 2.12 x in float (medians of 8 runs, BENCHMARKS.md). Memory:
+ * sizeof(tvid_iv_t), 896 bytes in float with TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 88 reals,
+ * 15 words and 3 bools, padded), caller-owned.
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H
