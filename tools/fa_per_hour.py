@@ -79,12 +79,17 @@ def settings_of(obj: dict, best_only: bool = True):
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0])
-    ap.add_argument("--settings", default="out/tune/tuned.json")
-    ap.add_argument("--seed", type=int, default=21)
-    ap.add_argument("--runs-per-participant", type=int, default=15)
-    ap.add_argument("--cohorts", nargs="+", default=["human-like", "mixed"])
-    ap.add_argument("--detect-from", type=float, default=DEFAULT_DETECT_FROM)
-    ap.add_argument("--jobs", type=int, default=2)
+    ap.add_argument("--settings", default="out/tune/tuned.json", metavar="FILE",
+                    help="tuned.json of a tvid tune run (default: %(default)s)")
+    ap.add_argument("--seed", type=int, default=21,
+                    help="cohort seed, disjoint from tune's 1, 3, 4 (default: %(default)s)")
+    ap.add_argument("--runs-per-participant", type=int, default=15, metavar="N",
+                    help=f"TI runs per participant, {N_CENTRE_RUNS} of them for the TICA centres (default: %(default)s)")
+    ap.add_argument("--cohorts", nargs="+", default=["human-like", "mixed"], metavar="SPEC",
+                    help="cohort specs to count on (default: %(default)s)")
+    ap.add_argument("--detect-from", type=float, default=DEFAULT_DETECT_FROM, metavar="S",
+                    help="watch from this time of each run [s] (default: %(default)s)")
+    ap.add_argument("--jobs", type=int, default=2, help="worker processes (default: %(default)s)")
     ap.add_argument("--all", action="store_true", help="every detector of the tuned settings")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()

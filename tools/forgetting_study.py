@@ -321,11 +321,14 @@ CANDS = {c.name: c for c in (
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--seed", type=int, default=3)
-    ap.add_argument("--pilots", type=int, default=6)
-    ap.add_argument("--only", default="")
-    ap.add_argument("--remnant", nargs="+", default=list(ie.REMNANT_MODELS))
-    ap.add_argument("--ratio", type=float, nargs="+", default=[0.15])
+    ap.add_argument("--seed", type=int, default=3, help="population seed (default: %(default)s)")
+    ap.add_argument("--pilots", type=int, default=6, help="pilots per condition and remnant model (default: %(default)s)")
+    ap.add_argument("--only", default="", metavar="NAMES",
+                    help="comma-separated candidate names (default: every candidate)")
+    ap.add_argument("--remnant", nargs="+", default=list(ie.REMNANT_MODELS), metavar="MODEL",
+                    help="remnant models (default: %(default)s)")
+    ap.add_argument("--ratio", type=float, nargs="+", default=[0.15], metavar="R",
+                    help="remnant ratios (default: %(default)s)")
     args = ap.parse_args(argv)
     cands = [CANDS[n] for n in args.only.split(",")] if args.only else list(CANDS.values())
     t0 = time.time()
