@@ -33,10 +33,21 @@ set(TVID_SOURCES
     libtvid/src/tvid_detect_sf.c
     libtvid/src/tvid_sigma.c
     libtvid/src/tvid_pipeline.c)
-# The CAN codec and the bus node built on it are optional: OFF gives the bias-free image (the
-# estimation chain + tvid_iv) without them, 12 KB of text on the Cortex-M4F (ASSURANCE.md, cost);
+# The CAN codec and the bus node built on it are optional: OFF drops them from the library;
 # their headers stay installed, their functions are absent, their tests and tvid-fw not built.
 option(TVID_CAN "Build the CAN codec (tvid_can.c) and the bus node (tvid_node.c) into libtvid" ON)
+# Options an image may leave out (tvid_common.h, TVID_WITH_*): OFF, libtvid's entry points never
+# reach them and reject their configuration, so an application linked with --gc-sections carries
+# none of their code (ASSURANCE.md, cost: the bias-free application with the codec, 12 006 B).
+option(TVID_SCALE_FREE "Scale-free detector kinds (TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA)" ON)
+option(TVID_SIGMA "The pipeline's uncertainty (cfg.sigma)" ON)
+option(TVID_RLS_UD "The RLS's UD covariance form (TVID_RLS_FORM_UD)" ON)
+set(TVID_OPTION_DEFINITIONS "")
+foreach(_opt SCALE_FREE SIGMA RLS_UD)
+    if(NOT TVID_${_opt})
+        list(APPEND TVID_OPTION_DEFINITIONS TVID_WITH_${_opt}=0)
+    endif()
+endforeach()
 if(TVID_CAN AND EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
     list(APPEND TVID_SOURCES libtvid/src/tvid_can.c) # CAN frame codec (pure, no OS)
     if(EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_node.c)
@@ -64,6 +75,7 @@ function(tvid_add_library name use_float)
     else()
         target_compile_definitions(${name} PUBLIC TVID_REAL_FLOAT=0)
     endif()
+    target_compile_definitions(${name} PUBLIC ${TVID_OPTION_DEFINITIONS})
     target_compile_options(${name} PRIVATE $<$<C_COMPILER_ID:GNU,Clang>:${TVID_C_WARNINGS}>)
     if(TVID_BAREMETAL)
         set(_tvid_pic OFF) # no loader on the target: PIC would only cost a GOT indirection
@@ -107,6 +119,11 @@ if(TVID_BUILD_TESTS)
     # Both precisions are always tested, whichever one is installed.
     tvid_add_library(tvid_f64 OFF STATIC)
     tvid_add_library(tvid_f32 ON STATIC)
+    if(TVID_BAREMETAL AND TVID_CAN)
+        # libtvid with every TVID_WITH_ option at 0, for the bias-free image (targets/cortex-m).
+        tvid_add_library(tvid_f32_lean ON STATIC)
+        target_compile_definitions(tvid_f32_lean PUBLIC TVID_WITH_SCALE_FREE=0 TVID_WITH_SIGMA=0 TVID_WITH_RLS_UD=0)
+    endif()
     if(TVID_BAREMETAL)
         # Startup, linker script and semihosting for every executable from here on: the C
         # tests below run unchanged on the emulated core (see ASSURANCE.md).

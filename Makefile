@@ -6,7 +6,7 @@ VENV   := .venv
 PY     := $(VENV)/bin/python
 BUILD  := build
 APT_PACKAGES := cmake g++ make libeigen3-dev
-PY_BUILD_DEPS := "setuptools>=70" wheel "cffi>=1.15"
+PY_BUILD_DEPS := "setuptools>=77" wheel "cffi>=1.15"
 
 LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*.h)
 PKG_SOURCES := $(LIB_SOURCES) \
@@ -35,13 +35,15 @@ test: test-c deps-assure
 test-python-assure: test-python
 	$(MAKE) --no-print-directory -j1 assure
 
-# Then the library configured without the CAN codec and the bus node (-DTVID_CAN=OFF, the
-# README's option for an image without a bus): it must build warning-free and pass its tests.
+# Then the library with every build option off (the README's options for a smaller image: no
+# CAN codec and bus node, no scale-free detectors, uncertainty or UD form): it must build
+# warning-free and pass its tests, which check that each option left out is rejected.
+MIN_OPTIONS := -DTVID_CAN=OFF -DTVID_SCALE_FREE=OFF -DTVID_SIGMA=OFF -DTVID_RLS_UD=OFF
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
-	cmake -S . -B $(BUILD)-nocan -DCMAKE_BUILD_TYPE=Release -DTVID_CAN=OFF
-	cmake --build $(BUILD)-nocan -j2
-	ctest --test-dir $(BUILD)-nocan --output-on-failure --no-tests=error
+	cmake -S . -B $(BUILD)-min -DCMAKE_BUILD_TYPE=Release $(MIN_OPTIONS)
+	cmake --build $(BUILD)-min -j2
+	ctest --test-dir $(BUILD)-min --output-on-failure --no-tests=error
 
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
 test-python: $(VENV)/.installed build
@@ -78,7 +80,7 @@ $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
 	touch $@
 
 clean:
-	rm -rf $(BUILD) $(BUILD)-nocan out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so
+	rm -rf $(BUILD) $(BUILD)-min $(BUILD)-nocan out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so
 	rm -rf build-analysis build-cov build-asan build-valgrind build-fuzz build-m4f build-m3
 
 # ---------------------------------------------------------------------------------------------

@@ -26,6 +26,8 @@ def cost_figures(js: dict) -> list:
         out.append(f"IV {js['instr_per_step_steady_iv']:.0f} instr/step")
     if "instr_per_step_steady_iv_t" in js:
         out.append(f"IV-T {js['instr_per_step_steady_iv_t']:.0f} instr/step")
+    if "iv_image_linked" in js:
+        out.append(f"bias-free application {js['iv_image_linked']} B")
     if "instr_node_pair" in js:
         out.append(f"node {js['instr_node_pair']:.0f} instr per frame pair")
     return out

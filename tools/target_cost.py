@@ -8,7 +8,9 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 (measured on an empty call) subtracted
   flash, RAM    arm-none-eabi-size of libtvid_f32.a's objects; the map of tvid_target_size
                 (libtvid linked whole with nothing else) for the libm/libc/libgcc parts it
-                pulls in; no heap: no allocator symbol is referenced by any libtvid object
+                pulls in; no heap: no allocator symbol is referenced by any libtvid object;
+                the map of tvid_target_image for the libtvid text an application of the
+                bias-free estimator with the codec links (options off, --gc-sections)
   stack         worst-case call chain of every public function: the -fstack-usage figures
                 (.su) along GCC's call graph (-fcallgraph-info=su, .ci), the library
                 functions it calls (libm, memcpy) bounded from their disassembly (every push,
@@ -23,9 +25,10 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 CUSUM_SIGMA) on the pipeline's Kedot trace, n_s 1500; the text of
                 tvid_detect_sf.c (where they live) on its own line
   IV            tvid_iv_step alone, and the pipeline step with TVID_ESTIMATOR_IV, on the recorded
-                run with a stand-in forcing function; the bias-free image's text (the paper's
-                chain + tvid_iv + the CAN codec) against the estimator issue's 12 KB, reported,
-                and without the codec (the library configured with -DTVID_CAN=OFF)
+                run with a stand-in forcing function; the bias-free application's libtvid text
+                (tvid_target_image: the IV pipeline and the CAN codec, the TVID_WITH_ options at
+                0, --gc-sections) against the estimator issue's 12 KB, reported; the chain,
+                tvid_iv and the codec as whole objects beside it
 Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the paper's
 pipeline), > 8192 bytes of text in the paper's estimation chain (tvid_common,
 tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 24576 bytes in the whole library (with the CAN
@@ -394,10 +397,20 @@ def main(argv=None) -> int:
     print(f"         bus node (tvid_node)     {node_text:7d}  bytes; scale-free detectors (tvid_detect_sf) {sf_text}; "
           f"UD form of the RLS (tvid_rls_ud) {rls_ud_text}")
     iv_image = core_text + iv_text + can_text
-    print(f"         bias-free image          {iv_image:7d}  bytes (the chain + tvid_iv {iv_text} + the codec "
-          f"{can_text}; the estimator issue's target {TARGET_IV['text']}: "
-          f"{'met' if iv_image <= TARGET_IV['text'] else 'NOT met'}; without the codec, cmake -DTVID_CAN=OFF, "
-          f"{core_text + iv_text}: {'met' if core_text + iv_text <= TARGET_IV['text'] else 'NOT met'})")
+    print(f"         bias-free objects        {iv_image:7d}  bytes (the chain + tvid_iv {iv_text} + the codec "
+          f"{can_text}, every function of them; {core_text + iv_text} without the codec)")
+    image_map = tdir / "tvid_target_image.map"
+    if image_map.exists():  # target_image.c: an IV application with the codec, --gc-sections, options off
+        iflash, _ = map_sizes(image_map)
+        image_lib = sum(n for (arch, _), n in iflash.items() if arch == "libtvid_f32_lean.a")
+        codec = sum(n for (arch, member), n in iflash.items()
+                    if arch == "libtvid_f32_lean.a" and member.startswith("tvid_can."))
+        res["iv_image_linked"] = image_lib
+        res["iv_image_linked_total"] = sum(iflash.values())
+        print(f"         bias-free application    {image_lib:7d}  bytes of libtvid linked (tvid_target_image: the IV "
+              f"pipeline and every codec function, {codec} of them the codec; the TVID_WITH_ options at 0, "
+              f"--gc-sections; target {TARGET_IV['text']}: {'met' if image_lib <= TARGET_IV['text'] else 'NOT met'}); "
+              f"the whole image {res['iv_image_linked_total']} with libm, libc and the application")
     print(f"         libtvid, all of it       {lib_text:7d}  bytes (budget {BUDGET['text_all']})")
     print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
     print("      linked whole, with what it pulls in: " +

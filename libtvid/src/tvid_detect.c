@@ -24,7 +24,11 @@ static bool detect_config_valid(const tvid_detect_config_t *cfg)
     }
     else
     {
+#if TVID_WITH_SCALE_FREE
         ok = ok && tvid_detect_sf_config_ok(cfg); /* unknown kinds fail there */
+#else
+        ok = false; /* the scale-free kinds are not built (tvid_common.h) */
+#endif
     }
     return ok;
 }
@@ -76,10 +80,12 @@ void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_de
     {
         /* nothing to do */
     }
+#if TVID_WITH_SCALE_FREE
     else if (!paper_kind(&det->cfg))
     {
         tvid_detect_sf_step(det, p, valid, out);
     }
+#endif
     else
     {
         /* The paper's kinds: TICA, MA, CUSUM. */

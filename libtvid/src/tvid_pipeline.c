@@ -50,6 +50,9 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
                  (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
                  (cfg->iv.input_limit >= cfg->rls.input_limit)));
     ok = ok && (tvid_sigma_config_check(&cfg->sigma) == TVID_OK);
+#if !TVID_WITH_SIGMA
+    ok = ok && !cfg->sigma.enabled; /* the uncertainty is not built (tvid_common.h) */
+#endif
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
         ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
@@ -268,9 +271,13 @@ static tvid_status_t step_any(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
     if (pl != NULL)
     {
         tvid_pipeline_output_t *const o = (out != NULL) ? out : &pl->scratch; /* written in full */
+#if TVID_WITH_SIGMA
         /* two tail calls: the uncertainty lives in tvid_sigma.c, off the paper's path */
         status = pl->cfg.sigma.enabled ? tvid_pipeline_step_sigma(pl, e, u, ft, has_ft, o)
                                        : tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
+#else
+        status = tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
+#endif
     }
     return status;
 }

@@ -44,8 +44,12 @@ static bool rls_config_valid(const tvid_rls_config_t *cfg)
     ok = ok && (cfg->input_limit > TVID_R(0.0));
     ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
     /* UD: D = p0 at reset must already be above the floor. */
+#if TVID_WITH_RLS_UD
     ok = ok && ((cfg->form == TVID_RLS_FORM_CONVENTIONAL) ||
                 ((cfg->form == TVID_RLS_FORM_UD) && (cfg->p0 >= TVID_RLS_UD_D_MIN)));
+#else
+    ok = ok && (cfg->form == TVID_RLS_FORM_CONVENTIONAL); /* the UD form is not built (tvid_common.h) */
+#endif
     return ok;
 }
 
@@ -222,12 +226,14 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
         bool ready = (rls->filled >= (rls->cfg.nk + 2U)) && rls->started;
         if (ready)
         {
+#if TVID_WITH_RLS_UD
             if (rls->cfg.form == TVID_RLS_FORM_UD)
             {
                 /* false when the UD update was not kept (ud_resets): theta not updated */
                 ready = tvid_rls_ud_update(rls, u);
             }
             else
+#endif
             {
                 update(rls, u);
             }

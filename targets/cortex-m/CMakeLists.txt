@@ -12,6 +12,9 @@
 #                           stack, instance sizes: run by tools/target_cost.py
 #   tvid_target_size        libtvid linked whole with nothing else: its map file gives the flash
 #                           and RAM of the library and of the libm/libgcc parts it pulls in
+#   tvid_target_image       an application of the bias-free estimator with the CAN codec, linked
+#                           with --gc-sections against tvid_f32_lean (libtvid with every
+#                           TVID_WITH_ option at 0): its map file gives the flash it costs
 
 add_library(tvid_target_rt OBJECT startup.c systick.c)
 target_include_directories(tvid_target_rt PUBLIC ${CMAKE_CURRENT_SOURCE_DIR})
@@ -70,3 +73,14 @@ target_link_options(tvid_target_size PRIVATE -nostartfiles --specs=nosys.specs -
                     -T${CMAKE_CURRENT_SOURCE_DIR}/mps2.ld -Wl,-Map=tvid_target_size.map)
 set_target_properties(tvid_target_size PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
 target_compile_options(tvid_target_size PRIVATE ${TVID_TARGET_WARNINGS})
+
+# The bias-free image (the estimator issue's 12 KB with the codec): what an application of the
+# IV pipeline and the codec links, the options it does not use left out (tvid_common.h).
+if(TARGET tvid_f32_lean)
+    add_executable(tvid_target_image target_image.c)
+    target_link_libraries(tvid_target_image PRIVATE tvid_f32_lean m)
+    target_link_options(tvid_target_image PRIVATE -nostartfiles --specs=nosys.specs -Wl,--gc-sections
+                        -T${CMAKE_CURRENT_SOURCE_DIR}/mps2.ld -Wl,-Map=tvid_target_image.map)
+    set_target_properties(tvid_target_image PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
+    target_compile_options(tvid_target_image PRIVATE ${TVID_TARGET_WARNINGS})
+endif()

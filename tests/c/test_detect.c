@@ -54,22 +54,6 @@ static tvid_detect_config_t ma_cfg(tvid_side_t side, double delta, uint32_t dwel
     return c;
 }
 
-
-static bool tvid_finite_test(tvid_real_t x)
-{
-    return isfinite(x) != 0;
-}
-
-/* The next representable value above x in the test's precision. */
-static tvid_real_t nextafter_real(tvid_real_t x)
-{
-#if TVID_REAL_FLOAT
-    return nextafterf(x, INFINITY);
-#else
-    return nextafter(x, INFINITY);
-#endif
-}
-
 /* ------------------------------------------------------------------------ */
 
 static void test_config_validation(void)
@@ -658,6 +642,43 @@ static void test_index_wrap(void)
 /* ======================================================================== */
 /* Scale-free kinds: TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA.                */
 
+#if !TVID_WITH_SCALE_FREE
+/* Built without them (TVID_WITH_SCALE_FREE 0): each kind, otherwise valid, is rejected and
+ * tvid_detector_init() leaves the instance untouched. */
+static void test_scale_free_not_built(void)
+{
+    const tvid_detect_kind_t kinds[] = {TVID_DETECT_TICA_REL, TVID_DETECT_MA_REL, TVID_DETECT_MA_SIGMA,
+                                        TVID_DETECT_CUSUM_SIGMA};
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        tvid_detect_config_t c = ma_cfg(TVID_SIDE_BOTH, 1.0, 0U, 10U);
+        CHECK_EQ_INT(tvid_detect_config_check(&c), TVID_OK);
+        c.kind = kinds[i];
+        CHECK_EQ_INT(tvid_detect_config_check(&c), TVID_ERR_ARGUMENT);
+        tvid_detector_t d;
+        memset(&d, 0x5A, sizeof(d));
+        CHECK_EQ_INT(tvid_detector_init(&d, &c), TVID_ERR_ARGUMENT);
+        CHECK(((const unsigned char *)&d)[0] == 0x5AU);
+        CHECK(((const unsigned char *)&d)[sizeof(d) - 1U] == 0x5AU);
+    }
+}
+#else
+
+static bool tvid_finite_test(tvid_real_t x)
+{
+    return isfinite(x) != 0;
+}
+
+/* The next representable value above x in the test's precision. */
+static tvid_real_t nextafter_real(tvid_real_t x)
+{
+#if TVID_REAL_FLOAT
+    return nextafterf(x, INFINITY);
+#else
+    return nextafter(x, INFINITY);
+#endif
+}
+
 static tvid_detect_config_t sf_cfg(tvid_detect_kind_t kind, tvid_side_t side, double delta, uint32_t dwell,
                                    uint32_t ma_len)
 {
@@ -1153,6 +1174,7 @@ static void test_sigma_check_and_reset(void)
     CHECK(memcmp(&d.m2, &fresh.m2, sizeof(tvid_real_t)) == 0);
     CHECK(memcmp(&d.g_up, &fresh.g_up, sizeof(tvid_real_t)) == 0);
 }
+#endif /* TVID_WITH_SCALE_FREE */
 
 int main(void)
 {
@@ -1166,6 +1188,7 @@ int main(void)
     TT_RUN(test_check_detects_corruption);
     TT_RUN(test_reset);
     TT_RUN(test_index_wrap);
+#if TVID_WITH_SCALE_FREE
     TT_RUN(test_scale_free_config);
     TT_RUN(test_relative_bands);
     TT_RUN(test_sigma_band);
@@ -1173,5 +1196,8 @@ int main(void)
     TT_RUN(test_sigma_degenerate);
     TT_RUN(test_sigma_exact_long_run);
     TT_RUN(test_sigma_check_and_reset);
+#else
+    TT_RUN(test_scale_free_not_built);
+#endif
     TT_MAIN_END();
 }

@@ -865,6 +865,29 @@ static void test_ft_rejected(void)
 
 /* ---- uncertainty (tvid_sigma.h) ------------------------------------------ */
 
+#if !TVID_WITH_SIGMA
+/* Built without it (TVID_WITH_SIGMA 0): an enabled uncertainty is rejected and the instance
+ * left untouched; with it off the outputs carry no sigma. */
+static void test_sigma_not_built(void)
+{
+    static tvid_pipeline_t pl;
+    tvid_pipeline_config_t c = cfg_default();
+    c.sigma.enabled = true;
+    memset(&pl, 0x5A, sizeof(pl));
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_ERR_ARGUMENT);
+    CHECK(((const unsigned char *)&pl)[0] == 0x5AU);
+    c.sigma.enabled = false;
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    tvid_pipeline_output_t o;
+    for (uint32_t k = 0U; k < 400U; k++)
+    {
+        CHECK_STATUS(tvid_pipeline_step(&pl, (tvid_real_t)((k % 7U) * 0.01), (tvid_real_t)((k % 5U) * 0.02), &o),
+                     TVID_OK);
+        CHECK((o.sigma_valid == 0U) && !o.converging && (o.sigma[0] == (tvid_real_t)0));
+    }
+}
+#else
+
 /* ARX data with white equation error of standard deviation sd: the case the sigma is derived for. */
 typedef struct
 {
@@ -1183,6 +1206,7 @@ static void test_sigma_guards(void)
     CHECK_EQ_INT(tvid_sigma_map(&s, (TVID_REAL_IS_FLOAT != 0) ? (tvid_real_t)3e38 : (tvid_real_t)1.7e308, 0x01U, sig),
                  0U);
 }
+#endif /* TVID_WITH_SIGMA */
 
 int main(void)
 {
@@ -1199,10 +1223,14 @@ int main(void)
     TT_RUN(test_ft_carried);
     TT_RUN(test_ft_rejected);
     TT_RUN(test_iv_estimator);
+#if TVID_WITH_SIGMA
     TT_RUN(test_sigma_off_is_the_paper);
     TT_RUN(test_sigma_white_noise);
     TT_RUN(test_sigma_levels);
     TT_RUN(test_sigma_jacobian);
     TT_RUN(test_sigma_guards);
+#else
+    TT_RUN(test_sigma_not_built);
+#endif
     TT_MAIN_END();
 }

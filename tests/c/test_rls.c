@@ -862,6 +862,21 @@ static void test_index_wrap(void)
 /* ------------------------------------------------------------------------ */
 /* The UD form (Bierman): against an independent oracle, and the float findings F1, F4. */
 
+#if !TVID_WITH_RLS_UD
+/* Built without it (TVID_WITH_RLS_UD 0): the form is rejected, the instance left untouched. */
+static void test_ud_not_built(void)
+{
+    tvid_rls_config_t c = cfg_default();
+    CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
+    c.form = TVID_RLS_FORM_UD;
+    CHECK_STATUS(tvid_rls_config_check(&c), TVID_ERR_ARGUMENT);
+    tvid_rls_t r;
+    memset(&r, 0x5A, sizeof(r));
+    CHECK_STATUS(tvid_rls_init(&r, &c), TVID_ERR_ARGUMENT);
+    CHECK(((const unsigned char *)&r)[0] == 0x5AU);
+}
+#else
+
 /* The conventional update in long double (80-bit on x86; on Arm EABI it is double), with
  * the library's windup rule, fed the same samples: the oracle both forms are held to. */
 typedef struct
@@ -1374,6 +1389,7 @@ static void test_ud_guards(void)
     CHECK((double)trace_of(&r) <= (double)c.trace_max * (1.0 + 2.0 * TT_EPS));
     CHECK_STATUS(tvid_rls_check(&r), TVID_OK);
 }
+#endif /* TVID_WITH_RLS_UD */
 
 int main(void)
 {
@@ -1389,6 +1405,7 @@ int main(void)
     TT_RUN(test_reset);
     TT_RUN(test_long_run_invariants);
     TT_RUN(test_index_wrap);
+#if TVID_WITH_RLS_UD
     TT_RUN(test_ud_matches_oracle);
     TT_RUN(test_ud_f1_large_inputs);
     TT_RUN(test_ud_f4_stuck_input);
@@ -1410,5 +1427,8 @@ int main(void)
     TT_RUN(test_reset);
     TT_RUN(test_long_run_invariants);
     TT_RUN(test_index_wrap);
+#else
+    TT_RUN(test_ud_not_built);
+#endif
     TT_MAIN_END();
 }

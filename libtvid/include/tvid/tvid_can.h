@@ -50,9 +50,9 @@
  * checks at compile time from <float.h> (#error otherwise). No libm is used.
  *
  * Optional: a libtvid configured with -DTVID_CAN=OFF (CMake) has neither this codec nor
- * the bus node (tvid_node.h), for an image with no bus of its own: the estimation chain
- * with the IV estimator is then 12 KB of text on the Cortex-M4F, 1.3 KB less (ASSURANCE.md,
- * cost). This header stays installed; its functions are absent from such a library.
+ * the bus node (tvid_node.h), for an image with no bus of its own (the codec is 1.3 KB of
+ * text on the Cortex-M4F; ASSURANCE.md, cost). This header stays installed; its functions
+ * are absent from such a library.
  */
 #ifndef TVID_CAN_H
 #define TVID_CAN_H

@@ -13,9 +13,23 @@
  * | TVID_NK_MAX          | 64      | 1..1024   | largest ARX input delay nk, in samples    |
  * | TVID_MA_LEN_MAX      | 1500    | 1..65535  | largest moving-average window n_s         |
  * | TVID_DETECTORS_MAX   | 4       | 1..8      | detectors in one pipeline's bank          |
+ * | TVID_WITH_SCALE_FREE | 1       | 0, 1      | the scale-free detector kinds (_REL, _SIGMA) |
+ * | TVID_WITH_SIGMA      | 1       | 0, 1      | the pipeline's uncertainty (cfg.sigma)    |
+ * | TVID_WITH_RLS_UD     | 1       | 0, 1      | the RLS's UD form (TVID_RLS_FORM_UD)      |
  *
  * The capacities size the caller-owned instance structs; nothing is allocated
  * at run time. The library holds no global state and makes no OS calls.
+ *
+ * The TVID_WITH_ options trim an image, not the API (CMake: -DTVID_SCALE_FREE=OFF,
+ * -DTVID_SIGMA=OFF, -DTVID_RLS_UD=OFF; the exported target carries the definition to
+ * its users). At 0 the library's own entry points never reach that option's code, so
+ * an application linked with --gc-sections carries none of it, and a configuration
+ * that asks for it fails its check with TVID_ERR_ARGUMENT: a scale-free kind in
+ * tvid_detect_config_check(), TVID_RLS_FORM_UD in tvid_rls_config_check(),
+ * cfg.sigma.enabled in tvid_pipeline_init(). Types, sizes and the option's own
+ * functions (tvid_sigma.h, tvid_rls_covariance()) are unchanged. The bias-free image
+ * with the CAN codec and all three at 0 is within 12 KB on the Cortex-M4F (ASSURANCE.md,
+ * cost).
  */
 #ifndef TVID_COMMON_H
 #define TVID_COMMON_H
@@ -40,6 +54,15 @@
 #ifndef TVID_DETECTORS_MAX
 #define TVID_DETECTORS_MAX 4
 #endif
+#ifndef TVID_WITH_SCALE_FREE
+#define TVID_WITH_SCALE_FREE 1
+#endif
+#ifndef TVID_WITH_SIGMA
+#define TVID_WITH_SIGMA 1
+#endif
+#ifndef TVID_WITH_RLS_UD
+#define TVID_WITH_RLS_UD 1
+#endif
 
 #if (TVID_REAL_FLOAT != 0) && (TVID_REAL_FLOAT != 1)
 #error "TVID_REAL_FLOAT must be 0 or 1"
@@ -52,6 +75,10 @@
 #endif
 #if (TVID_DETECTORS_MAX < 1) || (TVID_DETECTORS_MAX > 8)
 #error "TVID_DETECTORS_MAX must be within 1..8"
+#endif
+#if ((TVID_WITH_SCALE_FREE != 0) && (TVID_WITH_SCALE_FREE != 1)) || \
+    ((TVID_WITH_SIGMA != 0) && (TVID_WITH_SIGMA != 1)) || ((TVID_WITH_RLS_UD != 0) && (TVID_WITH_RLS_UD != 1))
+#error "TVID_WITH_SCALE_FREE, TVID_WITH_SIGMA and TVID_WITH_RLS_UD must be 0 or 1"
 #endif
 
 #ifdef __cplusplus

@@ -108,7 +108,8 @@ typedef enum
     TVID_DETECT_MA = 1,          /**< moving average of the trace itself */
     TVID_DETECT_CUSUM = 2,       /**< CUSUM of the deviation from the moving average */
     /* The scale-free kinds, a block of their own from 16: 3..15 stay unknown (rejected), as
-     * they were before these kinds existed (configurations and tests rely on that). */
+     * they were before these kinds existed (configurations and tests rely on that). Built
+     * unless TVID_WITH_SCALE_FREE is 0 (tvid_common.h): then they are rejected too. */
     TVID_DETECT_TICA_REL = 16,   /**< fixed centre, band delta * |centre| */
     TVID_DETECT_MA_REL = 17,     /**< moving average, band delta * |mean| */
     TVID_DETECT_MA_SIGMA = 18,   /**< moving average, band delta * s (window's std) */

@@ -47,7 +47,9 @@
  * set while a watched sigma is above its level relative to its parameter: the start-up
  * transient is then flagged instead of published as an estimate. The detectors are not
  * affected. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md gives the
- * Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it.
+ * Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it. Built
+ * unless TVID_WITH_SIGMA is 0 (tvid_common.h): then tvid_pipeline_init() rejects
+ * cfg.sigma.enabled with TVID_ERR_ARGUMENT.
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H

@@ -35,7 +35,8 @@
  *   pole at z = 1, driven by e = +-1) after 6 000 to 20 000 samples. tvid_rls_check() then fails,
  *   and phi' P phi, hence the gain and the windup decision, lose their meaning.
  *
- * - TVID_RLS_FORM_UD: Bierman's factorised update. P = U D U' with U unit upper
+ * - TVID_RLS_FORM_UD (built unless TVID_WITH_RLS_UD is 0, tvid_common.h; then this form
+ *   fails the configuration check): Bierman's factorised update. P = U D U' with U unit upper
  *   triangular and D diagonal, and the update works on U and D directly (one pass over
  *   the columns of U, no subtraction of two large covariances). Each D_j is multiplied
  *   by beta_(j-1) / beta_j in (0, 1], where beta_0 = lambda and beta_j = beta_(j-1) +
