@@ -2,7 +2,8 @@
 # SPDX-License-Identifier: MIT
 """How much of the detection problem is the estimator's: the detectors on the true gains.
 
-    .venv/bin/python tools/detectability.py [--cohort human-like] [--seed 3] [--lam L] [--jobs 2]
+    .venv/bin/python tools/detectability.py [--cohort human-like] [--seed 3] [--lam L]
+        [--estimator arx|iv|iv-t] [--jobs 2]
 
 For one cohort (the protocol runs: 72 per condition, and its 24 reference runs for the TICA
 centres), every run is simulated once and scored twice with the same detector grid as
@@ -14,7 +15,9 @@ that kind can reach on that cohort, not a result to compare with the held-out ma
 EXPERIMENT.md. The gap between the two rows is what the identification costs the detector;
 the "truth" row is what the cohort's participants themselves allow. ``--lam``: the RLS
 forgetting factor of the identification (default the paper's), to see how far the estimator's
-memory moves the gap.
+memory moves the gap; ``--estimator``: the paper's RLS-ARX (default), the bias-free IV, or the IV
+with its tracking options (iv-t: boost 0.98, hold; docs/ESTIMATORS.md), to see how far a
+bias-free estimate closes it.
 """
 from __future__ import annotations
 
@@ -48,21 +51,25 @@ def _truth(job):
                         pipeline={}, remnant_ratio=simr.remnant_ratio, rejected=0, check=0, dec={})
 
 
-def _records(specs, traces: str, jobs: int, pool, lam: float):
+ESTIMATORS = {"arx": {"estimator": "arx"}, "iv": {"estimator": "iv"},
+              "iv-t": {"estimator": "iv", "iv_boost": 0.98, "iv_hold": True}}
+
+
+def _records(specs, traces: str, jobs: int, pool, lam: float, estimator: str):
     if traces == "truth":
         it = pool.imap(_truth, list(enumerate(specs))) if pool else map(_truth, enumerate(specs))
         return [r for _, r in sorted(it, key=lambda x: x[0])]
-    cfg = dataclasses.replace(identification_config(DEFAULT_DETECT_FROM, "arx"), lam=lam)
+    cfg = dataclasses.replace(identification_config(DEFAULT_DETECT_FROM, "arx"), lam=lam, **ESTIMATORS[estimator])
     return [r[0] for r in identify_runs([(s, [cfg]) for s in specs], jobs, progress=False,
                                         pool=pool)]
 
 
-def bound(cohort: Cohort, traces: str, jobs: int = 2, lam: float = PAPER_LAM) -> dict:
+def bound(cohort: Cohort, traces: str, jobs: int = 2, lam: float = PAPER_LAM, estimator: str = "arx") -> dict:
     """In-sample tuned (TP, FP, FN) per (condition, method, param) on ``traces``."""
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
-        refs = _records(cohort.references(), traces, jobs, pool, lam)
-        recs = _records(cohort.runs(), traces, jobs, pool, lam)
+        refs = _records(cohort.references(), traces, jobs, pool, lam, estimator)
+        recs = _records(cohort.runs(), traces, jobs, pool, lam, estimator)
     finally:
         if pool is not None:
             pool.close()
@@ -85,11 +92,14 @@ def main(argv=None) -> int:
     ap.add_argument("--seed", type=int, default=3, help="cohort seed (default: 3, a test seed of tvid tune)")
     ap.add_argument("--lam", type=float, default=PAPER_LAM,
                     help=f"RLS forgetting factor of the identification (default: the paper's {PAPER_LAM:g})")
+    ap.add_argument("--estimator", choices=sorted(ESTIMATORS), default="arx",
+                    help="identification: the paper's RLS-ARX (default), the IV, or the IV with its tracking "
+                         "options (iv-t)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default: 2)")
     a = ap.parse_args(argv)
     t0 = time.perf_counter()
     cohort = Cohort(seed=a.seed, spec=a.cohort)
-    res = {tr: bound(cohort, tr, a.jobs, a.lam) for tr in ("identified", "truth")}
+    res = {tr: bound(cohort, tr, a.jobs, a.lam, a.estimator) for tr in ("identified", "truth")}
     rows = []
     for param in PARAMS:
         for method in sorted({k[1] for k in res["truth"]}):
@@ -101,8 +111,9 @@ def main(argv=None) -> int:
             rows.append([param, method] + cells)
     n = len(cohort.runs()) // 2
     lam = "" if a.lam == PAPER_LAM else f", RLS lambda {a.lam:g}"
+    name = {"arx": "RLS-ARX", "iv": "IV", "iv-t": "IV-T"}[a.estimator]
     print(f"detectability: cohort {a.cohort} seed {a.seed}{lam}; TP/FP/FN of {n} runs per condition, "
-          f"each kind tuned in sample on the RLS-ARX-identified and on the true gains")
+          f"each kind tuned in sample on the {name}-identified and on the true gains")
     print(text_table(rows, ["param", "method", "TV12F identified", "TV12F truth", "TV12S identified",
                             "TV12S truth"]))
     print(f"({time.perf_counter() - t0:.0f} s)", file=sys.stderr)

@@ -83,13 +83,15 @@ def test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints(tune_dir):
     assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/fa_per_hour.py prints"
 
 
-def test_experiment_md_detectability_is_what_the_tool_prints():
-    """EXPERIMENT.md's detectors on the true gains: tools/detectability.py's table verbatim."""
+@pytest.mark.parametrize("estimator", ["arx", "iv"])
+def test_experiment_md_detectability_is_what_the_tool_prints(estimator):
+    """EXPERIMENT.md's detectors on the true gains: tools/detectability.py's table verbatim,
+    on the paper's estimates and on the bias-free IV's."""
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, str(REPO / "tools" / "detectability.py")], check=True,
-                         capture_output=True, text=True).stdout
+    out = subprocess.run([sys.executable, str(REPO / "tools" / "detectability.py"), "--estimator", estimator],
+                         check=True, capture_output=True, text=True).stdout
     blocks = re.findall(r"```text\n(.*?)\n```", (REPO / "EXPERIMENT.md").read_text(), re.S)
     assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/detectability.py prints"
 
