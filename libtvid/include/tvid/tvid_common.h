@@ -13,7 +13,7 @@
  * | TVID_NK_MAX          | 64      | 1..1024   | largest ARX input delay nk, in samples    |
  * | TVID_MA_LEN_MAX      | 1500    | 1..65535  | largest moving-average window n_s         |
  * | TVID_DETECTORS_MAX   | 4       | 1..8      | detectors in one pipeline's bank          |
- * | TVID_WITH_SCALE_FREE | 1       | 0, 1      | the scale-free detector kinds (_REL, _SIGMA) |
+ * | TVID_WITH_SCALE_FREE | 1       | 0, 1      | the scale-free detector kinds             |
  * | TVID_WITH_SIGMA      | 1       | 0, 1      | the pipeline's uncertainty (cfg.sigma)    |
  * | TVID_WITH_RLS_UD     | 1       | 0, 1      | the RLS's UD form (TVID_RLS_FORM_UD)      |
  *
