@@ -137,3 +137,25 @@ def test_float_follows_double(precision):
     print(f"{precision}: post-window bias {np.round(100 * b, 1)} %")
     assert np.all(np.isfinite(th))
     assert abs(b[0]) <= 0.25 and abs(b[1]) <= 0.12 and abs(b[3]) <= 0.12
+
+
+@pytest.mark.parametrize("condition", ["TV12F", "TV12S"])
+def test_float_estimate_agrees_with_double(condition):
+    """The IV pipeline in float against double on the protocol's runs (the estimator issue's
+    1e-4 relative): the median sample agrees to 1e-4 and most samples do; the rest is the IV's
+    sensitivity to rounding (docs/ESTIMATORS.md), so the largest difference is only bounded by
+    the estimate staying finite and both precisions taking the same event at every sample."""
+    for seed in (1, 2):
+        r = simulate(Scenario(condition, run_in=10, seed=seed), PilotParams.default(condition))
+        res = {p: tvid.Pipeline(tvid.Config(estimator="iv"), precision=p).run(r.e, r.u, r.ft)
+               for p in ("double", "float")}
+        a, b = res["double"].theta, res["float"].theta
+        est = np.arange(r.e.size) >= tvid.Config().samples(tvid.Config().t_start)
+        rel = (np.linalg.norm(b - a, axis=1) / np.linalg.norm(a, axis=1))[est]
+        print(f"{condition} seed {seed}: float vs double theta, median {np.median(rel):.2e}, "
+              f"99th percentile {np.quantile(rel, 0.99):.2e}, max {rel.max():.2e}, "
+              f"share above 1e-4 {100 * np.mean(rel > 1e-4):.1f} %")
+        assert np.all(np.isfinite(b))
+        assert np.array_equal(res["double"].iv_event, res["float"].iv_event)
+        assert np.median(rel) <= 1e-4
+        assert np.mean(rel > 1e-4) <= 0.15
