@@ -29,8 +29,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from tvid.experiment.runner import (ALL_METHODS, DETECT_PARAMS, DETECTOR_KEYS, FIXED_CENTRE,
-                                    ExperimentResult, RunRecord, Setting, default_setting, evaluate,
-                                    run_detector)
+                                    ExperimentResult, RunRecord, Setting, default_setting,
+                                    detect_outcome, evaluate)
 from tvid.experiment.scoring import Confusion
 from tvid.experiment.tune import TuneResult, tune_setting
 from tvid.sim.cohort import CONDITIONS
@@ -80,7 +80,7 @@ class Generalisation:
 
 
 def _ref_fa(refs: Sequence[RunRecord], setting: Setting, detect_from, precision) -> Dict[Tuple[str, str], int]:
-    return {(m, p): sum(int(run_detector(r, setting.detector(m, p), detect_from, precision).confirmed)
+    return {(m, p): sum(int(detect_outcome(r, setting.detector(m, p), detect_from, precision).confirmed)
                         for r in refs)
             for (m, p) in REF_DETECTORS if (m, p) in setting.detectors}
 

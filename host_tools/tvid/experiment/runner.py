@@ -40,14 +40,14 @@ import math
 import multiprocessing as mp
 import sys
 import time
-from dataclasses import asdict, dataclass, field, replace
+from dataclasses import asdict, astuple, dataclass, field, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, TraceDetector
+from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import simulate
 
@@ -56,7 +56,7 @@ __all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS",
            "identification_config", "run_experiments", "RunRecord", "ExperimentResult", "Evaluation",
            "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask",
            "check_pipeline_detections", "EXPECTED_SIDE", "DETECT_PARAMS", "DETECTOR_KEYS",
-           "TL_METHODS"]
+           "TL_METHODS", "detect_outcome"]
 
 METHODS = ("TICA", "MA", "CUSUM")                    # the paper's kinds and CUSUM (reports, figures)
 SF_METHODS = ("TICA-REL", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA")   # scale-free kinds (tvid_detect.h)
@@ -342,6 +342,23 @@ def run_detector(rec: RunRecord, det: Detector, detect_from: Optional[float], pr
     return TraceDetector(det, rec.T, precision).run(p, watch_mask(rec, detect_from))
 
 
+def detect_outcome(rec: RunRecord, det: Detector, detect_from: Optional[float],
+                   precision: str = "double") -> Detection:
+    """:func:`run_detector`'s outcome (confirmed, onset, confirmation; no per-sample centre
+    and raw arrays), memoised on the record: the same detector on the same stored trace
+    recurs across the settings and test sets of one command (the default setting in every
+    matrix, a tuned family that several folds choose alike), and the libtvid detector is
+    deterministic, so it runs once per record, detector and watch start."""
+    cache = rec.__dict__.setdefault("_detect_cache", {})
+    key = (astuple(det), int(round(run_detect_from(detect_from, rec.run_in) / rec.T)), precision)
+    hit = cache.get(key)
+    if hit is None:
+        d = run_detector(rec, det, detect_from, precision)
+        hit = cache[key] = Detection(d.detector, None, None, d.confirmed, d.onset, d.confirmation,
+                                     d.T)
+    return hit
+
+
 def evaluate(records: Sequence[RunRecord], centres: Dict[int, Dict[str, float]], setting: Setting,
              detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
              precision: str = "double") -> Evaluation:
@@ -356,7 +373,7 @@ def evaluate(records: Sequence[RunRecord], centres: Dict[int, Dict[str, float]],
             lst = []
             for r in recs:
                 centre = centres[r.spec.participant.pid][p] if m in FIXED_CENTRE else 0.0
-                d = run_detector(r, setting.detector(m, p, centre), detect_from, precision)
+                d = detect_outcome(r, setting.detector(m, p, centre), detect_from, precision)
                 lst.append(score_run(d.onset_time, d.confirmation_time, r.run_in, on,
                                      r.subjective_lag))
             outcomes[(c, m, p)] = lst
@@ -371,7 +388,7 @@ def check_pipeline_detections(records: Sequence[RunRecord], centres, setting: Se
         for name, got in r.pipeline.items():
             m, p = name.split("-", 1)
             centre = centres[r.spec.participant.pid][p] if m == "TICA" else 0.0
-            d = run_detector(r, setting.detector(m, p, centre), detect_from, precision)
+            d = detect_outcome(r, setting.detector(m, p, centre), detect_from, precision)
             want = (d.onset, d.confirmation) if d.confirmed else None
             n += 1
             bad += int(want != got)
@@ -413,7 +430,7 @@ class ExperimentResult:
         for (m, p) in setting.keys():
             if m in FIXED_CENTRE:
                 continue
-            out[(m, p)] = sum(int(run_detector(r, setting.detector(m, p), self.detect_from,
+            out[(m, p)] = sum(int(detect_outcome(r, setting.detector(m, p), self.detect_from,
                                                self.precision).confirmed) for r in self.refs)
         return out
 
