@@ -220,10 +220,13 @@ class FastEvaluator:
         self.detect_from = detect_from
         self._watch = [watch_mask(r, detect_from) for r in self.records]
 
-    def _band(self, i: int, method: str, param: str, n_s: int):
+    def _band(self, i: int, method: str, param: str, n_s: int, memo: Optional[dict] = None):
         """(kv, dev, scale) of one run: the band-valid watched sample indices, p - centre there,
         and the band's unit: None (absolute kinds), |centre| (REL), the window's sigma
-        (SIGMA kinds: NaN where libtvid has no band, below its floor)."""
+        (SIGMA kinds: NaN where libtvid has no band, below its floor). ``memo``: a dict for
+        this run only, in which the moving average (and sigma) of each parameter and n_s is
+        kept for the other moving-average kinds (MA, MA-REL, MA-SIGMA, CUSUM, CUSUM-SIGMA
+        share it)."""
         r = self.records[i]
         p = getattr(r, param)
         w = self._watch[i]
@@ -231,27 +234,37 @@ class FastEvaluator:
             kv = np.flatnonzero(w & np.isfinite(p))
             c = self.centres[r.spec.participant.pid][param]
             return kv, p[kv] - c, (abs(c) if method == "TICA-REL" else None)
-        det = TraceDetector(Detector(param, "MA", delta=1e300, dT=0.0, n_s=int(n_s)), r.T).run(p, w)
-        kv = np.flatnonzero(np.isfinite(det.centre))
-        c = det.centre[kv]
+        memo = {} if memo is None else memo
+        hit = memo.get(("ma", param, n_s))
+        if hit is None:
+            det = TraceDetector(Detector(param, "MA", delta=1e300, dT=0.0, n_s=int(n_s)), r.T).run(p, w)
+            kv = np.flatnonzero(np.isfinite(det.centre))
+            c = det.centre[kv]
+            hit = memo[("ma", param, n_s)] = (kv, c, p[kv] - c)
+        kv, c, dev = hit
         if method == "MA-REL":
-            return kv, p[kv] - c, np.abs(c)
+            return kv, dev, np.abs(c)
         if method.endswith("-SIGMA"):
-            x = p[w & np.isfinite(p)]          # the window holds the previous n_s such samples
-            sig = window_sigma(x, int(n_s))
-            floor = SIGMA_FLOOR_ULPS * np.finfo(np.float64).eps * np.abs(c)
-            return kv, p[kv] - c, np.where(np.isfinite(sig) & (sig > 0.0) & (sig > floor), sig, np.nan)
-        return kv, p[kv] - c, None
+            sc = memo.get(("sigma", param, n_s))
+            if sc is None:
+                x = p[w & np.isfinite(p)]          # the window holds the previous n_s such samples
+                sig = window_sigma(x, int(n_s))
+                floor = SIGMA_FLOOR_ULPS * np.finfo(np.float64).eps * np.abs(c)
+                sc = memo[("sigma", param, n_s)] = np.where(
+                    np.isfinite(sig) & (sig > 0.0) & (sig > floor), sig, np.nan)
+            return kv, dev, sc
+        return kv, dev, None
 
     def run(self, method: str, param: str, cands: Sequence[Detector]):
         """(onset, confirmation) arrays of shape (len(cands), len(records)), -1 = none."""
-        nc, nr = len(cands), len(self.records)
-        onset = np.full((nc, nr), -1, dtype=np.int64)
-        conf = np.full((nc, nr), -1, dtype=np.int64)
+        return self.run_families([(method, param, cands)])[0]
+
+    def _plan(self, method: str, param: str, cands: Sequence[Detector]):
+        """Families of one method x parameter's candidates sharing a band and a decision
+        statistic: (n_s, side[, slack]); rows are delta (bands) or h (CUSUM kinds), columns
+        the dwell. Returns (fam, members, by_ns)."""
         T = self.records[0].T if self.records else 0.01
         cusum = method.startswith("CUSUM")
-        # Families sharing a band and a decision statistic: (n_s, side[, slack]); rows are
-        # delta (bands) or h (CUSUM kinds), columns the dwell.
         fam: Dict[tuple, Dict[str, list]] = {}
         where: List[tuple] = []
         for ci, d in enumerate(cands):
@@ -273,64 +286,98 @@ class FastEvaluator:
         for key in fam:
             by_ns.setdefault(key[0], []).append(key)
         members: Dict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
+        by_key: Dict[tuple, List[int]] = {}
+        for c, w in enumerate(where):
+            by_key.setdefault(w[0], []).append(c)
         for key in fam:
-            ci = np.array([c for c, w in enumerate(where) if w[0] == key], dtype=np.int64)
+            ci = np.array(by_key[key], dtype=np.int64)
             ri = np.array([idx[key][0][where[c][1]] for c in ci], dtype=np.int64)
             di = np.array([idx[key][1][where[c][2]] for c in ci], dtype=np.int64)
             members[key] = (ci, ri, di)
-        for ns, keys in by_ns.items():
-            for run in range(nr):
-                kv, dev, scale = self._band(run, method, param, ns)
-                usable = None
-                if method.endswith("-SIGMA"):
-                    # a valid sample without a usable sigma is a non-detection (ends a raw run)
-                    # and leaves the CUSUM sums as they were (tvid_detect.h)
-                    usable = np.isfinite(scale)
-                    if method == "CUSUM-SIGMA":
-                        with np.errstate(invalid="ignore", divide="ignore"):
-                            dev = np.clip(dev / scale, -Z_MAX, Z_MAX)
-                for key in keys:
-                    side = key[1]
-                    rows = np.asarray(fam[key]["rows"], dtype=np.float64)[:, None]
-                    dws = np.asarray(fam[key]["dw"], dtype=np.int64)
-                    if cusum:
-                        raw, ov = _cusum_raw(dev, key[2], side, rows, kv, usable)
-                    else:
-                        s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
-                        if scale is None:
-                            raw = s[None, :] > rows
+        for f in fam.values():
+            f["rows_a"] = np.asarray(f["rows"], dtype=np.float64)[:, None]
+            f["dw_a"] = np.asarray(f["dw"], dtype=np.int64)
+        return fam, members, by_ns
+
+    def run_families(self, families: Sequence[Tuple[str, str, Sequence[Detector]]]):
+        """:meth:`run` for several method x parameter families in one pass over the runs: each
+        run's moving averages, window sigmas and CUSUM sums are computed once and shared by
+        every family that uses them (the same arrays :meth:`run` computes one family at a
+        time, so the results are identical)."""
+        nr = len(self.records)
+        plans = [self._plan(m, p, cands) for m, p, cands in families]
+        outs = [(np.full((len(c), nr), -1, dtype=np.int64), np.full((len(c), nr), -1, dtype=np.int64))
+                for _, _, c in families]
+        for run in range(nr):
+            memo: dict = {}
+            for (method, param, _), (fam, members, by_ns), (onset, conf) in zip(families, plans, outs):
+                cusum = method.startswith("CUSUM")
+                for ns, keys in by_ns.items():
+                    kv, dev, scale = self._band(run, method, param, ns, memo)
+                    usable = None
+                    if method.endswith("-SIGMA"):
+                        # a valid sample without a usable sigma is a non-detection (ends a raw
+                        # run) and leaves the CUSUM sums as they were (tvid_detect.h)
+                        usable = np.isfinite(scale)
+                        if method == "CUSUM-SIGMA":
+                            z = memo.get(("z", param, ns))
+                            if z is None:
+                                with np.errstate(invalid="ignore", divide="ignore"):
+                                    z = memo[("z", param, ns)] = np.clip(dev / scale, -Z_MAX, Z_MAX)
+                            dev = z
+                    for key in keys:
+                        side = key[1]
+                        rows = fam[key]["rows_a"]
+                        dws = fam[key]["dw_a"]
+                        if cusum:
+                            raw, ov = _cusum_raw(dev, key[2], side, rows, kv, usable,
+                                                 memo, (method, param, ns))
                         else:
-                            with np.errstate(invalid="ignore"):
-                                raw = s[None, :] > rows * np.atleast_1d(scale)[None, :]  # NaN: False
-                        ov = kv
-                    if usable is not None:
-                        raw &= usable[None, :]
-                    o, c = first_confirmations_2d(kv, raw, ov, dws)
-                    ci, ri, di = members[key]
-                    onset[ci, run] = o[ri, di]
-                    conf[ci, run] = c[ri, di]
-        return onset, conf
+                            s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
+                            if scale is None:
+                                raw = s[None, :] > rows
+                            else:
+                                with np.errstate(invalid="ignore"):
+                                    raw = s[None, :] > rows * np.atleast_1d(scale)[None, :]  # NaN: False
+                            ov = kv
+                        if usable is not None:
+                            raw &= usable[None, :]
+                        o, c = first_confirmations_2d(kv, raw, ov, dws)
+                        ci, ri, di = members[key]
+                        onset[ci, run] = o[ri, di]
+                        conf[ci, run] = c[ri, di]
+        return outs
 
 
 def _cusum_raw(dev: np.ndarray, slack: float, side: str, rows: np.ndarray, kv: np.ndarray,
-               usable: Optional[np.ndarray]):
+               usable: Optional[np.ndarray], memo: Optional[dict] = None, tag: tuple = ()):
     """Page's two sums on ``dev`` (skipping the samples not ``usable``: no update there), the raw
-    decisions against each row's h, and the onset (change-time estimate) per sample."""
-    def sums(x):
-        if usable is not None:
-            x = np.where(usable, x, 0.0)       # g(k) = g(k-1): no update
-        return _lindley(x)
+    decisions against each row's h, and the onset (change-time estimate) per sample.
+    ``memo`` (one run's dict) and ``tag`` (what ``dev`` is): the sums and their excursion
+    starts are kept there for the other sides with the same slack."""
+    def sums(sign):
+        key = (tag, slack, sign)
+        hit = None if memo is None else memo.get(key)
+        if hit is None:
+            x = (dev - slack) if sign > 0 else (-dev - slack)
+            if usable is not None:
+                x = np.where(usable, x, 0.0)       # g(k) = g(k-1): no update
+            g = _lindley(x)
+            hit = (g, _excursion_start(g, kv))
+            if memo is not None:
+                memo[key] = hit
+        return hit
     if side == "above":
-        g = sums(dev - slack)
-        return g[None, :] > rows, _excursion_start(g, kv)
+        g, st = sums(1)
+        return g[None, :] > rows, st
     if side == "below":
-        g = sums(-dev - slack)
-        return g[None, :] > rows, _excursion_start(g, kv)
-    gu = sums(dev - slack)
-    gd = sums(-dev - slack)
+        g, st = sums(-1)
+        return g[None, :] > rows, st
+    gu, su = sums(1)
+    gd, sd = sums(-1)
     up = gu[None, :] > rows
     raw = up | (gd[None, :] > rows)
-    ov = np.where(up, _excursion_start(gu, kv)[None, :], _excursion_start(gd, kv)[None, :])
+    ov = np.where(up, su[None, :], sd[None, :])
     return raw, ov
 
 
@@ -476,12 +523,15 @@ def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on:
         from tqdm import tqdm
         bar = tqdm(total=len(keys), desc="tune", unit="family", file=sys.stderr, dynamic_ncols=True,
                    leave=False)
+    # every family's detections not yet in the cache, in one pass over the training runs
+    todo = [(m, p, candidates(m, p, grid)) for m, p in keys]
+    todo = [(m, p, c) for m, p, c in todo if (m, p, tuple(map(repr, c))) not in cache]
+    for (m, p, c), res in zip(todo, fe.run_families(todo) if todo else []):
+        cache[(m, p, tuple(map(repr, c)))] = res
     for m, p in keys:
         cands = candidates(m, p, grid)
         total += len(cands)
         ck = (m, p, tuple(map(repr, cands)))
-        if ck not in cache:
-            cache[ck] = fe.run(m, p, cands)
         onset, conf = cache[ck]
         idx = (conf if on == "confirmation" else onset)[:, use]
         sc = _scores(idx, recs)
