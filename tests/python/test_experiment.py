@@ -258,6 +258,44 @@ def test_fast_path_matches_libtvid_detector(small_exp, method):
         assert n == 30 * 4 and bad == 0
 
 
+def test_fast_path_families_in_one_pass_match_one_at_a_time(small_exp):
+    """run_families (what tune_setting calls: every family in one pass over the runs, the moving
+    averages, window sigmas and CUSUM sums of a run shared between the kinds) gives exactly
+    what run gives family by family, for every family of the grid on random candidates."""
+    rng = np.random.default_rng(17)
+    fams = []
+    for m, p in tune.grid_keys():
+        cands = tune.candidates(m, p)
+        fams.append((m, p, [cands[i] for i in rng.choice(len(cands), min(40, len(cands)),
+                                                            replace=False)]))
+    fe = tune.FastEvaluator(small_exp.records, small_exp.centres, small_exp.detect_from)
+    together = fe.run_families(fams)
+    assert len(together) == len(fams)
+    for (m, p, cands), (onset, conf) in zip(fams, together):
+        o1, c1 = tune.FastEvaluator(small_exp.records, small_exp.centres,
+                                    small_exp.detect_from).run(m, p, cands)
+        np.testing.assert_array_equal(onset, o1)
+        np.testing.assert_array_equal(conf, c1)
+        assert (conf >= 0).any() or m.startswith("TICA")     # something was detected
+
+
+def test_detect_outcome_is_run_detectors_memoised(small_exp):
+    """The memoised outcome equals libtvid's TraceDetector run on every record and detector of
+    the default setting, and a second call is served from the record's memo."""
+    s = ex.default_setting()
+    for r in small_exp.records + small_exp.refs:
+        for (m, p) in s.keys():
+            c = small_exp.centres[r.spec.participant.pid][p] if m in ex.FIXED_CENTRE else 0.0
+            d = s.detector(m, p, c)
+            for df in (small_exp.detect_from, None):
+                want = ex.run_detector(r, d, df)
+                got = ex.detect_outcome(r, d, df)
+                assert (got.confirmed, got.onset, got.confirmation, got.onset_time,
+                        got.confirmation_time) == (want.confirmed, want.onset, want.confirmation,
+                                                   want.onset_time, want.confirmation_time)
+                assert ex.detect_outcome(r, d, df) is got
+
+
 @pytest.mark.parametrize("method", ("MA-SIGMA", "CUSUM-SIGMA"))
 def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
     """A stretch held constant (a frozen estimate) gives s = 0: libtvid has no band there (a
