@@ -479,6 +479,10 @@ def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
     from tqdm import tqdm
     bar = tqdm(total=len(refs_specs) + len(specs), desc=f"experiment (seed {cohort.seed})",
                unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
+    if jobs > 1 and any(s.participant.remnant_filter == "lp3" for s in refs_specs + specs):
+        # simulate() imports scipy.signal for the third-order remnant (about 3 s): once here,
+        # before the workers fork, rather than once in each worker of every pool
+        import scipy.signal  # noqa: F401, PLC0415
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
         refs = identify_runs([(s, cfgs_for(s, None)) for s in refs_specs], jobs, progress,
