@@ -139,11 +139,19 @@ def _cmd_tune(args) -> int:
             fh.write("\n")
         files = [p_json]
         if not args.no_reports:
-            for name, exp in (("train", train), ("test", test)):
-                out = write_report(exp, os.path.join(args.out_dir, name),
-                                   experiment_command(args, exp.cohort.seed, p_json),
-                                   plots=not args.no_plots)
-                files.append(out[0])
+            reps = [(os.path.join(args.out_dir, name), exp,
+                     experiment_command(args, exp.cohort.seed, p_json), not args.no_plots)
+                    for name, exp in (("train", train), ("test", test))]
+            if args.jobs > 1 and "fork" in mp.get_all_start_methods():
+                # the two reports (mostly their figures) in two forked workers
+                _JOB.update(reports=reps)
+                try:
+                    with mp.get_context("fork").Pool(min(args.jobs, len(reps))) as pool:
+                        files += pool.map(_report, range(len(reps)))
+                finally:
+                    _JOB.clear()
+            else:
+                files += [_report(i, reps) for i in range(len(reps))]
         wall = time.perf_counter() - t0
         p_md = os.path.join(args.out_dir, "tune.md")
         with open(p_md, "w", encoding="utf-8") as fh:
@@ -183,6 +191,12 @@ def _matrix(key, memo: Optional[dict] = None, progress: bool = False):
     corr = [exps[c][seeds[0]] for c in j["corr_specs"]]
     return key, tres_sp, generalisation(tr_sp, tests, tres_sp, cross, cache=cache, memo=memo,
                                         corr=corr, **j["tkw"])
+
+
+def _report(i: int, reps=None) -> str:
+    """Write the i-th of tune's train/test reports; its summary.md's path."""
+    out_dir, exp, command, plots = (_JOB["reports"] if reps is None else reps)[i]
+    return write_report(exp, out_dir, command, plots=plots)[0]
 
 
 def experiment_command(args, seed: int, settings: str) -> str:
