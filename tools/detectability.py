@@ -28,6 +28,7 @@ import time
 
 import numpy as np
 
+from tvid.experiment.identify_eval import TRACKING
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, ExperimentResult, RunRecord,
                                     _pool_context, identification_config, identify_runs,
                                     tica_centres)
@@ -52,31 +53,30 @@ def _truth(job):
 
 
 ESTIMATORS = {"arx": {"estimator": "arx"}, "iv": {"estimator": "iv"},
-              "iv-t": {"estimator": "iv", "iv_boost": 0.98, "iv_hold": True}}
+              "iv-t": {"estimator": "iv", **TRACKING}}     # iv-t: identify-eval's IV-T
 
 
-def _records(specs, traces: str, jobs: int, pool, lam: float, estimator: str):
+def _records(specs, traces: str, jobs: int, pool, cfg):
     if traces == "truth":
         it = pool.imap(_truth, list(enumerate(specs))) if pool else map(_truth, enumerate(specs))
         return [r for _, r in sorted(it, key=lambda x: x[0])]
-    cfg = dataclasses.replace(identification_config(DEFAULT_DETECT_FROM, "arx"), lam=lam, **ESTIMATORS[estimator])
     return [r[0] for r in identify_runs([(s, [cfg]) for s in specs], jobs, progress=False,
                                         pool=pool)]
 
 
 def bound(cohort: Cohort, traces: str, jobs: int = 2, lam: float = PAPER_LAM, estimator: str = "arx") -> dict:
     """In-sample tuned (TP, FP, FN) per (condition, method, param) on ``traces``."""
+    cfg = dataclasses.replace(identification_config(DEFAULT_DETECT_FROM), lam=lam, **ESTIMATORS[estimator])
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
-        refs = _records(cohort.references(), traces, jobs, pool, lam, estimator)
-        recs = _records(cohort.runs(), traces, jobs, pool, lam, estimator)
+        refs = _records(cohort.references(), traces, jobs, pool, cfg)
+        recs = _records(cohort.runs(), traces, jobs, pool, cfg)
     finally:
         if pool is not None:
             pool.close()
             pool.join()
     centres = tica_centres(refs, DEFAULT_DETECT_FROM)
-    exp = ExperimentResult(cohort, DEFAULT_DETECT_FROM, identification_config(DEFAULT_DETECT_FROM, "arx"),
-                           centres, refs, recs)
+    exp = ExperimentResult(cohort, DEFAULT_DETECT_FROM, cfg, centres, refs, recs)
     tres = tune_setting(exp, lag_constraint="none")
     table = exp.evaluate(tres.setting).table()
     return {k: (c.TP, c.FP, c.FN, tres.setting.describe(k[1], k[2]))

@@ -523,15 +523,15 @@ def tune_setting(train: ExperimentResult, grid=GRID, fp_weight: float = 2.0, on:
         from tqdm import tqdm
         bar = tqdm(total=len(keys), desc="tune", unit="family", file=sys.stderr, dynamic_ncols=True,
                    leave=False)
+    fams = [(m, p, candidates(m, p, grid)) for m, p in keys]
+    fam_keys = [(m, p, tuple(map(repr, c))) for m, p, c in fams]
     # every family's detections not yet in the cache, in one pass over the training runs
-    todo = [(m, p, candidates(m, p, grid)) for m, p in keys]
-    todo = [(m, p, c) for m, p, c in todo if (m, p, tuple(map(repr, c))) not in cache]
-    for (m, p, c), res in zip(todo, fe.run_families(todo) if todo else []):
-        cache[(m, p, tuple(map(repr, c)))] = res
-    for m, p in keys:
-        cands = candidates(m, p, grid)
+    todo = [(f, k) for f, k in zip(fams, fam_keys) if k not in cache]
+    if todo:
+        for (_, k), res in zip(todo, fe.run_families([f for f, _ in todo])):
+            cache[k] = res
+    for (m, p, cands), ck in zip(fams, fam_keys):
         total += len(cands)
-        ck = (m, p, tuple(map(repr, cands)))
         onset, conf = cache[ck]
         idx = (conf if on == "confirmation" else onset)[:, use]
         sc = _scores(idx, recs)
