@@ -6,8 +6,8 @@
 - ``tvid.cli``: the ``tvid`` command (``tvid --help``)
 """
 from tvid.lib.pipeline import (PARAMS, D2C, Config, Detection, Detector, Pipeline, RunResult, Step, TraceDetector,
-                   TvidError, d2c, status_name)
+                   TvidError, d2c, gate_mask, status_name)
 
 __version__ = "0.1.0"
 __all__ = ["PARAMS", "D2C", "Config", "Detection", "Detector", "Pipeline", "RunResult", "Step",
-           "TraceDetector", "TvidError", "d2c", "status_name"]
+           "TraceDetector", "TvidError", "d2c", "gate_mask", "status_name"]

@@ -24,6 +24,7 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
             cfg->det[i].centre = TVID_R(0.0);
             cfg->det[i].dwell = 300U;
             cfg->det[i].ma_len = ((uint32_t)TVID_MA_LEN_MAX < 1500U) ? (uint32_t)TVID_MA_LEN_MAX : 1500U;
+            cfg->det_gate[i] = TVID_R(0.0);
         }
         tvid_sigma_config_default(&cfg->sigma);
     }
@@ -55,7 +56,9 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
 #endif
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
-        ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK);
+        const tvid_real_t g = cfg->det_gate[i];
+        ok = param_valid(cfg->det_param[i]) && (tvid_detect_config_check(&cfg->det[i]) == TVID_OK) &&
+             tvid_finite(g) && (g >= TVID_R(0.0)) && (!(g > TVID_R(0.0)) || cfg->sigma.enabled);
     }
     if (ok)
     {
@@ -187,11 +190,10 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
 }
 
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
- * output, the uncertainty aside. A rejected ft takes the estimator's own rejection path (a
- * non-finite e): nothing advances, the rejection is counted and o is written as for any
- * rejected sample. */
-tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                                      bool has_ft, tvid_pipeline_output_t *o)
+ * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
+ * advances, the rejection is counted and o is written as for any rejected sample. */
+static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
+                               tvid_pipeline_output_t *o)
 {
     static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
                                          TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
@@ -215,7 +217,7 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
     o->estimating = (status == TVID_OK) && pl->rls.last_updated; /* tvid_rls_estimating(), inline */
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
-    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_step_sigma() overwrites them */
+    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_sigma() overwrites them */
     o->sigma[1] = TVID_R(0.0);
     o->sigma[2] = TVID_R(0.0);
     o->sigma[3] = TVID_R(0.0);
@@ -242,6 +244,14 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
     {
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
     }
+    uint32_t gated = 0U; /* bit i: detector i sees this sample as missing */
+#if TVID_WITH_SIGMA
+    if (pl->cfg.sigma.enabled)
+    {
+        /* the uncertainty lives in tvid_sigma.c, off the paper's path: one test here */
+        gated = tvid_pipeline_sigma(pl, u, status, o);
+    }
+#endif
     const bool watch = k >= pl->cfg.detect_start;
     const uint32_t n_det = pl->cfg.n_detectors;
     if (status == TVID_OK)
@@ -250,7 +260,8 @@ tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_r
         {
             bool valid = false;
             const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
-            tvid_detector_step(&pl->det[i], v, valid && watch, &o->det[i]); /* writes all of it */
+            valid = valid && watch && ((gated & (1U << i)) == 0U);
+            tvid_detector_step(&pl->det[i], v, valid, &o->det[i]); /* writes all of it */
         }
     }
     else
@@ -271,13 +282,7 @@ static tvid_status_t step_any(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
     if (pl != NULL)
     {
         tvid_pipeline_output_t *const o = (out != NULL) ? out : &pl->scratch; /* written in full */
-#if TVID_WITH_SIGMA
-        /* two tail calls: the uncertainty lives in tvid_sigma.c, off the paper's path */
-        status = pl->cfg.sigma.enabled ? tvid_pipeline_step_sigma(pl, e, u, ft, has_ft, o)
-                                       : tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
-#else
-        status = tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
-#endif
+        status = step_core(pl, e, u, ft, has_ft, o);
     }
     return status;
 }

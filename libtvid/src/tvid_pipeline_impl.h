@@ -1,17 +1,15 @@
 /* SPDX-License-Identifier: MIT */
 /* Private: the pipeline step split across two translation units, so that the uncertainty costs the
- * paper's path one test and no stack frame (tvid_pipeline.c dispatches; tvid_sigma.c wraps). */
+ * paper's path one test (tvid_pipeline.c steps; tvid_sigma.c adds the uncertainty and the gates). */
 #ifndef TVID_PIPELINE_IMPL_H
 #define TVID_PIPELINE_IMPL_H
 
 #include "tvid/tvid_pipeline.h"
 
-/* One step without the uncertainty (tvid_pipeline.c): every field of o, the sigma ones zeroed. */
-tvid_status_t tvid_pipeline_step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                                      bool has_ft, tvid_pipeline_output_t *o);
-
-/* cfg.sigma.enabled (tvid_sigma.c): tvid_pipeline_step_core(), then tvid_sigma_step(). */
-tvid_status_t tvid_pipeline_step_sigma(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                                       bool has_ft, tvid_pipeline_output_t *o);
+/* cfg.sigma.enabled (tvid_sigma.c), in the step after the retrieval and before the detectors
+ * (the estimator's @p status of this sample): tvid_sigma_step() into o's sigma fields, then the
+ * gates. Returns bit i set when detector i is to see this sample as missing (det_gate[i] > 0 and
+ * its parameter's sigma missing or above det_gate[i] |p|). */
+uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o);
 
 #endif /* TVID_PIPELINE_IMPL_H */

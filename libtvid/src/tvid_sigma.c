@@ -260,11 +260,30 @@ uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const t
     return ok;
 }
 
-tvid_status_t tvid_pipeline_step_sigma(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                                       bool has_ft, tvid_pipeline_output_t *o)
+/* The detector sees the sample when its parameter's sigma is valid and within gate |p|. */
+static bool gate_open(const tvid_pipeline_output_t *o, uint32_t param, tvid_real_t gate)
 {
-    const tvid_status_t status = tvid_pipeline_step_core(pl, e, u, ft, has_ft, o);
+    return ((o->sigma_valid & (1U << param)) != 0U) &&
+           (o->sigma[param] <= (gate * TVID_FABS(param_of(&o->params, param))));
+}
+
+uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o)
+{
     o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating,
                                      o->theta, pl->cfg.t_s, &o->params, o->sigma, &o->converging);
-    return status;
+    uint32_t gated = 0U;
+    for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+    {
+        const tvid_real_t g = pl->cfg.det_gate[i];
+        bool open = true;
+        if (g > TVID_R(0.0))
+        {
+            const uint32_t p = (uint32_t)pl->cfg.det_param[i];
+            open = (p == (uint32_t)TVID_PARAM_TL)
+                       ? (gate_open(o, (uint32_t)TVID_PARAM_KE, g) && gate_open(o, (uint32_t)TVID_PARAM_KEDOT, g))
+                       : gate_open(o, p, g);
+        }
+        gated |= open ? 0U : (1U << i);
+    }
+    return gated;
 }

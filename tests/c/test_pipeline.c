@@ -877,6 +877,9 @@ static void test_sigma_not_built(void)
     CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_ERR_ARGUMENT);
     CHECK(((const unsigned char *)&pl)[0] == 0x5AU);
     c.sigma.enabled = false;
+    c.det_gate[0] = (tvid_real_t)0.2; /* a gate needs the uncertainty */
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_ERR_ARGUMENT);
+    c.det_gate[0] = (tvid_real_t)0;
     CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
     tvid_pipeline_output_t o;
     for (uint32_t k = 0U; k < 400U; k++)
@@ -957,6 +960,119 @@ static void test_sigma_off_is_the_paper(void)
     }
     CHECK_EQ_INT(differ, 0);
     CHECK_EQ_INT(sigma_set, 0);
+}
+
+/* The gate (cfg.det_gate): detector i equals a standalone detector fed the same samples,
+ * with a sample missing unless its parameter's sigma is valid and <= gate |p| (TL: Ke's and
+ * Kedot's both); a gate of 0 is the ungated detector. */
+static bool gate_open_ref(const tvid_pipeline_output_t *o, uint32_t p, tvid_real_t g)
+{
+    const tvid_real_t v = (p == 0U) ? o->params.ke : o->params.kedot;
+    return ((o->sigma_valid & (1U << p)) != 0U) && (o->sigma[p] <= (g * ((v < (tvid_real_t)0) ? -v : v)));
+}
+
+static void test_gate(void)
+{
+    static tvid_pipeline_t pl;
+    static tvid_detector_t ref[4];
+    tvid_pipeline_config_t c = cfg_default();
+    c.sigma.enabled = true;
+    c.n_detectors = 4U;
+    c.det_param[2] = TVID_PARAM_TL;
+    c.det_param[3] = TVID_PARAM_KEDOT;
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        c.det[i].dwell = 20U;
+        c.det[i].ma_len = 200U;
+    }
+    c.det[0].delta = (tvid_real_t)0.002;
+    c.det[1].delta = (tvid_real_t)0.002;
+    c.det[2].delta = (tvid_real_t)0.02;
+    c.det[3].delta = (tvid_real_t)0.002;
+    const tvid_real_t gate[4] = {(tvid_real_t)0.4, (tvid_real_t)0.2, (tvid_real_t)0.2, (tvid_real_t)0};
+    for (uint32_t i = 0U; i < 4U; i++)
+    {
+        c.det_gate[i] = gate[i];
+        CHECK_STATUS(tvid_detector_init(&ref[i], &c.det[i]), TVID_OK);
+    }
+    CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
+    noisy_gen_t g;
+    memset(&g, 0, sizeof g);
+    g.rng.s = 91ULL;
+    g.sd = 0.001;
+    long differ = 0;
+    long shut[4] = {0, 0, 0, 0};
+    long passed[4] = {0, 0, 0, 0};
+    long raws = 0;
+    for (uint32_t k = 0U; k < 6000U; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        noisy_next(&g, &e, &u);
+        tvid_pipeline_output_t o;
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        const bool gains = (o.params.valid & TVID_D2C_VALID_GAINS) != 0U;
+        for (uint32_t i = 0U; i < 4U; i++)
+        {
+            bool valid = gains;
+            tvid_real_t v = (i == 0U) ? o.params.ke : o.params.kedot;
+            if (i == 2U)
+            {
+                valid = gains && (o.params.ke > (tvid_real_t)0);
+                v = valid ? (o.params.kedot / o.params.ke) : (tvid_real_t)0;
+            }
+            bool open = true;
+            if (gate[i] > (tvid_real_t)0)
+            {
+                open = (i == 2U) ? (gate_open_ref(&o, 0U, gate[i]) && gate_open_ref(&o, 1U, gate[i]))
+                                 : gate_open_ref(&o, i, gate[i]);
+            }
+            shut[i] += (valid && !open) ? 1 : 0;
+            passed[i] += (valid && open) ? 1 : 0;
+            tvid_detection_t want;
+            tvid_detector_step(&ref[i], v, valid && open, &want);
+            const tvid_detection_t *got = &o.det[i];
+            raws += got->raw ? 1 : 0;
+            differ += ((memcmp(&want.centre, &got->centre, sizeof(want.centre)) == 0) &&
+                       (want.band_valid == got->band_valid) && (want.raw == got->raw) &&
+                       (want.confirmed == got->confirmed) && (want.onset == got->onset) &&
+                       (want.confirmation == got->confirmation))
+                          ? 0
+                          : 1;
+        }
+    }
+    CHECK_EQ_INT(differ, 0);
+    for (uint32_t i = 0U; i < 3U; i++)
+    {
+        /* every gate both shuts (the start-up transient at least) and passes samples */
+        CHECK_MSG((shut[i] > 0L) && (passed[i] > 1000L), "gate %u: shut %ld passed %ld", (unsigned)i, shut[i],
+                  passed[i]);
+    }
+    CHECK_EQ_INT(shut[3], 0L);
+    CHECK(raws > 0L);
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
+
+    /* a gate needs the uncertainty, and must be finite and >= 0; a failure leaves pl untouched */
+    static tvid_pipeline_t tmp;
+    const tvid_real_t bad[3] = {(tvid_real_t)-0.1, (tvid_real_t)NAN, (tvid_real_t)INFINITY};
+    for (uint32_t j = 0U; j < 3U; j++)
+    {
+        tvid_pipeline_config_t b = c;
+        b.det_gate[1] = bad[j];
+        memset(&tmp, 0x5A, sizeof(tmp));
+        CHECK_STATUS(tvid_pipeline_init(&tmp, &b), TVID_ERR_ARGUMENT);
+        CHECK(((const unsigned char *)&tmp)[0] == 0x5AU);
+    }
+    tvid_pipeline_config_t b = c;
+    b.sigma.enabled = false;
+    CHECK_STATUS(tvid_pipeline_init(&tmp, &b), TVID_ERR_ARGUMENT);
+    b.det_gate[0] = (tvid_real_t)0;
+    b.det_gate[1] = (tvid_real_t)0;
+    b.det_gate[2] = (tvid_real_t)0;
+    CHECK_STATUS(tvid_pipeline_init(&tmp, &b), TVID_OK);
+    b.n_detectors = 1U; /* the gates of unused slots are not read */
+    b.det_gate[3] = (tvid_real_t)NAN;
+    CHECK_STATUS(tvid_pipeline_init(&tmp, &b), TVID_OK);
 }
 
 static void test_sigma_white_noise(void)
@@ -1226,6 +1342,7 @@ int main(void)
 #if TVID_WITH_SIGMA
     TT_RUN(test_sigma_off_is_the_paper);
     TT_RUN(test_sigma_white_noise);
+    TT_RUN(test_gate);
     TT_RUN(test_sigma_levels);
     TT_RUN(test_sigma_jacobian);
     TT_RUN(test_sigma_guards);

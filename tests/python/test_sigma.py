@@ -224,3 +224,40 @@ def test_sigma_with_the_iv_estimator(tv12f_run):
     assert np.array_equal(on.sigma[both & same_theta], arx.sigma[both & same_theta])
     assert not np.array_equal(on.sigma[both & used_iv], arx.sigma[both & used_iv])
     assert np.isfinite(on.sigma[used_iv & on.valid, 0]).mean() > 0.95
+
+
+@pytest.mark.parametrize("precision", ["double", "float"])
+def test_gated_detectors_see_only_tight_estimates(tv12f_run, precision):
+    """Config(sigma=True) with Detector.gate: each detector in the pipeline equals the libtvid
+    detector alone (TraceDetector) fed the pipeline's own parameter trace with the samples
+    tvid.gate_mask keeps, and a gate of 0 is the pipeline without the uncertainty."""
+    run = tv12f_run
+    dets = [tvid.Detector("Ke", "MA", delta=0.01, dT=1.0, n_s=500, gate=0.045),
+            tvid.Detector("Kedot", "MA", delta=0.008, dT=0.5, n_s=500, gate=0.05),
+            tvid.Detector("TL", "MA", delta=0.1, dT=0.5, n_s=500, gate=0.06),
+            tvid.Detector("Kedot", "MA", delta=0.008, dT=0.5, n_s=500)]
+    cfg = tvid.Config(sigma=True, detect_from=5.0, detectors=dets)
+    res = tvid.Pipeline(cfg, precision).run(run.e, run.u)
+    plain = tvid.Pipeline(tvid.Config(detect_from=5.0, detectors=dets[3:]), precision).run(run.e, run.u)
+    values = {"Ke": res.Ke, "Kedot": res.Kedot, "zeta": res.zeta, "omega": res.omega}
+    sigmas = dict(zip(PARAMS, res.sigma.T))
+    tl = np.where(res.valid & (res.Ke > 0), res.Kedot / np.where(res.Ke > 0, res.Ke, 1.0), np.nan)
+    watch = res.valid & (np.arange(run.e.size) >= cfg.samples(5.0))
+    shut = []
+    for d, got in zip(dets, res.detections):
+        keep = tvid.gate_mask(d.gate, d.param, values, sigmas, precision)
+        shut.append(int((watch & ~keep).sum()))
+        p = tl if d.param == "TL" else values[d.param]
+        want = tvid.TraceDetector(d, cfg.T, precision).run(p, watch & keep)
+        assert (got.confirmed, got.onset, got.confirmation) == (want.confirmed, want.onset, want.confirmation), d
+        assert np.array_equal(got.centre, want.centre, equal_nan=True), d
+        assert np.array_equal(got.raw, want.raw), d
+    # the gates shut a share of the watched samples, not all of them; gate 0 shuts none
+    assert all(0 < s < 0.5 * watch.sum() for s in shut[:3]) and shut[3] == 0, shut
+    last = res.detections[3]
+    assert (last.onset, last.confirmation) == (plain.detections[0].onset, plain.detections[0].confirmation)
+    assert np.array_equal(last.centre, plain.detections[0].centre, equal_nan=True)
+    with pytest.raises(ValueError, match="needs Config"):
+        tvid.Pipeline(tvid.Config(detectors=dets[:1]))
+    with pytest.raises(TvidError):
+        tvid.Pipeline(tvid.Config(sigma=True, detectors=[tvid.Detector(gate=-0.1)]))

@@ -151,6 +151,7 @@ typedef struct {
     tvid_param_t det_param[...];
     tvid_detect_config_t det[...];
     tvid_sigma_config_t sigma;
+    tvid_real_t det_gate[...];
 } tvid_pipeline_config_t;
 typedef struct {
     tvid_pipeline_config_t cfg;

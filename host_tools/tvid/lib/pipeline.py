@@ -169,6 +169,11 @@ class Detector:
     deviation of the same n_s samples, n_s >= 2) and "CUSUM-SIGMA" (Page's CUSUM of
     ``z = (p - c) / s``: slack ``delta`` and interval ``h`` in sigmas). Without a usable
     spread (s = 0 or at rounding level) the sigma methods have no band.
+
+    ``gate`` (tvid_pipeline.h, ``det_gate``; 0 = off): in a :class:`Pipeline` with
+    ``Config(sigma=True)``, a sample is missing for this detector unless the estimator's
+    sigma of its parameter is at most ``gate`` times the parameter (TL: Ke's and Kedot's
+    both). :class:`TraceDetector` takes its watch mask as given (:func:`gate_mask` builds it).
     """
     param: str = "Kedot"
     method: str = "MA"
@@ -178,6 +183,7 @@ class Detector:
     centre: float = 0.0
     side: str = "both"
     h: float = 0.0
+    gate: float = 0.0
 
     @property
     def name(self) -> str:
@@ -343,6 +349,9 @@ def c_config(config: "Config", precision: str = "double"):
             raise ValueError(f"detector {i}: unknown parameter {d.param!r}, expected one of {DETECT_PARAMS}")
         cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
         _fill_detect_config(lib, cfg.det[i], d, c.T)
+        if d.gate and not c.sigma:
+            raise ValueError(f"detector {i} ({d.name}): gate {d.gate:g} needs Config(sigma=True)")
+        cfg.det_gate[i] = d.gate
     return cfg
 
 
@@ -518,6 +527,32 @@ class Pipeline:
         """After a gap in the input: the next nk + 1 samples refill the delay line without an
         update (not estimating); theta, P and the detectors are kept."""
         self._lib.tvid_pipeline_flush(self._pl)
+
+
+_GATE_PARAMS = {"Ke": ("Ke",), "Kedot": ("Kedot",), "zeta": ("zeta",), "omega": ("omega",), "TL": ("Ke", "Kedot")}
+
+
+def gate_mask(gate: float, param: str, values, sigmas, precision: str = "double") -> np.ndarray:
+    """The samples a detector on ``param`` with ``gate`` > 0 sees, by tvid_pipeline.h's rule in
+    the pipeline's ``precision``: the sigma of the parameter finite (valid) and at most
+    ``gate`` times its magnitude (TL: Ke's and Kedot's both). ``values`` and ``sigmas`` map
+    the names ("Ke", "Kedot", ...) to per-sample arrays (sigma NaN where not computed), as a
+    :class:`RunResult` gives them. All True for ``gate`` 0 (length of ``values[param]``, or
+    of Ke's for TL)."""
+    if param not in _GATE_PARAMS:
+        raise ValueError(f"unknown parameter {param!r}, expected one of {tuple(_GATE_PARAMS)}")
+    names = _GATE_PARAMS[param]
+    if not gate:
+        return np.ones(np.shape(values[names[0]]), dtype=bool)
+    dt = np.float32 if precision == "float" else np.float64
+    g = dt(gate)
+    out = None
+    for n in names:
+        sig = np.asarray(sigmas[n], dtype=dt)
+        with np.errstate(invalid="ignore"):
+            ok = np.isfinite(sig) & (sig <= g * np.abs(np.asarray(values[n], dtype=dt)))
+        out = ok if out is None else (out & ok)
+    return out
 
 
 class TraceDetector:

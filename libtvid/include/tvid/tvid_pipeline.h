@@ -46,10 +46,18 @@
  * from the RLS covariance and an online noise-variance estimate, and the converging flag,
  * set while a watched sigma is above its level relative to its parameter: the start-up
  * transient is then flagged instead of published as an estimate. The detectors are not
- * affected. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md gives the
- * Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it. Built
- * unless TVID_WITH_SIGMA is 0 (tvid_common.h): then tvid_pipeline_init() rejects
- * cfg.sigma.enabled with TVID_ERR_ARGUMENT.
+ * affected unless gated. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md
+ * gives the Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it.
+ * Built unless TVID_WITH_SIGMA is 0 (tvid_common.h): then tvid_pipeline_init() rejects
+ * cfg.sigma.enabled (and so any gate) with TVID_ERR_ARGUMENT.
+ *
+ * Gate (cfg.det_gate[i] > 0, needs cfg.sigma.enabled): detector i sees a sample as missing
+ * unless the sigma of its parameter is valid and sigma <= det_gate[i] |p| (TL: both Ke's and
+ * Kedot's, each relative to its own gain), so an estimate that the uncertainty calls loose
+ * neither moves a moving average nor counts towards a dwell. The sigma is computed before
+ * the detectors step; with every det_gate 0 (default) the detections are those without
+ * the uncertainty, bit for bit. Why and how much it buys: EXPERIMENT.md, "Gating on the
+ * uncertainty".
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H
@@ -89,6 +97,9 @@ typedef struct
     tvid_detect_config_t det[TVID_DETECTORS_MAX];    /**< settings of detector i */
     tvid_sigma_config_t sigma;                       /**< uncertainty and converging flag (tvid_sigma.h);
                                                           off by default */
+    tvid_real_t det_gate[TVID_DETECTORS_MAX];        /**< gate of detector i (see the file comment):
+                                                          0 (default) off; > 0 and finite needs
+                                                          sigma.enabled */
 } tvid_pipeline_config_t;
 
 /**
@@ -139,14 +150,16 @@ typedef struct
 /**
  * @brief Paper defaults: tvid_rls_config_default(), t_s 0.01, detect_start 0,
  * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
- * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()). Cost O(1). Cannot fail.
+ * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()), no gates. Cost O(1).
+ * Cannot fail.
  */
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
 
 /**
  * @brief Validate @p cfg and initialise every stage.
  * @return TVID_OK or TVID_ERR_ARGUMENT (null pointer, t_s not > 0 or non-finite,
- *         n_detectors too large, unknown parameter, or any stage's own check);
+ *         n_detectors too large, unknown parameter, a det_gate negative, non-finite or
+ *         > 0 without sigma.enabled, or any stage's own check);
  *         on failure @p pl is untouched.
  * Cost: O(TVID_NK_MAX). Memory: sizeof(tvid_pipeline_t), caller-owned; about
  * TVID_DETECTORS_MAX * TVID_MA_LEN_MAX reals, plus TVID_PIPELINE_FT_LEN reals for ft.
