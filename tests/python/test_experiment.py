@@ -308,7 +308,9 @@ def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
         kedot = r.Kedot.copy()
         kedot[3000:4200] = kedot[3000]            # > 2 n_s valid samples for n_s 250 and 500
         recs.append(dc_replace(r, Kedot=kedot))
-    cands = [d for d in tune.candidates(method, "Kedot") if d.n_s in (250, 500)]
+    # ungated: a gate would shut samples of the stretch (its sigma is the original trace's), and
+    # a window only partly constant is not the case under test
+    cands = [d for d in tune.candidates(method, "Kedot") if d.n_s in (250, 500) and not d.gate]
     pick = [cands[i] for i in np.random.default_rng(5).choice(len(cands), 40, replace=False)]
     n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
     assert n == 40 * 4 and bad == 0

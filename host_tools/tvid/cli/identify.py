@@ -232,6 +232,8 @@ def run(args) -> int:
     else:
         dets = detectors_from_args(args, methods, centres)
     config = config_from_args(args, dets)
+    if any(d.gate for d in dets) and not config.sigma:
+        config = replace(config, sigma=True)    # a gated detector of the bank needs the uncertainty
     has_ft = "ft" in cols
     pl, res = run_bank(config, args.precision, cols["e"], cols["u"], cols["ft"] if has_ft else None)
     t = cols["t"]

@@ -47,7 +47,7 @@ import numpy as np
 
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector
+from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector, gate_mask
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import simulate
 
@@ -123,6 +123,8 @@ class Setting:
         if d.method not in FIXED_CENTRE:
             parts.append(f"n_s {d.n_s}")
         parts.append({"both": "two-sided", "above": "above", "below": "below"}[d.side])
+        if d.gate:
+            parts.append(f"gate σ ≤ {d.gate:g}·|p|")
         return ", ".join(parts)
 
 
@@ -167,9 +169,11 @@ def identification_config(detect_from: Optional[float] = DEFAULT_DETECT_FROM,
                           estimator: str = "arx") -> Config:
     """The one pipeline configuration of the experiment: the paper's RLS-ARX settings
     (lambda 0.99609, theta0, P0 1e4 I, nk 28, start 3 s) and the detection start; with
-    ``estimator="iv"`` the bias-free IV estimate beside it (docs/ESTIMATORS.md)."""
+    ``estimator="iv"`` the bias-free IV estimate beside it (docs/ESTIMATORS.md). The
+    uncertainty is on (it changes no estimate and no ungated detection): its sigma of Ke and
+    Kedot is kept with each run for the gated detectors (:attr:`Detector.gate`)."""
     return Config(detect_from=0.0 if detect_from is None else float(detect_from), detectors=[],
-                  estimator=estimator)
+                  estimator=estimator, sigma=True)
 
 
 def run_detect_from(detect_from: Optional[float], run_in: float) -> float:
@@ -195,6 +199,7 @@ class RunRecord:
     rejected: int
     check: int                         # tvid_pipeline_check() at the end (0 = invariants hold)
     dec: Dict[str, np.ndarray]         # 10 Hz copies over the measurement window (Fig. 5)
+    sigma: Optional[np.ndarray] = None  # N x 2: sd of Ke, Kedot (NaN where none; Config.sigma)
 
     @property
     def condition(self) -> str:
@@ -219,6 +224,20 @@ class RunRecord:
             tl[ok] = self.Kedot[ok] / self.Ke[ok]
             self.__dict__["_tl"] = tl
         return tl
+
+    def gate(self, param: str, gate: float, precision: str = "double") -> np.ndarray:
+        """The samples a detector on ``param`` with ``gate`` sees (tvid.gate_mask of this run's
+        sigma; all True for gate 0), memoised per parameter, gate and precision."""
+        cache = self.__dict__.setdefault("_gate_cache", {})
+        key = (param, float(gate), precision)
+        hit = cache.get(key)
+        if hit is None:
+            if gate and self.sigma is None:
+                raise ValueError("a gated detector needs runs identified with Config(sigma=True)")
+            sig = {} if self.sigma is None else {"Ke": self.sigma[:, 0], "Kedot": self.sigma[:, 1]}
+            hit = cache[key] = gate_mask(gate, param, {"Ke": self.Ke, "Kedot": self.Kedot}, sig,
+                                         precision)
+        return hit
 
 
 def _identify(job) -> Tuple[int, List[RunRecord]]:
@@ -245,7 +264,8 @@ def _identify(job) -> Tuple[int, List[RunRecord]]:
                               t_button=simr.t_button, T=config.T, Ke=res.Ke.copy(),
                               Kedot=res.Kedot.copy(), valid=res.valid.copy(), pipeline=dets,
                               remnant_ratio=simr.remnant_ratio, rejected=pl.rejected,
-                              check=pl.check(), dec=dec))
+                              check=pl.check(), dec=dec,
+                              sigma=res.sigma[:, :2].copy() if config.sigma else None))
     return idx, recs
 
 
@@ -339,7 +359,10 @@ class Evaluation:
 
 def run_detector(rec: RunRecord, det: Detector, detect_from: Optional[float], precision: str = "double"):
     p = getattr(rec, det.param)
-    return TraceDetector(det, rec.T, precision).run(p, watch_mask(rec, detect_from))
+    w = watch_mask(rec, detect_from)
+    if det.gate:
+        w &= rec.gate(det.param, det.gate, precision)
+    return TraceDetector(det, rec.T, precision).run(p, w)
 
 
 def detect_outcome(rec: RunRecord, det: Detector, detect_from: Optional[float],

@@ -51,7 +51,7 @@ import numpy as np
 from tvid.sim.cohort import CONDITIONS
 from tvid.lib.pipeline import Detector, TraceDetector
 from tvid.experiment.runner import (DETECTOR_KEYS, EXPECTED_SIDE, FIXED_CENTRE, ExperimentResult,
-                                    RunRecord, Setting, watch_mask)
+                                    RunRecord, Setting, run_detector, watch_mask)
 from tvid.experiment.scoring import M, tp_mask
 
 __all__ = ["GRID", "candidates", "FastEvaluator", "TuneChoice", "TuneResult", "tune_setting",
@@ -106,6 +106,14 @@ GRID["TICA"]["delta"]["TL"] = (0.05, 0.075, 0.1, 0.125, 0.15, 0.2, 0.25, 0.3, 0.
 GRID["MA"]["delta"]["TL"] = GRID["TICA"]["delta"]["TL"]
 GRID["CUSUM-SIGMA"]["delta"]["TL"] = GRID["CUSUM-SIGMA"]["delta"]["Kedot"]
 GRID["CUSUM-SIGMA"]["h"]["TL"] = GRID["CUSUM-SIGMA"]["h"]["Kedot"]
+# The gate on the estimate's uncertainty (Detector.gate, tvid_pipeline.h's det_gate): off, or at
+# the uncertainty's default converging level, sigma <= 0.2 |p| (tvid_sigma.h), not tuned
+# further; on the human-like cohort it shuts about a fifth of the Kedot samples (median
+# sigma/|Kedot| 0.09, 75th percentile 0.18). For the Kedot and TL families, which carry the
+# targets; Ke's detectors are not gated, to bound the grid (tvid tune <= 3 min).
+GATES = (0.0, 0.2)
+for _m in GRID:
+    GRID[_m]["gate"] = {p: GATES for p in ("Kedot", "TL") if p in GRID[_m]["delta"]}
 
 
 def grid_keys(grid=GRID) -> List[Tuple[str, str]]:
@@ -123,9 +131,11 @@ def candidates(method: str, param: str, grid=GRID) -> List[Detector]:
     out = []
     n_s = g.get("n_s", (1500,))
     hs = g["h"][param] if "h" in g else (0.0,)
-    for ns, side, dl, h, dT in itertools.product(n_s, _sides(param), g["delta"][param], hs, g["dT"]):
+    gates = g.get("gate", {}).get(param, (0.0,))    # ungated first: it wins the ties
+    for gate, ns, side, dl, h, dT in itertools.product(gates, n_s, _sides(param), g["delta"][param], hs,
+                                                       g["dT"]):
         out.append(Detector(param, method, delta=float(dl), dT=float(dT), n_s=int(ns), side=side,
-                            h=float(h)))
+                            h=float(h), gate=float(gate)))
     return out
 
 
@@ -220,8 +230,14 @@ class FastEvaluator:
         self.detect_from = detect_from
         self._watch = [watch_mask(r, detect_from) for r in self.records]
 
-    def _band(self, i: int, method: str, param: str, n_s: int, memo: Optional[dict] = None):
-        """(kv, dev, scale) of one run: the band-valid watched sample indices, p - centre there,
+    def _watch_of(self, i: int, param: str, gate: float) -> np.ndarray:
+        w = self._watch[i]
+        return (w & self.records[i].gate(param, gate)) if gate else w
+
+    def _band(self, i: int, method: str, param: str, n_s: int, memo: Optional[dict] = None,
+              gate: float = 0.0):
+        """(kv, dev, scale) of one run, for detectors with ``gate`` (RunRecord.gate: the samples
+        it shuts are not watched): the band-valid watched sample indices, p - centre there,
         and the band's unit: None (absolute kinds), |centre| (REL), the window's sigma
         (SIGMA kinds: NaN where libtvid has no band, below its floor). ``memo``: a dict for
         this run only, in which the moving average (and sigma) of each parameter and n_s is
@@ -229,28 +245,28 @@ class FastEvaluator:
         share it)."""
         r = self.records[i]
         p = getattr(r, param)
-        w = self._watch[i]
+        w = self._watch_of(i, param, gate)
         if method in FIXED_CENTRE:
             kv = np.flatnonzero(w & np.isfinite(p))
             c = self.centres[r.spec.participant.pid][param]
             return kv, p[kv] - c, (abs(c) if method == "TICA-REL" else None)
         memo = {} if memo is None else memo
-        hit = memo.get(("ma", param, n_s))
+        hit = memo.get(("ma", param, n_s, gate))
         if hit is None:
             det = TraceDetector(Detector(param, "MA", delta=1e300, dT=0.0, n_s=int(n_s)), r.T).run(p, w)
             kv = np.flatnonzero(np.isfinite(det.centre))
             c = det.centre[kv]
-            hit = memo[("ma", param, n_s)] = (kv, c, p[kv] - c)
+            hit = memo[("ma", param, n_s, gate)] = (kv, c, p[kv] - c)
         kv, c, dev = hit
         if method == "MA-REL":
             return kv, dev, np.abs(c)
         if method.endswith("-SIGMA"):
-            sc = memo.get(("sigma", param, n_s))
+            sc = memo.get(("sigma", param, n_s, gate))
             if sc is None:
                 x = p[w & np.isfinite(p)]          # the window holds the previous n_s such samples
                 sig = window_sigma(x, int(n_s))
                 floor = SIGMA_FLOOR_ULPS * np.finfo(np.float64).eps * np.abs(c)
-                sc = memo[("sigma", param, n_s)] = np.where(
+                sc = memo[("sigma", param, n_s, gate)] = np.where(
                     np.isfinite(sig) & (sig > 0.0) & (sig > floor), sig, np.nan)
             return kv, dev, sc
         return kv, dev, None
@@ -261,8 +277,8 @@ class FastEvaluator:
 
     def _plan(self, method: str, param: str, cands: Sequence[Detector]):
         """Families of one method x parameter's candidates sharing a band and a decision
-        statistic: (n_s, side[, slack]); rows are delta (bands) or h (CUSUM kinds), columns
-        the dwell. Returns (fam, members, by_ns)."""
+        statistic: (n_s, gate, side[, slack]); rows are delta (bands) or h (CUSUM kinds), columns
+        the dwell. Returns (fam, members, by_ns), by_ns keyed by (n_s, gate)."""
         T = self.records[0].T if self.records else 0.01
         cusum = method.startswith("CUSUM")
         fam: Dict[tuple, Dict[str, list]] = {}
@@ -271,7 +287,7 @@ class FastEvaluator:
             if d.method != method or d.param != param:
                 raise ValueError(f"candidate {ci} is {d.name}, expected {method}-{param}")
             ns = d.n_s if method not in FIXED_CENTRE else 0
-            key = (ns, d.side, d.delta) if cusum else (ns, d.side)
+            key = (ns, float(d.gate), d.side, d.delta) if cusum else (ns, float(d.gate), d.side)
             f = fam.setdefault(key, {"rows": [], "dw": []})
             row = d.h if cusum else d.delta
             dw = int(round(d.dT / T))
@@ -284,7 +300,7 @@ class FastEvaluator:
                for key, f in fam.items()}
         by_ns: Dict[int, List[tuple]] = {}
         for key in fam:
-            by_ns.setdefault(key[0], []).append(key)
+            by_ns.setdefault(key[:2], []).append(key)
         members: Dict[tuple, Tuple[np.ndarray, np.ndarray, np.ndarray]] = {}
         by_key: Dict[tuple, List[int]] = {}
         for c, w in enumerate(where):
@@ -312,26 +328,26 @@ class FastEvaluator:
             memo: dict = {}
             for (method, param, _), (fam, members, by_ns), (onset, conf) in zip(families, plans, outs):
                 cusum = method.startswith("CUSUM")
-                for ns, keys in by_ns.items():
-                    kv, dev, scale = self._band(run, method, param, ns, memo)
+                for (ns, gate), keys in by_ns.items():
+                    kv, dev, scale = self._band(run, method, param, ns, memo, gate)
                     usable = None
                     if method.endswith("-SIGMA"):
                         # a valid sample without a usable sigma is a non-detection (ends a raw
                         # run) and leaves the CUSUM sums as they were (tvid_detect.h)
                         usable = np.isfinite(scale)
                         if method == "CUSUM-SIGMA":
-                            z = memo.get(("z", param, ns))
+                            z = memo.get(("z", param, ns, gate))
                             if z is None:
                                 with np.errstate(invalid="ignore", divide="ignore"):
-                                    z = memo[("z", param, ns)] = np.clip(dev / scale, -Z_MAX, Z_MAX)
+                                    z = memo[("z", param, ns, gate)] = np.clip(dev / scale, -Z_MAX, Z_MAX)
                             dev = z
                     for key in keys:
-                        side = key[1]
+                        side = key[2]
                         rows = fam[key]["rows_a"]
                         dws = fam[key]["dw_a"]
                         if cusum:
-                            raw, ov = _cusum_raw(dev, key[2], side, rows, kv, usable,
-                                                 memo, (method, param, ns))
+                            raw, ov = _cusum_raw(dev, key[3], side, rows, kv, usable,
+                                                 memo, (method, param, ns, gate))
                         else:
                             s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
                             if scale is None:
@@ -581,8 +597,7 @@ def crosscheck(result: ExperimentResult, method: str, param: str, cands: Sequenc
     for ci, d in enumerate(cands):
         for ri, r in enumerate(recs):
             centre = result.centres[r.spec.participant.pid][param] if method in FIXED_CENTRE else 0.0
-            det = TraceDetector(replace(d, centre=centre), r.T).run(getattr(r, param),
-                                                                    watch_mask(r, result.detect_from))
+            det = run_detector(r, replace(d, centre=centre), result.detect_from)
             want = (det.onset, det.confirmation) if det.confirmed else (-1, -1)
             n += 1
             bad += int(want != (int(onset[ci, ri]), int(conf[ci, ri])))
