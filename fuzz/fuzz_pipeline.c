@@ -20,7 +20,8 @@
  *    inside a band, unused detector slots cleared;
  *  - the uncertainty (on when the start sample is odd): every sigma finite and >= 0, 0 where
  *    its bit is clear, bits only for parameters the retrieval gave; converging whenever there
- *    is no estimate; off: no sigma, never converging.
+ *    is no estimate; off: no sigma, never converging; a detector whose gate is shut at a
+ *    sample (bits 3-4 of the estimator byte set the gates) has no band there.
  * Built with small capacities (TVID_MA_LEN_MAX 64, TVID_NK_MAX 16) so that windows wrap
  * within a short input; the code paths are those of the full-size build.
  */
@@ -110,6 +111,31 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
         cfg->iv.boost_lambda = ((est & 2U) != 0U) ? (tvid_real_t)0.98 : (tvid_real_t)0.0;
         cfg->iv.hold = (est & 4U) != 0U;
     }
+    /* bits 3 and 4 of the same byte: with the uncertainty, every detector's gate (0 off) */
+    static const double gates[4] = {0.0, 0.05, 0.2, 1.0};
+    for (uint32_t i = 0U; cfg->sigma.enabled && (i < cfg->n_detectors); i++)
+    {
+        cfg->det_gate[i] = (tvid_real_t)gates[(est >> 3) & 3U];
+    }
+}
+
+/* Whether detector j's gate lets this sample through (tvid_pipeline.h: its parameter's sigma
+ * valid and <= gate |p|; TL: Ke's and Kedot's). */
+static bool gate_open(const tvid_pipeline_config_t *cfg, const tvid_pipeline_output_t *o, uint32_t j)
+{
+    const double g = (double)cfg->det_gate[j];
+    const tvid_real_t p[4] = {o->params.ke, o->params.kedot, o->params.zeta, o->params.omega};
+    const uint32_t q = (uint32_t)cfg->det_param[j];
+    bool open = true;
+    for (uint32_t i = 0U; (g > 0.0) && (i < 4U); i++)
+    {
+        if ((q == (uint32_t)TVID_PARAM_TL) ? (i < 2U) : (q == i))
+        {
+            open = open && (((o->sigma_valid >> i) & 1U) != 0U) &&
+                   (o->sigma[i] <= (tvid_real_t)g * (tvid_real_t)fabs((double)p[i]));
+        }
+    }
+    return open;
 }
 
 /* Finding F4 (ASSURANCE.md): with excitation in few directions the covariance's condition
@@ -410,6 +436,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             }
             FUZZ_ASSERT(!d->raw || d->band_valid);
             FUZZ_ASSERT(!d->band_valid || ((s == TVID_OK) && isfinite(d->centre)));
+            FUZZ_ASSERT(gate_open(&cfg, &o, j) || !d->band_valid); /* a shut gate: a missing sample */
             FUZZ_ASSERT(!d->confirmed_now || (d->confirmed && !was_confirmed[j] && d->confirmation == o.k));
             FUZZ_ASSERT(d->confirmed == pl.det[j].confirmed);
             if (was_confirmed[j])

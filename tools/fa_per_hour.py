@@ -44,6 +44,8 @@ def alarms(rec, det, detect_from: float) -> int:
     """Confirmed alarms on one run, the detector restarted after each."""
     p = getattr(rec, det.param)
     w = watch_mask(rec, detect_from)
+    if det.gate:
+        w &= rec.gate(det.param, det.gate)
     n, k0 = 0, 0
     while k0 < p.size:
         d = TraceDetector(det, rec.T).run(p[k0:], w[k0:])

@@ -406,19 +406,21 @@ def test_console_script_subprocess(tmp_path):
 
 def test_identify_settings_runs_the_tuned_bank_as_trace_detector(ti_run, tv_run, tmp_path, capsys):
     """`tvid identify --settings` (a Setting.to_json file: all six detectors, one- and two-sided,
-    CUSUM) writes per detector the _raw/_confirmed columns of libtvid's TraceDetector on the
-    same identified trace, with the TICA centres of --reference."""
+    CUSUM, and one gated on the uncertainty) writes per detector the _raw/_confirmed columns of
+    libtvid's TraceDetector on the same identified trace, with the TICA centres of --reference
+    and the gated one fed the samples tvid.gate_mask keeps of the written sigma columns."""
     from dataclasses import replace
 
     from tvid.experiment.runner import Setting
-    from tvid.lib.pipeline import Detector, TraceDetector
+    from tvid.lib.pipeline import Detector, TraceDetector, gate_mask
 
     dets = {("TICA", "Ke"): Detector("Ke", "TICA", 0.0175, 5.0, side="below"),
             ("TICA", "Kedot"): Detector("Kedot", "TICA", 0.02, 0.25, side="above"),
             ("MA", "Ke"): Detector("Ke", "MA", 0.015, 5.0, 1500, side="below"),
             ("MA", "Kedot"): Detector("Kedot", "MA", 0.016, 1.0, 1000, side="above"),
             ("CUSUM", "Ke"): Detector("Ke", "CUSUM", 0.0075, 2.0, 1500, side="below", h=16.0),
-            ("CUSUM", "Kedot"): Detector("Kedot", "CUSUM", 0.015, 0.0, 500, h=0.75)}
+            ("CUSUM", "Kedot"): Detector("Kedot", "CUSUM", 0.015, 0.0, 500, h=0.75),
+            ("MA-REL", "Kedot"): Detector("Kedot", "MA-REL", 0.2, 0.5, 500, gate=0.08)}
     settings = tmp_path / "tuned.json"
     settings.write_text(json.dumps(Setting("tuned", dets).to_json()))
     out = str(tmp_path / "est.csv")
@@ -435,7 +437,9 @@ def test_identify_settings_runs_the_tuned_bank_as_trace_detector(ti_run, tv_run,
             c = est[f"{name}_centre"]
             assert np.nanmin(c) == np.nanmax(c)
             d = replace(d, centre=float(np.nanmax(c)))
-        ref = TraceDetector(d, T).run(est[p], watch)
+        keep = gate_mask(d.gate, p, est, {q: est[f"sigma_{q}"] for q in ("Ke", "Kedot")})
+        assert d.gate == 0 or 0 < (watch & ~keep).sum() < 0.5 * watch.sum()   # it shuts some
+        ref = TraceDetector(d, T).run(est[p], watch & keep)
         assert np.array_equal(est[f"{name}_raw"] == 1, ref.raw), name
         conf = est[f"{name}_confirmed"] == 1
         if ref.confirmed:

@@ -39,6 +39,8 @@
  * Converging: an estimate is flagged converging (not to be trusted yet) unless every watched
  * parameter is valid, has a computed sigma and sigma_i <= level_i |p_i| (levels relative to
  * the parameter, so one setting fits pilots of any gain). With sigma off it is never set.
+ * The detectors do not read the flag; each can be gated on its own parameter's sigma instead
+ * (tvid_pipeline_config_t.det_gate, tvid_pipeline.h).
  *
  * Measured (tests/python/test_sigma.py, Monte Carlo, empirical sd / predicted sigma, Ke Kedot
  * zeta omega): white equation error 0.92 1.02 0.98 0.98 (calibrated); the simulator's closed
