@@ -19,7 +19,9 @@ The detectors: of the ARX settings ``tvid tune`` chose when tuned on the station
 cohort and parameter (Ke, Kedot, TL) the detector with the best worst-case held-out score of
 its generalisation matrix (the held-out sets of drift correlation 1, both conditions, (TP - 2
 FP) per 72 runs; ties: the larger mean), as ``tvid tune``'s "best pairing" table picks among
-ARX pairings; ``--all``: every detector of both settings. Deterministic from the seed.
+ARX pairings; ``--all``: every detector of both settings. ``--gate-twins``: each counted
+Kedot and TL detector also with its gate on the uncertainty toggled (tvid tune's grid: off, or
+sigma <= 0.2 |p|), everything else the same, in the row below it. Deterministic from the seed.
 """
 from __future__ import annotations
 
@@ -33,11 +35,13 @@ import numpy as np
 
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, FIXED_CENTRE, Setting, _pool_context,
                                     identification_config, identify_runs, tica_centres, watch_mask)
+from tvid.experiment.tune import GATES
 from tvid.lib.pipeline import TraceDetector
 from tvid.sim.cohort import Cohort
 from tvid.tables import text_table
 
 N_CENTRE_RUNS = 3      # TI runs per participant that give the TICA centres (not counted)
+GATED = ("Kedot", "TL")  # the parameters whose detectors tvid tune may gate
 
 
 def alarms(rec, det, detect_from: float) -> int:
@@ -93,6 +97,8 @@ def main(argv=None) -> int:
                     help="watch from this time of each run [s] (default: %(default)s)")
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default: %(default)s)")
     ap.add_argument("--all", action="store_true", help="every detector of the tuned settings")
+    ap.add_argument("--gate-twins", action="store_true",
+                    help="also count each Kedot and TL detector with its gate toggled (off / 0.2)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with open(args.settings, encoding="utf-8") as fh:
@@ -112,15 +118,20 @@ def main(argv=None) -> int:
             hours = sum((r.n * r.T - args.detect_from) for r in ti) / 3600.0
             for label, s, keys in sets:
                 for (m, p) in keys:
-                    n = 0
-                    runs_hit = 0
-                    for r in ti:
-                        c = centres[r.spec.participant.pid][p] if m in FIXED_CENTRE else 0.0
-                        a = alarms(r, s.detector(m, p, c), args.detect_from)
-                        n += a
-                        runs_hit += int(a > 0)
-                    rows.append([spec, label, m, p, s.describe(m, p), f"{len(ti)}", f"{hours:.2f}",
-                                 str(n), f"{n / hours:.1f}", f"{runs_hit}/{len(ti)}"])
+                    variants = [s]
+                    if args.gate_twins and p in GATED:
+                        d = s.detectors[(m, p)]
+                        variants.append(Setting(s.name, {(m, p): replace(d, gate=0.0 if d.gate else GATES[1])}))
+                    for v in variants:
+                        n = 0
+                        runs_hit = 0
+                        for r in ti:
+                            c = centres[r.spec.participant.pid][p] if m in FIXED_CENTRE else 0.0
+                            a = alarms(r, v.detector(m, p, c), args.detect_from)
+                            n += a
+                            runs_hit += int(a > 0)
+                        rows.append([spec, label, m, p, v.describe(m, p), f"{len(ti)}", f"{hours:.2f}",
+                                     str(n), f"{n / hours:.1f}", f"{runs_hit}/{len(ti)}"])
     finally:
         if pool is not None:
             pool.close()

@@ -71,14 +71,17 @@ def tune_md(tune_dir):
     return (tune_dir / "tune.md").read_text()
 
 
-def test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints(tune_dir):
+@pytest.mark.parametrize("extra", [[], ["--gate-twins"]], ids=["best", "gate-twins"])
+def test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints(tune_dir, extra):
     """EXPERIMENT.md's false alarms per hour of no-change tracking: tools/fa_per_hour.py on the
-    tuned.json of the same `tvid tune` run, its table verbatim in a text block."""
+    tuned.json of the same `tvid tune` run, its table verbatim in a text block (and with each
+    Kedot and TL detector's gate toggled)."""
     import subprocess
     import sys
 
     out = subprocess.run([sys.executable, str(REPO / "tools" / "fa_per_hour.py"), "--settings",
-                          str(tune_dir / "tuned.json")], check=True, capture_output=True, text=True).stdout
+                          str(tune_dir / "tuned.json")] + extra, check=True, capture_output=True,
+                         text=True).stdout
     blocks = re.findall(r"```text\n(.*?)\n```", (REPO / "EXPERIMENT.md").read_text(), re.S)
     assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/fa_per_hour.py prints"
 

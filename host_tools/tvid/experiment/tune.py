@@ -5,7 +5,8 @@
 for TICA; slack delta, decision interval h, n_s, dT for CUSUM; the same for the scale-free kinds
 of tvid_detect.h in their own units: TICA-REL, MA-REL delta a fraction of the centre, MA-SIGMA
 delta in sigmas of the MA window, CUSUM-SIGMA slack and h in sigmas; each two-sided or one-sided
-on the expected side, Ke below / Kedot above) on the identified traces of a *training* cohort and
+on the expected side, Ke below / Kedot above; the Kedot and TL detectors ungated or gated on the
+estimate's uncertainty, :data:`GATES`) on the identified traces of a *training* cohort and
 picks, per method x parameter, the setting that maximises
 
     J = sum over TV12F and TV12S of (TP - fp_weight * FP)          (default fp_weight = 2)
@@ -108,12 +109,15 @@ GRID["CUSUM-SIGMA"]["delta"]["TL"] = GRID["CUSUM-SIGMA"]["delta"]["Kedot"]
 GRID["CUSUM-SIGMA"]["h"]["TL"] = GRID["CUSUM-SIGMA"]["h"]["Kedot"]
 # The gate on the estimate's uncertainty (Detector.gate, tvid_pipeline.h's det_gate): off, or at
 # the uncertainty's default converging level, sigma <= 0.2 |p| (tvid_sigma.h), not tuned
-# further; on the human-like cohort it shuts about a fifth of the Kedot samples (median
-# sigma/|Kedot| 0.09, 75th percentile 0.18). For the Kedot and TL families, which carry the
-# targets; Ke's detectors are not gated, to bound the grid (tvid tune <= 3 min).
+# further. For the Kedot and TL families, which carry the targets (Ke's are not gated, to bound
+# the grid: tvid tune <= 3 min), of the windowed kinds only: a gate keeps loose estimates out
+# of the moving window and the CUSUM sums, while a fixed-centre kind has no window and a shut
+# sample does not end its raw run, so there it only lengthens runs (EXPERIMENT.md, "Gating on
+# the uncertainty", gives the leave-one-model-out result that showed it).
 GATES = (0.0, 0.2)
 for _m in GRID:
-    GRID[_m]["gate"] = {p: GATES for p in ("Kedot", "TL") if p in GRID[_m]["delta"]}
+    if _m not in FIXED_CENTRE:
+        GRID[_m]["gate"] = {p: GATES for p in ("Kedot", "TL") if p in GRID[_m]["delta"]}
 
 
 def grid_keys(grid=GRID) -> List[Tuple[str, str]]:
