@@ -60,9 +60,11 @@ static const char usage_text[] =
     "detectors (default: Ke,MA,delta=0.06 and Kedot,MA,delta=0.02):\n"
     "  --det SPEC            add a detector; the first --det replaces the default bank.\n"
     "                        SPEC = PARAM,METHOD[,delta=X][,dT=S][,n_s=N][,centre=X]\n"
-    "                               [,side=both|above|below][,h=X]\n"
+    "                               [,side=both|above|below][,h=X][,gate=X]\n"
     "                        PARAM Ke|Kedot|zeta|omega|TL, METHOD MA|TICA|CUSUM; defaults as\n"
-    "                        tvid.Detector: delta 0.02, dT 3, n_s 1500, centre 0, both, h 0\n"
+    "                        tvid.Detector: delta 0.02, dT 3, n_s 1500, centre 0, both, h 0;\n"
+    "                        gate X > 0: the detector skips estimates whose sd exceeds X\n"
+    "                        times the parameter (tvid_pipeline.h det_gate); implies --sigma\n"
     "  --det none            an empty bank (parameters only, no detection)\n"
     "  -q, --quiet           no start-up line on stderr\n"
     "  -h, --help            this text\n"
@@ -124,6 +126,7 @@ typedef struct
     tvid_param_t param;
     tvid_detect_config_t cfg;
     double dT;
+    double gate;
 } det_spec_t;
 
 static int parse_det(const char *spec, det_spec_t *d)
@@ -141,6 +144,7 @@ static int parse_det(const char *spec, det_spec_t *d)
     d->cfg.threshold = (tvid_real_t)0.0;
     d->cfg.ma_len = 1500U;
     d->dT = 3.0;
+    d->gate = 0.0;
     char *save = NULL;
     char *tok = strtok_r(buf, ",", &save);
     if (tok == NULL)
@@ -248,6 +252,10 @@ static int parse_det(const char *spec, det_spec_t *d)
         else if (strcmp(key, "h") == 0)
         {
             d->cfg.threshold = (tvid_real_t)v;
+        }
+        else if (strcmp(key, "gate") == 0)
+        {
+            d->gate = v;
         }
         else
         {
@@ -563,6 +571,11 @@ int main(int argc, char **argv)
         {
             cfg.pipeline.det_param[i] = dets[i].param;
             cfg.pipeline.det[i] = dets[i].cfg;
+            cfg.pipeline.det_gate[i] = (tvid_real_t)dets[i].gate;
+            if (dets[i].gate > 0.0)
+            {
+                cfg.pipeline.sigma.enabled = true; /* a gate needs the uncertainty */
+            }
             if (seconds_to_samples(dets[i].dT, t_s, &cfg.pipeline.det[i].dwell) != 0)
             {
                 return usage_error("%s", "--det: dT must be >= 0");

@@ -219,6 +219,22 @@ def test_full_run_with_sigma_bit_identical_and_decoded_by_cantools(fw, proto):
         hil.run("pipe", fw=fw, config=Config(sigma=True, sigma_level={"Ke": 0.2, "Kedot": 0.3}), samples=10)
 
 
+def test_gated_detectors_on_the_bus_are_the_offline_ones(fw):
+    """tvid-fw --det ...,gate=X: the detectors gated on the uncertainty detect on the bus as the
+    offline pipeline does (Config(sigma=True) with Detector.gate), and the gate changes them."""
+    from tvid import Detector
+    dets = [Detector("Kedot", "MA", delta=0.004, dT=0.25, n_s=250, gate=0.05),
+            Detector("TL", "MA", delta=0.05, dT=0.25, n_s=250, gate=0.08),
+            Detector("Kedot", "MA", delta=0.004, dT=0.25, n_s=250)]
+    cfg = Config(sigma=True, detectors=dets)
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=4000)
+    assert h.offline["identical"], h.offline
+    ref = tvid_pipeline_on(h, cfg)
+    got = [h.decoded.detection(i) for i in range(3)]
+    assert got == [(d.onset, d.confirmation) if d.confirmed else (None, None) for d in ref.detections]
+    assert not np.array_equal(ref.detections[0].raw, ref.detections[2].raw)   # the gate acted
+
+
 def tvid_pipeline_on(h, cfg):
     from tvid import Pipeline
     return Pipeline(cfg).run(np.float32(h.e32).astype(np.float64), np.float32(h.u32).astype(np.float64))
