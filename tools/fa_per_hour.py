@@ -20,8 +20,8 @@ cohort and parameter (Ke, Kedot, TL) the detector with the best worst-case held-
 its generalisation matrix (the held-out sets of drift correlation 1, both conditions, (TP - 2
 FP) per 72 runs; ties: the larger mean), as ``tvid tune``'s "best pairing" table picks among
 ARX pairings; ``--all``: every detector of both settings. ``--gate-twins``: each counted
-Kedot and TL detector also with its gate on the uncertainty toggled (tvid tune's grid: off, or
-sigma <= 0.2 |p|), everything else the same, in the row below it. Deterministic from the seed.
+detector that tvid tune may gate (the windowed kinds on Kedot and TL) also with its gate on the
+uncertainty toggled (off, or sigma <= 0.2 |p|), everything else the same, in the row below it. Deterministic from the seed.
 """
 from __future__ import annotations
 
@@ -35,13 +35,12 @@ import numpy as np
 
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, FIXED_CENTRE, Setting, _pool_context,
                                     identification_config, identify_runs, tica_centres, watch_mask)
-from tvid.experiment.tune import GATES
+from tvid.experiment.tune import GATES, GRID
 from tvid.lib.pipeline import TraceDetector
 from tvid.sim.cohort import Cohort
 from tvid.tables import text_table
 
 N_CENTRE_RUNS = 3      # TI runs per participant that give the TICA centres (not counted)
-GATED = ("Kedot", "TL")  # the parameters whose detectors tvid tune may gate
 
 
 def alarms(rec, det, detect_from: float) -> int:
@@ -98,7 +97,7 @@ def main(argv=None) -> int:
     ap.add_argument("--jobs", type=int, default=2, help="worker processes (default: %(default)s)")
     ap.add_argument("--all", action="store_true", help="every detector of the tuned settings")
     ap.add_argument("--gate-twins", action="store_true",
-                    help="also count each Kedot and TL detector with its gate toggled (off / 0.2)")
+                    help="also count each detector tvid tune may gate with its gate toggled (off / 0.2)")
     args = ap.parse_args(argv)
     t0 = time.perf_counter()
     with open(args.settings, encoding="utf-8") as fh:
@@ -119,7 +118,7 @@ def main(argv=None) -> int:
             for label, s, keys in sets:
                 for (m, p) in keys:
                     variants = [s]
-                    if args.gate_twins and p in GATED:
+                    if args.gate_twins and p in GRID[m].get("gate", {}):
                         d = s.detectors[(m, p)]
                         variants.append(Setting(s.name, {(m, p): replace(d, gate=0.0 if d.gate else GATES[1])}))
                     for v in variants:

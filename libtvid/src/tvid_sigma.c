@@ -267,7 +267,7 @@ static bool gate_open(const tvid_pipeline_output_t *o, uint32_t param, tvid_real
            (o->sigma[param] <= (gate * TVID_FABS(param_of(&o->params, param))));
 }
 
-uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o)
+tvid_status_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o)
 {
     o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating,
                                      o->theta, pl->cfg.t_s, &o->params, o->sigma, &o->converging);
@@ -285,5 +285,6 @@ uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t s
         }
         gated |= open ? 0U : (1U << i);
     }
-    return gated;
+    tvid_pipeline_detect(pl, status, o, gated);
+    return status;
 }
