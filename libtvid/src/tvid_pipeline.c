@@ -189,41 +189,6 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
     return theta;
 }
 
-/* The detector bank on this sample's parameters (o->params, o->k), after the estimator's @p
- * status: detector i sees the sample as missing while not watching (k < detect_start), where
- * its parameter is invalid, and where bit i of @p gated is set; a rejected sample reports the
- * latched detections. The paper's path calls it with gated 0, which the compiler folds away. */
-static void detect(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o, uint32_t gated)
-{
-    const bool watch = o->k >= pl->cfg.detect_start;
-    const uint32_t n_det = pl->cfg.n_detectors;
-    if (status == TVID_OK)
-    {
-        for (uint32_t i = 0U; i < n_det; i++)
-        {
-            bool valid = false;
-            const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
-            valid = valid && watch && ((gated & (1U << i)) == 0U);
-            tvid_detector_step(&pl->det[i], v, valid, &o->det[i]); /* writes all of it */
-        }
-    }
-    else
-    {
-        latched_detections(pl, o, n_det);
-    }
-    for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
-    {
-        clear_detection(&o->det[i]);
-    }
-}
-
-#if TVID_WITH_SIGMA
-void tvid_pipeline_detect(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o, uint32_t gated)
-{
-    detect(pl, status, o, gated);
-}
-#endif
-
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
  * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
@@ -279,20 +244,34 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     {
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
     }
+    /* bit i: detector i sees this sample's parameter (when valid); not before detect_start */
+    uint32_t watching = (k >= pl->cfg.detect_start) ? ~0U : 0U;
 #if TVID_WITH_SIGMA
     if (pl->cfg.sigma.enabled)
     {
-        /* the uncertainty, then the detectors behind their gates (tvid_sigma.c): off the paper's
-         * path, one test here, and a tail call, so its stack does not add to this frame's */
-        status = tvid_pipeline_sigma(pl, u, status, o);
+        /* the uncertainty and the gates live in tvid_sigma.c, off the paper's path */
+        watching &= ~tvid_pipeline_sigma(pl, status, o);
+    }
+#endif
+    const uint32_t n_det = pl->cfg.n_detectors;
+    if (status == TVID_OK)
+    {
+        for (uint32_t i = 0U; i < n_det; i++)
+        {
+            bool valid = false;
+            const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
+            valid = valid && (((watching >> i) & 1U) != 0U);
+            tvid_detector_step(&pl->det[i], v, valid, &o->det[i]); /* writes all of it */
+        }
     }
     else
     {
-        detect(pl, status, o, 0U);
+        latched_detections(pl, o, n_det);
     }
-#else
-    detect(pl, status, o, 0U);
-#endif
+    for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+    {
+        clear_detection(&o->det[i]);
+    }
     return status;
 }
 

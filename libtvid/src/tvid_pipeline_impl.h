@@ -6,14 +6,11 @@
 
 #include "tvid/tvid_pipeline.h"
 
-/* cfg.sigma.enabled (tvid_sigma.c), in the step after the retrieval, in place of the detectors:
- * tvid_sigma_step() into o's sigma fields, then tvid_pipeline_detect() with bit i set for each
- * detector whose gate is shut (det_gate[i] > 0 and its parameter's sigma missing or above
- * det_gate[i] |p|). Returns @p status, the estimator's of this sample. */
-tvid_status_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o);
-
-/* The detector bank of the step (tvid_pipeline.c): bit i of @p gated set, detector i sees the
- * sample as missing. */
-void tvid_pipeline_detect(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o, uint32_t gated);
+/* cfg.sigma.enabled (tvid_sigma.c), in the step after the retrieval and before the detectors,
+ * with the estimator's @p status of this sample (the stick u(k) is read back from the
+ * estimator: rls.u_prev[0] once accepted): the uncertainty into o's sigma fields. Returns
+ * bit i set for each detector whose gate is shut (det_gate[i] > 0 and its parameter's sigma
+ * missing or above det_gate[i] |p|): it is to see this sample as missing. */
+uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o);
 
 #endif /* TVID_PIPELINE_IMPL_H */

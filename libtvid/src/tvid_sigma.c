@@ -222,9 +222,17 @@ uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_
     return ok;
 }
 
-uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
-                        bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
-                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
+/* One sample of the pipeline, after the step whose tvid_rls_step() took stick u: when estimating
+ * (theta updated) observe the residual, then map P through the Jacobian at theta (the estimate
+ * the retrieval saw, params its tvid_d2c()) into sigma; set converging as tvid_sigma.h says; when
+ * accepted keep theta and u(k-1) for the next sample (a rejected sample leaves s untouched).
+ * Returns the TVID_PARAM bits whose sigma is valid (0 when not estimating, before N_eff reaches
+ * 5, or for a parameter the retrieval did not give). Static, with one caller: inlined, so the
+ * bus node's deepest call chain (tvid_pipeline_sigma() > ... > tvid_d2c) carries no frame of
+ * its own nor its eleven arguments (the 512 B budget, make target-cost). */
+static uint8_t sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
+                          bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                          const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
 {
     uint8_t ok = 0U;
     uint8_t rows = 0U;
@@ -267,10 +275,12 @@ static bool gate_open(const tvid_pipeline_output_t *o, uint32_t param, tvid_real
            (o->sigma[param] <= (gate * TVID_FABS(param_of(&o->params, param))));
 }
 
-tvid_status_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_status_t status, tvid_pipeline_output_t *o)
+uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o)
 {
-    o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating,
-                                     o->theta, pl->cfg.t_s, &o->params, o->sigma, &o->converging);
+    /* u(k) only matters to an accepted sample, and tvid_rls_step() has just stored it */
+    const tvid_real_t u = pl->rls.u_prev[0];
+    o->sigma_valid = sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating, o->theta,
+                                pl->cfg.t_s, &o->params, o->sigma, &o->converging);
     uint32_t gated = 0U;
     for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
     {
@@ -285,6 +295,5 @@ tvid_status_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_real_t u, tvid_statu
         }
         gated |= open ? 0U : (1U << i);
     }
-    tvid_pipeline_detect(pl, status, o, gated);
-    return status;
+    return gated;
 }

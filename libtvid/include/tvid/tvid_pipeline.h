@@ -124,7 +124,7 @@ typedef struct
     tvid_real_t sigma[TVID_PARAM_COUNT]; /**< cfg.sigma.enabled: first-order standard deviation of
                                               Ke, Kedot, zeta_nm, omega_nm (tvid_param_t order) where
                                               sigma_valid has the bit, else 0; always 0 with sigma off */
-    uint8_t sigma_valid;          /**< bit i: sigma[i] holds a value (tvid_sigma_step()) */
+    uint8_t sigma_valid;          /**< bit i: sigma[i] holds a value (tvid_sigma.h) */
     bool converging;              /**< cfg.sigma.enabled: a watched parameter is invalid, has no sigma
                                        or sigma above its level: not to be trusted yet; false with sigma off */
 } tvid_pipeline_output_t;

@@ -152,21 +152,6 @@ uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_
  */
 uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_real_t sigma[TVID_PARAM_COUNT]);
 
-/**
- * @brief One sample of the pipeline (tvid_pipeline.h), after the step whose tvid_rls_step() took
- * stick @p u: when @p estimating (theta updated) observe the residual, then map P through the
- * Jacobian at @p theta (the estimate the retrieval saw, @p params its tvid_d2c()) into @p sigma;
- * set @p converging as the file comment says; when @p accepted keep theta and u(k-1) for the
- * next sample (a rejected sample leaves @p s untouched).
- * @return the TVID_PARAM bits whose sigma is valid (the others 0); 0 when not estimating,
- *         before N_eff reaches 5, or for a parameter the retrieval did not give.
- * Cost: while estimating, tvid_rls_covariance(), four tvid_d2c() calls, one division and
- * four square roots (Cortex-M4F: docs/ESTIMATORS.md); otherwise O(1).
- */
-uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
-                        bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
-                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging);
-
 #ifdef __cplusplus
 }
 #endif
