@@ -38,7 +38,7 @@ set(TVID_SOURCES
 option(TVID_CAN "Build the CAN codec (tvid_can.c) and the bus node (tvid_node.c) into libtvid" ON)
 # Options an image may leave out (tvid_common.h, TVID_WITH_*): OFF, libtvid's entry points never
 # reach them and reject their configuration, so an application linked with --gc-sections carries
-# none of their code (ASSURANCE.md, cost: the bias-free application with the codec, 12 006 B).
+# none of their code (ASSURANCE.md, cost: the bias-free application with the codec, 12 086 B).
 option(TVID_SCALE_FREE "Scale-free detector kinds (TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA)" ON)
 option(TVID_SIGMA "The pipeline's uncertainty (cfg.sigma)" ON)
 option(TVID_RLS_UD "The RLS's UD covariance form (TVID_RLS_FORM_UD)" ON)

@@ -189,6 +189,32 @@ static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_
     return theta;
 }
 
+/* The detector bank at one sample, after the estimator's @p status: detector i steps on its
+ * parameter, valid where the retrieval gave it and bit i of @p watching is set; a rejected sample
+ * reports the latched detections. One caller (inlined). */
+static void detect(tvid_pipeline_t *pl, tvid_status_t status, uint32_t watching, tvid_pipeline_output_t *o)
+{
+    const uint32_t n_det = pl->cfg.n_detectors;
+    if (status == TVID_OK)
+    {
+        for (uint32_t i = 0U; i < n_det; i++)
+        {
+            bool valid = false;
+            const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
+            valid = valid && (((watching >> i) & 1U) != 0U);
+            tvid_detector_step(&pl->det[i], v, valid, &o->det[i]); /* writes all of it */
+        }
+    }
+    else
+    {
+        latched_detections(pl, o, n_det);
+    }
+    for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
+    {
+        clear_detection(&o->det[i]);
+    }
+}
+
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
  * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
@@ -245,7 +271,7 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
     }
     /* bit i: detector i sees this sample's parameter (when valid); not before detect_start */
-    uint32_t watching = (k >= pl->cfg.detect_start) ? ~0U : 0U;
+    uint32_t watching = (k >= pl->cfg.detect_start) ? UINT32_MAX : 0U;
 #if TVID_WITH_SIGMA
     if (pl->cfg.sigma.enabled)
     {
@@ -253,25 +279,7 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
         watching &= ~tvid_pipeline_sigma(pl, status, o);
     }
 #endif
-    const uint32_t n_det = pl->cfg.n_detectors;
-    if (status == TVID_OK)
-    {
-        for (uint32_t i = 0U; i < n_det; i++)
-        {
-            bool valid = false;
-            const tvid_real_t v = select_param(&o->params, pl->cfg.det_param[i], &valid);
-            valid = valid && (((watching >> i) & 1U) != 0U);
-            tvid_detector_step(&pl->det[i], v, valid, &o->det[i]); /* writes all of it */
-        }
-    }
-    else
-    {
-        latched_detections(pl, o, n_det);
-    }
-    for (uint32_t i = n_det; i < (uint32_t)TVID_DETECTORS_MAX; i++)
-    {
-        clear_detection(&o->det[i]);
-    }
+    detect(pl, status, watching, o);
     return status;
 }
 

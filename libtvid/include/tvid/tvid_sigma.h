@@ -48,9 +48,9 @@
  * coloured equation error makes the sigma too small: read it as a lower bound). The demo's
  * start-up transient (Ke -10.8 .. +4.2, t = 3.0 .. 3.4 s) is flagged converging until 3.69 s.
  *
- * Cost: Cortex-M4F (float, qemu -icount, make target-cost): the pipeline step with it 3676
- * instructions per estimating sample (without: 890), about four tvid_d2c() calls more; 1680 B of
- * text (tvid_sigma.c), measured stack 264 B for the step. Memory: sizeof(tvid_sigma_t) in the
+ * Cost: Cortex-M4F (float, qemu -icount, make target-cost): the pipeline step with it 3678
+ * instructions per estimating sample (without: 892), about four tvid_d2c() calls more; 1824 B of
+ * text (tvid_sigma.c, the detectors' gates included), measured stack 280 B for the step. Memory: sizeof(tvid_sigma_t) in the
  * pipeline instance, 232 B in float (464 B double), scratch included: no stack, no heap.
  */
 #ifndef TVID_SIGMA_H
