@@ -137,7 +137,8 @@ Human-like effects (off by default; each from its own random stream)
       (>= 0); the pilot acts on ``e(k - nk_k)``, ``nk_k = round(tau[k] fs) + 1``.
       ``SimResult.tau`` is the per-sample delay used; ``nk_true`` stays the nominal
       ``round(tau fs) + 1``. Runs with delay drift use a second copy of the loop with
-      per-sample history indices (the constant-delay loop is untouched). Assumption, size not
+      per-sample history indices (the constant-delay loop is untouched; the batched loop of
+      ``simulate_many`` reads per-run history indices for both). Assumption, size not
       measured.
 
 Subjective detection
@@ -152,7 +153,10 @@ Performance: one 96.92 s run (9692 samples) takes ~12 ms with remnant, ~6 ms wit
 tight Python loop over plain floats carrying both superposed channels; everything else is
 vectorised numpy). Drift, lapses, "lp3" and "e" add vectorised work only (lp3: one lfilter);
 relative to the default run (same loaded machine, best of 15): a "human-like" participant's
-run 1.3x, lp3 + "e" 0.9x, tau drift (the per-sample-index loop) 1.5x.
+run 1.3x, lp3 + "e" 0.9x, tau drift (the per-sample-index loop) 1.5x. Many runs:
+``simulate_many`` (bit-identical to ``simulate`` one by one) runs them in one loop over numpy
+arrays (from ``BATCH_MIN`` runs on); for 48 "human-like" runs the loop is ~2.7x and the
+whole simulation ~1.7x faster per run (2-core machine, loaded).
 
 CSV: ``SimResult.to_csv`` writes one header row and comma-separated ``%.17g`` values (exact
 round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by column name.
@@ -162,7 +166,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, replace
-from typing import Dict, Optional, Tuple, Union
+from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
@@ -172,7 +176,7 @@ __all__ = [
     "REMNANT_AT", "REMNANT_FILTERS", "REMNANT_LP3_OMEGA", "LAPSE_MODES", "CONDITIONS",
     "forcing_function", "sigmoid", "pilot_theta", "ce_coefficients", "ce_matrices",
     "remnant_lp3_zoh", "band_limited_drift", "lapse_mask",
-    "PilotParams", "Scenario", "SimResult", "simulate", "from_csv",
+    "PilotParams", "Scenario", "SimResult", "simulate", "simulate_many", "from_csv",
 ]
 
 ArrayLike = Union[float, np.ndarray]
@@ -536,6 +540,21 @@ def _check_condition(condition: str) -> str:
     return condition
 
 
+@dataclass
+class _Run:
+    """One run prepared for the loop (``_prepare``): the loop's inputs, and what ``_finish``
+    needs besides the loop's outputs (``fields``: the SimResult fields known before the loop)."""
+    ft: np.ndarray
+    theta: np.ndarray
+    ce: Tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]   # (E, g, h1, h2)
+    delay: np.ndarray          # nk_k per sample (int64; constant nk without tau drift)
+    inj: Optional[np.ndarray]  # the unit remnant's term in channel n's recursion; None: no remnant
+    w_f: Optional[np.ndarray]
+    r: float
+    meas: slice
+    fields: dict
+
+
 def _closed_loop(ft, inj, a1, a2, b0, b1, E, g, h1, h2, nk):
     """Run the loop for two superposed channels: (ft, no remnant) and (no ft, unit remnant).
 
@@ -611,6 +630,96 @@ def _closed_loop_var(ft, inj, a1, a2, b0, b1, E, g, h1, h2, i0, nkm):
     return out[0], (out[1] if inj is not None else None)
 
 
+# From this many runs on, simulate_many runs them in one batched loop: it pays ~30 numpy calls
+# per sample, about what the scalar loop costs for 16 runs (48 runs: the loop 2.7x faster).
+BATCH_MIN = 16
+
+
+def _scalar_loop(run: _Run):
+    """One run's loop over Python floats (fastest for a lone run): ``_closed_loop``, or
+    ``_closed_loop_var`` with a per-sample delay."""
+    inj = None if run.inj is None else run.inj.tolist()
+    th = run.theta
+    args = [a.tolist() for a in (th[:, 0], th[:, 1], th[:, 2], th[:, 3], *run.ce)]
+    nk = run.fields["nk_true"]
+    if run.fields["pilot"].tau_drift_sd > 0.0:
+        nkm = int(run.delay.max())
+        i0 = (np.arange(len(run.delay)) - run.delay + nkm + 1).tolist()
+        chans = _closed_loop_var(run.ft.tolist(), inj, *args, i0, nkm)
+    else:
+        chans = _closed_loop(run.ft.tolist(), inj, *args, nk)
+    return tuple(None if ch is None else tuple(np.asarray(v, dtype=np.float64) for v in ch)
+                 for ch in chans)
+
+
+def _batched_loop(runs):
+    """The loops of many runs at once, bit-identical to ``_scalar_loop`` of each: one Python
+    iteration per sample index over numpy arrays of shape (2, R) (channels f and n of each
+    run; channel n is all zeros without remnant). Shorter runs are padded with zero
+    coefficients and their tails discarded; the pilot reads e at per-run history indices, so
+    fixed and per-sample delays are one loop.
+
+    Why bit-identical: every expression is evaluated in the scalar loop's order by elementwise
+    IEEE ops (numpy float64 +, -, * round like Python floats; no fused ops). ``-0.0`` is the
+    exact identity of ``+`` (channel f has no injection) and ``-0.0 - y`` is exactly ``-y``
+    (channel n's ``e``; ``_closed_loop_var``'s ``0.0 - y`` differs only in the sign of a zero,
+    which reaches no output: tests/python/test_sim_batch.py compares raw bytes).
+    Returns per run ``((y, e, u) of channel f, (y, e, u) of channel n or None)``.
+    """
+    nr = len(runs)
+    n_max = max(len(run.ft) for run in runs)
+    off = int(max(run.delay.max() for run in runs)) + 1    # e(j) sits in history row j + off
+    kk = np.arange(n_max)
+
+    def padded(cols, fill=0.0):                              # per-run 1-D arrays -> (n_max, nr)
+        m = np.full((nr, n_max), fill)
+        for i, c in enumerate(cols):
+            m[i, :len(c)] = c
+        return m.T.copy()
+
+    nil = np.full((n_max, nr), -0.0)
+    src = np.stack([padded([r.ft for r in runs]), nil], axis=1)
+    inj = np.stack([nil, padded([nil[:, 0] if r.inj is None else r.inj for r in runs], -0.0)],
+                   axis=1)
+    th = [r.theta for r in runs]
+
+    def pair(x, y):                                          # (n_max, 2, 1, nr): meets channels
+        return np.stack([padded(x), padded(y)], axis=1)[:, :, None, :]
+
+    b = pair([t[:, 2] for t in th], [t[:, 3] for t in th])             # b0, b1
+    a = pair([t[:, 1] for t in th], [t[:, 0] for t in th])             # a2, a1: u(k-2), u(k-1)
+    ge = pair([r.ce[1] for r in runs], [r.ce[0] for r in runs])        # g, E: times ydot
+    hh = pair([r.ce[3] for r in runs], [r.ce[2] for r in runs])        # h2, h1: times u
+    rows = np.repeat((kk + off - 1)[:, None], nr, axis=1)    # padded samples read any valid row
+    for i, r in enumerate(runs):
+        rows[:len(r.delay), i] = kk[:len(r.delay)] - r.delay + off   # e(k - nk_k)
+    # flat index into eh (rows, channel, run): lag e(k - nk_k), e(k - nk_k - 1); channel f, n
+    step = np.array([0, -2 * nr])[:, None] + np.array([0, nr])
+    idx = (rows * (2 * nr) + np.arange(nr))[:, None, None, :] + step[:, :, None]
+    eh = np.zeros((n_max + off, 2, nr))                       # e history, e(j < 0) = 0
+    ehf = eh.reshape(-1)
+    ys = np.zeros((n_max + 1, 2, nr))                         # y(k) in row k
+    us = np.zeros((n_max + 2, 2, nr))                         # u(k) in row k + 2, u(k < 0) = 0
+    yd = np.zeros((2, nr))
+    for k in range(n_max):
+        y = ys[k]
+        np.subtract(src[k], y, out=eh[k + off])               # e(k) = ft(k) - y(k)
+        p = b[k] * ehf.take(idx[k])                           # b0 e(k-nk), b1 e(k-nk-1)
+        q = a[k] * us[k:k + 2]                                # a2 u(k-2), a1 u(k-1)
+        up = us[k + 2]
+        np.add(((p[0] + p[1]) - q[1]) - q[0], inj[k], out=up)
+        gy = ge[k] * yd                                       # CE: ZOH step, u(k) held
+        hu = hh[k] * up
+        np.add(y + gy[0], hu[0], out=ys[k + 1])
+        yd = gy[1] + hu[1]
+
+    def channel(c: int, i: int, n: int):
+        return ys[:n, c, i].copy(), eh[off:off + n, c, i].copy(), us[2:2 + n, c, i].copy()
+
+    return [(channel(0, i, len(r.ft)), None if r.inj is None else channel(1, i, len(r.ft)))
+            for i, r in enumerate(runs)]
+
+
 def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
     """Positive root K of  K^2 var(un) = r var(uf + K un)  (variances about the mean).
 
@@ -631,6 +740,22 @@ def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
 
 def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> SimResult:
     """Simulate one closed-loop run; ``seed`` (if given) overrides ``scenario.seed``."""
+    run = _prepare(scenario, pilot, seed)
+    return _finish(run, *_scalar_loop(run))
+
+
+def simulate_many(runs) -> List[SimResult]:
+    """``[simulate(*run) for run in runs]`` (each ``(scenario, pilot[, seed])``), bit-identical;
+    from ``BATCH_MIN`` runs on their loops run as one (``_batched_loop``), whose per-sample
+    cost hardly grows with the number of runs."""
+    preps = [_prepare(*run) for run in runs]
+    loops = _batched_loop(preps) if len(preps) >= BATCH_MIN else map(_scalar_loop, preps)
+    return [_finish(p, chf, chn) for p, (chf, chn) in zip(preps, loops)]
+
+
+def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> _Run:
+    """Everything of ``simulate`` before the loop: validation, schedules, pilot coefficients,
+    CE coefficients, remnant."""
     g_rate = scenario.g                                   # also validates the condition
     if not scenario.fs > 0 or not scenario.tm > 0 or scenario.run_in < 0:
         raise ValueError("need fs > 0, tm > 0, run_in >= 0")
@@ -762,35 +887,34 @@ def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
                 inj[ok] += theta[ok, col] * w_f[j[ok]]
         if hold:
             inj[lapse] = 0.0                              # nothing reaches a held stick
-        inj = inj.tolist()
     else:
         inj = None
 
-    args = [a.tolist() for a in (theta[:, 0], theta[:, 1], theta[:, 2], theta[:, 3], E, g, h1, h2)]
-    if nk_k is None:
-        chf, chn = _closed_loop(ft.tolist(), inj, *args, nk)
-    else:
-        nkm = int(nk_k.max())
-        i0 = (np.arange(n_s) - nk_k + nkm + 1).tolist()
-        chf, chn = _closed_loop_var(ft.tolist(), inj, *args, i0, nkm)
-    y, e, u = (np.asarray(v, dtype=np.float64) for v in chf)
-    meas = slice(int(round(scenario.run_in * fs)), n_s)
+    fields = dict(t=t, ft=ft, ke=ke, kedot=kedot, zeta=zeta, omega=omega, tau=tau, kc=kc, wc=wc,
+                  theta_true=theta, nk_true=nk, t_change=t_change, t_button=t_button,
+                  scenario=replace(scenario), pilot=replace(pilot), lapse=lapse)
+    return _Run(ft=ft, theta=theta, ce=(E, g, h1, h2),
+                delay=np.full(n_s, nk, dtype=np.int64) if nk_k is None else nk_k, inj=inj,
+                w_f=w_f, r=r, meas=slice(int(round(scenario.run_in * fs)), n_s), fields=fields)
+
+
+def _finish(run: _Run, chf, chn) -> SimResult:
+    """Everything of ``simulate`` after the loop: the remnant's gain and the superposition."""
+    y, e, u = chf
+    meas = run.meas
     if chn is None:
         kn = 0.0
-        n = np.zeros(n_s)
-        n_in = np.zeros(n_s)
+        n = np.zeros(len(u))
+        n_in = np.zeros(len(u))
         ratio = 0.0
     else:
-        yn, en, un = (np.asarray(v, dtype=np.float64) for v in chn)
-        kn = _remnant_gain(u[meas], un[meas], r)
+        yn, en, un = chn
+        kn = _remnant_gain(u[meas], un[meas], run.r)
         y = y + kn * yn
         e = e + kn * en
         u = u + kn * un
         n = kn * un
-        n_in = kn * w_f
+        n_in = kn * run.w_f
         ratio = float(np.var(n[meas]) / np.var(u[meas]))
-
-    return SimResult(t=t, ft=ft, e=e, u=u, y=y, n=n, n_in=n_in, ke=ke, kedot=kedot, zeta=zeta,
-                     omega=omega, tau=tau, kc=kc, wc=wc, theta_true=theta, nk_true=nk, t_change=t_change,
-                     t_button=t_button, remnant_gain=kn, remnant_ratio=ratio,
-                     scenario=replace(scenario), pilot=replace(pilot), lapse=lapse)
+    return SimResult(e=e, u=u, y=y, n=n, n_in=n_in, remnant_gain=kn, remnant_ratio=ratio,
+                     **run.fields)
