@@ -1,12 +1,14 @@
 # SPDX-License-Identifier: MIT
 """``simulate_many`` (one batched loop over many runs) against ``simulate`` one by one and
 against the scalar per-run loops it replaced, kept here verbatim as the oracle: every field of
-every SimResult must be bit-identical (raw bytes, signed zeros included)."""
+every SimResult must be bit-identical (raw bytes, signed zeros included); and
+``identify_runs`` (chunks simulated together) against identification of the oracle's runs."""
 import dataclasses
 
 import numpy as np
 import pytest
 
+from tvid.experiment import runner
 from tvid.sim import plant
 from tvid.sim.cohort import COHORT_SPECS, Cohort
 from tvid.sim.plant import PilotParams, Scenario, SimResult, simulate, simulate_many
@@ -172,3 +174,35 @@ def test_simulate_many_seed_override_and_empty():
     _assert_bit_identical(got[0], _oracle(sc, pp, 9))
     _assert_bit_identical(got[1], _oracle(sc, pp))
     assert simulate_many([]) == []
+
+
+def test_identify_runs_in_chunks_is_per_run_identification(monkeypatch):
+    c = Cohort(2, n_participants=2, run_ins=(5.0, 15.0), repetitions=1, n_reference=1, spec="mixed")
+    specs = c.references() + c.runs()
+    cfgs = [runner.identification_config(), runner.identification_config(estimator="iv")]
+    monkeypatch.setattr(runner, "CHUNK", 4)                     # several chunks, one short,
+    monkeypatch.setattr(plant, "BATCH_MIN", 2)                  # each in one batched loop
+    got = runner.identify_runs([(s, cfgs) for s in specs], jobs=1, progress=False)
+    assert len(specs) % 4 and len(got) == len(specs)
+    for i, (spec, recs) in enumerate(zip(specs, got)):
+        _, want = runner._identify((i, spec, tuple(cfgs), "double"),
+                                   _oracle(spec.scenario(), spec.pilot()))
+        assert len(recs) == len(want) == 2
+        for r, w in zip(recs, want):
+            assert r.spec == w.spec and r.pipeline == w.pipeline and r.check == w.check == 0
+            for name in ("Ke", "Kedot", "valid", "sigma"):
+                assert getattr(r, name).tobytes() == getattr(w, name).tobytes(), name
+            assert all(r.dec[k].tobytes() == w.dec[k].tobytes() for k in w.dec)
+
+
+def test_identify_runs_calls_a_replaced_identify_per_job(monkeypatch):
+    calls = []
+
+    def ident(job):
+        calls.append(job[0])
+        return job[0], ["rec"]
+
+    monkeypatch.setattr(runner, "_identify", ident)
+    specs = Cohort(2, n_participants=1, n_reference=2).references()
+    assert runner.identify_runs([(s, []) for s in specs], jobs=1, progress=False) == [["rec"]] * 2
+    assert sorted(calls) == [0, 1]

@@ -31,7 +31,8 @@ estimator asked for (the paper's RLS-ARX, the bias-free IV of docs/ESTIMATORS.md
 given the forcing function), one :class:`ExperimentResult` per estimator, each with the TICA
 centres of its own reference-run estimates.
 
-Runs are spread over ``jobs`` worker processes (fork where available) with a tqdm progress bar
+Runs are spread over ``jobs`` worker processes (fork where available) in chunks, each chunk
+simulated in one batched loop (:func:`tvid.sim.plant.simulate_many`), with a tqdm progress bar
 on stderr.
 """
 from __future__ import annotations
@@ -49,7 +50,7 @@ from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
 from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector, gate_mask
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
-from tvid.sim.plant import simulate
+from tvid.sim.plant import SimResult, simulate, simulate_many
 
 __all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS", "PARAMS",
            "DEFAULT_DETECT_FROM", "Setting", "paper_setting", "default_setting",
@@ -81,6 +82,7 @@ DEFAULT_DETECT_FROM = 5.0
 DECIMATE = 10                                        # 10 Hz copies for the average-trace figure
 PAPER_DELTA = PAPER_DETECTOR["delta"]
 REF_FROM = 10.0                                      # [s] reference averages start (transient)
+CHUNK = 48                                           # at most this many runs simulated together
 
 
 # --- detector settings ------------------------------------------------------------------------
@@ -240,11 +242,12 @@ class RunRecord:
         return hit
 
 
-def _identify(job) -> Tuple[int, List[RunRecord]]:
-    """Worker: simulate one run once and identify it with each of the given pipeline configs
-    (the simulation is the cost; an estimator more on the same run is nearly free)."""
+def _identify(job, simr: Optional[SimResult] = None) -> Tuple[int, List[RunRecord]]:
+    """Worker: simulate one run once (unless ``simr`` is its simulation) and identify it with
+    each of the given pipeline configs (an estimator more on the same run is nearly free)."""
     idx, spec, configs, precision = job
-    simr = simulate(spec.scenario(), spec.pilot())
+    if simr is None:
+        simr = simulate(spec.scenario(), spec.pilot())
     recs = []
     for config in configs:
         pl = Pipeline(config, precision)
@@ -269,6 +272,19 @@ def _identify(job) -> Tuple[int, List[RunRecord]]:
     return idx, recs
 
 
+_IDENTIFY = _identify
+
+
+def _identify_chunk(chunk) -> List[Tuple[int, List[RunRecord]]]:
+    """Worker: a chunk of jobs, simulated together (``simulate_many``: one per-sample loop for
+    the chunk, the simulation's main cost), then identified one by one. A replaced
+    ``_identify`` (scripts patch it with a one-job function) is called per job, as before."""
+    if _identify is not _IDENTIFY:
+        return [_identify(job) for job in chunk]
+    sims = simulate_many([(spec.scenario(), spec.pilot()) for _, spec, _, _ in chunk])
+    return [_identify(job, simr) for job, simr in zip(chunk, sims)]
+
+
 def _pool_context():
     methods = mp.get_all_start_methods()
     return mp.get_context("fork" if "fork" in methods else "spawn")
@@ -278,7 +294,8 @@ def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Sequence[Config]]], jobs: i
                   progress: bool = True, desc: str = "runs", precision: str = "double", pool=None,
                   bar=None) -> List[List[RunRecord]]:
     """Simulate and identify runs (in order), each once per config of its job: per run the list
-    of records, one per config; ``jobs`` worker processes (1 = in-process)."""
+    of records, one per config; ``jobs`` worker processes (1 = in-process), each given chunks
+    of runs to simulate together (:func:`_identify_chunk`)."""
     work = [(i, spec, tuple(cfgs), precision) for i, (spec, cfgs) in enumerate(jobs_list)]
     out: List[Optional[List[RunRecord]]] = [None] * len(work)
     own_bar = bar is None
@@ -286,16 +303,21 @@ def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Sequence[Config]]], jobs: i
         from tqdm import tqdm
         bar = tqdm(total=len(work), desc=desc, unit="run", file=sys.stderr, disable=not progress,
                    dynamic_ncols=True, leave=False)
+    # equal chunks of at most CHUNK runs, a multiple of the workers: none is left alone at the end
+    workers = max(1, jobs)
+    n = -(-len(work) // (workers * CHUNK)) * workers if work else 0
+    chunks = [work[i * len(work) // n:(i + 1) * len(work) // n] for i in range(n)]
     try:
         if pool is None and jobs <= 1:
-            it = map(_identify, work)
+            it = map(_identify_chunk, chunks)
         elif pool is None:
             raise ValueError("jobs > 1 needs a pool (use run_experiment or pass one)")
         else:
-            it = pool.imap_unordered(_identify, work, chunksize=2)
-        for i, rec in it:
-            out[i] = rec
-            bar.update(1)
+            it = pool.imap_unordered(_identify_chunk, chunks)
+        for done in it:
+            for i, rec in done:
+                out[i] = rec
+            bar.update(len(done))
     finally:
         if own_bar:
             bar.close()
