@@ -854,12 +854,12 @@ def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
         p = math.exp(-T / REMNANT_TAU)
         w = rng.standard_normal(n_s)
         # Stationary start: var of the ZOH AR(1) = (1-p)^2/(1-p^2) = (1-p)/(1+p).
-        w_f = np.empty(n_s)
-        acc = w[0] * math.sqrt((1.0 - p) / (1.0 + p))
-        w_f[0] = acc
-        for wk, k in zip(w[1:].tolist(), range(1, n_s)):   # plain floats: fast, numpy-only
+        acc = float(w[0]) * math.sqrt((1.0 - p) / (1.0 + p))
+        w_f = [acc]
+        for wk in w[1:].tolist():                         # Python floats: no numpy scalars
             acc = p * acc + (1.0 - p) * wk
-            w_f[k] = acc
+            w_f.append(acc)
+        w_f = np.array(w_f)
     if r > 0.0:
         if g_rate is not None and pilot.remnant_scale_after != 1.0:
             w_f = w_f * sigmoid(t, 1.0, pilot.remnant_scale_after, g_rate, t_change)
