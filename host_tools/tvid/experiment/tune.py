@@ -5,8 +5,8 @@
 for TICA; slack delta, decision interval h, n_s, dT for CUSUM; the same for the scale-free kinds
 of tvid_detect.h in their own units: TICA-REL, MA-REL delta a fraction of the centre, MA-SIGMA
 delta in sigmas of the MA window, CUSUM-SIGMA slack and h in sigmas; each two-sided or one-sided
-on the expected side, Ke below / Kedot above; the Kedot and TL detectors ungated or gated on the
-estimate's uncertainty, :data:`GATES`) on the identified traces of a *training* cohort and
+on the expected side, Ke below / Kedot above; the windowed Kedot and TL detectors ungated or
+gated on the estimate's uncertainty, :data:`GATES`) on the identified traces of a *training* cohort and
 picks, per method x parameter, the setting that maximises
 
     J = sum over TV12F and TV12S of (TP - fp_weight * FP)          (default fp_weight = 2)
