@@ -17,7 +17,8 @@ the "truth" row is what the cohort's participants themselves allow. ``--lam``: t
 forgetting factor of the identification (default the paper's), to see how far the estimator's
 memory moves the gap; ``--estimator``: the paper's RLS-ARX (default), the bias-free IV, or the IV
 with its tracking options (iv-t: boost 0.98, hold; docs/ESTIMATORS.md), to see how far a
-bias-free estimate closes it.
+bias-free estimate closes it. The grid is ``tvid tune``'s without the gate on the uncertainty
+(the true gains have no sigma, and both rows must search the same grid).
 """
 from __future__ import annotations
 
@@ -32,10 +33,12 @@ from tvid.experiment.identify_eval import TRACKING
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, ExperimentResult, RunRecord,
                                     _pool_context, identification_config, identify_runs,
                                     tica_centres)
-from tvid.experiment.tune import tune_setting
+from tvid.experiment.tune import GRID, tune_setting
 from tvid.sim import simulate
 from tvid.sim.cohort import COHORT_SPECS, Cohort
 from tvid.tables import text_table
+
+UNGATED = {m: {k: v for k, v in g.items() if k != "gate"} for m, g in GRID.items()}
 
 PARAMS = ("Ke", "Kedot")
 PAPER_LAM = identification_config().lam
@@ -77,7 +80,7 @@ def bound(cohort: Cohort, traces: str, jobs: int = 2, lam: float = PAPER_LAM, es
             pool.join()
     centres = tica_centres(refs, DEFAULT_DETECT_FROM)
     exp = ExperimentResult(cohort, DEFAULT_DETECT_FROM, cfg, centres, refs, recs)
-    tres = tune_setting(exp, lag_constraint="none")
+    tres = tune_setting(exp, grid=UNGATED, lag_constraint="none")
     table = exp.evaluate(tres.setting).table()
     return {k: (c.TP, c.FP, c.FN, tres.setting.describe(k[1], k[2]))
             for k, c in table.items() if k[2] in PARAMS}
