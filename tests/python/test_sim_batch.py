@@ -1,9 +1,10 @@
 # SPDX-License-Identifier: MIT
 """``simulate_many`` (one batched loop over many runs) against ``simulate`` one by one and
-against the scalar per-run loops it replaced, kept here verbatim as the oracle: every field of
+against what the scalar per-run loops gave before batching (pinned digests): every field of
 every SimResult must be bit-identical (raw bytes, signed zeros included); and
-``identify_runs`` (chunks simulated together) against identification of the oracle's runs."""
+``identify_runs`` (chunks simulated together) against identification of single-run simulations."""
 import dataclasses
+import hashlib
 
 import numpy as np
 import pytest
@@ -14,98 +15,31 @@ from tvid.sim.cohort import COHORT_SPECS, Cohort
 from tvid.sim.plant import PilotParams, Scenario, SimResult, simulate, simulate_many
 
 
-# --- oracle: the loops of simulate() before batching (commit 70170bf), verbatim -------------
+# --- oracle: the runs as the scalar loops of simulate() before batching (commit 70170bf) gave
+# them: SHA-256 over every SimResult field, recorded with a verbatim copy of those loops (the
+# copy ran in this file up to commit 1cebee0; the scalar loops themselves still serve simulate()
+# for single runs, so a copy here would only repeat plant._closed_loop).
 
-def _scalar_loop(ft, inj, a1, a2, b0, b1, E, g, h1, h2, nk):
-    """Run the loop for two superposed channels: (ft, no remnant) and (no ft, unit remnant).
-
-    All inputs are Python lists of floats (much faster per element than numpy scalars).
-    The unit remnant enters the second channel's ARX recursion (on its total stick output) as
-    ``inj[k]``; None gives a noise-free run (one channel). Returns lists (y, e, u) per channel.
-    """
-    n_s = len(ft)
-    # e history, offset so that e(j) sits at index j + nk + 1 and e(j < 0) = 0.
-    ef = [0.0] * (n_s + nk + 1)
-    yf_out = [0.0] * n_s
-    uf_out = [0.0] * n_s
-    y = yd = up1 = up2 = 0.0
-    if inj is None:
-        for k in range(n_s):
-            yf_out[k] = y
-            ef[k + nk + 1] = ft[k] - y
-            up = b0[k] * ef[k + 1] + b1[k] * ef[k] - a1[k] * up1 - a2[k] * up2
-            up2 = up1
-            up1 = up
-            uf_out[k] = up
-            y, yd = y + g[k] * yd + h2[k] * up, E[k] * yd + h1[k] * up
-        return (yf_out, ef[nk + 1:], uf_out), None
-    en = [0.0] * (n_s + nk + 1)
-    yn_out = [0.0] * n_s
-    un_out = [0.0] * n_s
-    z = zd = v1 = v2 = 0.0
-    for k in range(n_s):
-        A1 = a1[k]; A2 = a2[k]; B0 = b0[k]; B1 = b1[k]
-        G = g[k]; EE = E[k]; H1 = h1[k]; H2 = h2[k]
-        # channel f: forcing function only
-        yf_out[k] = y
-        ef[k + nk + 1] = ft[k] - y
-        up = B0 * ef[k + 1] + B1 * ef[k] - A1 * up1 - A2 * up2
-        up2 = up1
-        up1 = up
-        uf_out[k] = up
-        y, yd = y + G * yd + H2 * up, EE * yd + H1 * up
-        # channel n: unit remnant only (e = -y)
-        yn_out[k] = z
-        en[k + nk + 1] = -z
-        v = B0 * en[k + 1] + B1 * en[k] - A1 * v1 - A2 * v2 + inj[k]
-        v2 = v1
-        v1 = v
-        un_out[k] = v
-        z, zd = z + G * zd + H2 * v, EE * zd + H1 * v
-    return (yf_out, ef[nk + 1:], uf_out), (yn_out, en[nk + 1:], un_out)
+def _digest(res: SimResult) -> str:
+    m = hashlib.sha256()
+    for f in dataclasses.fields(SimResult):
+        x = getattr(res, f.name)
+        if isinstance(x, np.ndarray):
+            m.update(x.tobytes())
+        elif isinstance(x, float):
+            m.update(np.float64(x).tobytes())
+        else:
+            m.update(repr(x).encode())
+    return m.hexdigest()[:16]
 
 
-def _scalar_loop_var(ft, inj, a1, a2, b0, b1, E, g, h1, h2, i0, nkm):
-    """``_scalar_loop`` with a per-sample delay: the pilot reads ``ef[i0[k]]`` = e(k - nk_k)
-    and ``ef[i0[k] - 1]`` = e(k - nk_k - 1), ``i0[k] = k - nk_k + nkm + 1``, ``nkm`` = max nk_k."""
-    n_s = len(ft)
-    chans = [(ft, None)] if inj is None else [(ft, None), ([0.0] * n_s, inj)]
-    out = []
-    for src, noise in chans:
-        eh = [0.0] * (n_s + nkm + 1)
-        yo = [0.0] * n_s
-        uo = [0.0] * n_s
-        y = yd = up1 = up2 = 0.0
-        for k in range(n_s):
-            yo[k] = y
-            eh[k + nkm + 1] = src[k] - y
-            j = i0[k]
-            up = b0[k] * eh[j] + b1[k] * eh[j - 1] - a1[k] * up1 - a2[k] * up2
-            if noise is not None:
-                up += noise[k]
-            up2 = up1
-            up1 = up
-            uo[k] = up
-            y, yd = y + g[k] * yd + h2[k] * up, E[k] * yd + h1[k] * up
-        out.append((yo, eh[nkm + 1:], uo))
-    return out[0], (out[1] if inj is not None else None)
-
-
-def _oracle(scenario, pilot, seed=None):
-    """simulate() as it was: the same preparation and finish around the scalar loops."""
-    run = plant._prepare(scenario, pilot, seed)
-    inj = None if run.inj is None else run.inj.tolist()
-    th = run.theta
-    args = [a.tolist() for a in (th[:, 0], th[:, 1], th[:, 2], th[:, 3], *run.ce)]
-    if pilot.tau_drift_sd > 0.0:
-        nk_k = run.delay
-        nkm = int(nk_k.max())
-        i0 = (np.arange(len(nk_k)) - nk_k + nkm + 1).tolist()
-        chf, chn = _scalar_loop_var(run.ft.tolist(), inj, *args, i0, nkm)
-    else:
-        chf, chn = _scalar_loop(run.ft.tolist(), inj, *args, run.fields["nk_true"])
-    arrays = lambda ch: None if ch is None else tuple(np.asarray(v, dtype=np.float64) for v in ch)
-    return plant._finish(run, arrays(chf), arrays(chn))
+# _mixed_batch(), in order
+PINS = ["3c1b32de8a7ca82c", "2bf32e96f6c1901d", "84328ea297099824", "6c97ae3ec52bd099", "531b25730283377f",
+        "d87f4365baa87aa3", "40968c3435a3bc26", "8d63ea5d6c1396cc", "b3762cdd9289d7ba", "56052b381039c7c0",
+        "d87f4365baa87aa3", "59cba83c08077455", "8d63ea5d6c1396cc", "0ad41478eb7cc746", "c356faa43481a61a",
+        "958d2a198de7508a", "bfe090fe72306f21", "165b7991bef7dd4a", "43a8e030b9a244cd", "92da4aade228a46b",
+        "d27acce4599e13fc", "2fa691d8b0efd05e", "108e559aaff370e9", "4e664d62099643af", "7f45b71ad1aa671b",
+        "af9ced2ec954c354", "1e93c352d22ff805", "6aeb62cf6ca43ca0", "90b1cf41203acb37", "97375b3d405d7e72"]
 
 
 def _assert_bit_identical(a: SimResult, b: SimResult):
@@ -160,19 +94,21 @@ def test_batch_covers_the_cases(batch):
     assert {s.condition for s, _ in pairs} == {"TI", "TV12F", "TV12S"}
 
 
-def test_simulate_many_is_simulate_and_the_scalar_loop_bit_for_bit(batch):
+def test_simulate_many_is_simulate_and_the_pinned_runs_bit_for_bit(batch):
     pairs, many = batch
     assert len(many) == len(pairs)
-    for (sc, pp), got in zip(pairs, many):
-        _assert_bit_identical(got, _oracle(sc, pp))
+    assert len(PINS) == len(pairs)
+    for (sc, pp), got, pin in zip(pairs, many, PINS):
+        assert _digest(got) == pin
         _assert_bit_identical(got, simulate(sc, pp))
 
 
 def test_simulate_many_seed_override_and_empty():
     sc, pp = Scenario("TV12F", run_in=5.0, seed=1), PilotParams.default("TV12F")
     got = simulate_many([(sc, pp, 9), (sc, pp)])
-    _assert_bit_identical(got[0], _oracle(sc, pp, 9))
-    _assert_bit_identical(got[1], _oracle(sc, pp))
+    assert [_digest(r) for r in got] == ["15116ebe2de7a42b", "338c299abacdca59"]
+    _assert_bit_identical(got[0], simulate(sc, pp, 9))
+    _assert_bit_identical(got[1], simulate(sc, pp))
     assert simulate_many([]) == []
 
 
@@ -186,7 +122,7 @@ def test_identify_runs_in_chunks_is_per_run_identification(monkeypatch):
     assert len(specs) % 4 and len(got) == len(specs)
     for i, (spec, recs) in enumerate(zip(specs, got)):
         _, want = runner._identify((i, spec, tuple(cfgs), "double"),
-                                   _oracle(spec.scenario(), spec.pilot()))
+                                   simulate(spec.scenario(), spec.pilot()))
         assert len(recs) == len(want) == 2
         for r, w in zip(recs, want):
             assert r.spec == w.spec and r.pipeline == w.pipeline and r.check == w.check == 0
