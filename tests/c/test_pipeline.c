@@ -379,6 +379,14 @@ static void test_four_detectors(void)
  * negative-gain pilot (Ke < 0, gains valid) the TL detector never has a band. Pilot 1 doubles
  * Kedot at 80 s (TL x 2): the MA detector on TL above confirms after the change.
  */
+/* Every field of two detections equal (the centre bit for bit). */
+static bool same_detection(const tvid_detection_t *a, const tvid_detection_t *b)
+{
+    return (memcmp(&a->centre, &b->centre, sizeof(a->centre)) == 0) && (a->band_valid == b->band_valid) &&
+           (a->raw == b->raw) && (a->confirmed == b->confirmed) && (a->confirmed_now == b->confirmed_now) &&
+           (a->onset == b->onset) && (a->confirmation == b->confirmation);
+}
+
 static void test_tl_param(void)
 {
     const double ke_of_run[2] = {TV_KE, -TV_KE};
@@ -427,12 +435,7 @@ static void test_tl_param(void)
             tvid_detector_step(&ref, ok ? (o.params.kedot / o.params.ke) : (tvid_real_t)0,
                                ok && (k >= c.detect_start), &want);
             const tvid_detection_t *got = &o.det[0];
-            differ += ((memcmp(&want.centre, &got->centre, sizeof(want.centre)) == 0) &&
-                       (want.band_valid == got->band_valid) && (want.raw == got->raw) &&
-                       (want.confirmed == got->confirmed) && (want.confirmed_now == got->confirmed_now) &&
-                       (want.onset == got->onset) && (want.confirmation == got->confirmation))
-                          ? 0
-                          : 1;
+            differ += same_detection(&want, got) ? 0 : 1;
         }
         CHECK_EQ_INT(differ, 0);
         CHECK(gains > 10000L);
@@ -1033,12 +1036,7 @@ static void test_gate(void)
             tvid_detector_step(&ref[i], v, valid && open, &want);
             const tvid_detection_t *got = &o.det[i];
             raws += got->raw ? 1 : 0;
-            differ += ((memcmp(&want.centre, &got->centre, sizeof(want.centre)) == 0) &&
-                       (want.band_valid == got->band_valid) && (want.raw == got->raw) &&
-                       (want.confirmed == got->confirmed) && (want.onset == got->onset) &&
-                       (want.confirmation == got->confirmation))
-                          ? 0
-                          : 1;
+            differ += same_detection(&want, got) ? 0 : 1;
         }
     }
     CHECK_EQ_INT(differ, 0);
