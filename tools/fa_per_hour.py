@@ -34,7 +34,7 @@ from dataclasses import replace
 import numpy as np
 
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, FIXED_CENTRE, Setting, _pool_context,
-                                    identification_config, identify_runs, tica_centres, watch_mask)
+                                    detector_mask, identification_config, identify_runs, tica_centres)
 from tvid.experiment.tune import GATES, GRID
 from tvid.lib.pipeline import TraceDetector
 from tvid.sim.cohort import Cohort
@@ -46,9 +46,7 @@ N_CENTRE_RUNS = 3      # TI runs per participant that give the TICA centres (not
 def alarms(rec, det, detect_from: float) -> int:
     """Confirmed alarms on one run, the detector restarted after each."""
     p = getattr(rec, det.param)
-    w = watch_mask(rec, detect_from)
-    if det.gate:
-        w &= rec.gate(det.param, det.gate)
+    w = detector_mask(rec, det, detect_from)
     n, k0 = 0, 0
     while k0 < p.size:
         d = TraceDetector(det, rec.T).run(p[k0:], w[k0:])

@@ -55,7 +55,7 @@ from tvid.sim.plant import SimResult, simulate, simulate_many
 __all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS", "PARAMS",
            "DEFAULT_DETECT_FROM", "Setting", "paper_setting", "default_setting",
            "identification_config", "run_experiments", "RunRecord", "ExperimentResult", "Evaluation",
-           "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask",
+           "run_experiment", "identify_runs", "tica_centres", "evaluate", "watch_mask", "detector_mask",
            "check_pipeline_detections", "EXPECTED_SIDE", "DETECT_PARAMS", "DETECTOR_KEYS",
            "TL_METHODS", "detect_outcome"]
 
@@ -379,12 +379,16 @@ class Evaluation:
         return list(self.outcomes.keys())
 
 
-def run_detector(rec: RunRecord, det: Detector, detect_from: Optional[float], precision: str = "double"):
-    p = getattr(rec, det.param)
+def detector_mask(rec: RunRecord, det: Detector, detect_from: Optional[float],
+                  precision: str = "double") -> np.ndarray:
+    """The samples ``det`` sees on ``rec``: :func:`watch_mask`, less those its gate shuts."""
     w = watch_mask(rec, detect_from)
-    if det.gate:
-        w &= rec.gate(det.param, det.gate, precision)
-    return TraceDetector(det, rec.T, precision).run(p, w)
+    return (w & rec.gate(det.param, det.gate, precision)) if det.gate else w
+
+
+def run_detector(rec: RunRecord, det: Detector, detect_from: Optional[float], precision: str = "double"):
+    return TraceDetector(det, rec.T, precision).run(getattr(rec, det.param),
+                                                    detector_mask(rec, det, detect_from, precision))
 
 
 def detect_outcome(rec: RunRecord, det: Detector, detect_from: Optional[float],
