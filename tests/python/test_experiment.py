@@ -6,10 +6,12 @@
 Small cohorts only (2 participants, one run-in level, one repetition: 4 protocol runs), so the
 whole file runs in a few seconds.
 """
+import itertools
 import json
 import math
 import os
 import re
+from dataclasses import replace
 from pathlib import Path
 
 import numpy as np
@@ -280,20 +282,27 @@ def test_fast_path_families_in_one_pass_match_one_at_a_time(small_exp):
 
 
 def test_detect_outcome_is_run_detectors_memoised(small_exp):
-    """The memoised outcome equals libtvid's TraceDetector run on every record and detector of
-    the default setting, and a second call is served from the record's memo."""
+    """The memoised outcome (TraceDetector.first: fed up to the first confirmation) equals
+    libtvid's TraceDetector run over the whole trace on every record and detector of the
+    default setting, each windowed one also gated, and a second call is served from the
+    record's memo."""
     s = ex.default_setting()
+    n_conf = 0
     for r in small_exp.records + small_exp.refs:
         for (m, p) in s.keys():
             c = small_exp.centres[r.spec.participant.pid][p] if m in ex.FIXED_CENTRE else 0.0
-            d = s.detector(m, p, c)
-            for df in (small_exp.detect_from, None):
+            d0 = s.detector(m, p, c)
+            for d, df in itertools.product(
+                    [d0] + ([] if m in ex.FIXED_CENTRE else [replace(d0, gate=0.2)]),
+                    (small_exp.detect_from, None)):
                 want = ex.run_detector(r, d, df)
                 got = ex.detect_outcome(r, d, df)
                 assert (got.confirmed, got.onset, got.confirmation, got.onset_time,
                         got.confirmation_time) == (want.confirmed, want.onset, want.confirmation,
                                                    want.onset_time, want.confirmation_time)
                 assert ex.detect_outcome(r, d, df) is got
+                n_conf += got.confirmed
+    assert n_conf > 0
 
 
 @pytest.mark.parametrize("method", ("MA-SIGMA", "CUSUM-SIGMA"))
@@ -301,13 +310,11 @@ def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
     """A stretch held constant (a frozen estimate) gives s = 0: libtvid has no band there (a
     non-detection that ends a raw run, no CUSUM update), and the jump out of it is many sigmas;
     the fast path does the same, candidate by candidate."""
-    from dataclasses import replace as dc_replace
-
     recs = []
     for r in small_exp.records:
         kedot = r.Kedot.copy()
         kedot[3000:4200] = kedot[3000]            # > 2 n_s valid samples for n_s 250 and 500
-        recs.append(dc_replace(r, Kedot=kedot))
+        recs.append(replace(r, Kedot=kedot))
     # ungated: a gate would shut samples of the stretch (its sigma is the original trace's), and
     # a window only partly constant is not the case under test
     cands = [d for d in tune.candidates(method, "Kedot") if d.n_s in (250, 500) and not d.gate]

@@ -41,7 +41,7 @@ import math
 import multiprocessing as mp
 import sys
 import time
-from dataclasses import asdict, astuple, dataclass, field, replace
+from dataclasses import asdict, dataclass, field, fields, replace
 from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
@@ -399,12 +399,12 @@ def detect_outcome(rec: RunRecord, det: Detector, detect_from: Optional[float],
     matrix, a tuned family that several folds choose alike), and the libtvid detector is
     deterministic, so it runs once per record, detector and watch start."""
     cache = rec.__dict__.setdefault("_detect_cache", {})
-    key = (astuple(det), int(round(run_detect_from(detect_from, rec.run_in) / rec.T)), precision)
+    key = (tuple(getattr(det, f.name) for f in fields(det)),
+           int(round(run_detect_from(detect_from, rec.run_in) / rec.T)), precision)
     hit = cache.get(key)
     if hit is None:
-        d = run_detector(rec, det, detect_from, precision)
-        hit = cache[key] = Detection(d.detector, None, None, d.confirmed, d.onset, d.confirmation,
-                                     d.T)
+        hit = cache[key] = TraceDetector(det, rec.T, precision).first(
+            getattr(rec, det.param), detector_mask(rec, det, detect_from, precision))
     return hit
 
 

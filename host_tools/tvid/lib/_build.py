@@ -67,6 +67,20 @@ int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, 
     return 0;
 }
 
+/* tvid_py_detect's outcome alone: samples are fed until the first confirmation, which the
+ * detector latches (onset, confirmation), or the end. Returns the number of samples fed. */
+size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n)
+{
+    tvid_detection_t d;
+    for (size_t i = 0; i < n; i++) {
+        tvid_detector_step(det, (tvid_real_t)p[i], valid[i] != 0, &d);
+        if (d.confirmed) {
+            return i + 1u;
+        }
+    }
+    return n;
+}
+
 /* The bus node for Python: the emit callback appends to a fixed-size out-buffer that Python
  * reads (out[0 .. n_out)) and empties (n_out = 0, or tvid_py_node_drain); frames that do not
  * fit are counted in dropped, never written past the buffer. */

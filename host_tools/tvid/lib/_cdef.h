@@ -198,6 +198,7 @@ int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const dou
                 double *sigma, uint8_t *sig_flags);
 int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                    double *centre, uint8_t *flags);
+size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n);
 
 /* ---- tvid_can.h: CAN frame codec of the bus protocol (protocol/tvid.dbc) ---- */
 #define TVID_CAN_DLC ...

@@ -568,19 +568,34 @@ class TraceDetector:
         if s != 0:
             raise TvidError(s, f"invalid detector {detector}", status_name(s, precision))
 
-    def run(self, p, valid=None) -> Detection:
-        """Feed the trace p (invalid where ``valid`` is False or p is NaN); continues from the state."""
+    @staticmethod
+    def _inputs(p, valid):
         p = np.ascontiguousarray(p, dtype=np.float64)
         v = np.isfinite(p) if valid is None else (np.asarray(valid, dtype=bool) & np.isfinite(p))
         v = np.ascontiguousarray(v, dtype=np.uint8)
         if p.ndim != 1 or v.shape != p.shape:
             raise ValueError("p and valid must be 1-D arrays of equal length")
+        return p, v
+
+    def run(self, p, valid=None) -> Detection:
+        """Feed the trace p (invalid where ``valid`` is False or p is NaN); continues from the state."""
+        p, v = self._inputs(p, valid)
         centre = np.empty(p.size)
         flags = np.empty(p.size, dtype=np.uint8)
         ffi = self._ffi
         self._lib.tvid_py_detect(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
                                  p.size, ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
         return _detection(self._det, self.detector, np.where(flags & 1, centre, np.nan), (flags & 2) != 0, self.T)
+
+    def first(self, p, valid=None) -> Detection:
+        """:meth:`run`'s outcome (confirmed, onset, confirmation) without its per-sample centre
+        and raw arrays (None), at less cost: the trace is fed only up to the first
+        confirmation, which the detector latches; its state is then that after the confirming
+        sample."""
+        p, v = self._inputs(p, valid)
+        self._lib.tvid_py_detect_first(self._det, self._ffi.from_buffer("double[]", p),
+                                       self._ffi.from_buffer("uint8_t[]", v), p.size)
+        return _detection(self._det, self.detector, None, None, self.T)
 
     def check(self) -> int:
         return int(self._lib.tvid_detector_check(self._det))
