@@ -61,10 +61,16 @@ static const char usage_text[] =
     "  --det SPEC            add a detector; the first --det replaces the default bank.\n"
     "                        SPEC = PARAM,METHOD[,delta=X][,dT=S][,n_s=N][,centre=X]\n"
     "                               [,side=both|above|below][,h=X][,gate=X]\n"
-    "                        PARAM Ke|Kedot|zeta|omega|TL, METHOD MA|TICA|CUSUM; defaults as\n"
-    "                        tvid.Detector: delta 0.02, dT 3, n_s 1500, centre 0, both, h 0;\n"
-    "                        gate X > 0: the detector skips estimates whose sd exceeds X\n"
-    "                        times the parameter (tvid_pipeline.h det_gate); implies --sigma\n"
+    "                        PARAM Ke|Kedot|zeta|omega|TL; METHOD (tvid.Detector's):\n"
+    "                          MA|TICA|CUSUM         absolute delta (CUSUM: and h)\n"
+    "                          MA-REL|TICA-REL       band delta |c|, c the MA or centre\n"
+    "                                                (TICA-REL: centre != 0)\n"
+    "                          MA-SIGMA|CUSUM-SIGMA  delta (and h) in units of the\n"
+    "                                                window's sd (n_s >= 2)\n"
+    "                        defaults as tvid.Detector: delta 0.02, dT 3, n_s 1500,\n"
+    "                        centre 0, both, h 0; gate X > 0: the detector skips\n"
+    "                        estimates whose sd exceeds X times the parameter\n"
+    "                        (tvid_pipeline.h det_gate); implies --sigma\n"
     "  --det none            an empty bank (parameters only, no detection)\n"
     "  -q, --quiet           no start-up line on stderr\n"
     "  -h, --help            this text\n"
@@ -123,19 +129,50 @@ static int seconds_to_samples(double seconds, double t_s, uint32_t *out)
 
 typedef struct
 {
+    const char *spec; /* the --det argument, for messages */
     tvid_param_t param;
     tvid_detect_config_t cfg;
     double dT;
     double gate;
 } det_spec_t;
 
-static int parse_det(const char *spec, det_spec_t *d)
+/* METHOD: tvid.Detector's method names (host_tools/tvid/lib/pipeline.py, _METHODS). */
+typedef struct
 {
-    char buf[256];
+    const char *name;
+    tvid_detect_kind_t kind;
+} det_method_t;
+
+static const det_method_t det_methods[] = {
+    {"MA", TVID_DETECT_MA},
+    {"TICA", TVID_DETECT_TICA},
+    {"CUSUM", TVID_DETECT_CUSUM},
+    {"MA-REL", TVID_DETECT_MA_REL},
+    {"TICA-REL", TVID_DETECT_TICA_REL},
+    {"MA-SIGMA", TVID_DETECT_MA_SIGMA},
+    {"CUSUM-SIGMA", TVID_DETECT_CUSUM_SIGMA}};
+#define DET_METHODS_N ((sizeof det_methods) / (sizeof det_methods[0]))
+
+typedef enum
+{
+    DET_OK = 0,
+    DET_BAD_SPEC,  /* malformed, or a bad key or value */
+    DET_BAD_PARAM, /* unknown PARAM (in bad) */
+    DET_BAD_METHOD /* unknown METHOD (in bad) */
+} det_parse_t;
+
+#define DET_SPEC_MAX 256U
+
+/* Parses SPEC into d (d->spec = spec); an unknown PARAM or METHOD is copied into bad. */
+static det_parse_t parse_det(const char *spec, det_spec_t *d, char bad[DET_SPEC_MAX])
+{
+    char buf[DET_SPEC_MAX];
+    bad[0] = '\0';
     if (strlen(spec) >= sizeof buf)
     {
-        return -1;
+        return DET_BAD_SPEC;
     }
+    d->spec = spec;
     (void)strcpy(buf, spec);
     d->cfg.kind = TVID_DETECT_MA;
     d->cfg.side = TVID_SIDE_BOTH;
@@ -149,7 +186,7 @@ static int parse_det(const char *spec, det_spec_t *d)
     char *tok = strtok_r(buf, ",", &save);
     if (tok == NULL)
     {
-        return -1;
+        return DET_BAD_SPEC;
     }
     if (strcmp(tok, "Ke") == 0)
     {
@@ -173,36 +210,32 @@ static int parse_det(const char *spec, det_spec_t *d)
     }
     else
     {
-        return -1;
+        (void)snprintf(bad, DET_SPEC_MAX, "%s", tok);
+        return DET_BAD_PARAM;
     }
     tok = strtok_r(NULL, ",", &save);
     if (tok == NULL)
     {
-        return -1;
+        return DET_BAD_SPEC;
     }
-    if (strcmp(tok, "MA") == 0)
+    size_t m = 0U;
+    while ((m < DET_METHODS_N) && (strcmp(tok, det_methods[m].name) != 0))
     {
-        d->cfg.kind = TVID_DETECT_MA;
+        m++;
     }
-    else if (strcmp(tok, "TICA") == 0)
+    if (m == DET_METHODS_N)
     {
-        d->cfg.kind = TVID_DETECT_TICA;
+        (void)snprintf(bad, DET_SPEC_MAX, "%s", tok);
+        return DET_BAD_METHOD;
     }
-    else if (strcmp(tok, "CUSUM") == 0)
-    {
-        d->cfg.kind = TVID_DETECT_CUSUM;
-    }
-    else
-    {
-        return -1;
-    }
+    d->cfg.kind = det_methods[m].kind;
     while ((tok = strtok_r(NULL, ",", &save)) != NULL)
     {
         char *eq = strchr(tok, '=');
         double v = 0.0;
         if (eq == NULL)
         {
-            return -1;
+            return DET_BAD_SPEC;
         }
         *eq = '\0';
         const char *key = tok;
@@ -223,19 +256,19 @@ static int parse_det(const char *spec, det_spec_t *d)
             }
             else
             {
-                return -1;
+                return DET_BAD_SPEC;
             }
         }
         else if (strcmp(key, "n_s") == 0)
         {
             if (parse_u32(val, 0xFFFFFFFFUL, &d->cfg.ma_len) != 0)
             {
-                return -1;
+                return DET_BAD_SPEC;
             }
         }
         else if (parse_real(val, &v) != 0)
         {
-            return -1;
+            return DET_BAD_SPEC;
         }
         else if (strcmp(key, "delta") == 0)
         {
@@ -259,11 +292,52 @@ static int parse_det(const char *spec, det_spec_t *d)
         }
         else
         {
-            return -1;
+            return DET_BAD_SPEC;
         }
     }
-    return 0;
+    return DET_OK;
 }
+
+/* The usage error for what parse_det() refused: an unknown PARAM or METHOD (bad) named, with
+ * the names it knows, else the whole SPEC. */
+static int det_parse_error(det_parse_t rc, const char *spec, const char *bad)
+{
+    if (rc == DET_BAD_PARAM)
+    {
+        return usage_error("--det: unknown PARAM '%s' (Ke|Kedot|zeta|omega|TL)", bad);
+    }
+    if (rc != DET_BAD_METHOD)
+    {
+        return usage_error("--det: bad SPEC '%s' (see --help)", spec);
+    }
+    char names[DET_SPEC_MAX] = ""; /* "MA|TICA|...": the names fill a fifth of it */
+    size_t n = 0U;
+    for (size_t m = 0U; m < DET_METHODS_N; m++)
+    {
+        const int w =
+            snprintf(&names[n], (sizeof names) - n, "%s%s", (m == 0U) ? "" : "|", det_methods[m].name);
+        if ((w < 0) || ((size_t)w >= ((sizeof names) - n)))
+        {
+            break;
+        }
+        n += (size_t)w;
+    }
+    char msg[2U * DET_SPEC_MAX];
+    (void)snprintf(msg, sizeof msg, "--det: unknown METHOD '%s' (%s)", bad, names);
+    return usage_error("%s", msg);
+}
+
+/* Why tvid_detect_config_check (tvid_detect.h) refuses a detector. */
+#if TVID_WITH_SCALE_FREE
+#define DET_REFUSED_BUILD ""
+#else
+#define DET_REFUSED_BUILD "; this build has no scale-free methods (TVID_SCALE_FREE=OFF)"
+#endif
+#define DET_STR_(x) #x
+#define DET_STR(x) DET_STR_(x)
+#define DET_REFUSED                                                                                \
+    "--det: libtvid refuses '%s' (tvid_detect_config_check: delta, h >= 0; n_s 1.."               \
+    DET_STR(TVID_MA_LEN_MAX) ", >= 2 for *-SIGMA; TICA-REL needs centre != 0" DET_REFUSED_BUILD ")"
 
 static int parse_theta0(const char *s, tvid_real_t theta0[TVID_RLS_NPARAM])
 {
@@ -397,6 +471,8 @@ int main(int argc, char **argv)
     det_spec_t dets[TVID_DETECTORS_MAX];
     uint32_t n_det = 0U;
     bool det_given = false;
+    char bad[DET_SPEC_MAX];
+    det_parse_t det_rc = DET_OK;
     uint32_t u32 = 0U;
     double v = 0.0;
     int opt;
@@ -527,9 +603,10 @@ int main(int argc, char **argv)
             {
                 return usage_error("--det: too many detectors (TVID_DETECTORS_MAX), at '%s'", optarg);
             }
-            if (parse_det(optarg, &dets[n_det]) != 0)
+            det_rc = parse_det(optarg, &dets[n_det], bad);
+            if (det_rc != DET_OK)
             {
-                return usage_error("--det: bad SPEC '%s' (see --help)", optarg);
+                return det_parse_error(det_rc, optarg, bad);
             }
             n_det++;
             break;
@@ -579,6 +656,11 @@ int main(int argc, char **argv)
             if (seconds_to_samples(dets[i].dT, t_s, &cfg.pipeline.det[i].dwell) != 0)
             {
                 return usage_error("%s", "--det: dT must be >= 0");
+            }
+            /* The check tvid_pipeline_init applies to each detector: tvid.Pipeline refuses the same. */
+            if (tvid_detect_config_check(&cfg.pipeline.det[i]) != TVID_OK)
+            {
+                return usage_error(DET_REFUSED, dets[i].spec);
             }
         }
     }

@@ -5,7 +5,8 @@
 # (candump -L lines only), stderr must carry the exact counters; testdata/reorder_tail.log with
 # --reorder 2 checks the end of input (tvid_node_finish). When can-utils is
 # installed, its log2long must read the output back (an independent parser).
-# Usage: cmake -DFW=<tvid-fw> -DDATA=<testdata dir> -DOUT=<scratch dir> -P test_pipe.cmake
+# Usage: cmake -DFW=<tvid-fw> -DDATA=<testdata dir> -DOUT=<scratch dir> [-DSCALE_FREE=ON|OFF]
+#        -P test_pipe.cmake  (SCALE_FREE: the build's TVID_SCALE_FREE, default ON)
 file(MAKE_DIRECTORY ${OUT})
 
 execute_process(COMMAND ${FW} --bus pipe
@@ -70,5 +71,40 @@ foreach(bad "--no-such-flag" "--id-base;2033" "--det;Kedot,XX" "--max-hold;101" 
                     RESULT_VARIABLE rc TIMEOUT 20)
     if(NOT rc EQUAL 2)
         message(FATAL_ERROR "tvid-fw ${bad}: exit ${rc}, expected 2")
+    endif()
+endforeach()
+
+# --det METHOD: every one of tvid.Detector's names is accepted (the scale-free ones refused by a
+# build without them, naming the option); an unknown one, or a detector libtvid refuses, is a
+# usage error that names it.
+if(NOT DEFINED SCALE_FREE)
+    set(SCALE_FREE ON)
+endif()
+foreach(method MA TICA CUSUM MA-REL TICA-REL MA-SIGMA CUSUM-SIGMA)
+    execute_process(COMMAND ${FW} --det Kedot,${method},centre=0.02,n_s=10
+                    INPUT_FILE ${DATA}/small.log OUTPUT_QUIET ERROR_VARIABLE err RESULT_VARIABLE rc TIMEOUT 20)
+    if(method MATCHES "-" AND NOT SCALE_FREE)
+        string(FIND "${err}" "TVID_SCALE_FREE=OFF" at)
+        set(want 2)
+    else()
+        string(FIND "${err}" "1 detector(s)" at)
+        set(want 0)
+    endif()
+    if(NOT rc EQUAL want OR at LESS 0)
+        message(FATAL_ERROR "tvid-fw --det Kedot,${method}: exit ${rc} (want ${want}):\n${err}")
+    endif()
+endforeach()
+foreach(case "Kedot,MA-FOO|unknown METHOD 'MA-FOO' (MA|TICA|CUSUM|MA-REL|TICA-REL|MA-SIGMA|CUSUM-SIGMA)"
+             "Kedo,MA|unknown PARAM 'Kedo'" "Ke,TICA-REL|libtvid refuses 'Ke,TICA-REL'"
+             "Ke,CUSUM,h=-1|libtvid refuses 'Ke,CUSUM,h=-1'")
+    string(FIND "${case}" "|" bar)
+    string(SUBSTRING "${case}" 0 ${bar} spec)
+    math(EXPR bar "${bar} + 1")
+    string(SUBSTRING "${case}" ${bar} -1 want)
+    execute_process(COMMAND ${FW} --det ${spec} INPUT_FILE ${DATA}/small.log OUTPUT_QUIET
+                    ERROR_VARIABLE err RESULT_VARIABLE rc TIMEOUT 20)
+    string(FIND "${err}" "tvid-fw: error: --det: ${want}" at)
+    if(NOT rc EQUAL 2 OR at LESS 0)
+        message(FATAL_ERROR "tvid-fw --det ${spec}: exit ${rc} (want 2), stderr lacks '${want}':\n${err}")
     endif()
 endforeach()
