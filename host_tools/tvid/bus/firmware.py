@@ -90,8 +90,10 @@ def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
     if tuple(c.theta0) != tuple(Config().theta0):
         raise ValueError("tvid-fw has no --theta0: the firmware always starts from the paper's theta0")
     for d in c.detectors:
-        args += ["--det", f"{d.param},{d.method},delta={d.delta!r},dT={d.dT!r},n_s={int(d.n_s)},"
-                          f"centre={d.centre!r},side={d.side},h={d.h!r}" + (f",gate={d.gate!r}" if d.gate else "")]
+        # float() first: a numpy float's repr ("np.float64(0.1)") is no number to tvid-fw
+        delta, dT, centre, h, gate = (repr(float(x)) for x in (d.delta, d.dT, d.centre, d.h, d.gate))
+        args += ["--det", f"{d.param},{d.method},delta={delta},dT={dT},n_s={int(d.n_s)},"
+                          f"centre={centre},side={d.side},h={h}" + (f",gate={gate}" if d.gate else "")]
     if not c.detectors:
         raise ValueError("tvid-fw needs at least one detector (its default bank is MA Ke, MA Kedot)")
     if c.sigma:
