@@ -18,6 +18,7 @@ import subprocess
 import sys
 import time
 from contextlib import redirect_stdout
+from dataclasses import replace
 from pathlib import Path
 
 import can
@@ -32,7 +33,7 @@ from tvid.bus.offline import offline_reference
 from tvid.bus.protocol import Protocol, to_wire_bits
 from tvid.bus.stream import build_stream, parse_fault
 from tvid.lib.node import COUNTER_NAMES
-from tvid.lib.pipeline import Config
+from tvid.lib.pipeline import _METHODS as METHODS, Config
 from hil_checks import check_common, in_order_expectation, kinds, same_as_offline
 
 REPO = Path(__file__).resolve().parents[2]
@@ -233,6 +234,73 @@ def test_gated_detectors_on_the_bus_are_the_offline_ones(fw):
     got = [h.decoded.detection(i) for i in range(3)]
     assert got == [(d.onset, d.confirmation) if d.confirmed else (None, None) for d in ref.detections]
     assert not np.array_equal(ref.detections[0].raw, ref.detections[2].raw)   # the gate acted
+
+
+def test_scale_free_detectors_on_the_bus_are_the_offline_ones(fw):
+    """tvid-fw --det with every scale-free METHOD (tvid.Detector's names) detects on the bus as
+    the offline pipeline with the same Config: a full bank (TVID_DETECTORS_MAX) of TICA-REL
+    (non-zero centre), MA-REL (gated), MA-SIGMA and CUSUM-SIGMA on Ke, Kedot and TL; raw,
+    confirmed and band-valid bits on every sample, onsets and confirmations. Each detector
+    confirms in the run, so the comparison is not one of empty detections."""
+    from tvid import Detector
+    from tvid.lib.pipeline import DETECTORS_MAX
+    # the centre a numpy float, as a median-derived one is: fw_args_from_config passes its repr
+    dets = [Detector("Ke", "TICA-REL", delta=0.2, dT=0.5, centre=np.float64(0.09), side="below"),
+            Detector("Kedot", "MA-REL", delta=0.2, dT=0.5, n_s=500, gate=0.08),
+            Detector("TL", "MA-SIGMA", delta=3.0, dT=0.25, n_s=300),
+            Detector("Kedot", "CUSUM-SIGMA", delta=0.5, dT=0.25, n_s=300, h=8.0, side="above")]
+    assert len(dets) == DETECTORS_MAX
+    cfg = Config(sigma=True, detectors=dets)
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=4000)
+    assert h.offline["identical"], h.offline
+    ref = tvid_pipeline_on(h, cfg)
+    conf = offline_reference(h.e32, h.u32, cfg)[1]
+    same_as_offline(h, ref, conf)                       # raw and confirmed bits, per detector
+    for i, d in enumerate(ref.detections):
+        assert np.array_equal(((h.decoded.band_valid >> i) & 1) == 1, np.isfinite(d.centre)), d.detector.name
+    assert all(d.confirmed for d in ref.detections), [d.detector.name for d in ref.detections if not d.confirmed]
+    for i, d in enumerate(ref.detections):
+        on, cf = h.decoded.detection(i)
+        assert cf == d.confirmation, d.detector.name
+        if d.detector.method == "CUSUM-SIGMA":
+            # the bus carries no onset: the bits give the raw run's start, the CUSUM's onset is
+            # its change-time estimate, at or before it
+            assert d.onset <= on < cf, (d.onset, on, cf)
+        else:
+            assert on == d.onset, d.detector.name
+    ungated = tvid_pipeline_on(h, Config(sigma=True, detectors=[replace(dets[1], gate=0.0)]))
+    assert not np.array_equal(ungated.detections[0].raw, ref.detections[1].raw)   # the gate acted
+
+
+@pytest.mark.parametrize("method", sorted(METHODS))     # tvid.Detector's names (pipeline._METHODS)
+def test_fw_det_accepts_every_tvid_detector_method(fw, method):
+    """tvid-fw --det takes each of tvid.Detector's method names (a new one must reach the
+    firmware too): a bank of that method starts and stops cleanly on an empty stream."""
+    p = subprocess.run([fw, "--det", f"Kedot,{method},centre=0.02,n_s=10"], stdin=subprocess.DEVNULL,
+                       capture_output=True, text=True, timeout=20)
+    assert p.returncode == 0, p.stderr
+    assert "1 detector(s)" in p.stderr
+
+
+def test_fw_det_unknown_method_or_refused_detector_is_a_usage_error(fw):
+    """An unknown METHOD is a usage error (exit 2) naming it; a detector libtvid refuses (TICA-REL
+    without a centre, MA-SIGMA with one sample) is one too, by the check tvid.Pipeline applies."""
+    from tvid import Detector, Pipeline, TvidError
+
+    def usage(spec):
+        p = subprocess.run([fw, "--det", spec], stdin=subprocess.DEVNULL, capture_output=True,
+                           text=True, timeout=20)
+        assert p.returncode == 2, (spec, p.returncode, p.stderr)
+        return p.stderr
+
+    err = usage("Kedot,MA-FOO")
+    assert "unknown METHOD 'MA-FOO'" in err and "CUSUM-SIGMA" in err, err
+    assert "unknown PARAM 'Kedo'" in usage("Kedo,MA")
+    for spec, d in (("Ke,TICA-REL", Detector("Ke", "TICA-REL")),
+                    ("Kedot,MA-SIGMA,n_s=1", Detector("Kedot", "MA-SIGMA", n_s=1))):
+        assert f"libtvid refuses '{spec}'" in usage(spec)
+        with pytest.raises(TvidError):
+            Pipeline(Config(detectors=[d]))
 
 
 def tvid_pipeline_on(h, cfg):
