@@ -32,6 +32,7 @@ from tvid.bus.firmware import FirmwareExited, find_firmware, parse_counters
 from tvid.bus.offline import offline_reference
 from tvid.bus.protocol import Protocol, to_wire_bits
 from tvid.bus.stream import build_stream, parse_fault
+from tvid.bus.summary import summary
 from tvid.lib.node import COUNTER_NAMES
 from tvid.lib.pipeline import _METHODS as METHODS, Config
 from hil_checks import check_common, in_order_expectation, kinds, same_as_offline
@@ -270,6 +271,10 @@ def test_scale_free_detectors_on_the_bus_are_the_offline_ones(fw):
             assert on == d.onset, d.detector.name
     ungated = tvid_pipeline_on(h, Config(sigma=True, detectors=[replace(dets[1], gate=0.0)]))
     assert not np.array_equal(ungated.detections[0].raw, ref.detections[1].raw)   # the gate acted
+    out = io.StringIO()
+    summary(h, out)                       # tvid hil's table: the fixed centre of the REL kind too
+    row = next(ln for ln in out.getvalue().splitlines() if ln.startswith("TICA-REL-Ke "))
+    assert row.split()[1] == "0.0900", row
 
 
 @pytest.mark.parametrize("method", sorted(METHODS))     # tvid.Detector's names (pipeline._METHODS)
