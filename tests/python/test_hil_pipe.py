@@ -656,6 +656,49 @@ def test_cli_hil_and_monitor_replay(fw, tmp_path):
     assert "Kedot" in last and "50 bursts" in last
 
 
+def test_cli_hil_settings_runs_the_picked_detectors_of_a_tuned_bank(fw, tmp_path):
+    """tvid hil --settings FILE --pick ...: the firmware runs those detectors of the bank, in that
+    order (a gated scale-free one: the uncertainty switched on; TICA on TL: its centre the ratio
+    of the two --centre-*), bit-identical to the offline pipeline; --pick and --settings alone,
+    too many or unknown picks, a fixed centre missing and --method beside --settings are usage
+    errors."""
+    import json
+    from tvid.cli import CliError
+    from tvid.experiment.runner import default_setting
+
+    s = default_setting()
+    s.detectors[("MA-REL", "Kedot")] = replace(s.detectors[("MA-REL", "Kedot")], delta=0.3, dT=0.5,
+                                               n_s=500, side="above", gate=0.2)
+    tuned = tmp_path / "tuned.json"
+    tuned.write_text(json.dumps({"setting": s.to_json()}))
+    js = tmp_path / "hil.json"
+    base = ["hil", "--bus", "pipe", "--fw", fw, "--samples", "5000", "--log", str(tmp_path / "h.log"),
+            "--no-progress", "--settings", str(tuned)]
+    pick = ["--pick", "MA-REL-Kedot", "TICA-TL", "CUSUM-SIGMA-Kedot"]
+    centres = ["--centre-ke", "0.09", "--centre-kedot", "0.04"]
+    args = _parser().parse_args(base + pick + centres + ["--json", str(js)])
+    buf = io.StringIO()
+    with redirect_stdout(buf):
+        rc = args.func(args)
+    assert rc == 0, buf.getvalue()
+    info = json.loads(js.read_text())
+    assert [d["name"] for d in info["detectors"]] == pick[1:]
+    assert info["offline"]["identical"] and info["frames_identical"]
+    assert re.search(r"^TICA-TL\s+0\.4444\s", buf.getvalue(), re.M), buf.getvalue()   # 0.04 / 0.09
+    assert info["offline"]["sigma_Kedot"] == 5000               # the gate's uncertainty, on the bus
+    assert info["detectors"][0]["confirmation_time"] is not None
+    for bad, msg in ((pick + centres, "--settings TUNED.json"),           # --pick alone
+                     (["--settings", str(tuned)], "needs --pick"),
+                     (["--settings", str(tuned), "--pick"] + ["MA-Ke", "MA-Kedot", "TICA-Ke", "MA-TL", "CUSUM-Ke"],
+                      "at most 4"),
+                     (["--settings", str(tuned), "--pick", "MA-FOO"], "MA-FOO: not in"),
+                     (["--settings", str(tuned), "--pick", "TICA-TL"], "TICA needs --centre-ke"),
+                     (["--settings", str(tuned), "--pick", "MA-Ke", "--method", "MA"], "drop --method")):
+        args = _parser().parse_args(base[:-2] + bad)
+        with pytest.raises(CliError, match=re.escape(msg)):
+            args.func(args)
+
+
 def test_cli_hil_bad_options_are_usage_errors(fw):
     from tvid.cli import CliError
     args = _parser().parse_args(["hil", "--fw", fw, "--fault", "down=10:5", "--no-progress"])

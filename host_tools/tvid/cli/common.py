@@ -108,6 +108,33 @@ def detectors_from_args(args, methods: Sequence[str], centres: Dict[str, float])
     return out
 
 
+_DETECTOR_OPTIONS = (("delta_ke", "--delta-ke"), ("delta_kedot", "--delta-kedot"), ("dT", "--dT"),
+                     ("n_s", "--n-s"), ("side_ke", "--side-ke"), ("side_kedot", "--side-kedot"))
+
+
+def setting_from_args(args):
+    """The detector bank of ``--settings`` (None without it; tvid tune's tuned.json or a
+    Setting.to_json() file); --method and the detection hyperparameter options may not be
+    combined with it."""
+    if args.settings is None:
+        return None
+    from tvid.experiment.runner import load_setting
+
+    clash = ["--method"] if args.method is not None else []
+    defaults = {"delta_ke": PAPER_DETECTOR["delta"]["Ke"], "delta_kedot": PAPER_DETECTOR["delta"]["Kedot"],
+                "dT": PAPER_DETECTOR["dT"], "n_s": PAPER_DETECTOR["n_s"], "side_ke": "both",
+                "side_kedot": "both"}
+    clash += [opt for k, opt in _DETECTOR_OPTIONS if getattr(args, k) != defaults[k]]
+    if clash:
+        raise CliError(f"--settings gives the detector bank: drop {', '.join(clash)}")
+    try:
+        return load_setting(args.settings)
+    except OSError as exc:
+        raise CliError(f"cannot read settings {args.settings}: {exc.strerror or exc}") from None
+    except (ValueError, KeyError, TypeError, TvidError) as exc:
+        raise CliError(f"unusable settings file {args.settings}: {exc}") from None
+
+
 _OPTION = {"lam": "--lambda", "theta0": "--theta0", "p0": "--p0", "nk": "--nk",
            "t_start": "--t-start", "T": "--T", "trace_max": "--trace-max",
            "input_limit": "--input-limit", "detect_from": "--detect-from"}

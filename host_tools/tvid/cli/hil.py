@@ -10,8 +10,8 @@ import sys
 from tvid.bus.hil import run
 from tvid.bus.stream import FAULTS, parse_fault
 from tvid.bus.summary import summary
-from tvid.cli.common import CliError, add_detector_args, detectors_from_args
-from tvid.lib.pipeline import Config
+from tvid.cli.common import CliError, add_detector_args, detectors_from_args, setting_from_args
+from tvid.lib.pipeline import DETECTORS_MAX, Config
 from tvid.sim.plant import Scenario
 
 
@@ -31,18 +31,47 @@ def _progress_bar(total: int, enable: bool):
     return cb, bar.close
 
 
+def _picked(args, setting):
+    """The (method, param) keys of the ``--settings`` detectors that ``--pick`` names
+    (METHOD-PARAM, at most the firmware's bank size), in that order."""
+    names = {f"{m}-{p}": (m, p) for m, p in setting.keys()}
+    if not args.pick:
+        raise CliError(f"--settings needs --pick: up to {DETECTORS_MAX} of {', '.join(names)}")
+    if len(args.pick) > DETECTORS_MAX:
+        raise CliError(f"--pick: the firmware's bank holds at most {DETECTORS_MAX} detectors, "
+                       f"got {len(args.pick)}")
+    unknown = [n for n in args.pick if n not in names]
+    if unknown:
+        raise CliError(f"--pick {' '.join(unknown)}: not in {args.settings} ({', '.join(names)})")
+    return [names[n] for n in dict.fromkeys(args.pick)]
+
+
 def _hil_config(args) -> Config:
     centres = {}
     if args.centre_ke is not None:
         centres["Ke"] = args.centre_ke
     if args.centre_kedot is not None:
         centres["Kedot"] = args.centre_kedot
-    if "TICA" in args.method and set(centres) != {"Ke", "Kedot"}:
-        raise CliError("--method TICA needs --centre-ke and --centre-kedot (the firmware's fixed centres)")
+    if set(centres) == {"Ke", "Kedot"} and centres["Ke"] > 0.0:
+        centres["TL"] = centres["Kedot"] / centres["Ke"]
+    setting = setting_from_args(args)
+    if setting is None and args.pick:
+        raise CliError("--pick chooses among the detectors of --settings: give --settings TUNED.json")
+    if setting is None:
+        methods = args.method or ["MA"]
+        keys = [(m, p) for m in methods for p in ("Ke", "Kedot")]
+    else:
+        keys = _picked(args, setting)
+    fixed = sorted({m for m, p in keys if m.startswith("TICA") and p not in centres})
+    if fixed:
+        raise CliError(f"{'/'.join(fixed)} needs --centre-ke and --centre-kedot (the firmware's "
+                       "fixed centres; TL's is their ratio)")
+    dets = (detectors_from_args(args, methods, centres) if setting is None else
+            [setting.detector(m, p, centres.get(p, 0.0) if m.startswith("TICA") else 0.0) for m, p in keys])
     return Config(lam=args.lam, p0=args.p0, nk=args.nk, t_start=args.t_start, T=args.T,
                   trace_max=args.trace_max, input_limit=args.input_limit, detect_from=args.detect_from,
-                  detectors=detectors_from_args(args, args.method, centres),
-                  sigma=args.sigma or args.sigma_level is not None,
+                  detectors=dets,
+                  sigma=args.sigma or args.sigma_level is not None or any(d.gate for d in dets),
                   **({} if args.sigma_level is None else {"sigma_level": args.sigma_level}))
 
 
@@ -150,8 +179,16 @@ def add_parser(subparsers) -> None:
     eg.add_argument("--sigma-level", type=float, default=None, metavar="X",
                     help="converging while a watched sd exceeds X |p| (default: libtvid's 0.2); implies --sigma")
     tg = h.add_argument_group("detection method")
-    tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=["MA"],
+    tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
                     help="detector bank of the firmware (default: MA, as tvid-fw's default)")
+    tg.add_argument("--settings", metavar="TUNED.json",
+                    help="take the bank from 'tvid tune''s tuned.json (or a Setting.to_json() file) "
+                         "instead of --method and the detection hyperparameter options: the "
+                         "detectors --pick names; a gated one switches the uncertainty on. It was "
+                         "tuned watching from 5 s: give --detect-from 5 to match")
+    tg.add_argument("--pick", nargs="+", metavar="METHOD-PARAM",
+                    help=f"with --settings: which of its detectors, e.g. MA-REL-Kedot CUSUM-SIGMA-TL "
+                         f"(at most {DETECTORS_MAX}, the firmware's bank)")
     tg.add_argument("--centre-ke", type=float, metavar="C", help="TICA centre on Ke")
     tg.add_argument("--centre-kedot", type=float, metavar="C", help="TICA centre on Kedot")
     og = h.add_argument_group("output")

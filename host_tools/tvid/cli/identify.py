@@ -10,7 +10,7 @@ import numpy as np
 
 from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_args, add_rls_args,
                              check_time_options, config_from_args, detectors_from_args, make_pipeline,
-                             write_json, write_output)
+                             setting_from_args, write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
 from tvid.experiment.runner import FIXED_CENTRE
 from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, RunResult
@@ -164,33 +164,6 @@ def run_bank(config: Config, precision: str, e: np.ndarray, u: np.ndarray, ft=No
     return pl, replace(res, detections=dets)
 
 
-_DETECTOR_OPTIONS = (("delta_ke", "--delta-ke"), ("delta_kedot", "--delta-kedot"), ("dT", "--dT"),
-                     ("n_s", "--n-s"), ("side_ke", "--side-ke"), ("side_kedot", "--side-kedot"))
-
-
-def _setting_from_args(args):
-    """The detector bank of ``--settings`` (None without it); --method and the detection
-    hyperparameter options may not be combined with it."""
-    if args.settings is None:
-        return None
-    from tvid.experiment.runner import load_setting
-    from tvid.lib.pipeline import PAPER_DETECTOR, TvidError
-
-    clash = ["--method"] if args.method is not None else []
-    defaults = {"delta_ke": PAPER_DETECTOR["delta"]["Ke"], "delta_kedot": PAPER_DETECTOR["delta"]["Kedot"],
-                "dT": PAPER_DETECTOR["dT"], "n_s": PAPER_DETECTOR["n_s"], "side_ke": "both",
-                "side_kedot": "both"}
-    clash += [opt for k, opt in _DETECTOR_OPTIONS if getattr(args, k) != defaults[k]]
-    if clash:
-        raise CliError(f"--settings gives the detector bank: drop {', '.join(clash)}")
-    try:
-        return load_setting(args.settings)
-    except OSError as exc:
-        raise CliError(f"cannot read settings {args.settings}: {exc.strerror or exc}") from None
-    except (ValueError, KeyError, TypeError, TvidError) as exc:
-        raise CliError(f"unusable settings file {args.settings}: {exc}") from None
-
-
 def _need_ft(args, cols, path) -> None:
     if args.estimator == "iv" and "ft" not in cols:
         raise CliError(f"--estimator iv needs the forcing function: {path} has no ft column or variable")
@@ -198,7 +171,7 @@ def _need_ft(args, cols, path) -> None:
 
 def run(args) -> int:
     check_time_options(args)
-    setting = _setting_from_args(args)
+    setting = setting_from_args(args)
     if setting is not None:
         methods = list(dict.fromkeys(m for m, _ in setting.keys()))
     else:
