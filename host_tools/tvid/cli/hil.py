@@ -182,7 +182,7 @@ def add_parser(subparsers) -> None:
     tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
                     help="detector bank of the firmware (default: MA, as tvid-fw's default)")
     tg.add_argument("--settings", metavar="TUNED.json",
-                    help="take the bank from 'tvid tune''s tuned.json (or a Setting.to_json() file) "
+                    help="take the bank from tvid tune's tuned.json (or a Setting.to_json() file) "
                          "instead of --method and the detection hyperparameter options: the "
                          "detectors --pick names; a gated one switches the uncertainty on. It was "
                          "tuned watching from 5 s: give --detect-from 5 to match")

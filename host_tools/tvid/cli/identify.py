@@ -68,7 +68,7 @@ def add_parser(sub) -> None:
                          "(default: MA)")
     tg.add_argument("--settings", metavar="TUNED.json",
                     help="run this detector bank instead of --method and the detection "
-                         "hyperparameter options: 'tvid tune''s tuned.json or a "
+                         "hyperparameter options: tvid tune's tuned.json or a "
                          "Setting.to_json() file (any of the detector kinds on Ke and Kedot; TICA "
                          "and TICA-REL need --reference or --centre-*). The bank was tuned with detectors watching "
                          "from 5 s after the start of each recording: give --detect-from 5 to "
