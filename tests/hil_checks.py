@@ -9,6 +9,7 @@ import numpy as np
 
 from tvid.bus import hil
 from tvid.bus.protocol import to_wire_bits
+from tvid.lib.backend import backend
 
 
 def check_common(h: hil.HilRun) -> None:
@@ -23,7 +24,9 @@ def check_common(h: hil.HilRun) -> None:
     last = st.fw_counters[-1]
     assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
     assert last["bad_lines"] == 0 and last["tx_errors"] == 0
-    assert last["tx_frames"] == 6 * last["bursts"] + last["health_extra"]
+    lib = backend("double")[1]
+    per_burst = lib.TVID_NODE_BURST_SIGMA_LEN if h.config.sigma else lib.TVID_NODE_BURST_LEN
+    assert last["tx_frames"] == per_burst * last["bursts"] + last["health_extra"]
     if h.bus != "pipe":
         assert last["foreign"] == 0
     tot = st.node_total()

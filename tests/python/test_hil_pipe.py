@@ -200,6 +200,7 @@ def test_full_run_with_sigma_bit_identical_and_decoded_by_cantools(fw, proto):
     paper's, and cantools decodes the sigma frames from the DBC to the same float32 values."""
     cfg = Config(sigma=True, sigma_level=0.3)
     h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=2000)
+    check_common(h)
     assert h.offline["identical"], h.offline
     assert h.offline["converging"] == 2000 and h.offline["sigma_Kedot"] == 2000
     ref = tvid_pipeline_on(h, cfg)
@@ -230,6 +231,7 @@ def test_gated_detectors_on_the_bus_are_the_offline_ones(fw):
             Detector("Kedot", "MA", delta=0.004, dT=0.25, n_s=250)]
     cfg = Config(sigma=True, detectors=dets)
     h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=4000)
+    check_common(h)
     assert h.offline["identical"], h.offline
     ref = tvid_pipeline_on(h, cfg)
     got = [h.decoded.detection(i) for i in range(3)]
@@ -253,6 +255,7 @@ def test_scale_free_detectors_on_the_bus_are_the_offline_ones(fw):
     assert len(dets) == DETECTORS_MAX
     cfg = Config(sigma=True, detectors=dets)
     h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=4000)
+    check_common(h)
     assert h.offline["identical"], h.offline
     ref = tvid_pipeline_on(h, cfg)
     conf = offline_reference(h.e32, h.u32, cfg)[1]
