@@ -285,22 +285,22 @@ def test_detect_outcome_is_run_detectors_memoised(small_exp):
     """The memoised outcome (TraceDetector.first: fed up to the first confirmation) equals
     libtvid's TraceDetector run over the whole trace on every record and detector of the
     default setting, each windowed one also gated, and a second call is served from the
-    record's memo."""
+    record's memo; in both precisions."""
     s = ex.default_setting()
     n_conf = 0
     for r in small_exp.records + small_exp.refs:
         for (m, p) in s.keys():
             c = small_exp.centres[r.spec.participant.pid][p] if m in ex.FIXED_CENTRE else 0.0
             d0 = s.detector(m, p, c)
-            for d, df in itertools.product(
+            for d, df, prec in itertools.product(
                     [d0] + ([] if m in ex.FIXED_CENTRE else [replace(d0, gate=0.2)]),
-                    (small_exp.detect_from, None)):
-                want = ex.run_detector(r, d, df)
-                got = ex.detect_outcome(r, d, df)
+                    (small_exp.detect_from, None), ("double", "float")):
+                want = ex.run_detector(r, d, df, prec)
+                got = ex.detect_outcome(r, d, df, prec)
                 assert (got.confirmed, got.onset, got.confirmation, got.onset_time,
                         got.confirmation_time) == (want.confirmed, want.onset, want.confirmation,
                                                    want.onset_time, want.confirmation_time)
-                assert ex.detect_outcome(r, d, df) is got
+                assert ex.detect_outcome(r, d, df, prec) is got
                 n_conf += got.confirmed
     assert n_conf > 0
 
