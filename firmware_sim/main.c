@@ -657,6 +657,10 @@ int main(int argc, char **argv)
             {
                 return usage_error("%s", "--det: dT must be >= 0");
             }
+            if (!(dets[i].gate >= 0.0))
+            {
+                return usage_error("--det '%s': gate must be >= 0 (0: off)", dets[i].spec);
+            }
             /* The check tvid_pipeline_init applies to each detector: tvid.Pipeline refuses the same. */
             if (tvid_detect_config_check(&cfg.pipeline.det[i]) != TVID_OK)
             {

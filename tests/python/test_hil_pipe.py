@@ -309,6 +309,9 @@ def test_fw_det_unknown_method_or_refused_detector_is_a_usage_error(fw):
         assert f"libtvid refuses '{spec}'" in usage(spec)
         with pytest.raises(TvidError):
             Pipeline(Config(detectors=[d]))
+    assert "--det 'Kedot,MA,gate=-0.1': gate must be >= 0" in usage("Kedot,MA,gate=-0.1")
+    with pytest.raises(TvidError):
+        Pipeline(Config(sigma=True, detectors=[Detector("Kedot", "MA", gate=-0.1)]))
 
 
 def tvid_pipeline_on(h, cfg):
