@@ -49,7 +49,7 @@ def alarms(rec, det, detect_from: float) -> int:
     w = detector_mask(rec, det, detect_from)
     n, k0 = 0, 0
     while k0 < p.size:
-        d = TraceDetector(det, rec.T).run(p[k0:], w[k0:])
+        d = TraceDetector(det, rec.T).first(p[k0:], w[k0:])   # the confirmation is all it needs
         if not d.confirmed:
             break
         n += 1

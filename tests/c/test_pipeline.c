@@ -372,13 +372,6 @@ static void test_four_detectors(void)
     }
 }
 
-/*
- * TVID_PARAM_TL: a detector on TL = Kedot / Ke sees exactly that ratio, valid where the gains
- * are and Ke > 0. A standalone detector fed o.params.kedot / o.params.ke must agree with the
- * pipeline's sample for sample (bit-identical: same division, same detector); with a
- * negative-gain pilot (Ke < 0, gains valid) the TL detector never has a band. Pilot 1 doubles
- * Kedot at 80 s (TL x 2): the MA detector on TL above confirms after the change.
- */
 /* Every field of two detections equal (the centre bit for bit). */
 static bool same_detection(const tvid_detection_t *a, const tvid_detection_t *b)
 {
@@ -387,6 +380,13 @@ static bool same_detection(const tvid_detection_t *a, const tvid_detection_t *b)
            (a->onset == b->onset) && (a->confirmation == b->confirmation);
 }
 
+/*
+ * TVID_PARAM_TL: a detector on TL = Kedot / Ke sees exactly that ratio, valid where the gains
+ * are and Ke > 0. A standalone detector fed o.params.kedot / o.params.ke must agree with the
+ * pipeline's sample for sample (bit-identical: same division, same detector); with a
+ * negative-gain pilot (Ke < 0, gains valid) the TL detector never has a band. Pilot 1 doubles
+ * Kedot at 80 s (TL x 2): the MA detector on TL above confirms after the change.
+ */
 static void test_tl_param(void)
 {
     const double ke_of_run[2] = {TV_KE, -TV_KE};
