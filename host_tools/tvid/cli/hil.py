@@ -10,7 +10,7 @@ import sys
 from tvid.bus.hil import run
 from tvid.bus.stream import FAULTS, parse_fault
 from tvid.bus.summary import summary
-from tvid.cli.common import CliError, add_detector_args, detectors_from_args, setting_from_args
+from tvid.cli.common import DETECTED_PARAMS, CliError, add_detector_args, detectors_from_args, setting_from_args
 from tvid.lib.pipeline import DETECTORS_MAX, Config
 from tvid.sim.plant import Scenario
 
@@ -59,7 +59,7 @@ def _hil_config(args) -> Config:
         raise CliError("--pick chooses among the detectors of --settings: give --settings TUNED.json")
     if setting is None:
         methods = args.method or ["MA"]
-        keys = [(m, p) for m in methods for p in ("Ke", "Kedot")]
+        keys = [(m, p) for m in methods for p in DETECTED_PARAMS]
     else:
         keys = _picked(args, setting)
     fixed = sorted({m for m, p in keys if m.startswith("TICA") and p not in centres})
