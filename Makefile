@@ -9,8 +9,8 @@ APT_PACKAGES := cmake g++ make libeigen3-dev
 PY_BUILD_DEPS := "setuptools>=77" wheel "cffi>=1.15"
 
 LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*.h)
-PKG_SOURCES := $(LIB_SOURCES) \
-               host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h host_tools/pyproject.toml host_tools/setup.py
+PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/simcore/*.c host_tools/simcore/*.h) \
+               host_tools/tvid/sim/_build.py host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h host_tools/pyproject.toml host_tools/setup.py
 
 .PHONY: demo test test-c test-python test-hil test-python-assure bench deps build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
@@ -68,19 +68,22 @@ deps:
 	  else echo "missing Debian packages:$$missing (run: sudo apt-get install$$missing)"; exit 1; fi; \
 	fi
 
-$(VENV)/.venv-ok:
+# The lock (exact versions the pins and documents were recorded with) for every install.
+LOCK := host_tools/constraints.txt
+
+$(VENV)/.venv-ok: $(LOCK)
 	$(PYTHON) -m venv $(VENV)
-	$(PY) -m pip install -q --upgrade pip $(PY_BUILD_DEPS)
+	$(PY) -m pip install -q --upgrade -c $(LOCK) pip $(PY_BUILD_DEPS)
 	touch $@
 
 # Editable install: Python edits are live; C/C++ edits re-run this rule (compiles the cffi modules).
 $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
-	$(PY) -m pip install -q --no-build-isolation -e "./host_tools[test]"
+	$(PY) -m pip install -q --no-build-isolation -c $(LOCK) -e "./host_tools[test]"
 	rm -rf host_tools/build host_tools/tvid.egg-info
 	touch $@
 
 clean:
-	rm -rf $(BUILD) $(BUILD)-min $(BUILD)-nocan out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so
+	rm -rf $(BUILD) $(BUILD)-min $(BUILD)-nocan out host_tools/build host_tools/tvid.egg-info host_tools/tvid/lib/*.so host_tools/tvid/sim/*.so
 	rm -rf build-analysis build-cov build-asan build-valgrind build-fuzz build-m4f build-m3
 
 # ---------------------------------------------------------------------------------------------

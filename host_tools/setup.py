@@ -27,4 +27,5 @@ class BuildExtOwnObjects(build_ext):
 setup(cffi_modules=[
     "tvid/lib/_build.py:ffi_f64",
     "tvid/lib/_build.py:ffi_f32",
+    "tvid/sim/_build.py:ffi",
 ], cmdclass={"build_ext": BuildExtOwnObjects})

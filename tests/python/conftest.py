@@ -1,5 +1,6 @@
 # SPDX-License-Identifier: MIT
-"""Shared simulated runs (deterministic seeds), the Eigen oracle; tests/ on sys.path for hil_checks."""
+"""Shared simulated runs (deterministic seeds), the Eigen oracle, the version lock; tests/ on
+sys.path for hil_checks."""
 import os
 import sys
 from pathlib import Path
@@ -11,6 +12,35 @@ from tvid.sim import plant as sim
 REPO = Path(__file__).resolve().parents[2]
 sys.path.insert(0, str(REPO / "tests"))                       # tests/hil_checks.py
 sys.path.insert(0, str(REPO / "host_tools" / "reference"))    # oracle.py
+
+
+LOCK = REPO / "host_tools" / "constraints.txt"
+# The packages whose versions set results: numpy's random streams feed every simulation, and
+# scipy's statistics the reports' tests.
+RESULT_PACKAGES = ("numpy", "scipy")
+
+
+def lock_mismatches():
+    """'name installed (lock version)' for each result package that differs from the lock."""
+    from importlib.metadata import version
+
+    lock = dict(line.split("==", 1) for line in LOCK.read_text().split("\n")
+                if "==" in line and not line.startswith("#"))
+    return [f"{n} {version(n)} (lock {lock[n]})" for n in RESULT_PACKAGES if version(n) != lock[n]]
+
+
+@pytest.fixture(scope="session")
+def locked():
+    """For tests of recorded results (pins, documents' tables): outside the lock they cannot
+    hold, so they are skipped with one line saying why; in CI (CI set), where make installs
+    the lock, a mismatch fails instead."""
+    diffs = lock_mismatches()
+    if diffs:
+        msg = ("results recorded with host_tools/constraints.txt; this environment has "
+               + ", ".join(diffs) + " (make .venv/.installed installs the lock)")
+        if os.environ.get("CI"):
+            pytest.fail(msg)
+        pytest.skip(msg)
 
 
 @pytest.fixture(scope="session")

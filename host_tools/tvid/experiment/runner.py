@@ -31,9 +31,8 @@ estimator asked for (the paper's RLS-ARX, the bias-free IV of docs/ESTIMATORS.md
 given the forcing function), one :class:`ExperimentResult` per estimator, each with the TICA
 centres of its own reference-run estimates.
 
-Runs are spread over ``jobs`` worker processes (fork where available) in chunks, each chunk
-simulated in one batched loop (:func:`tvid.sim.plant.simulate_many`), with a tqdm progress bar
-on stderr.
+Runs are spread over ``jobs`` worker processes (fork where available) in chunks (each chunk
+simulated, then identified), with a tqdm progress bar on stderr.
 """
 from __future__ import annotations
 
@@ -276,8 +275,7 @@ _IDENTIFY = _identify
 
 
 def _identify_chunk(chunk) -> List[Tuple[int, List[RunRecord]]]:
-    """Worker: a chunk of jobs, simulated together (``simulate_many``: one per-sample loop for
-    the chunk, the simulation's main cost), then identified one by one. A replaced
+    """Worker: a chunk of jobs, simulated (``simulate_many``), then identified one by one. A replaced
     ``_identify`` (scripts patch it with a one-job function) is called per job, as before."""
     if _identify is not _IDENTIFY:
         return [_identify(job) for job in chunk]
@@ -528,10 +526,6 @@ def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
     from tqdm import tqdm
     bar = tqdm(total=len(refs_specs) + len(specs), desc=f"experiment (seed {cohort.seed})",
                unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
-    if jobs > 1 and any(s.participant.remnant_filter == "lp3" for s in refs_specs + specs):
-        # simulate() imports scipy.signal for the third-order remnant (about 3 s): once here,
-        # before the workers fork, rather than once in each worker of every pool
-        import scipy.signal  # noqa: F401, PLC0415
     pool = _pool_context().Pool(jobs) if jobs > 1 else None
     try:
         refs = identify_runs([(s, cfgs_for(s, None)) for s in refs_specs], jobs, progress,

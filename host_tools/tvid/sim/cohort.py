@@ -81,6 +81,7 @@ from typing import Dict, Iterator, List, Optional, Sequence, Tuple, Union
 
 import numpy as np
 
+from tvid.sim import numerics
 from tvid.sim.plant import LAPSE_MODES, REMNANT_AT, REMNANT_FILTERS, PilotParams, Scenario, simulate
 
 __all__ = ["CONDITIONS", "RUN_INS", "REPETITIONS", "N_PARTICIPANTS", "Participant", "RunSpec",
@@ -289,7 +290,7 @@ class Participant:
         if rng is not None:
             sd = RUN_JITTER["adapt_lag_sudden" if sudden else "adapt_lag_gradual"]
             lag = max(0.3, lag + sd * float(rng.standard_normal()))
-            delay = delay * math.exp(RUN_JITTER["button_log_sd"] * float(rng.standard_normal()))
+            delay = delay * numerics.exp(RUN_JITTER["button_log_sd"] * float(rng.standard_normal()))
         return PilotParams(ke_before=self.ke_before, ke_after=self.ke_after,
                            kedot_before=self.kedot_before, kedot_after=self.kedot_after,
                            tau=self.tau, zeta_nm=self.zeta_nm, omega_nm=self.omega_nm,
@@ -464,7 +465,7 @@ def moving_deviation_spread(x: np.ndarray, window: int, valid: Optional[np.ndarr
     if not use.any():
         return math.nan
     d = x[at[use]] - s[use] / c[use]
-    return float(np.std(d) / np.median(x[ok]))
+    return numerics.std(d) / float(np.median(x[ok]))
 
 
 def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed: int = 1,
@@ -492,7 +493,7 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
         w = int(round(window * rs.scenario().fs))
         for k in per:
             per[k].append(moving_deviation_spread(getattr(out, k)[m], w, out.valid[m], mode))
-        e_rms.append(float(np.sqrt(np.mean(res.e[m] ** 2))))
+        e_rms.append(math.sqrt(numerics.mean(res.e[m] * res.e[m])))
     rep = {"spec": c.spec.name, "seed": int(seed), "runs": len(per["Ke"]), "mode": mode,
            "e_rms_median": float(np.median(e_rms)), "e_rms_max": float(np.max(e_rms))}
     for k, v in per.items():

@@ -36,7 +36,7 @@ Loop order at sample k (explicit, because the pilot acts on e no later than k - 
 
 Controlled element
     Exact ZOH of the state ``(y, ydot)``, ``ydot' = -wc ydot + Kc u``, closed form per sample
-    (``exp(-wc T)`` and its phi-functions; series near ``wc T = 0``), vectorised up front.
+    (``exp(-wc T)`` and its phi-functions; series near ``wc T = 0``), computed up front.
     Identical to ``scipy.signal.cont2discrete(..., method='zoh')`` / ``lsim(interp=False)``.
 
 Synthetic pilot (the important convention)
@@ -136,10 +136,8 @@ Human-like effects (off by default; each from its own random stream)
       band-limited process (unit sd, ``drift_band``), rounded per sample to whole samples
       (>= 0); the pilot acts on ``e(k - nk_k)``, ``nk_k = round(tau[k] fs) + 1``.
       ``SimResult.tau`` is the per-sample delay used; ``nk_true`` stays the nominal
-      ``round(tau fs) + 1``. Runs with delay drift use a second copy of the loop with
-      per-sample history indices (the constant-delay loop is untouched; the batched loop of
-      ``simulate_many`` reads per-run history indices for both). Assumption, size not
-      measured.
+      ``round(tau fs) + 1``. The loop reads the delay per sample in every run (constant
+      without delay drift). Assumption, size not measured.
 
 Subjective detection
     ``t_button = t_change + button_lag`` (deterministic; defaults 2.0 s sudden, 6.0 s gradual).
@@ -149,14 +147,19 @@ Units: time s, frequencies rad/s, ``ft``, ``e``, ``y`` in degrees, ``u`` in stic
 mean of 8 seeds: e RMS 0.65 (TI), 0.69 (TV12S), 0.73 deg (TV12F); u RMS 0.080 (TI), 0.130
 (TV12S), 0.135 (TV12F); ft RMS 1.5 deg.
 
-Performance: one 96.92 s run (9692 samples) takes ~12 ms with remnant, ~6 ms without (one
-tight Python loop over plain floats carrying both superposed channels; everything else is
-vectorised numpy). Drift, lapses, "lp3" and "e" add vectorised work only (lp3: one lfilter);
-relative to the default run (same loaded machine, best of 15): a "human-like" participant's
-run 1.3x, lp3 + "e" 0.9x, tau drift (the per-sample-index loop) 1.5x. Many runs:
-``simulate_many`` (bit-identical to ``simulate`` one by one) runs them in one loop over numpy
-arrays (from ``BATCH_MIN`` runs on); for 48 "human-like" runs the loop is ~2.7x and the
-whole simulation ~1.7x faster per run (2-core machine, loaded).
+The same bits on every machine: everything that feeds a result is computed by
+``tvid.sim.numerics`` -- the C kernels of host_tools/simcore (the closed loop, the forcing
+function, the schedules, the ZOH coefficients, the remnant filters, the drift's Fourier sum;
+IEEE-754 operations in a written order, elementary functions of their own) and correctly
+rounded sums (``math.fsum``) -- or by numpy's element-wise ``+ - * /``, ``sqrt``, comparisons
+and random generators, which IEEE-754 and numpy's stream definitions fix. None of numpy's
+vectorised transcendental functions or reductions, whose last bits follow the CPU's vector
+extensions, takes part (tests/python/test_sim_numerics.py keeps it so). What still depends on
+the environment is numpy's version (its random streams): host_tools/constraints.txt locks it.
+
+Performance: a default 96.92 s run (9692 samples) takes ~10 ms, 0.3 of the pure-Python loop
+it replaced (same machine, one run, median of 5); 48 "human-like" runs 0.7 of the batched
+numpy loop before.
 
 CSV: ``SimResult.to_csv`` writes one header row and comma-separated ``%.17g`` values (exact
 round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by column name.
@@ -169,6 +172,8 @@ from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
+
+from tvid.sim import numerics
 
 __all__ = [
     "FF_N", "FF_A", "FF_PHI", "FF_SHIFT", "TM", "WM",
@@ -212,46 +217,13 @@ def forcing_function(t: ArrayLike) -> ArrayLike:
 
     ``t`` is measurement-window time (s), scalar or array; returns the same shape.
     """
-    ta = np.asarray(t, dtype=np.float64)
     phase = FF_PHI + FF_N * WM * FF_SHIFT          # the shift folded into the phases
-    out = np.zeros_like(ta)
-    for a, n, ph in zip(FF_A, FF_N, phase):        # 10 terms: a loop is cheaper than an outer product
-        out += a * np.sin(n * WM * ta + ph)
-    return float(out) if np.ndim(t) == 0 else out
+    return numerics.sum_of_sines(t, FF_A, FF_N * WM, phase)
 
 
 def sigmoid(t: ArrayLike, p1: float, p2: float, rate: float, t_mid: float) -> ArrayLike:
     """``p1 + (p2 - p1) / (1 + exp(-rate (t - t_mid)))``, overflow-safe for large rate*|t|."""
-    x = -rate * (np.asarray(t, dtype=np.float64) - t_mid)
-    with np.errstate(over="ignore", under="ignore"):   # exp -> inf / 0 gives the exact limits
-        s = 1.0 / (1.0 + np.exp(x))
-    out = p1 + (p2 - p1) * s
-    return float(out) if np.ndim(t) == 0 else out
-
-
-def _phi1_phi2(x: np.ndarray):
-    """phi1(x) = (1 - e^-x)/x, phi2(x) = (e^-x - 1 + x)/x^2, accurate near x = 0.
-
-    Direct formulas lose ~log10(1/x) digits to cancellation (x = wc T = 0.002 after the CE
-    change), so below 0.1 use the Taylor series (10 terms: truncation < 1e-17 there).
-    """
-    x = np.asarray(x, dtype=np.float64)
-    small = np.abs(x) < 0.1
-    xs = np.where(small, x, 0.0)
-    xl = np.where(small, 1.0, x)                   # keep the unused branch finite
-    p1s = np.zeros_like(xs)
-    p2s = np.zeros_like(xs)
-    term1 = np.ones_like(xs)                      # (-x)^n/(n+1)!
-    term2 = np.full_like(xs, 0.5)                 # (-x)^n/(n+2)!
-    for n in range(10):
-        p1s += term1
-        p2s += term2
-        term1 = term1 * (-xs) / (n + 2)
-        term2 = term2 * (-xs) / (n + 3)
-    em1 = np.expm1(-xl)
-    p1l = -em1 / xl
-    p2l = (em1 + xl) / (xl * xl)
-    return np.where(small, p1s, p1l), np.where(small, p2s, p2l)
+    return numerics.sigmoid(t, p1, p2, rate, t_mid)
 
 
 def ce_coefficients(kc: ArrayLike, wc: ArrayLike, T: float = 0.01):
@@ -260,14 +232,10 @@ def ce_coefficients(kc: ArrayLike, wc: ArrayLike, T: float = 0.01):
     Returns ``(E, g, h1, h2)`` arrays with ``y+ = y + g ydot + h2 u`` and
     ``ydot+ = E ydot + h1 u``: ``E = exp(-wc T)``, ``g = (1 - E)/wc``, ``h1 = Kc g``,
     ``h2 = Kc (T - g)/wc`` (limits ``T`` and ``Kc T^2/2`` at ``wc = 0``). Requires ``wc >= 0``.
+    The direct formulas lose ~log10(1/x) digits to cancellation at ``x = wc T`` = 0.002 (after
+    the CE change), so below x = 0.1 the phi-functions are Taylor series (tvsim.h).
     """
-    kc = np.asarray(kc, dtype=np.float64)
-    wc = np.asarray(wc, dtype=np.float64)
-    x = wc * T
-    p1, p2 = _phi1_phi2(x)
-    E = np.exp(-x)
-    g = T * p1
-    return E, g, kc * g, kc * (T * T) * p2
+    return numerics.ce_coefficients(kc, wc, T)
 
 
 def ce_matrices(kc: ArrayLike, wc: ArrayLike, T: float = 0.01):
@@ -300,32 +268,7 @@ def pilot_theta(ke: ArrayLike, kedot: ArrayLike, zeta: ArrayLike, omega: ArrayLi
     ``C = cosh(beta T)``, ``S = sinh(beta T)/beta`` (cos/sin for a complex pair, series at
     ``beta ~ 0``), ``Bd = A^-1 (Ad - I) B``, numerator ``C adj(zI - Ad) Bd``.
     """
-    ke, kedot, zeta, omega = np.broadcast_arrays(*(np.asarray(v, dtype=np.float64)
-                                                   for v in (ke, kedot, zeta, omega)))
-    sig = zeta * omega
-    x = omega * omega * (zeta * zeta - 1.0) * (T * T)      # (beta T)^2, sign picks cosh/cos
-    small = np.abs(x) < 1e-4
-    r = np.sqrt(np.abs(np.where(small, 1.0, x)))
-    ch = np.where(x > 0, np.cosh(r), np.cos(r))
-    sh = np.where(x > 0, np.sinh(r), np.sin(r)) / r         # sinh(r)/r or sin(r)/r
-    ch = np.where(small, 1.0 + x / 2.0 + x * x / 24.0 + x * x * x / 720.0, ch)
-    sh = np.where(small, 1.0 + x / 6.0 + x * x / 120.0 + x * x * x / 5040.0, sh)
-    es = np.exp(-sig * T)
-    ST = T * sh
-    d11 = es * (ch + sig * ST)
-    d12 = es * ST
-    d21 = -es * omega * omega * ST
-    d22 = es * (ch - sig * ST)
-    a1 = -2.0 * es * ch                                     # -(trace Ad)
-    a2 = np.exp(-2.0 * sig * T)                             # det Ad = e^{trace(A) T}
-    w2 = omega * omega
-    bd1 = (1.0 - d22 - 2.0 * sig * d12) / w2
-    bd2 = d12
-    c1 = ke * w2                                            # output row (b1c, b0c)
-    c2 = kedot * w2
-    b0 = c1 * bd1 + c2 * bd2
-    b1 = c1 * (-d22 * bd1 + d12 * bd2) + c2 * (d21 * bd1 - d11 * bd2)
-    return np.stack([a1, a2, b0, b1], axis=-1)
+    return numerics.pilot_theta(ke, kedot, zeta, omega, T)
 
 
 def remnant_lp3_zoh(omega: float = REMNANT_LP3_OMEGA, T: float = 0.01):
@@ -336,14 +279,13 @@ def remnant_lp3_zoh(omega: float = REMNANT_LP3_OMEGA, T: float = 0.01):
     ``(z - p)^3``. Unit DC gain, strictly proper (``b[0] = 0``).
     """
     c = omega * T
-    pp = math.exp(-c)
-    den = np.poly([pp, pp, pp])                                   # (z - p)^3, z^3 first
-    inner = np.polyadd(np.polyadd(np.polymul([1.0, -pp], [1.0, -pp]),  # (z-p)^2 + c p (z-p)
-                                  c * pp * np.array([1.0, -pp])),
-                       0.5 * c * c * pp * np.array([1.0, pp]))     # + c^2 p (z + p) / 2
-    num = np.polysub(den, np.polymul([1.0, -1.0], inner))
-    num = np.concatenate([np.zeros(4 - len(num)), num]) if len(num) < 4 else num
-    num[0] = 0.0                                                  # z^3 terms cancel exactly
+    p = numerics.exp(-c)
+    den = np.array([1.0, -3.0 * p, 3.0 * p * p, -(p * p * p)])  # (z - p)^3, z^3 first
+    # inner = (z - p)^2 + c p (z - p) + c^2 p (z + p) / 2 = z^2 + i1 z + i2
+    i1 = (-2.0 * p + c * p) + 0.5 * c * c * p
+    i2 = (p * p - c * p * p) + 0.5 * c * c * p * p
+    # num = den - (z - 1) inner; its z^3 terms cancel exactly
+    num = np.array([0.0, den[1] - (i1 - 1.0), den[2] - (i2 - i1), den[3] + i2])
     return num, den
 
 
@@ -352,20 +294,21 @@ def band_limited_drift(n: int, fs: float, sd: float, band: float,
     """Zero-mean band-limited Gaussian process of ``n`` samples, standard deviation ``sd`` exactly.
 
     Flat (white) spectrum on the DFT frequencies ``0 < w <= band`` [rad/s] of the run, exactly
-    zero above ``band`` and at DC (one irfft, vectorised); the realisation is scaled to sample
-    standard deviation ``sd`` so that the size is the spec, not a random variable.
+    zero above ``band`` and at DC (the inverse real DFT of those bins, summed in a fixed order:
+    ``numerics.fourier_series``); the realisation is scaled to sample standard deviation
+    ``sd`` so that the size is the spec, not a random variable.
     """
     nf = n // 2 + 1
     w = 2.0 * math.pi * fs * np.arange(nf) / n
     sel = (w > 0.0) & (w <= band) & (np.arange(nf) < n / 2.0)     # no Nyquist bin
-    m = int(sel.sum())
+    m = int(np.count_nonzero(sel))
     if m == 0:
         raise ValueError(f"drift_band {band} rad/s is below the run's lowest frequency "
                          f"{2.0 * math.pi * fs / n:.4f} rad/s")
-    X = np.zeros(nf, dtype=np.complex128)
-    X[sel] = rng.standard_normal(m) + 1j * rng.standard_normal(m)
-    x = np.fft.irfft(X, n)
-    return sd * x / x.std()
+    re = rng.standard_normal(m)                                   # real, then imaginary parts
+    im = rng.standard_normal(m)
+    x = numerics.fourier_series(n, np.flatnonzero(sel), re, im)   # irfft up to scale
+    return sd * x / numerics.std(x)
 
 
 def lapse_mask(n: int, fs: float, rate: float, duration, rng: np.random.Generator) -> np.ndarray:
@@ -555,169 +498,13 @@ class _Run:
     fields: dict
 
 
-def _closed_loop(ft, inj, a1, a2, b0, b1, E, g, h1, h2, nk):
-    """Run the loop for two superposed channels: (ft, no remnant) and (no ft, unit remnant).
-
-    All inputs are Python lists of floats (much faster per element than numpy scalars).
-    The unit remnant enters the second channel's ARX recursion (on its total stick output) as
-    ``inj[k]``; None gives a noise-free run (one channel). Returns lists (y, e, u) per channel.
-    """
-    n_s = len(ft)
-    # e history, offset so that e(j) sits at index j + nk + 1 and e(j < 0) = 0.
-    ef = [0.0] * (n_s + nk + 1)
-    yf_out = [0.0] * n_s
-    uf_out = [0.0] * n_s
-    y = yd = up1 = up2 = 0.0
-    if inj is None:
-        for k in range(n_s):
-            yf_out[k] = y
-            ef[k + nk + 1] = ft[k] - y
-            up = b0[k] * ef[k + 1] + b1[k] * ef[k] - a1[k] * up1 - a2[k] * up2
-            up2 = up1
-            up1 = up
-            uf_out[k] = up
-            y, yd = y + g[k] * yd + h2[k] * up, E[k] * yd + h1[k] * up
-        return (yf_out, ef[nk + 1:], uf_out), None
-    en = [0.0] * (n_s + nk + 1)
-    yn_out = [0.0] * n_s
-    un_out = [0.0] * n_s
-    z = zd = v1 = v2 = 0.0
-    for k in range(n_s):
-        A1 = a1[k]; A2 = a2[k]; B0 = b0[k]; B1 = b1[k]
-        G = g[k]; EE = E[k]; H1 = h1[k]; H2 = h2[k]
-        # channel f: forcing function only
-        yf_out[k] = y
-        ef[k + nk + 1] = ft[k] - y
-        up = B0 * ef[k + 1] + B1 * ef[k] - A1 * up1 - A2 * up2
-        up2 = up1
-        up1 = up
-        uf_out[k] = up
-        y, yd = y + G * yd + H2 * up, EE * yd + H1 * up
-        # channel n: unit remnant only (e = -y)
-        yn_out[k] = z
-        en[k + nk + 1] = -z
-        v = B0 * en[k + 1] + B1 * en[k] - A1 * v1 - A2 * v2 + inj[k]
-        v2 = v1
-        v1 = v
-        un_out[k] = v
-        z, zd = z + G * zd + H2 * v, EE * zd + H1 * v
-    return (yf_out, ef[nk + 1:], uf_out), (yn_out, en[nk + 1:], un_out)
-
-
-def _closed_loop_var(ft, inj, a1, a2, b0, b1, E, g, h1, h2, i0, nkm):
-    """``_closed_loop`` with a per-sample delay: the pilot reads ``ef[i0[k]]`` = e(k - nk_k)
-    and ``ef[i0[k] - 1]`` = e(k - nk_k - 1), ``i0[k] = k - nk_k + nkm + 1``, ``nkm`` = max nk_k."""
-    n_s = len(ft)
-    chans = [(ft, None)] if inj is None else [(ft, None), ([0.0] * n_s, inj)]
-    out = []
-    for src, noise in chans:
-        eh = [0.0] * (n_s + nkm + 1)
-        yo = [0.0] * n_s
-        uo = [0.0] * n_s
-        y = yd = up1 = up2 = 0.0
-        for k in range(n_s):
-            yo[k] = y
-            eh[k + nkm + 1] = src[k] - y
-            j = i0[k]
-            up = b0[k] * eh[j] + b1[k] * eh[j - 1] - a1[k] * up1 - a2[k] * up2
-            if noise is not None:
-                up += noise[k]
-            up2 = up1
-            up1 = up
-            uo[k] = up
-            y, yd = y + g[k] * yd + h2[k] * up, E[k] * yd + h1[k] * up
-        out.append((yo, eh[nkm + 1:], uo))
-    return out[0], (out[1] if inj is not None else None)
-
-
-# From this many runs on, simulate_many runs them in one batched loop: it pays ~30 numpy calls
-# per sample, about what the scalar loop costs for 16 runs (48 runs: the loop 2.7x faster).
-BATCH_MIN = 16
-
-
-def _scalar_loop(run: _Run):
-    """One run's loop over Python floats (fastest for a lone run): ``_closed_loop``, or
-    ``_closed_loop_var`` with a per-sample delay."""
-    inj = None if run.inj is None else run.inj.tolist()
-    th = run.theta
-    args = [a.tolist() for a in (th[:, 0], th[:, 1], th[:, 2], th[:, 3], *run.ce)]
-    nk = run.fields["nk_true"]
-    if run.fields["pilot"].tau_drift_sd > 0.0:
-        nkm = int(run.delay.max())
-        i0 = (np.arange(len(run.delay)) - run.delay + nkm + 1).tolist()
-        chans = _closed_loop_var(run.ft.tolist(), inj, *args, i0, nkm)
-    else:
-        chans = _closed_loop(run.ft.tolist(), inj, *args, nk)
-    return tuple(None if ch is None else tuple(np.asarray(v, dtype=np.float64) for v in ch)
-                 for ch in chans)
-
-
-def _batched_loop(runs):
-    """The loops of many runs at once, bit-identical to ``_scalar_loop`` of each: one Python
-    iteration per sample index over numpy arrays of shape (2, R) (channels f and n of each
-    run; channel n is all zeros without remnant). Shorter runs are padded with zero
-    coefficients and their tails discarded; the pilot reads e at per-run history indices, so
-    fixed and per-sample delays are one loop.
-
-    Why bit-identical: every expression is evaluated in the scalar loop's order by elementwise
-    IEEE ops (numpy float64 +, -, * round like Python floats; no fused ops). ``-0.0`` is the
-    exact identity of ``+`` (channel f has no injection) and ``-0.0 - y`` is exactly ``-y``
-    (channel n's ``e``; ``_closed_loop_var``'s ``0.0 - y`` differs only in the sign of a zero,
-    which reaches no output: tests/python/test_sim_batch.py compares raw bytes).
-    Returns per run ``((y, e, u) of channel f, (y, e, u) of channel n or None)``.
-    """
-    nr = len(runs)
-    n_max = max(len(run.ft) for run in runs)
-    off = int(max(run.delay.max() for run in runs)) + 1    # e(j) sits in history row j + off
-    kk = np.arange(n_max)
-
-    def padded(cols, fill=0.0):                              # per-run 1-D arrays -> (n_max, nr)
-        m = np.full((nr, n_max), fill)
-        for i, c in enumerate(cols):
-            m[i, :len(c)] = c
-        return m.T.copy()
-
-    nil = np.full((n_max, nr), -0.0)
-    src = np.stack([padded([r.ft for r in runs]), nil], axis=1)
-    inj = np.stack([nil, padded([nil[:, 0] if r.inj is None else r.inj for r in runs], -0.0)],
-                   axis=1)
-    th = [r.theta for r in runs]
-
-    def pair(x, y):                                          # (n_max, 2, 1, nr): meets channels
-        return np.stack([padded(x), padded(y)], axis=1)[:, :, None, :]
-
-    b = pair([t[:, 2] for t in th], [t[:, 3] for t in th])             # b0, b1
-    a = pair([t[:, 1] for t in th], [t[:, 0] for t in th])             # a2, a1: u(k-2), u(k-1)
-    ge = pair([r.ce[1] for r in runs], [r.ce[0] for r in runs])        # g, E: times ydot
-    hh = pair([r.ce[3] for r in runs], [r.ce[2] for r in runs])        # h2, h1: times u
-    rows = np.repeat((kk + off - 1)[:, None], nr, axis=1)    # padded samples read any valid row
-    for i, r in enumerate(runs):
-        rows[:len(r.delay), i] = kk[:len(r.delay)] - r.delay + off   # e(k - nk_k)
-    # flat index into eh (rows, channel, run): lag e(k - nk_k), e(k - nk_k - 1); channel f, n
-    step = np.array([0, -2 * nr])[:, None] + np.array([0, nr])
-    idx = (rows * (2 * nr) + np.arange(nr))[:, None, None, :] + step[:, :, None]
-    eh = np.zeros((n_max + off, 2, nr))                       # e history, e(j < 0) = 0
-    ehf = eh.reshape(-1)
-    ys = np.zeros((n_max + 1, 2, nr))                         # y(k) in row k
-    us = np.zeros((n_max + 2, 2, nr))                         # u(k) in row k + 2, u(k < 0) = 0
-    yd = np.zeros((2, nr))
-    for k in range(n_max):
-        y = ys[k]
-        np.subtract(src[k], y, out=eh[k + off])               # e(k) = ft(k) - y(k)
-        p = b[k] * ehf.take(idx[k])                           # b0 e(k-nk), b1 e(k-nk-1)
-        q = a[k] * us[k:k + 2]                                # a2 u(k-2), a1 u(k-1)
-        up = us[k + 2]
-        np.add(((p[0] + p[1]) - q[1]) - q[0], inj[k], out=up)
-        gy = ge[k] * yd                                       # CE: ZOH step, u(k) held
-        hu = hh[k] * up
-        np.add(y + gy[0], hu[0], out=ys[k + 1])
-        yd = gy[1] + hu[1]
-
-    def channel(c: int, i: int, n: int):
-        return ys[:n, c, i].copy(), eh[off:off + n, c, i].copy(), us[2:2 + n, c, i].copy()
-
-    return [(channel(0, i, len(r.ft)), None if r.inj is None else channel(1, i, len(r.ft)))
-            for i, r in enumerate(runs)]
+def _loop(run: _Run):
+    """The closed loop of both superposed channels (the C kernel ``tvsim_closed_loop``):
+    channel f, driven by the forcing function, and channel n, by the unit remnant alone."""
+    chf = numerics.closed_loop(run.ft, None, run.theta, run.ce, run.delay)
+    chn = None if run.inj is None else numerics.closed_loop(None, run.inj, run.theta, run.ce,
+                                                            run.delay)
+    return chf, chn
 
 
 def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
@@ -726,9 +513,9 @@ def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
     ``(1 - r) vn K^2 - 2 r c K - r vf = 0`` with ``vn = var(un) > 0``: for 0 <= r < 1 the
     roots have opposite signs (or K = 0 at r = 0), so the positive one always exists.
     """
-    uf = uf - uf.mean()
-    un = un - un.mean()
-    vf, vn, c = uf @ uf, un @ un, uf @ un
+    uf = uf - numerics.mean(uf)
+    un = un - numerics.mean(un)
+    vf, vn, c = numerics.dot(uf, uf), numerics.dot(un, un), numerics.dot(uf, un)
     qa = (1.0 - r) * vn
     if not qa > 0.0:
         raise ValueError(f"remnant_ratio {r}: the remnant channel has no variance on the "
@@ -741,16 +528,12 @@ def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
 def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> SimResult:
     """Simulate one closed-loop run; ``seed`` (if given) overrides ``scenario.seed``."""
     run = _prepare(scenario, pilot, seed)
-    return _finish(run, *_scalar_loop(run))
+    return _finish(run, *_loop(run))
 
 
 def simulate_many(runs) -> List[SimResult]:
-    """``[simulate(*run) for run in runs]`` (each ``(scenario, pilot[, seed])``), bit-identical;
-    from ``BATCH_MIN`` runs on their loops run as one (``_batched_loop``), whose per-sample
-    cost hardly grows with the number of runs."""
-    preps = [_prepare(*run) for run in runs]
-    loops = _batched_loop(preps) if len(preps) >= BATCH_MIN else map(_scalar_loop, preps)
-    return [_finish(p, chf, chn) for p, (chf, chn) in zip(preps, loops)]
+    """``[simulate(*run) for run in runs]``, each run ``(scenario, pilot[, seed])``."""
+    return [simulate(*run) for run in runs]
 
 
 def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> _Run:
@@ -815,13 +598,13 @@ def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
         c = float(pilot.drift_corr)
         if c != 0.0:                                      # a common (gain) part, same band
             d2 = c * d1 + math.sqrt(max(0.0, 1.0 - c * c)) * d2
-            d2 = d2 * (pilot.drift_sd / d2.std())
+            d2 = d2 * (pilot.drift_sd / numerics.std(d2))
         if math.isfinite(pilot.drift_cap):               # upper limit of the gain factor
-            lc = math.log(pilot.drift_cap)
+            lc = numerics.log(pilot.drift_cap)
             d1 = np.minimum(d1, lc)
             d2 = np.minimum(d2, lc)
-        ke = ke * np.exp(d1)
-        kedot = kedot * np.exp(d2)
+        ke = ke * numerics.exp(d1)
+        kedot = kedot * numerics.exp(d2)
     if pilot.tau_drift_sd > 0.0:
         d3 = band_limited_drift(n_s, fs, 1.0, pilot.drift_band, stream(_TAG_DRIFT_TAU))
         dk = np.maximum(0, np.rint((pilot.tau + pilot.tau_drift_sd * d3) * fs)).astype(np.int64)
@@ -845,21 +628,15 @@ def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
     w_f = None
     if r > 0.0 and pilot.remnant_filter == "lp3":
         w = rng.standard_normal(n_s)                      # the same white draws as "lp1"
-        from scipy.signal import lfilter                  # noqa: PLC0415 (lp3 only)
         b3, a3 = remnant_lp3_zoh(REMNANT_LP3_OMEGA, T)
         nb = int(math.ceil(3.0 * fs))                     # 3 s burn-in (38 time constants):
         burn = stream(_TAG_LP3_BURN).standard_normal(nb)  # starts stationary to < 1e-12
-        w_f = lfilter(b3, a3, np.concatenate([burn, w]))[nb:]
+        w_f = numerics.iir(b3, a3, np.concatenate([burn, w]))[nb:]
     if r > 0.0 and pilot.remnant_filter == "lp1":
-        p = math.exp(-T / REMNANT_TAU)
+        p = numerics.exp(-T / REMNANT_TAU)
         w = rng.standard_normal(n_s)
         # Stationary start: var of the ZOH AR(1) = (1-p)^2/(1-p^2) = (1-p)/(1+p).
-        acc = float(w[0]) * math.sqrt((1.0 - p) / (1.0 + p))
-        w_f = [acc]
-        for wk in w[1:].tolist():                         # Python floats: no numpy scalars
-            acc = p * acc + (1.0 - p) * wk
-            w_f.append(acc)
-        w_f = np.array(w_f)
+        w_f = numerics.lowpass1(w, p, float(w[0]) * math.sqrt((1.0 - p) / (1.0 + p)))
     if r > 0.0:
         if g_rate is not None and pilot.remnant_scale_after != 1.0:
             w_f = w_f * sigmoid(t, 1.0, pilot.remnant_scale_after, g_rate, t_change)
@@ -915,6 +692,6 @@ def _finish(run: _Run, chf, chn) -> SimResult:
         u = u + kn * un
         n = kn * un
         n_in = kn * run.w_f
-        ratio = float(np.var(n[meas]) / np.var(u[meas]))
+        ratio = numerics.var(n[meas]) / numerics.var(u[meas])
     return SimResult(e=e, u=u, y=y, n=n, n_in=n_in, remnant_gain=kn, remnant_ratio=ratio,
                      **run.fields)
