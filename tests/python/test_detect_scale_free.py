@@ -14,6 +14,8 @@ for CUSUM, of the decision interval); such samples are counted and excluded, and
 """
 from __future__ import annotations
 
+import math
+
 import numpy as np
 import pytest
 from numpy.lib.stride_tricks import sliding_window_view
@@ -261,7 +263,9 @@ def test_scale_invariance(ke_traces, precision):
                 det.param, det.method, det.delta, det.dT, det.n_s, centre=det.centre * a, side=det.side)
             r = tvid.TraceDetector(scaled, precision=precision).run(p * a, valid)
             diff = int((r.raw != base.raw).sum())
-            exact = np.log2(a) == round(np.log2(a))
+            # a power of two by its mantissa (exact bit test), not by np.log2 (a vectorised
+            # transcendental whose last bit may follow the CPU)
+            exact = math.frexp(a)[0] == 0.5
             if exact:
                 assert diff == 0, f"{det.name} a={a}: {diff} raw samples differ"
                 assert (r.onset, r.confirmation) == (base.onset, base.confirmation)
