@@ -124,6 +124,10 @@ def test_double_round_trip_10000(systems):
         err = np.abs(as_row(r) - truth[i]) / np.abs(truth[i])
         worst[kind[i]] = np.maximum(worst[kind[i]], err)
     print("worst relative error (complex, real distinct, nearly repeated):\n", worst)
+    # CPU-dependent inputs: the systems (10 ** x, np.power: AVX-512 dispatched) and their theta
+    # (scipy's batched expm, BLAS) move in the last bits with the CPU, and the error is that
+    # rounding times the inverse map's condition. Bound: 5x the measured worst (1.83e-10, the
+    # same with NPY_DISABLE_CPU_FEATURES='X86_V3 X86_V4' and OPENBLAS_CORETYPE=Sandybridge).
     assert worst.max() <= 1e-9
 
 
@@ -194,7 +198,10 @@ def test_float_against_logm_10000(systems):
         checked += 1
     print(f"float: {checked} systems, worst relative error {worst:.3g}")
     assert checked >= 0.95 * N_SYSTEMS
-    assert worst <= 5e-7      # README's claim; measured 4.23e-7 (x86-64, glibc)
+    # README's claim; measured 4.23e-7 (x86-64, glibc). Invariant inputs: the verdict is on th32,
+    # which a last-bit change of theta (CPU, BLAS) moves only at a float32 rounding tie (~2^-29
+    # per coefficient); the float64 oracle's own error (~1e-15) is 8 orders below the bound.
+    assert worst <= 5e-7
 
 
 def test_logm_oracle_agrees_with_cont2discrete(systems):
