@@ -5,8 +5,9 @@
   build_sanitized_python.py OUT_DIR
 
 Writes OUT_DIR/tvid: host_tools/tvid (its tree of directories, its files symlinked) whose compiled
-modules (libtvid in double and float) are built with -fsanitize=address,undefined
--fno-sanitize-recover=all from the same sources and cffi definitions (tvid/lib/_build.py). With
+modules (libtvid in double and float, the simulator's kernels) are built with
+-fsanitize=address,undefined -fno-sanitize-recover=all from the same sources and cffi definitions
+(tvid/lib/_build.py, tvid/sim/_build.py). With
 OUT_DIR first on PYTHONPATH and libasan preloaded, the pytest suite runs against them
 (tools/sanitize.sh); the project's editable install is left alone. The tests' Eigen oracle is
 not code under test and is not rebuilt here (an Eigen build with ASan took 3 minutes).
@@ -44,13 +45,15 @@ def main() -> int:
     g = ns["_libtvid"].__globals__
     g["_rel"] = lambda path: str(Path(path).resolve())
     g["SOURCES"] = [str((HOST / s).resolve()) for s in g["SOURCES"]]
-    ffis = {"ffi_f64": ns["_libtvid"]("tvid.lib._libtvid_f64", use_float=False),
-            "ffi_f32": ns["_libtvid"]("tvid.lib._libtvid_f32", use_float=True)}
+    sim_ffi = runpy.run_path(str(src / "sim" / "_build.py"))["build_ffi"]
+    ffis = [("lib", ns["_libtvid"]("tvid.lib._libtvid_f64", use_float=False)),
+            ("lib", ns["_libtvid"]("tvid.lib._libtvid_f32", use_float=True)),
+            ("sim", sim_ffi(lambda p: str(Path(p).resolve())))]
     with tempfile.TemporaryDirectory() as tmp:
-        for name, ffi in ffis.items():
+        for sub, ffi in ffis:
             so = Path(ffi.compile(tmpdir=tmp, verbose=False))
-            shutil.copy2(so, pkg / "lib" / so.name)
-            print(f"built {pkg / 'lib' / so.name}")
+            shutil.copy2(so, pkg / sub / so.name)
+            print(f"built {pkg / sub / so.name}")
     return 0
 
 

@@ -35,14 +35,21 @@ int tvsim_closed_loop(size_t n, const double *src, const double *inj, const doub
                       const int64_t *delay, double *y, double *e, double *u);
 """
 
-ffi = cffi.FFI()
-ffi.cdef(CDEF)
-ffi.set_source(
-    "tvid.sim._simcore",
-    '#include "tvsim.h"',
-    sources=sorted(os.path.relpath(p, SETUP_DIR) for p in SIMCORE.glob("*.c")),
-    include_dirs=[str(SIMCORE)],
-    extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off",
-                        "-fno-fast-math"],
-    libraries=["m"],
-)
+def build_ffi(path=lambda p: os.path.relpath(p, SETUP_DIR)):
+    """The module's FFI, its sources named by ``path`` (relative to setup.py by default: what
+    setuptools wants; tools/build_sanitized_python.py passes absolute ones)."""
+    ffi = cffi.FFI()
+    ffi.cdef(CDEF)
+    ffi.set_source(
+        "tvid.sim._simcore",
+        '#include "tvsim.h"',
+        sources=sorted(path(p) for p in SIMCORE.glob("*.c")),
+        include_dirs=[str(SIMCORE)],
+        extra_compile_args=["-std=c99", "-O2", "-Wall", "-Wextra", "-ffp-contract=off",
+                            "-fno-fast-math"],
+        libraries=["m"],
+    )
+    return ffi
+
+
+ffi = build_ffi()
