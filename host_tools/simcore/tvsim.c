@@ -209,7 +209,7 @@ tvsim_status_t tvsim_iir(const double *b, size_t nb, const double *a, size_t na,
         for (size_t i = 1; (i < na) && (i <= k); i++) {
             acc = acc - a[i] * y[k - i];
         }
-        y[k] = (a[0] == 1.0) ? acc : acc / a[0];
+        y[k] = acc / a[0];
     }
     return TVSIM_OK;
 }
