@@ -326,6 +326,54 @@ def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
     assert np.isnan(out.centre[3000 + 2 * 250:4200]).all()      # no band while s = 0
 
 
+def _cusum_replay(dev, ok, slack):
+    """cusum_update (tvid_detect_impl.h) in scalar IEEE double, the C's order: g = max(0, (g +
+    x) - slack) for x = dev and -dev at the samples ``ok``; the sums after each step."""
+    gu = gd = 0.0
+    out = np.zeros((2, dev.size))
+    for i, (x, use) in enumerate(zip(dev.tolist(), ok.tolist())):
+        if use:
+            gu = max((gu + x) - slack, 0.0)
+            gd = max((gd - x) - slack, 0.0)
+        out[:, i] = gu, gd
+    return out
+
+
+def test_detector_stats_are_the_steps_own(small_exp):
+    """TraceDetector.stats, what the fast path compares with its thresholds, is what libtvid's
+    step decided with, bit for bit: s as tvid_detector_scale gives it before the sample (fed up
+    to, not including, it), band_valid as run() flags it, and the CUSUM sums those of Page's
+    recursion on clip((p - centre) / s) in the C's order (scalar IEEE double here)."""
+    r = small_exp.records[0]
+    w = ex.watch_mask(r, small_exp.detect_from)
+    n = 250
+    st = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n)).stats(r.Kedot, w, scale=True)
+    run = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n)).run(r.Kedot, w)
+    np.testing.assert_array_equal(st.band_valid, np.isfinite(run.centre))
+    ks = np.flatnonzero(w & np.isfinite(r.Kedot))
+    for j in (n, n + 1, n + 777, ks.size - 1):
+        det = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n))
+        det.run(r.Kedot[:ks[j]], w[:ks[j]])
+        assert det.scale() == st.scale[ks[j]]
+    assert np.isnan(st.scale[:ks[n]]).all()                # the window not yet full
+    for method, slack in (("CUSUM", 0.005), ("CUSUM-SIGMA", 0.5)):
+        cu = TraceDetector(Detector("Kedot", method, slack, 0.0, n, h=1e300)).stats(r.Kedot, w, cusum=True)
+        if method == "CUSUM":
+            c = TraceDetector(Detector("Kedot", "MA", 1e300, 0.0, n)).run(r.Kedot, w).centre
+            ok = np.isfinite(c)
+            x = np.where(ok, r.Kedot - c, 0.0)
+        else:
+            ok = st.band_valid
+            with np.errstate(invalid="ignore", divide="ignore"):
+                x = np.where(ok, np.clip((r.Kedot - run.centre) / st.scale, -1e6, 1e6), 0.0)
+        g = _cusum_replay(x, ok, slack)
+        assert (g[0] > 0).any() and (g[1] > 0).any()
+        np.testing.assert_array_equal(cu.g_up, g[0])
+        np.testing.assert_array_equal(cu.g_down, g[1])
+    header = (Path(__file__).resolve().parents[2] / "libtvid/include/tvid/tvid_detect.h").read_text()
+    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == 1e6   # the clip above
+
+
 def test_window_sigma_is_libtvids_spread(small_exp):
     """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
     the previous n valid watched samples, population standard deviation; and the constants it

@@ -23,6 +23,7 @@ SOURCES = sorted(_rel(p) for p in (LIBTVID / "src").glob("*.c"))
 
 # The batch loop lives here, not in libtvid: it exists for numpy, not for firmware.
 _BATCH_LOOP = r"""
+#include <math.h>
 #include <string.h>
 #include "tvid/tvid.h"
 int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
@@ -79,6 +80,41 @@ size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t
         }
     }
     return n;
+}
+
+/* The tuner's fast path (tvid.experiment.tune): the detector's own decision statistics per
+ * sample, so that numpy only compares them with thresholds and never recomputes them in another
+ * order (or with another rounding). flags as tvid_py_detect's (1 band_valid, 2 raw); scale[i]:
+ * the spread s that the step of sample i decided with (tvid_detector_scale before the step, NaN
+ * where it has none); g_up[i], g_down[i]: the CUSUM sums after the step, chg_up[i], chg_down[i]:
+ * their change-time estimates (the sample after each was last zero), as cusum_update() gives
+ * them. Any output but flags may be NULL. */
+int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                         uint8_t *flags, double *scale, double *g_up, double *g_down,
+                         uint32_t *chg_up, uint32_t *chg_down)
+{
+    tvid_detection_t d;
+    for (size_t i = 0; i < n; i++) {
+        if (scale != NULL) {
+            tvid_real_t s = 0;
+            scale[i] = (tvid_detector_scale(det, &s) == TVID_OK) ? (double)s : NAN;
+        }
+        tvid_detector_step(det, (tvid_real_t)p[i], valid[i] != 0, &d);
+        flags[i] = (uint8_t)((d.band_valid ? 1u : 0u) | (d.raw ? 2u : 0u) | (d.confirmed ? 4u : 0u));
+        if (g_up != NULL) {
+            g_up[i] = (double)det->g_up;
+        }
+        if (g_down != NULL) {
+            g_down[i] = (double)det->g_down;
+        }
+        if (chg_up != NULL) {
+            chg_up[i] = det->zero_up + 1u;
+        }
+        if (chg_down != NULL) {
+            chg_down[i] = det->zero_down + 1u;
+        }
+    }
+    return 0;
 }
 
 /* The bus node for Python: the emit callback appends to a fixed-size out-buffer that Python

@@ -199,6 +199,11 @@ int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const dou
 int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                    double *centre, uint8_t *flags);
 size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n);
+/* The tuner's fast path: per sample the band flags, the spread s decided with (NaN: none), the
+ * CUSUM sums after the step and their change-time estimates; outputs but flags may be NULL. */
+int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                         uint8_t *flags, double *scale, double *g_up, double *g_down,
+                         uint32_t *chg_up, uint32_t *chg_down);
 
 /* ---- tvid_can.h: CAN frame codec of the bus protocol (protocol/tvid.dbc) ---- */
 #define TVID_CAN_DLC ...

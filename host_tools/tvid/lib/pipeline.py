@@ -555,6 +555,19 @@ def gate_mask(gate: float, param: str, values, sigmas, precision: str = "double"
     return out
 
 
+@dataclass
+class DetectorStats:
+    """:meth:`TraceDetector.stats`: per sample, band_valid, the spread s the step decided with
+    (NaN where none; None unless asked), the CUSUM sums g+ and g- after the step and their
+    change-time estimates (uint32 sample indices; None unless asked)."""
+    band_valid: np.ndarray
+    scale: Optional[np.ndarray]
+    g_up: Optional[np.ndarray]
+    g_down: Optional[np.ndarray]
+    change_up: Optional[np.ndarray]
+    change_down: Optional[np.ndarray]
+
+
 class TraceDetector:
     """One libtvid detector run on a stored parameter trace (re-tuning without re-identifying)."""
 
@@ -596,6 +609,25 @@ class TraceDetector:
         self._lib.tvid_py_detect_first(self._det, self._ffi.from_buffer("double[]", p),
                                        self._ffi.from_buffer("uint8_t[]", v), p.size)
         return _detection(self._det, self.detector, None, None, self.T)
+
+    def stats(self, p, valid=None, scale: bool = False, cusum: bool = False) -> "DetectorStats":
+        """Feed the trace like :meth:`run` and return, per sample, the detector's own decision
+        statistics (for tvid tune's fast path, which then only compares them with thresholds):
+        band validity, with ``scale`` the spread s each step decided with (NaN: none), with
+        ``cusum`` the CUSUM sums after each step and their change-time estimates."""
+        p, v = self._inputs(p, valid)
+        n = p.size
+        ffi = self._ffi
+        flags = np.empty(n, dtype=np.uint8)
+        sc = np.empty(n) if scale else None
+        gu, gd = (np.empty(n), np.empty(n)) if cusum else (None, None)
+        cu, cd = (np.empty(n, dtype=np.uint32), np.empty(n, dtype=np.uint32)) if cusum else (None, None)
+        buf = lambda t, a: ffi.NULL if a is None else ffi.from_buffer(t, a)  # noqa: E731
+        self._lib.tvid_py_detect_stats(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
+                                       n, ffi.from_buffer("uint8_t[]", flags), buf("double[]", sc),
+                                       buf("double[]", gu), buf("double[]", gd), buf("uint32_t[]", cu),
+                                       buf("uint32_t[]", cd))
+        return DetectorStats((flags & 1) != 0, sc, gu, gd, cu, cd)
 
     def check(self) -> int:
         return int(self._lib.tvid_detector_check(self._det))
