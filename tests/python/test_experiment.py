@@ -374,25 +374,54 @@ def test_detector_stats_are_the_steps_own(small_exp):
     assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == 1e6   # the clip above
 
 
-def test_window_sigma_is_libtvids_spread(small_exp):
-    """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
-    the previous n valid watched samples, population standard deviation; and the constants it
-    copies are the header's."""
-    r = small_exp.records[0]
-    w = ex.watch_mask(r, small_exp.detect_from)
-    x = r.Kedot[w & np.isfinite(r.Kedot)]
-    n = 250
-    s = tune.window_sigma(x, n)
-    assert s.size == x.size - n
-    ks = np.flatnonzero(w & np.isfinite(r.Kedot))
-    for j in (n, n + 1, n + 777, x.size - 1):
-        det = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n))
-        det.run(r.Kedot[:ks[j]], w[:ks[j]])                 # fed up to (not including) sample j
-        assert det.scale() == pytest.approx(s[j - n], rel=1e-13, abs=0)
-    assert tune.window_sigma(x[:n], n).size == 0
-    header = (Path(__file__).resolve().parents[2] / "libtvid/include/tvid/tvid_detect.h").read_text()
-    assert f"#define TVID_DETECT_SIGMA_FLOOR_ULPS {tune.SIGMA_FLOOR_ULPS}U" in header
-    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == tune.Z_MAX
+def _at_thresholds(r, detect_from, method, n_s=250, top=4):
+    """Candidates whose thresholds are the C detector's own statistics on run ``r`` (the
+    largest few), and the neighbouring doubles: band kinds delta = |p - c| / unit at a sample
+    (unit 1, |c| or s), CUSUM kinds h = the sum g+ or g- after a sample. Each decision there is
+    within an ulp of its threshold, so any other rounding of the statistic re-decides it."""
+    w = ex.watch_mask(r, detect_from)
+    p = r.Kedot
+    c = TraceDetector(Detector("Kedot", "MA", 1e300, 0.0, n_s)).run(p, w).centre
+    out = []
+    if method.startswith("CUSUM"):
+        slack = 0.5 if method.endswith("SIGMA") else 0.002
+        st = TraceDetector(Detector("Kedot", method, slack, 0.0, n_s, h=1e300)).stats(p, w, cusum=True)
+        for side, g in (("above", st.g_up), ("below", st.g_down), ("both", np.maximum(st.g_up, st.g_down))):
+            for v in np.unique(g[np.isfinite(c)])[-top:]:
+                out += [Detector("Kedot", method, slack, 0.0, n_s, side=side, h=float(h))
+                        for h in (np.nextafter(v, -np.inf), v, np.nextafter(v, np.inf))]
+        return out
+    if method == "MA-SIGMA":
+        st = TraceDetector(Detector("Kedot", method, 1.0, 0.0, n_s)).stats(p, w, scale=True)
+        unit = np.where(st.band_valid, st.scale, np.nan)
+    else:
+        unit = np.abs(c) if method == "MA-REL" else np.ones_like(c)
+    with np.errstate(invalid="ignore"):
+        for side, d in (("above", p - c), ("below", c - p), ("both", np.abs(p - c))):
+            ratio = d / unit
+            for v in np.unique(ratio[np.isfinite(ratio)])[-top:]:
+                out += [Detector("Kedot", method, float(dl), 0.0, n_s, side=side)
+                        for dl in (np.nextafter(v, -np.inf), v, np.nextafter(v, np.inf))]
+    return out
+
+
+@pytest.mark.parametrize("method", ("MA", "MA-REL", "MA-SIGMA", "CUSUM", "CUSUM-SIGMA"))
+def test_fast_path_decides_like_libtvid_at_its_thresholds(small_exp, method):
+    """Constructed to land on the thresholds: a synthetic Kedot (noise about a level, a step
+    up and one down, the records' validity) and candidates whose delta or h is libtvid's own
+    statistic at the samples where it is largest, and the doubles either side. A fast path
+    that computes s, z or the CUSUM sums in any other order than the C's (numpy's prefix sums,
+    the Lindley recursion by cumsum) re-decides some of them; this one agrees on every run."""
+    rng = np.random.default_rng(23)
+    recs = []
+    for r in small_exp.records:
+        x = 0.31 + 0.004 * rng.standard_normal(r.n)
+        x[r.n // 2:] += 0.02
+        x[3 * r.n // 4:] -= 0.035
+        recs.append(replace(r, Kedot=np.where(np.isfinite(r.Kedot), x, np.nan)))
+    pick = [d for r in recs for d in _at_thresholds(r, small_exp.detect_from, method)]
+    n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
+    assert n == len(pick) * len(recs) and bad == 0
 
 
 def test_tuning_is_reproducible_and_agrees_with_c(small_exp):

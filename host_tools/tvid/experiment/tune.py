@@ -27,14 +27,16 @@ setting is then scored on a *test* cohort drawn from another seed (disjoint part
 noise), which is never used for selection.
 
 Fast path. The identification is done once per run (libtvid pipeline); the candidate detectors
-are then evaluated on the stored traces. The band centre of a moving-average family (MA and CUSUM
-with window n_s) does not depend on delta, h, dT or side, so it is computed once per run and n_s
-by the libtvid detector itself (:class:`tvid.TraceDetector`); the decision logic (raw = outside
-the band, or CUSUM sum above h; the first run of raw samples lasting dT; the CUSUM change-time
-estimate) is evaluated for all candidates at once in numpy, replicating tvid_detect.c sample for
-sample (invalid samples skipped, dwell counted in samples). The sigma kinds' s, the population
-standard deviation of the same window, is computed in numpy (:func:`window_sigma`), with
-libtvid's floor (no band below it: a non-detection, no CUSUM update). The selected settings are re-scored
+are then evaluated on the stored traces. Every statistic a decision compares with its threshold
+is libtvid's own, computed once per run by the C detector (:class:`tvid.TraceDetector`,
+``stats``): the band centre of a moving-average family (MA and CUSUM with window n_s; it does
+not depend on delta, h, dT or side), the sigma kinds' s with libtvid's verdict on it (no band
+below its floor: a non-detection, no CUSUM update), and the CUSUM sums with their change-time
+estimates, one C run per slack. What numpy adds is element-wise and correctly rounded on every
+CPU (p - centre, delta times the band's unit, the comparisons) and done in the C's order, so the
+decisions are libtvid's bit for bit whatever vector extensions numpy dispatches to; the rest is
+integer logic (the first run of raw samples lasting dT, dwell counted in samples, for all
+candidates at once). The selected settings are re-scored
 with the C detectors (:func:`tvid.experiment.evaluate`) on both cohorts, and every reported
 number comes from that; :func:`crosscheck` compares the fast path with the C detector candidate
 by candidate, for every kind (the test suite runs it).
@@ -57,7 +59,7 @@ from tvid.experiment.scoring import M, tp_mask
 
 __all__ = ["GRID", "candidates", "FastEvaluator", "TuneChoice", "TuneResult", "tune_setting",
            "crosscheck", "LAG_CONSTRAINTS", "first_confirmations", "first_confirmations_2d", "grid_size",
-           "window_sigma", "grid_keys"]
+           "grid_keys"]
 
 # The search space (fixed: reproducible and bounded).
 _DT = (0.0, 0.25, 0.5, 0.75, 1.0, 1.5, 2.0, 2.5, 3.0, 4.0, 5.0, 7.0, 10.0)
@@ -149,9 +151,9 @@ def grid_size(grid=GRID) -> int:
 
 # --- the decision logic of tvid_detect.c, vectorised over candidates --------------------------
 
-# tvid_detect.h's TVID_DETECT_SIGMA_FLOOR_ULPS and TVID_DETECT_Z_MAX (the test suite compares).
-SIGMA_FLOOR_ULPS = 64
-Z_MAX = 1.0e6
+# The threshold of the detectors run for their CUSUM sums alone (TraceDetector.stats): never
+# reached, so they never confirm (the sums do not depend on it).
+_H_NEVER = 1e300
 
 def first_confirmations(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
                         dwells: np.ndarray) -> Tuple[np.ndarray, np.ndarray]:
@@ -178,12 +180,6 @@ def first_confirmations(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
     conf[ok] = kv[j]
     onset[ok] = onset_val[starts[ii]]
     return onset, conf
-
-
-def _lindley(x: np.ndarray) -> np.ndarray:
-    """g(k) = max(0, g(k-1) + x(k)), g(-1) = 0, without a Python loop."""
-    s = np.cumsum(x)
-    return s - np.minimum(np.minimum.accumulate(s), 0.0)
 
 
 def first_confirmations_2d(kv: np.ndarray, raw: np.ndarray, onset_val: np.ndarray,
@@ -267,11 +263,11 @@ class FastEvaluator:
         if method.endswith("-SIGMA"):
             sc = memo.get(("sigma", param, n_s, gate))
             if sc is None:
-                x = p[w & np.isfinite(p)]          # the window holds the previous n_s such samples
-                sig = window_sigma(x, int(n_s))
-                floor = SIGMA_FLOOR_ULPS * np.finfo(np.float64).eps * np.abs(c)
-                sc = memo[("sigma", param, n_s, gate)] = np.where(
-                    np.isfinite(sig) & (sig > 0.0) & (sig > floor), sig, np.nan)
+                # libtvid's own s, and its own verdict on it (band_valid: s finite, > 0 and above
+                # the floor), sample by sample: nothing recomputed here in another order
+                st = TraceDetector(Detector(param, "MA-SIGMA", delta=1.0, dT=0.0, n_s=int(n_s)),
+                                   r.T).stats(p, w, scale=True)
+                sc = memo[("sigma", param, n_s, gate)] = np.where(st.band_valid[kv], st.scale[kv], np.nan)
             return kv, dev, sc
         return kv, dev, None
 
@@ -319,6 +315,30 @@ class FastEvaluator:
             f["dw_a"] = np.asarray(f["dw"], dtype=np.int64)
         return fam, members, by_ns
 
+    def _cusum_raw(self, i: int, method: str, param: str, n_s: int, gate: float, slack: float, side: str,
+                   rows: np.ndarray, kv: np.ndarray, memo: dict):
+        """Page's two sums of one run with slack ``slack``, as libtvid's detector computes them
+        (TraceDetector.stats: the sums after each step and their change-time estimates), at the
+        band-valid samples ``kv``; the raw decisions against each row's h (cusum_update's
+        g > h, side as there) and the onset (change-time estimate) per sample. ``memo`` (the
+        run's dict) keeps the sums for the other sides with the same slack."""
+        key = ("cusum", method, param, n_s, gate, slack)
+        hit = memo.get(key)
+        if hit is None:
+            r = self.records[i]
+            st = TraceDetector(Detector(param, method, delta=slack, dT=0.0, n_s=int(n_s), h=_H_NEVER),
+                               r.T).stats(getattr(r, param), self._watch_of(i, param, gate), cusum=True)
+            hit = memo[key] = (st.g_up[kv], st.g_down[kv], st.change_up[kv].astype(np.int64),
+                               st.change_down[kv].astype(np.int64))
+        gu, gd, cu, cd = hit
+        if side == "above":
+            return gu[None, :] > rows, cu
+        if side == "below":
+            return gd[None, :] > rows, cd
+        up = gu[None, :] > rows
+        raw = up | (gd[None, :] > rows)
+        return raw, np.where(up, cu[None, :], cd[None, :])
+
     def run_families(self, families: Sequence[Tuple[str, str, Sequence[Detector]]]):
         """:meth:`run` for several method x parameter families in one pass over the runs: each
         run's moving averages, window sigmas and CUSUM sums are computed once and shared by
@@ -334,24 +354,16 @@ class FastEvaluator:
                 cusum = method.startswith("CUSUM")
                 for (ns, gate), keys in by_ns.items():
                     kv, dev, scale = self._band(run, method, param, ns, memo, gate)
-                    usable = None
-                    if method.endswith("-SIGMA"):
-                        # a valid sample without a usable sigma is a non-detection (ends a raw
-                        # run) and leaves the CUSUM sums as they were (tvid_detect.h)
-                        usable = np.isfinite(scale)
-                        if method == "CUSUM-SIGMA":
-                            z = memo.get(("z", param, ns, gate))
-                            if z is None:
-                                with np.errstate(invalid="ignore", divide="ignore"):
-                                    z = memo[("z", param, ns, gate)] = np.clip(dev / scale, -Z_MAX, Z_MAX)
-                            dev = z
+                    # a valid sample without a usable sigma is a non-detection (ends a raw run)
+                    # and leaves the CUSUM sums as they were (tvid_detect.h)
+                    usable = np.isfinite(scale) if method.endswith("-SIGMA") else None
                     for key in keys:
                         side = key[2]
                         rows = fam[key]["rows_a"]
                         dws = fam[key]["dw_a"]
                         if cusum:
-                            raw, ov = _cusum_raw(dev, key[3], side, rows, kv, usable,
-                                                 memo, (method, param, ns, gate))
+                            raw, ov = self._cusum_raw(run, method, param, ns, gate, key[3], side,
+                                                      rows, kv, memo)
                         else:
                             s = np.abs(dev) if side == "both" else (dev if side == "above" else -dev)
                             if scale is None:
@@ -367,64 +379,6 @@ class FastEvaluator:
                         onset[ci, run] = o[ri, di]
                         conf[ci, run] = c[ri, di]
         return outs
-
-
-def _cusum_raw(dev: np.ndarray, slack: float, side: str, rows: np.ndarray, kv: np.ndarray,
-               usable: Optional[np.ndarray], memo: Optional[dict] = None, tag: tuple = ()):
-    """Page's two sums on ``dev`` (skipping the samples not ``usable``: no update there), the raw
-    decisions against each row's h, and the onset (change-time estimate) per sample.
-    ``memo`` (one run's dict) and ``tag`` (what ``dev`` is): the sums and their excursion
-    starts are kept there for the other sides with the same slack."""
-    def sums(sign):
-        key = (tag, slack, sign)
-        hit = None if memo is None else memo.get(key)
-        if hit is None:
-            x = (dev - slack) if sign > 0 else (-dev - slack)
-            if usable is not None:
-                x = np.where(usable, x, 0.0)       # g(k) = g(k-1): no update
-            g = _lindley(x)
-            hit = (g, _excursion_start(g, kv))
-            if memo is not None:
-                memo[key] = hit
-        return hit
-    if side == "above":
-        g, st = sums(1)
-        return g[None, :] > rows, st
-    if side == "below":
-        g, st = sums(-1)
-        return g[None, :] > rows, st
-    gu, su = sums(1)
-    gd, sd = sums(-1)
-    up = gu[None, :] > rows
-    raw = up | (gd[None, :] > rows)
-    ov = np.where(up, su[None, :], sd[None, :])
-    return raw, ov
-
-
-def window_sigma(x: np.ndarray, n: int) -> np.ndarray:
-    """The sigma kinds' s as libtvid defines it: for each j >= n the population standard
-    deviation (ddof 0) of the n previous valid samples x[j-n:j] (x: the valid watched samples
-    in order; the sample itself is not in its window). Windowed sums of squares from prefix
-    sums in extended precision about a reference inside the data, so the cancellation
-    S2 - S1^2/n costs no digits that matter (libtvid keeps M2 exact to a few ulps)."""
-    if x.size <= n:
-        return np.empty(0)
-    y = (x - np.median(x)).astype(np.longdouble)
-    c1 = np.concatenate([[0], np.cumsum(y)])
-    c2 = np.concatenate([[0], np.cumsum(y * y)])
-    j = np.arange(n, x.size)
-    s1 = c1[j] - c1[j - n]
-    s2 = c2[j] - c2[j - n]
-    m2 = np.maximum(s2 - s1 * s1 / n, 0.0)
-    return np.sqrt(m2 / n).astype(np.float64)
-
-
-def _excursion_start(g: np.ndarray, kv: np.ndarray) -> np.ndarray:
-    """Sample index at which the current positive excursion of the CUSUM sum g began
-    (libtvid's CUSUM onset: the first valid sample after the sum was last zero)."""
-    n = g.size
-    s = np.maximum.accumulate(np.where(g <= 0.0, np.arange(1, n + 1), 0))
-    return kv[np.minimum(s, n - 1)]
 
 
 # --- scoring of index arrays ------------------------------------------------------------------
