@@ -11,6 +11,8 @@ import json
 import math
 import os
 import re
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -422,6 +424,46 @@ def test_fast_path_decides_like_libtvid_at_its_thresholds(small_exp, method):
     pick = [d for r in recs for d in _at_thresholds(r, small_exp.detect_from, method)]
     n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
     assert n == len(pick) * len(recs) and bad == 0
+
+
+def _numpy_dispatch_variations():
+    """(tier, features to disable) for each of numpy's vector tiers this CPU has, AVX-512
+    (X86_V4) and AVX2 (X86_V3): the tier and every dispatch target above it (numpy keeps a
+    tier that a higher enabled one implies)."""
+    try:
+        from numpy._core import _multiarray_umath as mu
+    except ImportError:                                    # numpy < 2
+        from numpy.core import _multiarray_umath as mu
+    found, dispatch = mu.__cpu_features__, list(mu.__cpu_dispatch__)
+    out = []
+    for tiers in (("X86_V4", "AVX512_SKX", "AVX512F"), ("X86_V3", "AVX2")):
+        tier = next((t for t in tiers if t in dispatch), None)
+        if tier is not None and found.get(tier):
+            out.append((tier, [t for t in dispatch[dispatch.index(tier):] if found.get(t)]))
+    return out
+
+
+@pytest.mark.skipif("NPY_DISABLE_CPU_FEATURES" in os.environ, reason="already under a variation")
+def test_fast_path_agreement_under_numpy_dispatch_variations():
+    """The fast path's agreement tests (and TraceDetector.stats') again, in a subprocess per
+    vector tier of this CPU switched off (NPY_DISABLE_CPU_FEATURES): numpy then takes other
+    code paths (and the simulator gives other data), and the decisions must still be libtvid's."""
+    variations = _numpy_dispatch_variations()
+    if not variations:
+        pytest.skip("numpy dispatches to neither AVX2 nor AVX-512 on this CPU")
+    probe = ("import sys\ntry:\n from numpy._core._multiarray_umath import __cpu_features__ as f\n"
+             "except ImportError:\n from numpy.core._multiarray_umath import __cpu_features__ as f\n"
+             "print(int(bool(f.get(sys.argv[1]))))")
+    for tier, off in variations:
+        env = dict(os.environ, NPY_DISABLE_CPU_FEATURES=" ".join(off))
+        on = subprocess.run([sys.executable, "-c", probe, tier], env=env, capture_output=True, text=True)
+        assert on.stdout.strip() == "0", f"{tier} still enabled with {off}: {on.stderr}"
+        res = subprocess.run([sys.executable, "-m", "pytest", __file__, "-q", "-p", "no:cacheprovider",
+                              "-k", "(fast_path or steps_own) and not dispatch"], env=env,
+                             capture_output=True, text=True, timeout=900)
+        tail = res.stdout[-4000:] + res.stderr[-2000:]
+        assert res.returncode == 0 and " passed" in res.stdout and "failed" not in res.stdout, \
+            f"NPY_DISABLE_CPU_FEATURES={' '.join(off)}:\n{tail}"
 
 
 def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
