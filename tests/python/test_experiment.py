@@ -11,6 +11,8 @@ import json
 import math
 import os
 import re
+import subprocess
+import sys
 from dataclasses import replace
 from pathlib import Path
 
@@ -326,25 +328,142 @@ def test_fast_path_matches_libtvid_without_a_usable_sigma(small_exp, method):
     assert np.isnan(out.centre[3000 + 2 * 250:4200]).all()      # no band while s = 0
 
 
-def test_window_sigma_is_libtvids_spread(small_exp):
-    """The fast path's sigma equals the C window's s (tvid_detector_scale) after every prefix:
-    the previous n valid watched samples, population standard deviation; and the constants it
-    copies are the header's."""
+def _cusum_replay(dev, ok, slack):
+    """cusum_update (tvid_detect_impl.h) in scalar IEEE double, the C's order: g = max(0, (g +
+    x) - slack) for x = dev and -dev at the samples ``ok``; the sums after each step."""
+    gu = gd = 0.0
+    out = np.zeros((2, dev.size))
+    for i, (x, use) in enumerate(zip(dev.tolist(), ok.tolist())):
+        if use:
+            gu = max((gu + x) - slack, 0.0)
+            gd = max((gd - x) - slack, 0.0)
+        out[:, i] = gu, gd
+    return out
+
+
+def test_detector_stats_are_the_steps_own(small_exp):
+    """TraceDetector.stats, what the fast path compares with its thresholds, is what libtvid's
+    step decided with, bit for bit: s as tvid_detector_scale gives it before the sample (fed up
+    to, not including, it), band_valid as run() flags it, and the CUSUM sums those of Page's
+    recursion on clip((p - centre) / s) in the C's order (scalar IEEE double here)."""
     r = small_exp.records[0]
     w = ex.watch_mask(r, small_exp.detect_from)
-    x = r.Kedot[w & np.isfinite(r.Kedot)]
     n = 250
-    s = tune.window_sigma(x, n)
-    assert s.size == x.size - n
+    st = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n)).stats(r.Kedot, w, scale=True)
+    run = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n)).run(r.Kedot, w)
+    np.testing.assert_array_equal(st.band_valid, np.isfinite(run.centre))
     ks = np.flatnonzero(w & np.isfinite(r.Kedot))
-    for j in (n, n + 1, n + 777, x.size - 1):
+    for j in (n, n + 1, n + 777, ks.size - 1):
         det = TraceDetector(Detector("Kedot", "MA-SIGMA", 3.0, 0.0, n))
-        det.run(r.Kedot[:ks[j]], w[:ks[j]])                 # fed up to (not including) sample j
-        assert det.scale() == pytest.approx(s[j - n], rel=1e-13, abs=0)
-    assert tune.window_sigma(x[:n], n).size == 0
+        det.run(r.Kedot[:ks[j]], w[:ks[j]])
+        assert det.scale() == st.scale[ks[j]]
+    assert np.isnan(st.scale[:ks[n]]).all()                # the window not yet full
+    for method, slack in (("CUSUM", 0.005), ("CUSUM-SIGMA", 0.5)):
+        cu = TraceDetector(Detector("Kedot", method, slack, 0.0, n, h=1e300)).stats(r.Kedot, w, cusum=True)
+        if method == "CUSUM":
+            c = TraceDetector(Detector("Kedot", "MA", 1e300, 0.0, n)).run(r.Kedot, w).centre
+            ok = np.isfinite(c)
+            x = np.where(ok, r.Kedot - c, 0.0)
+        else:
+            ok = st.band_valid
+            with np.errstate(invalid="ignore", divide="ignore"):
+                x = np.where(ok, np.clip((r.Kedot - run.centre) / st.scale, -1e6, 1e6), 0.0)
+        g = _cusum_replay(x, ok, slack)
+        assert (g[0] > 0).any() and (g[1] > 0).any()
+        np.testing.assert_array_equal(cu.g_up, g[0])
+        np.testing.assert_array_equal(cu.g_down, g[1])
     header = (Path(__file__).resolve().parents[2] / "libtvid/include/tvid/tvid_detect.h").read_text()
-    assert f"#define TVID_DETECT_SIGMA_FLOOR_ULPS {tune.SIGMA_FLOOR_ULPS}U" in header
-    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == tune.Z_MAX
+    assert float(re.search(r"#define TVID_DETECT_Z_MAX (\S+)", header).group(1)) == 1e6   # the clip above
+
+
+def _at_thresholds(r, detect_from, method, n_s=250, top=4):
+    """Candidates whose thresholds are the C detector's own statistics on run ``r`` (the
+    largest few), and the neighbouring doubles: band kinds delta = |p - c| / unit at a sample
+    (unit 1, |c| or s), CUSUM kinds h = the sum g+ or g- after a sample. Each decision there is
+    within an ulp of its threshold, so any other rounding of the statistic re-decides it."""
+    w = ex.watch_mask(r, detect_from)
+    p = r.Kedot
+    c = TraceDetector(Detector("Kedot", "MA", 1e300, 0.0, n_s)).run(p, w).centre
+    out = []
+    if method.startswith("CUSUM"):
+        slack = 0.5 if method.endswith("SIGMA") else 0.002
+        st = TraceDetector(Detector("Kedot", method, slack, 0.0, n_s, h=1e300)).stats(p, w, cusum=True)
+        for side, g in (("above", st.g_up), ("below", st.g_down), ("both", np.maximum(st.g_up, st.g_down))):
+            for v in np.unique(g[np.isfinite(c)])[-top:]:
+                out += [Detector("Kedot", method, slack, 0.0, n_s, side=side, h=float(h))
+                        for h in (np.nextafter(v, -np.inf), v, np.nextafter(v, np.inf))]
+        return out
+    if method == "MA-SIGMA":
+        st = TraceDetector(Detector("Kedot", method, 1.0, 0.0, n_s)).stats(p, w, scale=True)
+        unit = np.where(st.band_valid, st.scale, np.nan)
+    else:
+        unit = np.abs(c) if method == "MA-REL" else np.ones_like(c)
+    with np.errstate(invalid="ignore"):
+        for side, d in (("above", p - c), ("below", c - p), ("both", np.abs(p - c))):
+            ratio = d / unit
+            for v in np.unique(ratio[np.isfinite(ratio)])[-top:]:
+                out += [Detector("Kedot", method, float(dl), 0.0, n_s, side=side)
+                        for dl in (np.nextafter(v, -np.inf), v, np.nextafter(v, np.inf))]
+    return out
+
+
+@pytest.mark.parametrize("method", ("MA", "MA-REL", "MA-SIGMA", "CUSUM", "CUSUM-SIGMA"))
+def test_fast_path_decides_like_libtvid_at_its_thresholds(small_exp, method):
+    """Constructed to land on the thresholds: a synthetic Kedot (noise about a level, a step
+    up and one down, the records' validity) and candidates whose delta or h is libtvid's own
+    statistic at the samples where it is largest, and the doubles either side. A fast path
+    that computes s, z or the CUSUM sums in any other order than the C's (numpy's prefix sums,
+    the Lindley recursion by cumsum) re-decides some of them; this one agrees on every run."""
+    rng = np.random.default_rng(23)
+    recs = []
+    for r in small_exp.records:
+        x = 0.31 + 0.004 * rng.standard_normal(r.n)
+        x[r.n // 2:] += 0.02
+        x[3 * r.n // 4:] -= 0.035
+        recs.append(replace(r, Kedot=np.where(np.isfinite(r.Kedot), x, np.nan)))
+    pick = [d for r in recs for d in _at_thresholds(r, small_exp.detect_from, method)]
+    n, bad = tune.crosscheck(small_exp, method, "Kedot", pick, records=recs)
+    assert n == len(pick) * len(recs) and bad == 0
+
+
+def _numpy_dispatch_variations():
+    """(tier, features to disable) for each of numpy's vector tiers this CPU has, AVX-512
+    (X86_V4) and AVX2 (X86_V3): the tier and every dispatch target above it (numpy keeps a
+    tier that a higher enabled one implies)."""
+    try:
+        from numpy._core import _multiarray_umath as mu
+    except ImportError:                                    # numpy < 2
+        from numpy.core import _multiarray_umath as mu
+    found, dispatch = mu.__cpu_features__, list(mu.__cpu_dispatch__)
+    out = []
+    for tiers in (("X86_V4", "AVX512_SKX", "AVX512F"), ("X86_V3", "AVX2")):
+        tier = next((t for t in tiers if t in dispatch), None)
+        if tier is not None and found.get(tier):
+            out.append((tier, [t for t in dispatch[dispatch.index(tier):] if found.get(t)]))
+    return out
+
+
+@pytest.mark.skipif("NPY_DISABLE_CPU_FEATURES" in os.environ, reason="already under a variation")
+def test_fast_path_agreement_under_numpy_dispatch_variations():
+    """The fast path's agreement tests (and TraceDetector.stats') again, in a subprocess per
+    vector tier of this CPU switched off (NPY_DISABLE_CPU_FEATURES): numpy then takes other
+    code paths (and the simulator gives other data), and the decisions must still be libtvid's."""
+    variations = _numpy_dispatch_variations()
+    if not variations:
+        pytest.skip("numpy dispatches to neither AVX2 nor AVX-512 on this CPU")
+    probe = ("import sys\ntry:\n from numpy._core._multiarray_umath import __cpu_features__ as f\n"
+             "except ImportError:\n from numpy.core._multiarray_umath import __cpu_features__ as f\n"
+             "print(int(bool(f.get(sys.argv[1]))))")
+    for tier, off in variations:
+        env = dict(os.environ, NPY_DISABLE_CPU_FEATURES=" ".join(off))
+        on = subprocess.run([sys.executable, "-c", probe, tier], env=env, capture_output=True, text=True)
+        assert on.stdout.strip() == "0", f"{tier} still enabled with {off}: {on.stderr}"
+        res = subprocess.run([sys.executable, "-m", "pytest", __file__, "-q", "-p", "no:cacheprovider",
+                              "-k", "(fast_path or steps_own) and not dispatch"], env=env,
+                             capture_output=True, text=True, timeout=900)
+        tail = res.stdout[-4000:] + res.stderr[-2000:]
+        assert res.returncode == 0 and " passed" in res.stdout and "failed" not in res.stdout, \
+            f"NPY_DISABLE_CPU_FEATURES={' '.join(off)}:\n{tail}"
 
 
 def test_tuning_is_reproducible_and_agrees_with_c(small_exp):
