@@ -22,7 +22,7 @@ void tvid_rls_config_default(tvid_rls_config_t *cfg)
         cfg->input_limit = TVID_R(1.0e4);
         cfg->nk = 28U;
         cfg->start_sample = 300U;
-        cfg->form = TVID_RLS_FORM_CONVENTIONAL;
+        cfg->form = TVID_RLS_FORM_DEFAULT; /* float (with the UD form built): UD; else the paper's */
     }
 }
 

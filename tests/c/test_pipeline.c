@@ -627,7 +627,11 @@ static void test_check_detects_corruption(void)
     x.det[1].k++;
     CHECK_STATUS(tvid_pipeline_check(&x), TVID_ERR_INVARIANT);
     memcpy(&x, &pl, sizeof(x));
-    x.rls.p[0][1] = -x.rls.p[0][1];
+    /* Below the diagonal of the covariance storage: P's mirror (the conventional form, the
+     * default in double: now asymmetric) or zeros (the UD form, the default in float: no longer
+     * a unit upper triangular U); either form's invariant fails. (Negating p[0][1] did it for
+     * the conventional form only: in the UD form it is U_01, any finite value is valid.) */
+    x.rls.p[1][0] = x.rls.p[1][0] + (tvid_real_t)1.0;
     CHECK_STATUS(tvid_pipeline_check(&x), TVID_ERR_INVARIANT);
     memcpy(&x, &pl, sizeof(x));
     x.det[0].sum = (tvid_real_t)INFINITY;
@@ -1322,6 +1326,131 @@ static void test_sigma_guards(void)
 }
 #endif /* TVID_WITH_SIGMA */
 
+/* ------------------------------------------------------------------------ */
+/* The default covariance form keeps P positive definite, checked at every sample
+ * (tvid_rls.h, TVID_RLS_FORM_DEFAULT), in the situations where the conventional form in
+ * float does not (ASSURANCE.md F1, F4): a start-up with white e and u of rms 10, 20 and 33
+ * from sample 0 (start_sample 0, the paper's P0 = 1e4 I), and a stuck input (20 s of ARX
+ * data, then constant e and u for 10 minutes, the paper's start). Each run goes through
+ * tvid_pipeline_config_default() as given and, beside it, the same configuration with the
+ * conventional form (the default before it was TVID_RLS_FORM_DEFAULT), so the test shows
+ * that its scenarios break the old float default. */
+typedef struct
+{
+    int stuck;        /* 0: white start-up of rms amplitude; 1: ARX data, then stuck */
+    double amplitude; /* start-up rms */
+    double e_stuck, u_stuck;
+    arx_gen_t g;
+    tt_rng_t rng;
+} pd_scenario_t;
+
+static void pd_next(pd_scenario_t *s, uint32_t k, tvid_real_t *e, tvid_real_t *u)
+{
+    if (!s->stuck)
+    {
+        *e = (tvid_real_t)(s->amplitude * tt_rng_white(&s->rng));
+        *u = (tvid_real_t)(s->amplitude * tt_rng_white(&s->rng));
+    }
+    else if (k < 2000U)
+    {
+        gen_next(&s->g, e, u);
+    }
+    else
+    {
+        *e = (tvid_real_t)s->e_stuck;
+        *u = (tvid_real_t)s->u_stuck;
+    }
+}
+
+/* Samples of @p c's run of @p s at which tvid_pipeline_check() failed; the first in @p first. */
+static long pd_run(const tvid_pipeline_config_t *c, pd_scenario_t s, uint32_t n, long *first)
+{
+    static tvid_pipeline_t pl;
+    CHECK_STATUS(tvid_pipeline_init(&pl, c), TVID_OK);
+    long bad = 0;
+    *first = -1L;
+    for (uint32_t k = 0U; k < n; k++)
+    {
+        tvid_real_t e;
+        tvid_real_t u;
+        tvid_pipeline_output_t o;
+        pd_next(&s, k, &e, &u);
+        CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+        if (tvid_pipeline_check(&pl) != TVID_OK)
+        {
+            *first = (bad == 0) ? (long)k : *first;
+            bad++;
+        }
+    }
+    CHECK(pl.rls.updates > 0U);
+    CHECK_EQ_INT(pl.rls.ud_resets, 0);
+    CHECK_EQ_INT(pl.rls.ud_floors, 0);
+    return bad;
+}
+
+static void test_default_form_holds(void)
+{
+    const tvid_pipeline_config_t d = cfg_default();
+    CHECK_EQ_INT(d.rls.form, TVID_RLS_FORM_DEFAULT);
+    tvid_pipeline_config_t conv = d;
+    conv.rls.form = TVID_RLS_FORM_CONVENTIONAL;
+    long conv_runs_bad = 0;
+    long default_bad = 0;
+    for (int t = 0; t < 12; t++)
+    {
+        pd_scenario_t s;
+        memset(&s, 0, sizeof(s));
+        const double amps[3] = {10.0, 20.0, 33.0};
+        const double stuck[3][2] = {{0.5, 0.3}, {2.0, -1.5}, {30.0, 20.0}};
+        tvid_pipeline_config_t cd = d;
+        tvid_pipeline_config_t cc = conv;
+        uint32_t n;
+        if (t < 9) /* three seeds per amplitude */
+        {
+            s.amplitude = amps[t % 3];
+            s.rng.s = 1234ULL + (unsigned long long)t;
+            cd.rls.start_sample = 0U;
+            cc.rls.start_sample = 0U;
+            n = 3000U;
+        }
+        else
+        {
+            s.stuck = 1;
+            s.e_stuck = stuck[t - 9][0];
+            s.u_stuck = stuck[t - 9][1];
+            gen_init(&s.g, theta_vec, d.rls.nk, 51ULL + (unsigned long long)(t - 9));
+            n = 62000U; /* 20 s of ARX data, then 10 minutes stuck */
+        }
+        long first_d;
+        long first_c;
+        const long bad_d = pd_run(&cd, s, n, &first_d);
+        const long bad_c = pd_run(&cc, s, n, &first_c);
+        default_bad += bad_d;
+        conv_runs_bad += (bad_c > 0) ? 1 : 0;
+        (void)printf("[%s]   %s %g%s: the default form (%s) failed tvid_pipeline_check at %ld of %u samples "
+                     "(first %ld), the conventional form at %ld (first %ld)\n",
+                     TT_PREC, (t < 9) ? "start-up, rms" : "stuck input, e", (t < 9) ? amps[t % 3] : stuck[t - 9][0],
+                     (t < 9) ? "" : " (and u)", (d.rls.form == TVID_RLS_FORM_UD) ? "UD" : "conventional", bad_d,
+                     (unsigned)n, first_d, bad_c, first_c);
+    }
+#if TVID_REAL_FLOAT
+    /* The scenarios break the conventional form in float: without that the test proves nothing. */
+    CHECK_MSG(conv_runs_bad > 0, "the scenarios no longer break the conventional form in float");
+#if TVID_WITH_RLS_UD
+    CHECK_MSG(default_bad == 0, "the float default failed the check at %ld samples", default_bad);
+#else
+    /* Without the UD form the float default is the conventional one, with its weakness. */
+    CHECK_EQ_INT(d.rls.form, TVID_RLS_FORM_CONVENTIONAL);
+    CHECK(default_bad > 0);
+#endif
+#else
+    /* Double: the default is the paper's form, and these scenarios do not break it. */
+    CHECK_EQ_INT(d.rls.form, TVID_RLS_FORM_CONVENTIONAL);
+    CHECK_EQ_INT(conv_runs_bad, 0);
+    CHECK_MSG(default_bad == 0, "the double default failed the check at %ld samples", default_bad);
+#endif
+}
+
 int main(void)
 {
     TT_RUN(test_defaults);
@@ -1337,6 +1466,7 @@ int main(void)
     TT_RUN(test_ft_carried);
     TT_RUN(test_ft_rejected);
     TT_RUN(test_iv_estimator);
+    TT_RUN(test_default_form_holds);
 #if TVID_WITH_SIGMA
     TT_RUN(test_sigma_off_is_the_paper);
     TT_RUN(test_sigma_white_noise);

@@ -127,7 +127,16 @@ static void test_config_default(void)
     CHECK_EQ_INT(c.start_sample, 300);
     tvid_rls_config_t paper;
     tvid_rls_config_default(&paper);
-    CHECK_EQ_INT(paper.form, TVID_RLS_FORM_CONVENTIONAL); /* the paper's update is the default */
+    /* The default form (tvid_rls.h): the paper's update in double, so double stays bit-identical;
+     * the UD form in float, which keeps P positive definite there (test_default_form_float_holds);
+     * the conventional form in a float build without the UD form, the only one it has. */
+#if TVID_REAL_FLOAT && TVID_WITH_RLS_UD
+    CHECK_EQ_INT(paper.form, TVID_RLS_FORM_UD);
+#else
+    CHECK_EQ_INT(paper.form, TVID_RLS_FORM_CONVENTIONAL);
+#endif
+    CHECK_EQ_INT(paper.form, TVID_RLS_FORM_DEFAULT);
+    CHECK_STATUS(tvid_rls_config_check(&paper), TVID_OK);
     CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
     tvid_rls_config_default(NULL); /* must not crash */
 
@@ -866,6 +875,11 @@ static void test_index_wrap(void)
 /* Built without it (TVID_WITH_RLS_UD 0): the form is rejected, the instance left untouched. */
 static void test_ud_not_built(void)
 {
+    /* The default falls back on the conventional form, in float too, and is accepted. */
+    tvid_rls_config_t d;
+    tvid_rls_config_default(&d);
+    CHECK_EQ_INT(d.form, TVID_RLS_FORM_CONVENTIONAL);
+    CHECK_STATUS(tvid_rls_config_check(&d), TVID_OK);
     tvid_rls_config_t c = cfg_default();
     CHECK_STATUS(tvid_rls_config_check(&c), TVID_OK);
     c.form = TVID_RLS_FORM_UD;

@@ -148,7 +148,8 @@ typedef struct
 
 
 /**
- * @brief Paper defaults: tvid_rls_config_default(), t_s 0.01, detect_start 0,
+ * @brief Paper defaults: tvid_rls_config_default() (so the covariance form
+ * TVID_RLS_FORM_DEFAULT: the paper's in double, the UD form in float, tvid_rls.h), t_s 0.01, detect_start 0,
  * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
  * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()), no gates. Cost O(1).
  * Cannot fail.

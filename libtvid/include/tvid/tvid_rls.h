@@ -23,9 +23,26 @@
  *   and only the rejection counter moves.
  *
  * Two forms of the covariance update (tvid_rls_config_t.form), the same estimator in
- * exact arithmetic:
+ * exact arithmetic. Which one tvid_rls_config_default() (and so tvid_pipeline_config_default())
+ * selects depends on the build, TVID_RLS_FORM_DEFAULT below:
  *
- * - TVID_RLS_FORM_CONVENTIONAL (the default, the paper's): P itself is stored and updated
+ *     tvid_real_t   TVID_WITH_RLS_UD   default form
+ *     double        either             TVID_RLS_FORM_CONVENTIONAL (the paper's, bit-identical)
+ *     float         1 (the default)    TVID_RLS_FORM_UD
+ *     float         0                  TVID_RLS_FORM_CONVENTIONAL (the only form built)
+ *
+ * Why: in float the conventional update can leave P indefinite in reachable situations
+ * (below), and then nothing downstream of P means anything; the UD form keeps P positive
+ * definite by construction, for every input sequence, at a higher cost per step. In double
+ * the conventional form is the paper's update and holds in the paper's regime, so double
+ * keeps it and every double result is bit-identical to releases before this default. A
+ * float build compiled without the UD form (TVID_WITH_RLS_UD 0, to leave its code out)
+ * cannot select it, so its default is the conventional form, with the weakness below;
+ * tvid_rls_config_check() accepts either default. Setting .form explicitly after
+ * tvid_rls_config_default() overrides the default in any build.
+ *
+ * - TVID_RLS_FORM_CONVENTIONAL (the paper's; the default in double, and in float without
+ *   the UD form): P itself is stored and updated
  *   as written above. Cheapest, and bit-identical to every earlier release. Its weakness
  *   is the subtraction P - K phi' P: it cancels once lambda / |phi|^2 is below about eps
  *   times the largest entry of P, and in float that leaves P indefinite in reachable
@@ -35,8 +52,8 @@
  *   pole at z = 1, driven by e = +-1) after 6 000 to 20 000 samples. tvid_rls_check() then fails,
  *   and phi' P phi, hence the gain and the windup decision, lose their meaning.
  *
- * - TVID_RLS_FORM_UD (built unless TVID_WITH_RLS_UD is 0, tvid_common.h; then this form
- *   fails the configuration check): Bierman's factorised update. P = U D U' with U unit upper
+ * - TVID_RLS_FORM_UD (the default in float; built unless TVID_WITH_RLS_UD is 0,
+ *   tvid_common.h; then this form fails the configuration check): Bierman's factorised update. P = U D U' with U unit upper
  *   triangular and D diagonal, and the update works on U and D directly (one pass over
  *   the columns of U, no subtraction of two large covariances). Each D_j is multiplied
  *   by beta_(j-1) / beta_j in (0, 1], where beta_0 = lambda and beta_j = beta_(j-1) +
@@ -62,13 +79,14 @@
  *   back onto it. So in the UD form, for every sequence of accepted samples:
  *   U unit upper triangular and finite, TVID_RLS_UD_D_MIN <= D_j, theta finite,
  *   trace(P) <= trace_max to rounding -- what tvid_rls_check() verifies.
- *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds; on the Cortex-M4F
- *   (float) 308 instructions per estimating tvid_rls_step against 223, 991 per step of the
- *   paper's pipeline against 908, 1.6 KB of code, 32 B more stack (ASSURANCE.md); memory:
+ *   Cost: 8 divisions instead of 1 and about 1.5 times the multiply-adds, straight-line
+ *   code either way, and one more call level on the stack (instruction counts, code size and
+ *   stack on the Cortex-M4F, for both forms: ASSURANCE.md, cost); memory:
  *   none extra (the factors live where P does), code in tvid_rls_ud.c. On well-conditioned data both forms give the same theta to a few ulps
  *   (measured against a long double oracle: 4e-15 relative in double, 1.6e-6 in float).
- *   When to choose it: whenever the estimator runs in float, or P0, the cap or the input
- *   range are large; it is the conventional form that F1 and F4 break, not the estimator.
+ *   When to choose it: whenever the estimator runs in float (hence the float default), or
+ *   P0, the cap or the input range are large; it is the conventional form that F1 and F4
+ *   break, not the estimator.
  *
  * Storage: in the conventional form p[][] holds P (exactly symmetric). In the UD form it
  * holds the factors: p[j][j] = D_j, p[i][j] = U_ij for i < j, and 0 below the diagonal
@@ -104,9 +122,17 @@ extern "C" {
 /** How the covariance is stored and updated (see the file comment). */
 typedef enum
 {
-    TVID_RLS_FORM_CONVENTIONAL = 0, /**< P itself, P <- (P - K phi' P) / lambda (the paper; default) */
-    TVID_RLS_FORM_UD = 1            /**< Bierman's factors P = U D U', positive definite by construction */
+    TVID_RLS_FORM_CONVENTIONAL = 0, /**< P itself, P <- (P - K phi' P) / lambda (the paper; default in double) */
+    TVID_RLS_FORM_UD = 1            /**< Bierman's factors P = U D U', positive definite by construction (default in float) */
 } tvid_rls_form_t;
+
+/** The form tvid_rls_config_default() selects (see the file comment): UD in a float build
+ * that has it, the paper's conventional update otherwise. */
+#if TVID_REAL_FLOAT && TVID_WITH_RLS_UD
+#define TVID_RLS_FORM_DEFAULT TVID_RLS_FORM_UD
+#else
+#define TVID_RLS_FORM_DEFAULT TVID_RLS_FORM_CONVENTIONAL
+#endif
 
 /** Estimator settings. tvid_rls_config_default() gives the paper's values. */
 typedef struct
@@ -118,7 +144,7 @@ typedef struct
     tvid_real_t input_limit;     /**< largest accepted |e|, |u| (default 1e4) */
     uint32_t nk;                 /**< input delay in samples, 1..TVID_NK_MAX (paper 28) */
     uint32_t start_sample;       /**< first sample index that updates theta (paper 300 = 3 s) */
-    tvid_rls_form_t form;        /**< covariance update (default TVID_RLS_FORM_CONVENTIONAL, the paper's) */
+    tvid_rls_form_t form;        /**< covariance update (default TVID_RLS_FORM_DEFAULT: UD in float, the paper's in double) */
 } tvid_rls_config_t;
 
 /** Estimator instance. Treat as opaque; read it through the accessors below. */
@@ -145,7 +171,9 @@ typedef struct
 /**
  * @brief Fill @p cfg with the paper's settings (lambda 0.99609, theta0
  * (-1.85 0.85 0.08 -0.08), P0 1e4 I, nk 28, start 300, trace cap 4e4, limit 1e4,
- * the conventional covariance update).
+ * and the covariance form TVID_RLS_FORM_DEFAULT: the paper's conventional update in double,
+ * the UD form in float, which keeps P positive definite where the conventional form in
+ * float does not; the conventional form in a float build without the UD form).
  * Cost: O(1). Cannot fail.
  */
 void tvid_rls_config_default(tvid_rls_config_t *cfg);
@@ -187,8 +215,8 @@ void tvid_rls_flush(tvid_rls_t *rls);
  *         TVID_ERR_NONFINITE or TVID_ERR_RANGE when rejected (state untouched,
  *         rejection counter incremented); TVID_ERR_ARGUMENT for a null @p rls.
  * Cost: about 60 multiply-adds and one division, straight-line code (no loops); the
- * UD form about 90 multiply-adds and 8 divisions, straight-line too (Cortex-M4F: 223 and
- * 308 instructions).
+ * UD form about 90 multiply-adds and 8 divisions, straight-line too (Cortex-M4F counts of
+ * both: ASSURANCE.md).
  */
 tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 
