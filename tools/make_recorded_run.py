@@ -222,6 +222,8 @@ def expected(precision: str, out: Path) -> None:
     L.append(f"    cfg->rls.input_limit = real({rfmt.format(rbits(r.input_limit))});")
     L.append(f"    cfg->rls.nk = {int(r.nk)}U;")
     L.append(f"    cfg->rls.start_sample = {int(r.start_sample)}U;")
+    # the covariance form the host ran (its default in this precision: tvid_rls.h)
+    L.append(f"    cfg->rls.form = {'TVID_RLS_FORM_UD' if r.form == lib.TVID_RLS_FORM_UD else 'TVID_RLS_FORM_CONVENTIONAL'};")
     L.append(f"    cfg->t_s = real({rfmt.format(rbits(c.t_s))});")
     L.append(f"    cfg->detect_start = {int(c.detect_start)}U;")
     L.append(f"    cfg->n_detectors = {nd}U;")

@@ -349,7 +349,7 @@ def test_ud_float_matches_conventional_double(tv12f_run):
     r = tv12f_run
     ref = tvid.Pipeline(tvid.Config(), precision="double")
     ud = tvid.Pipeline(tvid.Config(rls_form="ud"), precision="float")
-    conv_f = tvid.Pipeline(tvid.Config(), precision="float")
+    conv_f = tvid.Pipeline(tvid.Config(rls_form="conventional"), precision="float")
     a, b, c = ref.run(r.e, r.u), ud.run(r.e, r.u), conv_f.run(r.e, r.u)
     est = np.arange(r.e.size) >= tvid.Config().samples(tvid.Config().t_start)
     rel = np.linalg.norm(b.theta - a.theta, axis=1)[est] / np.linalg.norm(a.theta, axis=1)[est]
@@ -361,6 +361,84 @@ def test_ud_float_matches_conventional_double(tv12f_run):
     P_ud, P_ref = ud.P, ref.P
     assert np.array_equal(P_ud, P_ud.T) and np.all(np.linalg.eigvalsh(P_ud) > 0)
     assert np.max(np.abs(P_ud - P_ref)) <= 1e-3 * np.trace(P_ref)
+
+
+# The float default's covariance form (tvid_rls.h, TVID_RLS_FORM_DEFAULT): the UD form, which
+# keeps P positive definite where the conventional form in float does not (ASSURANCE.md F1,
+# F4); double keeps the paper's conventional form. The scenarios are test_pipeline.c's
+# test_default_form_holds: a start-up with white e and u of rms 10, 20, 33 from sample 0, and
+# 20 s of ARX data followed by ten minutes of a stuck input, checked at every sample.
+THETA_TRUE = (-1.91211305, 0.92427096, 0.04427659, -0.04318238)
+
+
+def _white_startup(rms, seed, n=3000):
+    s = rms * np.sqrt(3.0)                     # uniform with standard deviation rms
+    rng = np.random.default_rng(seed)
+    return rng.uniform(-s, s, n), rng.uniform(-s, s, n)
+
+
+def _arx_then_stuck(e_stuck, u_stuck, seed, n_arx=2000, n_stuck=60000, nk=28):
+    """ARX(2,2,nk) data from THETA_TRUE driven by white e (values rounded to float32 before they
+    enter the recursion, so float sees exact ARX data), then constant (e_stuck, u_stuck)."""
+    rng = np.random.default_rng(seed)
+    e = np.float32(rng.uniform(-np.sqrt(3.0), np.sqrt(3.0), n_arx)).astype(np.float64)
+    u = np.zeros(n_arx)
+    a1, a2, b0, b1 = THETA_TRUE
+    for k in range(n_arx):
+        ek = e[k - nk] if k >= nk else 0.0
+        ek1 = e[k - nk - 1] if k >= nk + 1 else 0.0
+        u[k] = float(np.float32(-a1 * (u[k - 1] if k >= 1 else 0.0) - a2 * (u[k - 2] if k >= 2 else 0.0)
+                                + b0 * ek + b1 * ek1))
+    return (np.concatenate([e, np.full(n_stuck, e_stuck)]), np.concatenate([u, np.full(n_stuck, u_stuck)]))
+
+
+PD_SCENARIOS = ([pytest.param("startup", (rms, seed), id=f"startup-rms{rms}-seed{seed}")
+                 for rms in (10, 20, 33) for seed in (1, 2, 3)]
+                + [pytest.param("stuck", (e, u, seed), id=f"stuck-{e}-{u}")
+                   for seed, (e, u) in enumerate(((0.5, 0.3), (2.0, -1.5), (30.0, 20.0)), start=1)])
+
+
+def test_default_rls_form_by_precision(tv12f_run):
+    """Config() leaves the form to libtvid: UD in float, the paper's conventional form in double;
+    an explicit rls_form overrides it in either, and double's default is bit-identical to an
+    explicit "conventional" (the paper's path unchanged)."""
+    assert tvid.Config().rls_form is None
+    assert tvid.lib.pipeline.default_rls_form("float") == "ud"
+    assert tvid.lib.pipeline.default_rls_form("double") == "conventional"
+    assert tvid.Pipeline(tvid.Config(), precision="float").rls_form == "ud"
+    assert tvid.Pipeline(tvid.Config(), precision="double").rls_form == "conventional"
+    for precision in PRECISIONS:
+        for form in ("conventional", "ud"):
+            assert tvid.Pipeline(tvid.Config(rls_form=form), precision=precision).rls_form == form
+    r = tv12f_run
+    for precision in PRECISIONS:
+        form = tvid.lib.pipeline.default_rls_form(precision)
+        dflt = tvid.Pipeline(tvid.Config(), precision=precision)
+        explicit = tvid.Pipeline(tvid.Config(rls_form=form), precision=precision)
+        a, b = dflt.run(r.e, r.u), explicit.run(r.e, r.u)
+        assert np.array_equal(a.theta, b.theta) and np.array_equal(dflt.P, explicit.P), (precision, form)
+
+
+@pytest.mark.parametrize("kind, args", PD_SCENARIOS)
+def test_float_default_keeps_P_positive_definite(kind, args):
+    """The default float pipeline passes tvid_pipeline_check() -- P positive definite, every
+    invariant -- at every sample of each scenario (with the old conventional default it failed
+    from sample 29 of the start-ups of rms 20 and 33 and during the stuck inputs)."""
+    if kind == "startup":
+        e, u = _white_startup(*args)
+        cfg = tvid.Config(t_start=0)
+    else:
+        e, u = _arx_then_stuck(*args)
+        cfg = tvid.Config()
+    pl = tvid.Pipeline(cfg, precision="float")
+    bad = []
+    for k in range(e.size):
+        assert pl.step(e[k], u[k]).status == 0
+        if pl.check() != 0:
+            bad.append(k)
+    assert not bad, f"{len(bad)} of {e.size} samples failed the check, first {bad[:5]}"
+    assert pl.ud_floors == 0 and pl.ud_resets == 0
+    assert np.all(np.diag(pl.P) > 0)
 
 
 def test_rls_form_is_validated():

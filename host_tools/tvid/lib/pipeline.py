@@ -29,6 +29,7 @@ _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
 DETECT_PARAMS = tuple(_PARAM_ENUM)   # what a Detector may watch: PARAMS and TL
 # tvid_rls.h: the paper's update of P, or Bierman's U D U' factors (positive definite by construction)
 _RLS_FORMS = {"conventional": "TVID_RLS_FORM_CONVENTIONAL", "ud": "TVID_RLS_FORM_UD"}
+RLS_FORMS = tuple(_RLS_FORMS)   # what Config.rls_form may name (None: libtvid's default)
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
 _METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA", "CUSUM": "TVID_DETECT_CUSUM",
             # scale-free kinds (tvid_detect.h): band delta |c|, band delta s, CUSUM of (p - c)/s
@@ -141,6 +142,21 @@ def _c_defaults():
 PAPER_RLS, PAPER_DETECTOR = _c_defaults()
 
 
+def _rls_form_name(lib, form) -> str:
+    return next(name for name, enum in _RLS_FORMS.items() if getattr(lib, enum) == form)
+
+
+def default_rls_form(precision: str = "double") -> str:
+    """The covariance form libtvid's default configuration selects in ``precision``
+    (tvid_rls_config_default, TVID_RLS_FORM_DEFAULT in tvid_rls.h): "conventional", the paper's
+    update, in double; "ud" (Bierman's factors, P positive definite by construction) in float,
+    where the conventional update can leave P indefinite. What ``Config(rls_form=None)`` gets."""
+    ffi, lib = backend(precision)
+    c = ffi.new("tvid_rls_config_t *")
+    lib.tvid_rls_config_default(c)
+    return _rls_form_name(lib, c.form)
+
+
 def _c_sigma_defaults():
     ffi, lib = backend("double")
     c = ffi.new("tvid_sigma_config_t *")
@@ -205,7 +221,9 @@ class Config:
     T: float = PAPER_RLS["T"]                 # sample time [s]
     trace_max: Optional[float] = None         # windup cap on trace(P); None: 4 p0
     input_limit: float = PAPER_RLS["input_limit"]  # largest accepted |e|, |u|
-    rls_form: str = "conventional"            # covariance update: "conventional" (the paper's) or "ud" (Bierman)
+    # covariance update: "conventional" (the paper's) or "ud" (Bierman); None: libtvid's default for
+    # the Pipeline's precision (default_rls_form: "conventional" in double, "ud" in float)
+    rls_form: Optional[str] = None
     detect_from: float = 0.0                  # detectors ignore samples before [s]
     estimator: str = "arx"                    # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
     # IV tracking options (tvid_iv.h, off by default): iv_boost > 0 forgets b0, b1 with that lambda
@@ -322,9 +340,10 @@ def c_config(config: "Config", precision: str = "double"):
     cfg.rls.input_limit = c.input_limit
     cfg.rls.nk = _count(c.nk, "nk")
     cfg.rls.start_sample = _count(c.samples(c.t_start), "t_start")
-    if c.rls_form not in _RLS_FORMS:
-        raise ValueError(f"rls_form must be one of {tuple(_RLS_FORMS)}, got {c.rls_form!r}")
-    cfg.rls.form = getattr(lib, _RLS_FORMS[c.rls_form])
+    if c.rls_form is not None:          # None: the form tvid_pipeline_config_default() chose
+        if c.rls_form not in _RLS_FORMS:
+            raise ValueError(f"rls_form must be None or one of {RLS_FORMS}, got {c.rls_form!r}")
+        cfg.rls.form = getattr(lib, _RLS_FORMS[c.rls_form])
     if c.estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {c.estimator!r}, expected one of {', '.join(ESTIMATORS)}")
     cfg.estimator = getattr(lib, ESTIMATORS[c.estimator])
@@ -487,6 +506,12 @@ class Pipeline:
             self._lib.tvid_pipeline_ft(self._pl, lag, v)
             out[held - 1 - lag] = v[0]
         return out
+
+    @property
+    def rls_form(self) -> str:
+        """The covariance form this pipeline runs: ``Config.rls_form``, or libtvid's default for
+        its precision when that is None (:func:`default_rls_form`)."""
+        return _rls_form_name(self._lib, self._pl.cfg.rls.form)
 
     @property
     def windup_holds(self) -> int:
