@@ -52,6 +52,9 @@ static const char usage_text[] =
     "  --t-start S           estimation starts at [s] (3.0)\n"
     "  --t-s S               sample time [s] (0.01)\n"
     "  --input-limit X       largest accepted |e|, |u| (1e4)\n"
+    "  --rls-form F          covariance update: conventional (the paper's) or ud\n"
+    "                        (Bierman's, P positive definite by construction); default\n"
+    "                        libtvid's for this build: ud in float, conventional in double\n"
     "  --detect-from S       detectors ignore samples before [s] (0)\n"
     "uncertainty (libtvid tvid_sigma.h; default off):\n"
     "  --sigma               publish the sd of Ke, Kedot, zeta_nm, omega_nm and flag\n"
@@ -424,6 +427,7 @@ enum
     OPT_T_START,
     OPT_T_S,
     OPT_INPUT_LIMIT,
+    OPT_RLS_FORM,
     OPT_DETECT_FROM,
     OPT_DET,
     OPT_THETA0,
@@ -451,6 +455,7 @@ int main(int argc, char **argv)
         {"t-start", required_argument, NULL, OPT_T_START},
         {"t-s", required_argument, NULL, OPT_T_S},
         {"input-limit", required_argument, NULL, OPT_INPUT_LIMIT},
+        {"rls-form", required_argument, NULL, OPT_RLS_FORM},
         {"detect-from", required_argument, NULL, OPT_DETECT_FROM},
         {"det", required_argument, NULL, OPT_DET},
         {"theta0", required_argument, NULL, OPT_THETA0},
@@ -587,6 +592,25 @@ int main(int argc, char **argv)
             }
             cfg.pipeline.rls.input_limit = (tvid_real_t)v;
             break;
+        case OPT_RLS_FORM: /* not given: tvid_rls_config_default()'s, TVID_RLS_FORM_DEFAULT */
+            if (strcmp(optarg, "conventional") == 0)
+            {
+                cfg.pipeline.rls.form = TVID_RLS_FORM_CONVENTIONAL;
+            }
+            else if (strcmp(optarg, "ud") == 0)
+            {
+#if TVID_WITH_RLS_UD
+                cfg.pipeline.rls.form = TVID_RLS_FORM_UD;
+#else
+                return usage_error("--rls-form '%s': this libtvid is built without the UD form (TVID_RLS_UD=OFF)",
+                                   optarg);
+#endif
+            }
+            else
+            {
+                return usage_error("--rls-form: need conventional or ud, got '%s'", optarg);
+            }
+            break;
         case OPT_DETECT_FROM:
             if (parse_real(optarg, &detect_from) != 0)
             {
@@ -707,6 +731,8 @@ int main(int argc, char **argv)
                       (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_HEALTH), (unsigned)cfg.node_id,
                       (unsigned)cfg.plant_node, (unsigned)cfg.pipeline.n_detectors,
                       (unsigned)cfg.reorder, (unsigned)cfg.max_hold);
+        (void)fprintf(stderr, "tvid-fw: %s libtvid, %s covariance update\n", TVID_REAL_FLOAT ? "float" : "double",
+                      (cfg.pipeline.rls.form == TVID_RLS_FORM_UD) ? "UD" : "conventional");
         if (cfg.ft)
         {
             (void)fprintf(stderr, "tvid-fw: expecting ft (0x%03X): a sample is e, u and ft\n",

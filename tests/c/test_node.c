@@ -798,6 +798,13 @@ static void test_health_unwrap(void)
 static void test_edges(void)
 {
     tvid_node_config_default(NULL);
+    /* The node (and tvid-fw, which starts from it) runs libtvid's default covariance form:
+     * UD in float, the paper's in double (tvid_rls.h, TVID_RLS_FORM_DEFAULT). */
+    tvid_node_config_t d;
+    tvid_node_config_default(&d);
+    CHECK_EQ_INT(d.pipeline.rls.form, TVID_RLS_FORM_DEFAULT);
+    CHECK_EQ_INT(d.pipeline.rls.form,
+                 (TVID_REAL_FLOAT && TVID_WITH_RLS_UD) ? TVID_RLS_FORM_UD : TVID_RLS_FORM_CONVENTIONAL);
     CHECK(tvid_node_counters(NULL) == NULL);
     CHECK(!tvid_node_stale(NULL));
     tvid_node_config_t c = defaults();

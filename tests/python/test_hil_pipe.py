@@ -239,6 +239,32 @@ def test_gated_detectors_on_the_bus_are_the_offline_ones(fw):
     assert not np.array_equal(ref.detections[0].raw, ref.detections[2].raw)   # the gate acted
 
 
+def test_rls_form_reaches_the_firmware(fw):
+    """Config(rls_form=...) reaches tvid-fw as --rls-form; with rls_form None none is passed and
+    tvid-fw runs its libtvid's default, as Pipeline does in the same precision. The bus carries
+    what the offline UD pipeline gives. (In double the two forms agree far below float32's
+    resolution, so the frames cannot tell them apart: the mapping is checked on the arguments.)"""
+    from tvid.bus.firmware import fw_args_from_config
+    assert "--rls-form" not in fw_args_from_config(Config())
+    for form in ("conventional", "ud"):
+        args = fw_args_from_config(Config(rls_form=form))
+        assert args[args.index("--rls-form") + 1] == form
+        p = subprocess.run([fw, "--rls-form", form], stdin=subprocess.DEVNULL, capture_output=True,
+                           text=True, timeout=20)
+        assert p.returncode == 0, p.stderr
+    cfg = Config(rls_form="ud")
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw, config=cfg, samples=3000)
+    check_common(h)
+    assert h.offline["identical"], h.offline
+    ref = tvid_pipeline_on(h, cfg)
+    ok = ref.valid
+    assert np.array_equal(h.decoded.value("Kedot")[ok], np.float32(ref.Kedot[ok]).astype(np.float64))
+    for bad in ("UD", "square-root"):
+        p = subprocess.run([fw, "--rls-form", bad], stdin=subprocess.DEVNULL, capture_output=True,
+                           text=True, timeout=20)
+        assert p.returncode == 2 and "--rls-form: need conventional or ud" in p.stderr, p.stderr
+
+
 def test_scale_free_detectors_on_the_bus_are_the_offline_ones(fw):
     """tvid-fw --det with every scale-free METHOD (tvid.Detector's names) detects on the bus as
     the offline pipeline with the same Config: a full bank (TVID_DETECTORS_MAX) of TICA-REL

@@ -87,6 +87,8 @@ def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
             "--gap-timeout", repr(float(gap_timeout))]
     if c.trace_max is not None:
         args += ["--trace-max", repr(float(c.trace_max))]
+    if c.rls_form is not None:   # None: tvid-fw's libtvid default, as Pipeline's of the same precision
+        args += ["--rls-form", str(c.rls_form)]
     if tuple(c.theta0) != tuple(Config().theta0):
         raise ValueError("tvid-fw has no --theta0: the firmware always starts from the paper's theta0")
     for d in c.detectors:
