@@ -176,6 +176,9 @@ static void test_rls_check_corruption(void)
     tvid_rls_config_default(&c);
     c.start_sample = 0U;
     c.nk = 2U;
+    /* The conventional form's check (P symmetric, Cholesky): the float default is the UD form,
+     * whose storage these corruptions do not apply to (test_rls.c test_ud_contract has its own). */
+    c.form = TVID_RLS_FORM_CONVENTIONAL;
     CHECK_STATUS(tvid_rls_init(&r, &c), TVID_OK);
     tt_rng_t rng = {7ULL};
     for (int k = 0; k < 200; k++)
