@@ -22,6 +22,8 @@ def coverage_figures(js: dict) -> list:
 def cost_figures(js: dict) -> list:
     out = [f"{js['instr_per_step_steady']:.0f} instr/step", f"{js['lib_core_text']} B estimation chain",
            f"{js['lib_text']} B libtvid", f"{max(js['stack_static'].values())} B worst chain"]
+    if "instr_per_step_steady_conventional" in js:   # the paper's covariance form beside the default
+        out.append(f"conventional form {js['instr_per_step_steady_conventional']:.0f} instr/step")
     if "instr_per_step_steady_iv" in js:
         out.append(f"IV {js['instr_per_step_steady_iv']:.0f} instr/step")
     if "instr_per_step_steady_iv_t" in js:

@@ -5,7 +5,9 @@
 From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m4f):
   instructions  tvid_target_cost under qemu -icount shift=0: SysTick ticks once per 40
                 instructions, deterministically; each call timed alone, the timing overhead
-                (measured on an empty call) subtracted
+                (measured on an empty call) subtracted; the default pipeline (its covariance
+                form TVID_RLS_FORM_DEFAULT, UD in this float build) and beside it the paper's
+                conventional form
   flash, RAM    arm-none-eabi-size of libtvid_f32.a's objects; the map of tvid_target_size
                 (libtvid linked whole with nothing else) for the libm/libc/libgcc parts it
                 pulls in; no heap: no allocator symbol is referenced by any libtvid object;
@@ -29,8 +31,8 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 (tvid_target_image: the IV pipeline and the CAN codec, the TVID_WITH_ options at
                 0, --gc-sections) against the estimator issue's 12 KB, reported; the chain,
                 tvid_iv and the codec as whole objects beside it
-Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the paper's
-pipeline), > 8192 bytes of text in the paper's estimation chain (tvid_common,
+Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the default
+pipeline: the paper's, in the float default's UD form), > 8192 bytes of text in the paper's estimation chain (tvid_common,
 tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 24576 bytes in the whole library (with the CAN
 codec, the bus node tvid_node, and the options the pipeline links because it dispatches to them:
 the scale-free detector kinds tvid_detect_sf, the UD form tvid_rls_ud, the IV tvid_iv), any heap
@@ -343,10 +345,21 @@ def main(argv=None) -> int:
     if "pipeline_step_iv_t" in cost:  # the IV with its tracking options (boost, hold)
         res["instr_per_step_steady_iv_t"] = round(per_call("pipeline_step_iv_t"), 1)
         res["stack_measured"]["pipeline_step_iv_t"] = cost["pipeline_step_iv_t"]["stack"]
-    if "rls_step_ud" in cost:  # the UD form of the covariance update, same samples
-        res["instr_rls_step_ud"] = round(per_call("rls_step_ud"), 1)
-        res["instr_per_step_steady_ud"] = round(per_call("pipeline_step_ud"), 1)
-        res["stack_measured"]["rls_step_ud"] = cost["rls_step_ud"]["stack"]
+    # The covariance form of the default configuration (tvid_rls.h, TVID_RLS_FORM_DEFAULT: UD in a
+    # float build with the UD form): pipeline_step and rls_step above are in it; the paper's
+    # conventional form is measured beside it on the same samples.
+    res["rls_form_default"] = "ud" if config.get("rls_form_default") == 1 else "conventional"
+    if "rls_step_conventional" in cost:
+        res["instr_rls_step_conventional"] = round(per_call("rls_step_conventional"), 1)
+        res["instr_per_step_steady_conventional"] = round(per_call("pipeline_step_conventional"), 1)
+        res["stack_measured"]["rls_step_conventional"] = cost["rls_step_conventional"]["stack"]
+        res["stack_measured"]["pipeline_step_conventional"] = cost["pipeline_step_conventional"]["stack"]
+    if res["rls_form_default"] == "ud":   # the UD form's own figures, under their earlier names
+        res["instr_rls_step_ud"] = res["instr_rls_step"]
+        res["instr_per_step_steady_ud"] = res["instr_per_step_steady"]
+        res["stack_measured"]["rls_step_ud"] = res["stack_measured"]["rls_step"]
+    # the estimation chain with the UD form's text, what a float image of the default links and runs
+    res["lib_core_text_with_ud"] = core_text + rls_ud_text
     if "pipeline_step_sigma" in cost:  # the uncertainty (tvid_sigma), same samples
         res["instr_per_step_steady_sigma"] = round(per_call("pipeline_step_sigma"), 1)
         res["stack_measured"]["pipeline_step_sigma"] = cost["pipeline_step_sigma"]["stack"]
@@ -362,16 +375,18 @@ def main(argv=None) -> int:
         res["stack_measured"]["node_rx"] = cost["node_rx_u_burst"]["stack"]
         res["stack_measured"]["node_finish"] = cost["node_finish"]["stack"]
 
-    print(f"libtvid on {a.machine} (Cortex-M4F, float build, {b.name}): cost of the paper's pipeline "
-          f"(RLS-ARX nk 28, d2c, 2 MA detectors n_s 1500)")
+    form = {"ud": "UD", "conventional": "conventional"}[res["rls_form_default"]]
+    print(f"libtvid on {a.machine} (Cortex-M4F, float build, {b.name}): cost of the default pipeline "
+          f"(the paper's RLS-ARX nk 28, d2c, 2 MA detectors n_s 1500; covariance update: {form}, "
+          f"the float default)")
     print(f"  instructions per pipeline step  {step:7.0f}  steady state ({res['steady_samples']} estimating samples "
           f"of {res['samples']}), budget {BUDGET['instr_per_step']}")
     print(f"      of which  tvid_rls_step {res['instr_rls_step']:.0f}, tvid_d2c {res['instr_d2c']:.0f}, "
           f"tvid_detector_step (MA) {res['instr_detector_ma']:.0f} each")
-    if "instr_rls_step_ud" in res:
-        print(f"      tvid_rls_step in the UD form (Bierman, tvid_rls_ud) {res['instr_rls_step_ud']:.0f} "
-              f"(conventional {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_ud']}; "
-              f"the pipeline step with it {res['instr_per_step_steady_ud']:.0f}")
+    if "instr_rls_step_conventional" in res:
+        print(f"      the paper's conventional covariance update: tvid_rls_step {res['instr_rls_step_conventional']:.0f} "
+              f"({form} {res['instr_rls_step']:.0f}); measured stack {res['stack_measured']['rls_step_conventional']}; "
+              f"the pipeline step with it {res['instr_per_step_steady_conventional']:.0f}")
     if "instr_per_step_steady_sigma" in res:
         print(f"      the pipeline step with the uncertainty (tvid_sigma: 4 more tvid_d2c) "
               f"{res['instr_per_step_steady_sigma']:.0f}; measured stack {res['stack_measured']['pipeline_step_sigma']}; "
@@ -395,7 +410,8 @@ def main(argv=None) -> int:
     print(f"  flash: estimation chain text    {core_text:7d}  bytes (common, rls, d2c, detect, pipeline; "
           f"budget {BUDGET['text']}); with the CAN codec {core_text + can_text}")
     print(f"         bus node (tvid_node)     {node_text:7d}  bytes; scale-free detectors (tvid_detect_sf) {sf_text}; "
-          f"UD form of the RLS (tvid_rls_ud) {rls_ud_text}")
+          f"UD form of the RLS (tvid_rls_ud) {rls_ud_text}; the chain with it {res['lib_core_text_with_ud']} "
+          f"(what the float default links and runs; reported, the budget is the paper's chain's)")
     iv_image = core_text + iv_text + can_text
     print(f"         bias-free objects        {iv_image:7d}  bytes (the chain + tvid_iv {iv_text} + the codec "
           f"{can_text}, every function of them; {core_text + iv_text} without the codec)")

@@ -3,10 +3,12 @@
  * target_cost.c - what one pipeline step costs on the core: run by tools/target_cost.py under
  * qemu -icount shift=0, where SysTick counts exactly one tick per 40 instructions.
  *
- * The recorded run (recorded_run.h) is fed through the paper's configuration
- * (tvid_pipeline_config_default: RLS-ARX nk 28 from 3 s, MA detectors on Ke and Kedot,
- * n_s 1500), each call timed on its own; the same samples then through each stage alone
- * (tvid_rls_step, also in the UD form, tvid_d2c, tvid_detector_step) for the breakdown, and one detector of each
+ * The recorded run (recorded_run.h) is fed through the default configuration
+ * (tvid_pipeline_config_default: the paper's RLS-ARX nk 28 from 3 s, MA detectors on Ke and Kedot,
+ * n_s 1500, the covariance form TVID_RLS_FORM_DEFAULT: UD in this float build), each call timed
+ * on its own, and again with the paper's conventional covariance update; the same samples then
+ * through each stage alone (tvid_rls_step in the default form and in the conventional one,
+ * tvid_d2c, tvid_detector_step) for the breakdown, and one detector of each
  * scale-free kind (TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA) on the pipeline's Kedot trace. Stack: the unused stack
  * is painted before each measured loop and the deepest overwritten word found after it.
  * The bus node (tvid_node.h) then gets the same run as e/u frames (the paper's pipeline behind
@@ -176,10 +178,15 @@ static void measure_stages(void)
         account(&c, tvid_target_ticks_elapsed(t0, t1), tvid_rls_estimating(&rls));
     }
     report("rls_step", &c, stack_depth(sp));
+    if ((tvid_rls_check(&rls) != TVID_OK) || (rls.ud_floors != 0U) || (rls.ud_resets != 0U))
+    {
+        status = 1;
+    }
 
-    /* The same samples through the UD form of the covariance update (tvid_rls.h). */
+    /* The same samples through the paper's conventional covariance update (tvid_rls.h; the
+     * default form before TVID_RLS_FORM_DEFAULT was UD in float). */
     tvid_rls_config_t ru = rc;
-    ru.form = TVID_RLS_FORM_UD;
+    ru.form = TVID_RLS_FORM_CONVENTIONAL;
     if (tvid_rls_init(&rls, &ru) != TVID_OK)
     {
         status = 1;
@@ -196,11 +203,7 @@ static void measure_stages(void)
         const uint32_t t1 = tvid_target_ticks_now();
         account(&cu, tvid_target_ticks_elapsed(t0, t1), tvid_rls_estimating(&rls));
     }
-    report("rls_step_ud", &cu, stack_depth(sp));
-    if ((tvid_rls_check(&rls) != TVID_OK) || (rls.ud_floors != 0U) || (rls.ud_resets != 0U))
-    {
-        status = 1;
-    }
+    report("rls_step_conventional", &cu, stack_depth(sp));
 
     cost_t d = {0UL, 0UL, 0UL, 0UL, 0UL};
     tvid_target_stack_paint();
@@ -324,13 +327,13 @@ static void measure_pipeline_with(const tvid_pipeline_config_t *cfg, const tvid_
     }
 }
 
-/* The paper's pipeline with the UD form of the covariance update (tvid_rls.h), same run. */
-static void measure_pipeline_ud(void)
+/* The default pipeline with the paper's conventional covariance update (tvid_rls.h), same run. */
+static void measure_pipeline_conventional(void)
 {
     tvid_pipeline_config_t cfg;
     tvid_pipeline_config_default(&cfg);
-    cfg.rls.form = TVID_RLS_FORM_UD;
-    measure_pipeline_with(&cfg, NULL, "pipeline_step_ud");
+    cfg.rls.form = TVID_RLS_FORM_CONVENTIONAL;
+    measure_pipeline_with(&cfg, NULL, "pipeline_step_conventional");
 }
 
 /* The paper's pipeline with the uncertainty enabled (tvid_sigma.h), same run. */
@@ -486,7 +489,7 @@ int main(void)
     measure_calibration();
     measure_pipeline();
     measure_stages();
-    measure_pipeline_ud();
+    measure_pipeline_conventional();
     measure_pipeline_sigma();
     measure_node();
     measure_iv();
@@ -501,6 +504,9 @@ int main(void)
     (void)printf("size tvid_node_t %lu\n", (unsigned long)sizeof(tvid_node_t));
     (void)printf("config TVID_MA_LEN_MAX %lu TVID_DETECTORS_MAX %lu TVID_NK_MAX %lu\n",
                  (unsigned long)TVID_MA_LEN_MAX, (unsigned long)TVID_DETECTORS_MAX, (unsigned long)TVID_NK_MAX);
+    tvid_rls_config_t rc;
+    tvid_rls_config_default(&rc);
+    (void)printf("config rls_form_default %lu\n", (unsigned long)((rc.form == TVID_RLS_FORM_UD) ? 1U : 0U));
     (void)printf("samples %lu\n", (unsigned long)RUN_N);
     (void)printf("status %d\n", status);
     return status;
