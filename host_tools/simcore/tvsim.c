@@ -31,6 +31,39 @@ tvsim_status_t tvsim_map(int fn, const double *x, size_t n, double *out)
     return TVSIM_OK;
 }
 
+/* One step of Neumaier's summation: s + x with the rounding error of that addition
+ * (Fast2Sum on the larger magnitude first) accumulated in *c. */
+static double neumaier_add(double s, double x, double *c)
+{
+    const double t = s + x;
+    if (fabs(s) >= fabs(x)) {
+        *c = *c + ((s - t) + x);
+    } else {
+        *c = *c + ((x - t) + s);
+    }
+    return t;
+}
+
+double tvsim_sum(const double *x, size_t n)
+{
+    double s = 0.0;
+    double c = 0.0;
+    for (size_t i = 0; (x != NULL) && (i < n); i++) {
+        s = neumaier_add(s, x[i], &c);
+    }
+    return s + c;
+}
+
+double tvsim_dot(const double *a, const double *b, size_t n)
+{
+    double s = 0.0;
+    double c = 0.0;
+    for (size_t i = 0; (a != NULL) && (b != NULL) && (i < n); i++) {
+        s = neumaier_add(s, a[i] * b[i], &c);
+    }
+    return s + c;
+}
+
 tvsim_status_t tvsim_sum_of_sines(const double *t, size_t n, const double *amp,
                                   const double *omega, const double *phase, size_t m,
                                   double *out)

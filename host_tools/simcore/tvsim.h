@@ -45,6 +45,13 @@ typedef enum {
 /** out[i] = fn(x[i]); out may be x. */
 tvsim_status_t tvsim_map(int fn, const double *x, size_t n, double *out);
 
+/** Neumaier's compensated sum of x[0 .. n-1], added in index order (0 for n = 0): the same
+ *  bits on every machine, and within eps |sum| + n eps^2 sum|x[i]| of the exact sum. */
+double tvsim_sum(const double *x, size_t n);
+
+/** tvsim_sum of the products a[i] b[i], each rounded once. */
+double tvsim_dot(const double *a, const double *b, size_t n);
+
 /** out[i] = sum over j = 0 .. m-1, in order, of amp[j] sin(omega[j] t[i] + phase[j]). */
 tvsim_status_t tvsim_sum_of_sines(const double *t, size_t n, const double *amp,
                                   const double *omega, const double *phase, size_t m,

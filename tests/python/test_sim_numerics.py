@@ -70,11 +70,19 @@ def test_special_values_and_the_domain():
     assert isinstance(nm.exp(1.0), float) and nm.exp(np.zeros((2, 3))).shape == (2, 3)
 
 
-def test_sums_are_correctly_rounded_and_order_free():
+def test_sums_are_compensated_in_index_order():
+    """csum is Neumaier's sum in index order: within eps |sum| + n eps^2 sum|x| of the exact
+    sum (math.fsum is correctly rounded: the oracle), and on a sum that cancels, where a plain
+    left-to-right sum loses everything, exact."""
+    eps = np.finfo(np.float64).eps
     x = _rng.standard_normal(10001) * 10.0 ** _rng.integers(-8, 8, 10001)
-    assert nm.fsum(x) == math.fsum(x.tolist()) == nm.fsum(x[::-1])
+    exact = math.fsum(x.tolist())
+    bound = eps * abs(exact) + x.size * eps * eps * math.fsum(np.abs(x).tolist())
+    assert abs(nm.csum(x) - exact) <= bound
+    assert abs(nm.dot(x, x) - math.fsum((x * x).tolist())) <= 2 * eps * math.fsum((x * x).tolist())
+    assert nm.csum(np.array([1e16, 1.0, -1e16])) == 1.0 != sum([1e16, 1.0, -1e16])
     assert nm.var(x) == pytest.approx(float(np.var(x)), rel=1e-12)
-    assert nm.dot(x, x) == math.fsum((x * x).tolist())
+    assert nm.csum(np.zeros(0)) == 0.0 and nm.mean(np.array([2.0, 4.0])) == 3.0
 
 
 def test_kernels_refuse_bad_arguments():
@@ -150,7 +158,7 @@ def _forbidden(tree):
 
 def test_the_simulator_source_calls_no_machine_dependent_arithmetic():
     """What the stand-ins cannot catch (array methods, the @ operator, libm through math):
-    none of it in the simulator's modules, numerics.py aside (its fsum is the exception)."""
+    none of it in the simulator's modules but numerics.py, which holds the replacements."""
     mods = sorted(p for p in SIM_DIR.glob("*.py") if p.name not in ("numerics.py", "_build.py"))
     assert {p.name for p in mods} >= {"plant.py", "cohort.py"}
     bad = {p.name: _forbidden(ast.parse(p.read_text())) for p in mods}

@@ -17,6 +17,8 @@ SIMCORE = SETUP_DIR / "simcore"
 CDEF = """
 typedef int tvsim_status_t;
 int tvsim_map(int fn, const double *x, size_t n, double *out);
+double tvsim_sum(const double *x, size_t n);
+double tvsim_dot(const double *a, const double *b, size_t n);
 int tvsim_sum_of_sines(const double *t, size_t n, const double *amp, const double *omega,
                        const double *phase, size_t m, double *out);
 int tvsim_sigmoid(const double *t, size_t n, double p1, double p2, double rate, double t_mid,

@@ -9,8 +9,7 @@ later sample. The simulator therefore computes
 
 * elementary functions and its recursive kernels in C (host_tools/simcore: IEEE-754
   operations in a written order, no fused multiply-add; tvsim.h, tvsim_math.h), and
-* sums with :func:`math.fsum`, which is correctly rounded and so exact to one rounding of the
-  true sum on every IEEE-754 machine.
+* sums by compensated summation in index order (``tvsim_sum``: Neumaier's), in C as well.
 
 numpy is left the element-wise ``+ - * /``, ``sqrt``, comparisons, indexing and its random
 generators, whose results IEEE-754 and numpy's stream definitions fix.
@@ -26,7 +25,7 @@ import numpy as np
 
 from tvid.sim._simcore import ffi, lib
 
-__all__ = ["exp", "expm1", "log", "sin", "cos", "sinh", "cosh", "fsum", "mean", "var", "std",
+__all__ = ["exp", "expm1", "log", "sin", "cos", "sinh", "cosh", "csum", "mean", "var", "std",
            "dot", "sum_of_sines", "sigmoid", "ce_coefficients", "pilot_theta",
            "fourier_series", "lowpass1", "iir", "closed_loop"]
 
@@ -91,19 +90,21 @@ def cosh(x: ArrayLike) -> ArrayLike:
     return _map("cosh", x)
 
 
-def fsum(x) -> float:
-    """The correctly rounded sum of all elements."""
-    return math.fsum(np.ravel(np.asarray(x, dtype=np.float64)).tolist())
+def csum(x) -> float:
+    """The sum of all elements, compensated (Neumaier) in index order: the same bits on every
+    machine, within eps |sum| + n eps^2 sum|x| of the exact sum (tvsim.h ``tvsim_sum``)."""
+    xa = _arr(np.ravel(x))
+    return float(lib.tvsim_sum(_p(xa), xa.size))
 
 
 def mean(x) -> float:
-    return fsum(x) / np.size(x)
+    return csum(x) / np.size(x)
 
 
 def var(x) -> float:
     """Population variance (numpy's ``var``, ddof 0): the mean of squared deviations."""
-    d = np.asarray(x, dtype=np.float64) - mean(x)
-    return fsum(d * d) / np.size(x)
+    d = _arr(x) - mean(x)
+    return dot(d, d) / np.size(x)
 
 
 def std(x) -> float:
@@ -111,8 +112,11 @@ def std(x) -> float:
 
 
 def dot(a, b) -> float:
-    """sum(a * b), the products rounded once each, the sum correctly rounded."""
-    return fsum(np.multiply(a, b, dtype=np.float64))
+    """sum(a * b): the products rounded once each, then :func:`csum`'s compensated sum."""
+    aa, ba = _arr(np.ravel(a)), _arr(np.ravel(b))
+    if aa.shape != ba.shape:
+        raise ValueError("dot: a and b must have one length")
+    return float(lib.tvsim_dot(_p(aa), _p(ba), aa.size))
 
 
 def sum_of_sines(t: ArrayLike, amp: Sequence[float], omega: Sequence[float],

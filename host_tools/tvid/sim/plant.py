@@ -151,7 +151,7 @@ The same bits on every machine: everything that feeds a result is computed by
 ``tvid.sim.numerics`` -- the C kernels of host_tools/simcore (the closed loop, the forcing
 function, the schedules, the ZOH coefficients, the remnant filters, the drift's Fourier sum;
 IEEE-754 operations in a written order, elementary functions of their own) and correctly
-rounded sums (``math.fsum``) -- or by numpy's element-wise ``+ - * /``, ``sqrt``, comparisons
+compensated sums in index order -- or by numpy's element-wise ``+ - * /``, ``sqrt``, comparisons
 and random generators, which IEEE-754 and numpy's stream definitions fix. None of numpy's
 vectorised transcendental functions or reductions, whose last bits follow the CPU's vector
 extensions, takes part (tests/python/test_sim_numerics.py keeps it so). What still depends on
@@ -167,6 +167,7 @@ round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by c
 
 from __future__ import annotations
 
+import functools
 import math
 from dataclasses import dataclass, field, replace
 from typing import Dict, List, Optional, Tuple, Union
@@ -219,6 +220,19 @@ def forcing_function(t: ArrayLike) -> ArrayLike:
     """
     phase = FF_PHI + FF_N * WM * FF_SHIFT          # the shift folded into the phases
     return numerics.sum_of_sines(t, FF_A, FF_N * WM, phase)
+
+
+@functools.lru_cache(maxsize=16)
+def _forcing_grid(n_s: int, fs: float, run_in: float) -> np.ndarray:
+    ft = forcing_function(np.arange(n_s, dtype=np.float64) / fs - run_in)
+    ft.flags.writeable = False
+    return ft
+
+
+def _forcing_on_grid(n_s: int, fs: float, run_in: float) -> np.ndarray:
+    """``forcing_function(t - run_in)`` on the run's sample grid, a copy of the few grids the
+    protocol uses (its run-ins), computed once each."""
+    return _forcing_grid(n_s, fs, run_in).copy()
 
 
 def sigmoid(t: ArrayLike, p1: float, p2: float, rate: float, t_mid: float) -> ArrayLike:
@@ -564,7 +578,7 @@ def _prepare(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None)
     n_s = scenario.n_samples
     t = np.arange(n_s, dtype=np.float64) / fs
     t_change = scenario.t_change
-    ft = forcing_function(t - scenario.run_in)
+    ft = _forcing_on_grid(n_s, fs, float(scenario.run_in))
 
     # Schedules (CE and pilot), all evaluated at the sample instants.
     if g_rate is None:
