@@ -148,18 +148,15 @@ mean of 8 seeds: e RMS 0.65 (TI), 0.69 (TV12S), 0.73 deg (TV12F); u RMS 0.080 (T
 (TV12S), 0.135 (TV12F); ft RMS 1.5 deg.
 
 The same bits on every machine: everything that feeds a result is computed by
-``tvid.sim.numerics`` -- the C kernels of host_tools/simcore (the closed loop, the forcing
-function, the schedules, the ZOH coefficients, the remnant filters, the drift's Fourier sum;
-IEEE-754 operations in a written order, elementary functions of their own) and correctly
-compensated sums in index order -- or by numpy's element-wise ``+ - * /``, ``sqrt``, comparisons
-and random generators, which IEEE-754 and numpy's stream definitions fix. None of numpy's
-vectorised transcendental functions or reductions, whose last bits follow the CPU's vector
-extensions, takes part (tests/python/test_sim_numerics.py keeps it so). What still depends on
-the environment is numpy's version (its random streams): host_tools/constraints.txt locks it.
+``tvid.sim.numerics`` (the C kernels of host_tools/simcore: the closed loop, the forcing
+function, the schedules, the ZOH coefficients, the remnant filters, the drift's Fourier sum, the
+sums) or by numpy's element-wise ``+ - * /``, ``sqrt``, comparisons and random generators; none
+of numpy's vectorised transcendental functions or reductions, whose last bits follow the CPU's
+vector extensions (numerics.py says why). What still depends on the environment is numpy's
+version (its random streams): host_tools/constraints.txt locks it.
 
-Performance: a default 96.92 s run (9692 samples) takes ~10 ms, 0.3 of the pure-Python loop
-it replaced (same machine, one run, median of 5); 48 "human-like" runs 0.7 of the batched
-numpy loop before.
+Performance: the 168 runs of a mixed cohort take 0.24 of the time of the Python loops this
+replaced (2.6 against 10.7 s, median of 3 alternating, one process, loaded 2-core machine).
 
 CSV: ``SimResult.to_csv`` writes one header row and comma-separated ``%.17g`` values (exact
 round trip); ``from_csv`` reads it back into a dict of float64 arrays keyed by column name.
