@@ -1,33 +1,21 @@
 # SPDX-License-Identifier: MIT
 """libtvid's closed-loop recursive IV (tvid_iv) through the binding, on tvid.sim runs.
 
-* the C step equals the numpy prototype it was chosen with (tools/iv_study.py, candidate IV-CL);
+* the C step equals iv_oracle.py, an independent Python implementation, bit for bit (theta,
+  events, counters), and its defaults are the constants the oracle states;
 * it is bias-free where RLS-ARX is not: remnant r = 0.15 at the NM input and at the stick
   (first- and third-order low-pass), the exact truth of the simulator as reference;
 * invariants (tvid_iv_check) and finiteness over whole runs, both precisions.
 """
-import importlib.util
-import sys
-from dataclasses import replace
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import iv_oracle
 import tvid
 from tvid.lib import _libtvid_f32, _libtvid_f64
 from tvid.sim import PilotParams, Scenario, simulate
 
-ROOT = Path(__file__).resolve().parents[2]
 BACKENDS = {"double": _libtvid_f64, "float": _libtvid_f32}
-
-
-def _study():
-    spec = importlib.util.spec_from_file_location("iv_study", ROOT / "tools" / "iv_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["iv_study"] = mod      # dataclasses look their module up there
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def run_iv(e, u, ft, fallback, precision="double"):
@@ -82,23 +70,33 @@ def post_bias(run, theta):
     return np.nanmedian(g / truth - 1.0, axis=0)
 
 
-def test_c_equals_the_study_prototype():
-    st = _study()
-    run = sim_run("stick", "lp1")
-    e, u, ft = run.e.tolist(), run.u.tolist(), run.ft.tolist()
-    arx = st.rls_arx(e, u)
-    proto, cnt = st.run_candidate(next(c for c in st.CANDIDATES if c.name == "IV-CL"), e, u, ft, arx)
+def test_c_defaults_are_the_oracles_constants():
+    """tvid_iv_config_default() gives what iv_oracle.py states (it reads nothing from libtvid)."""
+    ffi, lib = _libtvid_f64.ffi, _libtvid_f64.lib
+    cfg = ffi.new("tvid_iv_config_t *")
+    lib.tvid_iv_config_default(cfg)
+    o = iv_oracle
+    assert (getattr(cfg, "lambda"), cfg.p0, cfg.p_max, cfg.theta_limit, cfg.z_min) == (o.LAMBDA, o.P0, o.P_MAX,
+                                                                            o.THETA_LIMIT, o.Z_MIN)
+    assert tuple(cfg.theta0) == o.THETA0 and tuple(cfg.theta_aux0) == o.THETA_AUX0
+    assert (cfg.lambda_ce, cfg.p0_ce, tuple(cfg.ce0), cfg.guard) == (o.LAMBDA_CE, o.P0_CE, o.CE0, o.GUARD)
+    assert (cfg.nk, cfg.start_sample) == (o.NK, o.START)
+    assert (cfg.boost_lambda, cfg.boost_samples, cfg.hold) == (0.0, 300, False)
+
+
+@pytest.mark.parametrize("at,filt", [("nm", "lp1"), ("stick", "lp1")])
+def test_c_equals_the_oracle(at, filt):
+    """The raw step (tvid_iv_step, the RLS-ARX theta as its fallback) against the oracle: the
+    same theta at every sample, the same events and counters."""
+    run = sim_run(at, filt)
+    arx = tvid.Pipeline().run(run.e, run.u).theta
+    ref = iv_oracle.run(run.e, run.u, run.ft, arx)
     th, ev, iv = run_iv(run.e, run.u, run.ft, arx)
-    rel = np.linalg.norm(th - proto, axis=1) / np.linalg.norm(proto, axis=1)
-    pre = run.t < run.t_change
-    print(f"C vs prototype: max relative theta difference {rel[pre].max():.3g} before the CE change, "
-          f"{rel.max():.3g} over the run; counters {cnt}")
-    # Same algorithm, other rounding (operation order): equal to ~1e-12 while the loop is
-    # time-invariant; the CE change (sigmoid over 0.05 s) amplifies the rounding differences.
-    assert rel[pre].max() <= 1e-9
-    assert rel.max() <= 1e-3
-    assert iv.degenerate == cnt["skips"] and iv.resets == cnt["fallbacks"]
-    assert iv.holds == cnt["holds"] and iv.aux_restarts == cnt["guards"]
+    print(f"{at}+{filt}: oracle counters {ref.counts}")
+    np.testing.assert_array_equal(th, ref.iv_theta)
+    np.testing.assert_array_equal(ev, ref.event)
+    assert (iv.degenerate, iv.resets, iv.holds, iv.aux_restarts) == tuple(
+        ref.counts[k] for k in ("degenerate", "resets", "holds", "aux_restarts"))
 
 
 @pytest.mark.parametrize("at,filt", [("nm", "lp1"), ("stick", "lp1"), ("stick", "lp3")])
@@ -117,7 +115,7 @@ def test_bias_free_where_arx_is_not(at, filt):
     b_arx = np.median(b_arx, axis=0)
     print(f"{at}+{filt}: post-window bias (median of 3 seeds) IV {np.round(100 * b_iv, 1)} %, "
           f"ARX {np.round(100 * b_arx, 1)} %")
-    # The study's post-window medians (tools/iv_study.py, 4 pilots x 2 sets): Ke -5..-12 %,
+    # The study's post-window medians (studies/iv_study.py, 4 pilots x 2 sets): Ke -5..-12 %,
     # Kedot within 4 %, zeta 7 %, omega 3 %. Three seeds of one pilot here: a margin.
     assert abs(b_iv[0]) <= 0.20 and abs(b_iv[1]) <= 0.08
     assert abs(b_iv[2]) <= 0.15 and abs(b_iv[3]) <= 0.08

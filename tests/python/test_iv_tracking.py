@@ -1,36 +1,23 @@
 # SPDX-License-Identifier: MIT
 """The IV's opt-in tracking options (tvid_iv.h: boost, hold; docs/ESTIMATORS.md "IV-T").
 
-* the C pipeline equals tools/forgetting_study.py, an independent Python implementation of the
-  IV with per-parameter forgetting and the hold (its own loop, P update and guards), bit for bit;
+* the C pipeline equals iv_oracle.py, an independent Python implementation of the IV with the
+  B-only boost and the hold (its own loop, P update and guards), bit for bit;
 * off by default, and then the IV's output is that of a build without the options;
 * the boost makes Kedot settle after the adaptation (TV12F, no remnant: where the plain IV
   needs 5-7 s), the hold leaves no invalid retrieval where the plain IV has many;
 * invariants and finiteness in both precisions; the configuration is validated.
 """
-import importlib.util
-import sys
-from pathlib import Path
-
 import numpy as np
 import pytest
 
+import iv_oracle
 from tvid.cli import main
 from tvid.experiment import identify_eval as ie
 from tvid.lib.pipeline import Config, Pipeline, TvidError
 from tvid.sim.plant import Scenario, simulate
 
-ROOT = Path(__file__).resolve().parents[2]
 IV_T = dict(estimator="iv", iv_boost=0.98, iv_boost_samples=300, iv_hold=True)
-
-
-def _study():
-    sys.path.insert(0, str(ROOT / "tools"))
-    spec = importlib.util.spec_from_file_location("forgetting_study", ROOT / "tools" / "forgetting_study.py")
-    mod = importlib.util.module_from_spec(spec)
-    sys.modules["forgetting_study"] = mod
-    spec.loader.exec_module(mod)
-    return mod
 
 
 def _run(model="stick-lp1", ratio=0.15, condition="TV12F", seed=5, index=0):
@@ -44,12 +31,12 @@ def _run(model="stick-lp1", ratio=0.15, condition="TV12F", seed=5, index=0):
                                         ("IV/bstB.98", dict(IV_T, iv_hold=False)),
                                         ("IV/hold", dict(IV_T, iv_boost=0.0))])
 def test_c_equals_the_independent_python_implementation(model, name, opts):
-    fs = _study()
     _, sim = _run(model)
     arx = Pipeline(Config(detectors=[])).run(sim.e, sim.u, sim.ft)
     c = Pipeline(Config(detectors=[], **opts)).run(sim.e, sim.u, sim.ft)
-    py = fs.run_iv(fs.CANDS[name], sim.e.tolist(), sim.u.tolist(), sim.ft.tolist(), arx.theta)
-    np.testing.assert_array_equal(c.theta, py)
+    py = iv_oracle.run(sim.e, sim.u, sim.ft, arx.theta, boost=opts["iv_boost"],
+                       boost_samples=opts["iv_boost_samples"], hold=opts["iv_hold"])
+    np.testing.assert_array_equal(c.theta, py.theta)
 
 
 def test_off_by_default_and_then_the_plain_iv():
