@@ -9,7 +9,7 @@
  * Then b1c = (b0 + b1)/(T^2 rr) and b0 = b0c h(T) + b1c g(T) gives b0c.
  * Each quantity is evaluated in the form that has no cancellation where it
  * matters: x/atanh(x) for close real poles, the pole angle by the library's own
- * arctangent (tools/atan_poly.py) for complex pairs, a power series for gn when
+ * arctangent (studies/atan_poly.py) for complex pairs, a power series for gn when
  * both |p| and |q| are small (slow poles), partial fractions when one real pole
  * is slow and the other fast.
  */
@@ -35,7 +35,7 @@ static tvid_real_t one_minus_over_log(tvid_real_t w, tvid_real_t ln_z)
 }
 
 /* atan(t) for |t| <= tan(pi/8), given s = t^2 (to within a few ulps: s only scales the
- * correction): t + t s P(s). P has the coefficients that tools/atan_poly.py derives and
+ * correction): t + t s P(s). P has the coefficients that studies/atan_poly.py derives and
  * measures (0.68 ulp worst on 700,000 points, double), evaluated by Estrin's scheme,
  * whose dependency chain is four multiplications shorter than Horner's. */
 static tvid_real_t atan_kernel(tvid_real_t t, tvid_real_t s)

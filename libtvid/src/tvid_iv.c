@@ -8,7 +8,8 @@
 #define NC TVID_IV_NCE
 #define LEN TVID_IV_DELAY_LEN
 
-/* Fixed constants of the algorithm (tools/iv_study.py uses the same). */
+/* Fixed constants of the algorithm (tests/python/iv_oracle.py states them too, and test_iv.py
+ * holds this step to it). */
 #define IV_RMS_POLE TVID_R(0.999)    /* running mean squares: 1000 samples = 10 s */
 #define IV_GUARD_FLOOR TVID_R(1.0e-3) /* absolute floor of the auxiliary-loop bounds */
 #define IV_DEGENERATE_TOL TVID_R(1.0e-6)

@@ -73,30 +73,30 @@ def tune_md(tune_dir):
 
 @pytest.mark.parametrize("extra", [[], ["--gate-twins"]], ids=["best", "gate-twins"])
 def test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints(tune_dir, extra):
-    """EXPERIMENT.md's false alarms per hour of no-change tracking: tools/fa_per_hour.py on the
+    """EXPERIMENT.md's false alarms per hour of no-change tracking: studies/fa_per_hour.py on the
     tuned.json of the same `tvid tune` run, its table verbatim in a text block (and with each
     Kedot and TL detector's gate toggled)."""
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, str(REPO / "tools" / "fa_per_hour.py"), "--settings",
+    out = subprocess.run([sys.executable, str(REPO / "studies" / "fa_per_hour.py"), "--settings",
                           str(tune_dir / "tuned.json")] + extra, check=True, capture_output=True,
                          text=True).stdout
     blocks = re.findall(r"```text\n(.*?)\n```", (REPO / "EXPERIMENT.md").read_text(), re.S)
-    assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/fa_per_hour.py prints"
+    assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what studies/fa_per_hour.py prints"
 
 
 @pytest.mark.parametrize("estimator", ["arx", "iv"])
 def test_experiment_md_detectability_is_what_the_tool_prints(estimator):
-    """EXPERIMENT.md's detectors on the true gains: tools/detectability.py's table verbatim,
+    """EXPERIMENT.md's detectors on the true gains: studies/detectability.py's table verbatim,
     on the paper's estimates and on the bias-free IV's."""
     import subprocess
     import sys
 
-    out = subprocess.run([sys.executable, str(REPO / "tools" / "detectability.py"), "--estimator", estimator],
+    out = subprocess.run([sys.executable, str(REPO / "studies" / "detectability.py"), "--estimator", estimator],
                          check=True, capture_output=True, text=True).stdout
     blocks = re.findall(r"```text\n(.*?)\n```", (REPO / "EXPERIMENT.md").read_text(), re.S)
-    assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what tools/detectability.py prints"
+    assert out.rstrip("\n") in blocks, "EXPERIMENT.md does not hold what studies/detectability.py prints"
 
 
 def test_experiment_md_results_table_is_what_tvid_tune_prints(tune_md):

@@ -46,7 +46,7 @@ HOLD = 1.0             # s an estimate must stay past a settling level
 EXACT_TAU = 0.27       # s: nk_true = 28, the paper's nk (PilotParams.constant's test vector)
 
 
-TRACKING = dict(iv_boost=0.98, iv_boost_samples=300, iv_hold=True)   # IV-T (tools/forgetting_study.py)
+TRACKING = dict(iv_boost=0.98, iv_boost_samples=300, iv_hold=True)   # IV-T (studies/forgetting_study.py)
 
 
 def estimators(iv_boost: float = TRACKING["iv_boost"], iv_boost_samples: int = TRACKING["iv_boost_samples"],

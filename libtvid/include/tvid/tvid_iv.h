@@ -6,7 +6,7 @@
  *
  * Why. In closed loop the pilot's remnant reaches e through the vehicle, and with a
  * coloured remnant it is correlated with u(k-1), u(k-2) directly: RLS-ARX is biased
- * (tools/iv_study.py, remnant at the stick through a first-order low-pass, r = 0.15:
+ * (studies/iv_study.py, remnant at the stick through a first-order low-pass, r = 0.15:
  * zeta_nm about x10, Ke -120 % after the change). IV replaces the regressor phi in the
  * gain by an instrument z that is correlated with phi but not with the remnant.
  *
@@ -54,8 +54,8 @@
  * - input samples that are NaN/Inf or beyond input_limit are rejected before anything is
  *   touched (state bit-identical, only the rejection counter moves).
  *
- * Measured (tools/iv_study.py, its numpy prototype of this algorithm; the C step equals it
- * to 1e-12 before the CE change, tests/python/test_iv.py): remnant ratio 0.15, 4 + 4 pilots
+ * Measured (studies/iv_study.py, its numpy prototype of this algorithm; tests/python/test_iv.py
+ * holds the C step to an independent oracle, tests/python/iv_oracle.py): remnant ratio 0.15, 4 + 4 pilots
  * (tune / holdout sets) x TV12F, TV12S, median over pilots of the window-median error vs the
  * simulator's truth, 20 s before the change / last 20 s; worst case over both sets:
  *     remnant       Ke        Kedot     zeta_nm   omega_nm  invalid   (RLS-ARX, same runs)
@@ -67,7 +67,7 @@
  * no divergence. Issue 11's targets (5 %, 20 %, t90 3 s, 2 % invalid) are not all met.
  *
  * Tracking options (opt-in; off, every output is bit-identical to a build without them;
- * tools/forgetting_study.py chose them, docs/ESTIMATORS.md measures them as "IV-T"):
+ * studies/forgetting_study.py chose them, docs/ESTIMATORS.md measures them as "IV-T"):
  * - boost (boost_lambda > 0): the pilot's adaptation changes his gains, i.e. b0 and b1 with the
  *   neuromuscular A fixed, about 1.5 s after the vehicle changes. While the identified vehicle's
  *   one-step error exceeds 1 % of RMS(dy) (running, 10 s; not in the first 1000 samples, the CE
@@ -124,7 +124,7 @@ typedef enum
     TVID_IV_RESET = 3       /**< an invariant broke: the IV restarted from the fallback, output = fallback */
 } tvid_iv_event_t;
 
-/** Estimator settings. tvid_iv_config_default() gives the values of tools/iv_study.py. */
+/** Estimator settings. tvid_iv_config_default() gives the values the IV was chosen with (studies/iv_study.py). */
 typedef struct
 {
     tvid_real_t lambda;                    /**< forgetting of theta, 0 < lambda <= 1 (0.99609) */
@@ -145,7 +145,7 @@ typedef struct
     uint32_t start_sample;                 /**< first sample that updates theta (300) */
     tvid_real_t boost_lambda;              /**< tracking option: forgetting of b0, b1 while the identified
                                                 vehicle changes and boost_samples after; 0 = off (default),
-                                                else 0 < . <= 1 (tools/forgetting_study.py: 0.98) */
+                                                else 0 < . <= 1 (studies/forgetting_study.py: 0.98) */
     uint32_t boost_samples;                /**< length of the boost after the last trigger (300) */
     bool hold;                             /**< tracking option: an update that leaves theta implausible
                                                 outputs the last plausible IV theta instead (false) */

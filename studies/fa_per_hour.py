@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """False alarms per hour of no-change tracking for the tuned detectors of ``tvid tune``.
 
-    .venv/bin/python tools/fa_per_hour.py [--settings out/tune/tuned.json] [--seed 21]
+    .venv/bin/python studies/fa_per_hour.py [--settings out/tune/tuned.json] [--seed 21]
         [--runs-per-participant 15] [--cohorts human-like mixed] [--jobs 2]
 
 For each cohort spec: 8 participants (cohort seed ``--seed``, disjoint from tune's seeds 1, 3,

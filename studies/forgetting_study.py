@@ -3,7 +3,7 @@
 """Issue 11, the settling and invalid-share targets: per-parameter (selective) forgetting and
 vehicle-triggered forgetting boosts for the closed-loop IV, on identify-eval populations.
 
-    .venv/bin/python tools/forgetting_study.py [--seed 3] [--pilots 6] [--only IV,IV/sf.99]
+    .venv/bin/python studies/forgetting_study.py [--seed 3] [--pilots 6] [--only IV,IV/sf.99]
                                                [--remnant nm stick-lp1 stick-lp3] [--ratio 0.15]
 
 Every figure is computed by ``tvid.experiment.identify_eval.measure`` (the definitions of
@@ -11,7 +11,7 @@ Every figure is computed by ``tvid.experiment.identify_eval.measure`` (the defin
 midpoint, invalid share) on the populations ``identify_eval.population`` draws for the given
 seed; tune on seeds other than 11 (the document's), check on 11 last. The ARX fallback is the
 C pipeline's own RLS-ARX theta (double); each candidate IV runs in plain Python floats (the
-tools/iv_study.py prototype of tvid_iv, P0 = 1e2 I, same guards), its theta retrieved by
+studies/iv_study.py prototype of tvid_iv, P0 = 1e2 I, same guards), its theta retrieved by
 libtvid's tvid_d2c. "IV" here is that prototype with the C defaults (a check that it agrees
 with libtvid's IV row).
 
@@ -27,7 +27,9 @@ Gate ("gate"): IV updates paused for gate_n samples while the vehicle changes. P
 data and instruments through (1 + a1 + a2)/A(q) of the auxiliary pilot (simplified refined IV).
 Hold ("hold"): an updated but implausible IV theta is output as the last plausible one.
 libtvid implements "IV/bstB.98/hold" (tvid_iv.h tracking options, identify-eval's IV-T); the
-Python IV here equals the C step bit for bit, options on or off (tests/python/test_iv_tracking.py).
+Python IV here equals the C step bit for bit, options on or off (the "IV" row beside "IV(C)"
+shows it; the tests hold the C step to tests/python/iv_oracle.py, a trimmed copy of this IV).
+The constants are the study's own (those of studies/iv_study.py's prototype, stated below).
 Measured trade-offs and the variants dropped: docs/ESTIMATORS.md, "Tracking options of the IV".
 """
 from __future__ import annotations
@@ -41,15 +43,25 @@ from typing import Dict, List, Sequence
 
 import numpy as np
 
-sys.path.insert(0, __file__.rsplit("/", 1)[0])
-from iv_study import NK, P0, START, THETA0, THETA_AUX0, plausible  # noqa: E402
+from tvid.experiment import identify_eval as ie
+from tvid.lib import _libtvid_f64
+from tvid.lib.pipeline import Config, Pipeline
+from tvid.sim.plant import Scenario, simulate
 
-from tvid.experiment import identify_eval as ie  # noqa: E402
-from tvid.lib import _libtvid_f64  # noqa: E402
-from tvid.lib.pipeline import Config, Pipeline  # noqa: E402
-from tvid.sim.plant import Scenario, simulate  # noqa: E402
-
+# The prototype's constants (studies/iv_study.py's IV-CL, the values tvid_iv was given).
+NK = 28                      # pilot delay, samples
+START = 300                  # first estimating sample
+P0 = 1.0e4                   # initial covariance of the CE identification
+THETA0 = (-1.85, 0.85, 0.08, -0.08)
+THETA_AUX0 = (-1.91211305, 0.92427096, 0.04427659, -0.04318238)  # docs/DESIGN.md test pilot
 LAM = 0.99609
+
+
+def plausible(th) -> bool:
+    """A pilot the auxiliary loop may use (studies/iv_study.py): poles inside the unit circle
+    with a margin and in its right half, a positive static gain."""
+    a1, a2, b0, b1 = th[0], th[1], th[2], th[3]
+    return (a1 < 0.0 < a2 < 0.999) and (-a1 < 1.0 + a2 - 1e-4) and (b0 + b1 > 0.0)
 
 
 @dataclass(frozen=True)

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """How much of the detection problem is the estimator's: the detectors on the true gains.
 
-    .venv/bin/python tools/detectability.py [--cohort human-like] [--seed 3] [--lam L]
+    .venv/bin/python studies/detectability.py [--cohort human-like] [--seed 3] [--lam L]
         [--estimator arx|iv|iv-t] [--jobs 2]
 
 For one cohort (the protocol runs: 72 per condition, and its 24 reference runs for the TICA

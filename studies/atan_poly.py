@@ -9,8 +9,11 @@ the C code does (double arithmetic, Estrin's order) on 700,000 points against mp
 and prints the worst error in units of the last place, so the table is reproducible and
 its accuracy is a measured figure.
 
-    python tools/atan_poly.py            # prints the C initialiser and the error
+    python studies/atan_poly.py            # prints the C initialiser and the error
+
+Quoted by BENCHMARKS.md (d2c, "0.68 ulp") and by libtvid/src/tvid_d2c.c, whose table it prints.
 """
+import argparse
 import sys
 
 import mpmath as mp
@@ -48,7 +51,10 @@ def kernel(t, c):
     return t + (t * s) * p
 
 
-def main():
+def main(argv=None):
+    argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                            formatter_class=argparse.RawDescriptionHelpFormatter,
+                            epilog=__doc__.split("\n", 1)[1]).parse_args(argv)
     c = coefficients()
     rng = np.random.default_rng(1)
     t = np.concatenate([np.linspace(0.0, float(T_MAX), 200_001)[1:],

@@ -3,10 +3,10 @@
 """Print the spread of identified Ke/Kedot in the time-invariant runs of synthetic cohorts
 (tvid.sim.cohort.spread_report): the figure docs/PARTICIPANTS.md calibrates against.
 
-    .venv/bin/python tools/participant_spread.py [--seed 1] [--participants 8] [--reference 8]
+    .venv/bin/python studies/participant_spread.py [--seed 1] [--participants 8] [--reference 8]
                                                  [--spec stationary --spec human-like | spec.json]
                                                  [--override '{"drift_sd": [0.3, 1.2]}']
-    .venv/bin/python tools/participant_spread.py --reconcile [--seeds 60]
+    .venv/bin/python studies/participant_spread.py --reconcile [--seeds 60]
 
 ``--override`` replaces fields of every spec (JSON, CohortSpec field names): the calibration
 trials of docs/PARTICIPANTS.md. ``--reconcile`` prints, for candidate windowings of the

@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """Issue 11 item 3: bias-free closed-loop estimators beside RLS-ARX, on tvid.sim runs.
 
-    .venv/bin/python tools/iv_study.py [--set tune|holdout|both] [--pilots 4] [--only ARX,IV-CL]
+    .venv/bin/python studies/iv_study.py [--set tune|holdout|both] [--pilots 4] [--only ARX,IV-CL]
                                        [--remnants nm+lp1,stick+lp1,stick+lp3] [--conditions TV12F,TV12S]
 
 About 3.5 min per set with the defaults (one core). Every candidate identifies the same

@@ -2,15 +2,18 @@
 # SPDX-License-Identifier: MIT
 """Spread of the identified Ke, Kedot and TL = Kedot/Ke on time-invariant runs.
 
-    .venv/bin/python tools/tl_spread.py
+    .venv/bin/python studies/tl_spread.py
 
 Cohorts stationary, human-like (drift_corr 1) and human-like-corr0, seed 1, 8 participants x 2
 TI runs, the paper's RLS-ARX (tvid.Pipeline defaults). Per run, on the measurement window
 (all three where the gains are valid and Ke > 0), the deviation of each sample (every 50th) from the
 mean of the previous 10 s: a robust spread (IQR / 1.349) and the standard deviation, both over
 the run's median; printed: the median over runs. Says how much of TL's constancy under
-drift_corr 1 survives the identification.
+drift_corr 1 survives the identification. Quoted by EXPERIMENT.md ("the identification does
+not keep TL constant").
 """
+import argparse
+
 import numpy as np
 
 from tvid.lib.pipeline import Pipeline
@@ -33,7 +36,10 @@ def spread(x, ok, w=1000):
     return (q3 - q1) / 1.349 / med, np.std(d) / med
 
 
-def main() -> None:
+def main(argv=None) -> None:
+    argparse.ArgumentParser(description=__doc__.split("\n")[0],
+                            formatter_class=argparse.RawDescriptionHelpFormatter,
+                            epilog=__doc__.split("\n", 1)[1]).parse_args(argv)
     for spec in ("stationary", "human-like", "human-like-corr0"):
         c = Cohort(1, n_participants=8, n_reference=2, spec=spec)
         per = {"Ke": [], "Kedot": [], "TL": []}
