@@ -57,6 +57,50 @@ test-hil: $(VENV)/.installed build
 bench: $(VENV)/.installed build
 	$(VENV)/bin/tvid bench --build-dir $(BUILD)
 
+# ---------------------------------------------------------------------------------------------
+# The studies (studies/README.md): the research scripts whose output a document quotes, apart
+# from the product. `make studies` runs each as its document names it and prints what it
+# prints; `make study-NAME` runs one; each NAME_ARGS overrides its arguments. `make docs-check`
+# runs the tests that hold the documents to the commands (a `tvid tune` of about 2 min inside).
+STUDIES := atan_poly tl_spread detectability fa_per_hour participant_spread iv_study forgetting_study
+TUNED   := out/tune/tuned.json
+atan_poly_ARGS          :=
+tl_spread_ARGS          :=
+iv_study_ARGS           :=
+# The candidates libtvid implements beside the plain IV; empty: every candidate (about 25 min).
+forgetting_study_ARGS   := --only IV,IV/hold,IV/bstB.98,IV/bstB.98/hold
+.PHONY: studies docs-check $(addprefix study-,$(STUDIES))
+
+studies: $(addprefix study-,$(STUDIES))
+
+docs-check: $(VENV)/.installed
+	$(PY) -m pytest tests/python/test_docs.py tests/python/test_studies.py
+
+study-atan_poly study-tl_spread study-iv_study study-forgetting_study: study-%: $(VENV)/.installed
+	$(PY) studies/$*.py $($*_ARGS)
+
+# EXPERIMENT.md: on the paper's RLS-ARX and on the bias-free IV.
+study-detectability: $(VENV)/.installed
+	$(PY) studies/detectability.py --estimator arx
+	$(PY) studies/detectability.py --estimator iv
+
+# EXPERIMENT.md: the tuned detectors of `tvid tune` (tuned.json, written when missing).
+study-fa_per_hour: $(TUNED)
+	$(PY) studies/fa_per_hour.py --settings $(TUNED)
+	$(PY) studies/fa_per_hour.py --settings $(TUNED) --gate-twins
+
+$(TUNED): $(VENV)/.installed
+	$(VENV)/bin/tvid tune --out-dir $(dir $@) --no-reports --no-plots --no-progress
+
+# docs/PARTICIPANTS.md: the statistic reconciled, the chosen human-like spec (16 TI runs per
+# participant), and the cohorts checked on seeds 1, 3, 4.
+study-participant_spread: $(VENV)/.installed
+	$(PY) studies/participant_spread.py --reconcile --seeds 60
+	$(PY) studies/participant_spread.py --spec human-like --reference 16
+	$(PY) studies/participant_spread.py --seed 1 --spec stationary --spec human-like --spec mixed
+	$(PY) studies/participant_spread.py --seed 3
+	$(PY) studies/participant_spread.py --seed 4
+
 build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release
 	cmake --build $(BUILD) -j2
