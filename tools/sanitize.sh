@@ -36,13 +36,14 @@ cd "$root"
 # TVID_BUILD_DIR: the HIL pipe tests run this build's tvid-fw, sanitized as well.
 # Left to test-python, because they reach no C entry point the rest of the suite does not:
 # the wheel build (it compiles a fresh, unsanitized libtvid), the document check (a whole
-# `tvid tune`), test_experiment (tuning grids over the pipelines and detectors test_cli and
-# test_pipeline drive) and test_d2c's accuracy sweeps against scipy/mpmath (numerics: the
-# round trips through the same tvid_d2c stay). Together they took 5 of the 7 minutes here.
+# `tvid tune`), the studies' check (their --help), test_experiment (tuning grids over the
+# pipelines and detectors test_cli and test_pipeline drive) and test_d2c's accuracy sweeps
+# against scipy/mpmath (numerics: the round trips through the same tvid_d2c stay). Together they took 5 of the 7 minutes here.
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1 PYTHONPATH="$b/python" \
     TVID_BUILD_DIR="$b" TVID_ORACLE_DIR="$root/build/oracle" \
     "$py" -m pytest -q -p no:cacheprovider tests/python \
     --deselect tests/python/test_packaging.py --deselect tests/python/test_docs.py \
+    --deselect tests/python/test_studies.py \
     --deselect tests/python/test_experiment.py \
     --deselect tests/python/test_d2c.py::test_float_against_logm_10000 \
     --deselect tests/python/test_d2c.py::test_double_against_40_digit_logm \
