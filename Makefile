@@ -84,13 +84,15 @@ study-detectability: $(VENV)/.installed
 	$(PY) studies/detectability.py --estimator arx
 	$(PY) studies/detectability.py --estimator iv
 
-# EXPERIMENT.md: the tuned detectors of `tvid tune` (tuned.json, written when missing).
+# EXPERIMENT.md: the tuned detectors of `tvid tune` (tuned.json, written when missing; its
+# tables go to out/tune/tune.md, what it prints to out/tune/tune.log).
 study-fa_per_hour: $(TUNED)
 	$(PY) studies/fa_per_hour.py --settings $(TUNED)
 	$(PY) studies/fa_per_hour.py --settings $(TUNED) --gate-twins
 
 $(TUNED): $(VENV)/.installed
-	$(VENV)/bin/tvid tune --out-dir $(dir $@) --no-reports --no-plots --no-progress
+	mkdir -p $(dir $@)
+	$(VENV)/bin/tvid tune --out-dir $(dir $@) --no-reports --no-plots --no-progress > $(dir $@)tune.log
 
 # docs/PARTICIPANTS.md: the statistic reconciled, the chosen human-like spec (16 TI runs per
 # participant), and the cohorts checked on seeds 1, 3, 4.
