@@ -67,7 +67,7 @@ TUNED   := out/tune/tuned.json
 atan_poly_ARGS          :=
 tl_spread_ARGS          :=
 iv_study_ARGS           :=
-# The candidates libtvid implements beside the plain IV; empty: every candidate (about 25 min).
+# The candidates libtvid implements beside the plain IV; empty: every candidate (about 10 min).
 forgetting_study_ARGS   := --only IV,IV/hold,IV/bstB.98,IV/bstB.98/hold
 .PHONY: studies docs-check $(addprefix study-,$(STUDIES))
 
