@@ -55,9 +55,9 @@
  *   touched (state bit-identical, only the rejection counter moves).
  *
  * Measured (studies/iv_study.py, its numpy prototype of this algorithm; tests/python/test_iv.py
- * holds the C step to an independent oracle, tests/python/iv_oracle.py): remnant ratio 0.15, 4 + 4 pilots
- * (tune / holdout sets) x TV12F, TV12S, median over pilots of the window-median error vs the
- * simulator's truth, 20 s before the change / last 20 s; worst case over both sets:
+ * holds the C step to an independent oracle, tests/python/iv_oracle.py): remnant ratio 0.15,
+ * 4 + 4 pilots (tune / holdout sets) x TV12F, TV12S, median over pilots of the window-median
+ * error vs the simulator's truth, 20 s before the change / last 20 s; worst case over both sets:
  *     remnant       Ke        Kedot     zeta_nm   omega_nm  invalid   (RLS-ARX, same runs)
  *     nm + lp1      10.4 %    6.3 %     30 %      4.9 %     0.25 %    (Ke 18 %, Kedot 22 %, zeta 69 %, omega 26 %, 4.0 %)
  *     stick + lp3   12.1 %    4.9 %     15 %      1.8 %     0.38 %    (16 %, 18 %, 55 %, 21 %, 3.5 %)
@@ -124,7 +124,8 @@ typedef enum
     TVID_IV_RESET = 3       /**< an invariant broke: the IV restarted from the fallback, output = fallback */
 } tvid_iv_event_t;
 
-/** Estimator settings. tvid_iv_config_default() gives the values the IV was chosen with (studies/iv_study.py). */
+/** Estimator settings. tvid_iv_config_default() gives the values the IV was chosen with
+ * (studies/iv_study.py). */
 typedef struct
 {
     tvid_real_t lambda;                    /**< forgetting of theta, 0 < lambda <= 1 (0.99609) */
