@@ -471,7 +471,7 @@ int main(int argc, char **argv)
     double t_s = 0.01;
     double detect_from = 0.0;
     double p0 = 1e4;
-    double trace_max = -1.0; /* < 0: 4 p0 */
+    double trace_max = -1.0; /* < 0: libtvid's default for p0 (tvid_rls_trace_max_default) */
     bool quiet = false;
     det_spec_t dets[TVID_DETECTORS_MAX];
     uint32_t n_det = 0U;
@@ -659,7 +659,8 @@ int main(int argc, char **argv)
     /* Seconds -> samples exactly as tvid.Config does. */
     cfg.pipeline.t_s = (tvid_real_t)t_s;
     cfg.pipeline.rls.p0 = (tvid_real_t)p0;
-    cfg.pipeline.rls.trace_max = (tvid_real_t)((trace_max < 0.0) ? (4.0 * p0) : trace_max);
+    cfg.pipeline.rls.trace_max =
+        (trace_max < 0.0) ? tvid_rls_trace_max_default(cfg.pipeline.rls.p0) : (tvid_real_t)trace_max;
     if ((seconds_to_samples(t_start, t_s, &cfg.pipeline.rls.start_sample) != 0) ||
         (seconds_to_samples(detect_from, t_s, &cfg.pipeline.detect_start) != 0))
     {

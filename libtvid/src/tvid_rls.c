@@ -18,12 +18,17 @@ void tvid_rls_config_default(tvid_rls_config_t *cfg)
         cfg->theta0[2] = TVID_R(0.08);
         cfg->theta0[3] = TVID_R(-0.08);
         cfg->p0 = TVID_R(1.0e4);
-        cfg->trace_max = TVID_R(4.0e4);
+        cfg->trace_max = tvid_rls_trace_max_default(cfg->p0);
         cfg->input_limit = TVID_R(1.0e4);
         cfg->nk = 28U;
         cfg->start_sample = 300U;
         cfg->form = TVID_RLS_FORM_DEFAULT; /* float (with the UD form built): UD; else the paper's */
     }
+}
+
+tvid_real_t tvid_rls_trace_max_default(tvid_real_t p0)
+{
+    return TVID_R(4.0) * p0; /* trace(p0 I), 4 = TVID_RLS_NPARAM */
 }
 
 tvid_status_t tvid_rls_config_check(const tvid_rls_config_t *cfg)
@@ -40,7 +45,7 @@ static bool rls_config_valid(const tvid_rls_config_t *cfg)
         ok = ok && tvid_finite(cfg->theta0[i]);
     }
     ok = ok && (cfg->lambda > TVID_R(0.0)) && (cfg->lambda <= TVID_R(1.0));
-    ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->trace_max >= (TVID_R(4.0) * cfg->p0));
+    ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->trace_max >= tvid_rls_trace_max_default(cfg->p0));
     ok = ok && (cfg->input_limit > TVID_R(0.0));
     ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
     /* UD: D = p0 at reset must already be above the floor. */

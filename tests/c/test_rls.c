@@ -122,6 +122,8 @@ static void test_config_default(void)
     CHECK_REL(c.theta0[3], -0.08, TT_TOL(1e-15, 1e-7));
     CHECK_REL(c.p0, 1e4, 1e-15);
     CHECK_REL(c.trace_max, 4e4, 1e-15);
+    CHECK(memcmp(&(tvid_real_t){tvid_rls_trace_max_default(c.p0)}, &c.trace_max, sizeof c.trace_max) == 0);
+    CHECK_REL(tvid_rls_trace_max_default((tvid_real_t)2.5), 10.0, 0.0);
     CHECK_REL(c.input_limit, 1e4, 1e-15);
     CHECK_EQ_INT(c.nk, 28);
     CHECK_EQ_INT(c.start_sample, 300);

@@ -140,7 +140,7 @@ typedef struct
     tvid_real_t lambda;          /**< forgetting factor, 0 < lambda <= 1 (paper 0.99609) */
     tvid_real_t theta0[TVID_RLS_NPARAM]; /**< initial (a1 a2 b0 b1) (paper -1.85 0.85 0.08 -0.08) */
     tvid_real_t p0;              /**< initial covariance P0 = p0 I, p0 > 0 (paper 1e4) */
-    tvid_real_t trace_max;       /**< windup cap on trace(P), >= 4 p0 (default 4 p0) */
+    tvid_real_t trace_max;       /**< windup cap on trace(P), >= tvid_rls_trace_max_default(p0) = 4 p0 (default 4 p0) */
     tvid_real_t input_limit;     /**< largest accepted |e|, |u| (default 1e4) */
     uint32_t nk;                 /**< input delay in samples, 1..TVID_NK_MAX (paper 28) */
     uint32_t start_sample;       /**< first sample index that updates theta (paper 300 = 3 s) */
@@ -177,6 +177,15 @@ typedef struct
  * Cost: O(1). Cannot fail.
  */
 void tvid_rls_config_default(tvid_rls_config_t *cfg);
+
+/**
+ * @brief The windup cap that goes with an initial covariance p0 I: 4 p0, trace(P0). It is both
+ * the default (tvid_rls_config_default() sets trace_max to it for its p0, and a caller that
+ * changes p0 without choosing a cap sets trace_max = tvid_rls_trace_max_default(p0)) and the
+ * smallest cap tvid_rls_config_check() accepts. Inf where 4 p0 overflows (a p0 then rejected).
+ * Cost O(1). Cannot fail.
+ */
+tvid_real_t tvid_rls_trace_max_default(tvid_real_t p0);
 
 /**
  * @brief The validation tvid_rls_init() applies, without an instance.
