@@ -32,7 +32,8 @@ set(TVID_SOURCES
     libtvid/src/tvid_detect.c
     libtvid/src/tvid_detect_sf.c
     libtvid/src/tvid_sigma.c
-    libtvid/src/tvid_pipeline.c)
+    libtvid/src/tvid_pipeline.c
+    libtvid/src/tvid_pipeline_run.c)
 # The CAN codec and the bus node built on it are optional: OFF drops them from the library;
 # their headers stay installed, their functions are absent, their tests and tvid-fw not built.
 option(TVID_CAN "Build the CAN codec (tvid_can.c) and the bus node (tvid_node.c) into libtvid" ON)

@@ -5,6 +5,8 @@
 Seeds follow each harness's input format (see the comments at the top of fuzz_*.c):
   pipeline  the paper's configuration and detector banks, then the recorded TV12F run
             (targets/cortex-m/recorded_run.h) as samples, plus a constant and a zero stream
+  run       pipeline configurations, then the recorded run in chunks of every size, with
+            and without ft, outputs left out and every argument-failure probe
   detector  every kind and side on a Kedot-like trace with a step, with invalid samples
   d2c       the d2c test vectors of the target run (docs/DESIGN.md vector, every domain failure)
   can       one valid frame of each of the 8 messages, and one per decoder rejection
@@ -134,6 +136,27 @@ def main() -> int:
     files["pipeline/ud-large"] = pipeline_config(2, [1, 1], [0, 1], [0, 0], 30, 64, ud=True) + b"".join(
         real(((k * 7919) % 201 - 100) * 0.4) + real(((k * 104729) % 201 - 100) * 0.3) for k in range(600))
     files["pipeline/zeros-then-run"] = pipeline_config(1, [1], [0], [0], 3, 16) + (real(0.0) * 2) * 300 + samples[:4000]
+    # fuzz_run.c: chunks (count | ft << 6 | probe << 7, [probe], 2 mask bytes, samples)
+    rec = [real(x) + real(y) for x, y in zip(e, u)]
+
+    def chunks(pairs, sizes, ft=False, probe=None, mask=0):
+        out, at, i = b"", 0, 0
+        while at < len(pairs):
+            n = min(sizes[i % len(sizes)], len(pairs) - at)
+            head = bytes([n | (int(ft) << 6) | ((probe is not None) << 7)])
+            head += bytes([probe]) if probe is not None else b""
+            out += head + bytes([mask & 0xFF, mask >> 8])
+            out += b"".join(p + (real(0.25) if ft else b"") for p in pairs[at:at + n])
+            at, i = at + n, i + 1
+        return out
+    cfg_ma = pipeline_config(2, [1, 1], [0, 1], [0, 0], 30, 64)
+    files["run/recorded-ma"] = cfg_ma + bytes([0]) + chunks(rec[:3000], [63, 1, 17, 40])
+    files["run/recorded-ft-masked"] = cfg_ma + bytes([0]) + chunks(rec[:2000], [63, 5], ft=True, mask=0x155)
+    files["run/all-kinds-sigma"] = (pipeline_config(4, [0, 1, 2, 1], [1, 1, 4, 0], [1, 0, 1, 2], 5, 40)[:2]
+                                    + bytes([45]) + pipeline_config(4, [0, 1, 2, 1], [1, 1, 4, 0], [1, 0, 1, 2], 5, 40)[3:]
+                                    + bytes([2 << 3]) + chunks(rec[:2500], [63, 30, 2]))
+    for probe in range(5):
+        files[f"run/probe-{probe}"] = cfg_ma + bytes([0]) + chunks(rec[:200], [20], probe=probe, mask=probe)
     for kind in range(7):          # fuzz_detector.c: kind = kinds[b % 7], side = (b >> 3) % 3
         for side in range(3):
             b0 = next(b for b in range(256) if b % 7 == kind and (b >> 3) % 3 == side)

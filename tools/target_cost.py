@@ -290,10 +290,12 @@ def main(argv=None) -> int:
     lib_bss = sum(o["bss"] for o in objs.values())
     # The paper's estimation chain: without the codec, the node, the scale-free detector kinds and
     # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds), the IV and
-    # the uncertainty (tvid_sigma, opt-in too).
+    # the uncertainty (tvid_sigma, opt-in too), and the batch form for hosts (tvid_pipeline_run).
     core_text = sum(o["text"] for n, o in objs.items()
-                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv", "tvid_sigma"))
+                    if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv", "tvid_sigma",
+                                 "tvid_pipeline_run"))
     sigma_text = objs.get("tvid_sigma", {}).get("text", 0)
+    run_text = objs.get("tvid_pipeline_run", {}).get("text", 0)
     iv_text = objs.get("tvid_iv", {}).get("text", 0)
     rls_ud_text = objs.get("tvid_rls_ud", {}).get("text", 0)
     node_text = objs.get("tvid_node", {}).get("text", 0)
@@ -336,7 +338,7 @@ def main(argv=None) -> int:
         "pipeline_t_2_detectors": probes.get((2, "pipeline")),
         "pipeline_t_4_detectors": probes.get((4, "pipeline")),
         "lib_text_without_node": budget_text, "node_text": node_text, "detect_sf_text": sf_text,
-        "rls_ud_text": rls_ud_text, "iv_text": iv_text, "sigma_text": sigma_text,
+        "rls_ud_text": rls_ud_text, "iv_text": iv_text, "sigma_text": sigma_text, "run_text": run_text,
     }
     if "pipeline_step_iv" in cost:  # the closed-loop IV, same samples, a stand-in ft
         res["instr_iv_step"] = round(per_call("iv_step"), 1)
@@ -428,6 +430,8 @@ def main(argv=None) -> int:
               f"--gc-sections; target {TARGET_IV['text']}: {'met' if image_lib <= TARGET_IV['text'] else 'NOT met'}); "
               f"the whole image {res['iv_image_linked_total']} with libm, libc and the application")
     print(f"         libtvid, all of it       {lib_text:7d}  bytes (budget {BUDGET['text_all']})")
+    print(f"         of it the batch form     {res['run_text']:7d}  bytes (tvid_pipeline_run, for hosts: "
+          f"outside the estimation chain)")
     print("      " + ", ".join(f"{n} {o['text']}" for n, o in objs.items()))
     print("      linked whole, with what it pulls in: " +
           ", ".join(f"{k} {v}" for k, v in sorted(by_archive.items())))

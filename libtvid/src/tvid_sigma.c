@@ -268,11 +268,39 @@ static uint8_t sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const
     return ok;
 }
 
-/* The detector sees the sample when its parameter's sigma is valid and within gate |p|. */
-static bool gate_open(const tvid_pipeline_output_t *o, uint32_t param, tvid_real_t gate)
+/* The parameter's sigma is valid and within gate |p|. */
+static bool gate_within(const tvid_d2c_t *params, const tvid_real_t *sigma, uint8_t sigma_valid, uint32_t param,
+                        tvid_real_t gate)
 {
-    return ((o->sigma_valid & (1U << param)) != 0U) &&
-           (o->sigma[param] <= (gate * TVID_FABS(param_of(&o->params, param))));
+    return ((sigma_valid & (1U << param)) != 0U) && (sigma[param] <= (gate * TVID_FABS(param_of(params, param))));
+}
+
+/* The gate rule (tvid_sigma_gate_open()), for a known parameter and non-null pointers: the
+ * pipeline's gates call it directly (inlined into their loop), the public function after its checks. */
+static bool gate_rule(uint32_t param, tvid_real_t gate, const tvid_d2c_t *params, const tvid_real_t *sigma,
+                      uint8_t sigma_valid)
+{
+    bool open = true;
+    if (gate > TVID_R(0.0))
+    {
+        open = (param == (uint32_t)TVID_PARAM_TL)
+                   ? (gate_within(params, sigma, sigma_valid, (uint32_t)TVID_PARAM_KE, gate) &&
+                      gate_within(params, sigma, sigma_valid, (uint32_t)TVID_PARAM_KEDOT, gate))
+                   : gate_within(params, sigma, sigma_valid, param, gate);
+    }
+    return open;
+}
+
+bool tvid_sigma_gate_open(tvid_param_t param, tvid_real_t gate, const tvid_d2c_t *params,
+                          const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t sigma_valid)
+{
+    const uint32_t p = (uint32_t)param;
+    bool open = !(gate > TVID_R(0.0)); /* the gate off: open whatever the rest */
+    if ((!open) && (params != NULL) && (sigma != NULL) && (p <= (uint32_t)TVID_PARAM_TL))
+    {
+        open = gate_rule(p, gate, params, sigma, sigma_valid);
+    }
+    return open;
 }
 
 uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o)
@@ -284,15 +312,8 @@ uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_status_t status, tvid_pip
     uint32_t gated = 0U;
     for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
     {
-        const tvid_real_t g = pl->cfg.det_gate[i];
-        bool open = true;
-        if (g > TVID_R(0.0))
-        {
-            const uint32_t p = (uint32_t)pl->cfg.det_param[i];
-            open = (p == (uint32_t)TVID_PARAM_TL)
-                       ? (gate_open(o, (uint32_t)TVID_PARAM_KE, g) && gate_open(o, (uint32_t)TVID_PARAM_KEDOT, g))
-                       : gate_open(o, p, g);
-        }
+        const bool open =
+            gate_rule((uint32_t)pl->cfg.det_param[i], pl->cfg.det_gate[i], &o->params, o->sigma, o->sigma_valid);
         gated |= open ? 0U : (1U << i);
     }
     return gated;

@@ -1451,6 +1451,207 @@ static void test_default_form_holds(void)
 #endif
 }
 
+/*
+ * tvid_pipeline_run(): n samples in one call equal n single steps bit for bit (every output
+ * row and the state after), with ft and without, rejected samples included, in chunks of any
+ * size (1, 7, the rest) and with outputs left out (NULL); an argument failure processes
+ * nothing and writes nothing.
+ */
+#define RUN_N 2500U
+#define RUN_ND 4U
+typedef struct
+{
+    int8_t status[RUN_N];
+    uint8_t flags[RUN_N];
+    tvid_real_t theta[RUN_N * TVID_RLS_NPARAM];
+    tvid_real_t params[RUN_N * TVID_RUN_PARAMS];
+    uint8_t params_valid[RUN_N];
+    uint8_t iv_event[RUN_N];
+    tvid_real_t sigma[RUN_N * TVID_PARAM_COUNT];
+    uint8_t sigma_valid[RUN_N];
+    tvid_real_t det_centre[RUN_N * RUN_ND];
+    uint8_t det_flags[RUN_N * RUN_ND];
+} run_rows_t;
+
+static tvid_pipeline_run_t run_view(run_rows_t *r, size_t at)
+{
+    tvid_pipeline_run_t v;
+    v.status = &r->status[at];
+    v.flags = &r->flags[at];
+    v.theta = &r->theta[at * TVID_RLS_NPARAM];
+    v.params = &r->params[at * TVID_RUN_PARAMS];
+    v.params_valid = &r->params_valid[at];
+    v.iv_event = &r->iv_event[at];
+    v.sigma = &r->sigma[at * TVID_PARAM_COUNT];
+    v.sigma_valid = &r->sigma_valid[at];
+    v.det_centre = &r->det_centre[at * RUN_ND];
+    v.det_flags = &r->det_flags[at * RUN_ND];
+    return v;
+}
+
+/* The pipelines' states equal, bit for bit, apart from the step scratch. */
+static bool same_state(const tvid_pipeline_t *a, const tvid_pipeline_t *b)
+{
+    static tvid_pipeline_t x;
+    static tvid_pipeline_t y;
+    x = *a;
+    y = *b;
+    memset(&x.scratch, 0, sizeof x.scratch);
+    memset(&y.scratch, 0, sizeof y.scratch);
+    return memcmp(&x, &y, sizeof x) == 0;
+}
+
+static void test_run(void)
+{
+    static tvid_pipeline_t a;
+    static tvid_pipeline_t b;
+    static run_rows_t want;
+    static run_rows_t got;
+    static tvid_real_t e[RUN_N];
+    static tvid_real_t u[RUN_N];
+    static tvid_real_t ft[RUN_N];
+    tvid_pipeline_config_t c = cfg_default();
+    c.n_detectors = RUN_ND;
+    c.det_param[2] = TVID_PARAM_TL;
+    c.det_param[3] = TVID_PARAM_KE;
+    c.det[3].kind = TVID_DETECT_CUSUM;
+    c.det[3].threshold = (tvid_real_t)0.01;
+    for (uint32_t i = 0U; i < RUN_ND; i++)
+    {
+        c.det[i].dwell = 10U;
+        c.det[i].ma_len = 100U;
+        c.det[i].delta = (tvid_real_t)0.001;
+    }
+#if TVID_WITH_SIGMA
+    c.sigma.enabled = true;
+    c.det_gate[1] = (tvid_real_t)0.2;
+#endif
+    arx_gen_t g;
+    gen_init(&g, theta_vec, c.rls.nk, 5ULL);
+    for (uint32_t k = 0U; k < RUN_N; k++)
+    {
+        gen_next(&g, &e[k], &u[k]);
+        ft[k] = (tvid_real_t)(0.5 * (double)e[k]);
+    }
+    e[700] = (tvid_real_t)NAN;               /* rejected: non-finite */
+    u[701] = (tvid_real_t)2.0e4;             /* rejected: beyond input_limit */
+    ft[1200] = (tvid_real_t)INFINITY;        /* rejected with ft only */
+    for (int with_ft = 0; with_ft < 2; with_ft++)
+    {
+        memset(&a, 0, sizeof a);
+        memset(&b, 0, sizeof b);
+        CHECK_STATUS(tvid_pipeline_init(&a, &c), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_init(&b, &c), TVID_OK);
+        memset(&want, 0x5A, sizeof want);
+        memset(&got, 0x5A, sizeof got);
+        long confirmed_now = 0;
+        for (uint32_t k = 0U; k < RUN_N; k++)
+        {
+            tvid_pipeline_output_t o;
+            const tvid_status_t s = with_ft ? tvid_pipeline_step_ft(&a, e[k], u[k], ft[k], &o)
+                                            : tvid_pipeline_step(&a, e[k], u[k], &o);
+            const tvid_pipeline_run_t v = run_view(&want, k);
+            v.status[0] = (int8_t)s;
+            v.flags[0] = (uint8_t)((o.estimating ? TVID_RUN_ESTIMATING : 0U) | (o.converging ? TVID_RUN_CONVERGING : 0U));
+            for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
+            {
+                v.theta[j] = o.theta[j];
+            }
+            const tvid_real_t p[TVID_RUN_PARAMS] = {o.params.a1c, o.params.a2c, o.params.b0c, o.params.b1c,
+                                                    o.params.ke,  o.params.kedot, o.params.zeta, o.params.omega};
+            memcpy(v.params, p, sizeof p);
+            v.params_valid[0] = o.params.valid;
+            v.iv_event[0] = (uint8_t)o.iv_event;
+            memcpy(v.sigma, o.sigma, sizeof o.sigma);
+            v.sigma_valid[0] = o.sigma_valid;
+            for (uint32_t j = 0U; j < RUN_ND; j++)
+            {
+                const tvid_detection_t *d = &o.det[j];
+                v.det_centre[j] = d->centre;
+                v.det_flags[j] = (uint8_t)((d->band_valid ? TVID_RUN_BAND_VALID : 0U) | (d->raw ? TVID_RUN_RAW : 0U) |
+                                           (d->confirmed ? TVID_RUN_CONFIRMED : 0U) |
+                                           (d->confirmed_now ? TVID_RUN_CONFIRMED_NOW : 0U));
+                confirmed_now += d->confirmed_now ? 1 : 0;
+            }
+        }
+        const size_t chunk[3] = {1U, 7U, RUN_N - 8U};
+        size_t at = 0U;
+        for (uint32_t j = 0U; j < 3U; j++)
+        {
+            const tvid_pipeline_run_t v = run_view(&got, at);
+            CHECK_STATUS(tvid_pipeline_run(&b, &e[at], &u[at], with_ft ? &ft[at] : NULL, chunk[j], &v), TVID_OK);
+            at += chunk[j];
+        }
+        CHECK(memcmp(&want, &got, sizeof want) == 0);
+        CHECK(same_state(&a, &b));
+        CHECK(confirmed_now > 0L); /* the detector flags were exercised */
+        CHECK_EQ_INT(want.status[700], TVID_ERR_NONFINITE);
+        CHECK_EQ_INT(want.status[701], TVID_ERR_RANGE);
+        CHECK_EQ_INT(want.status[1200], with_ft ? TVID_ERR_NONFINITE : TVID_OK);
+#if TVID_WITH_SIGMA
+        CHECK((want.flags[0] & TVID_RUN_CONVERGING) != 0U);
+#endif
+        CHECK((want.flags[RUN_N - 1U] & TVID_RUN_ESTIMATING) != 0U);
+        CHECK_STATUS(tvid_pipeline_check(&b), TVID_OK);
+    }
+
+    /* no outputs at all: the state advances as with them */
+    tvid_pipeline_run_t none;
+    memset(&none, 0, sizeof none);
+    CHECK_STATUS(tvid_pipeline_init(&a, &c), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_init(&b, &c), TVID_OK);
+    const tvid_pipeline_run_t v = run_view(&got, 0U);
+    CHECK_STATUS(tvid_pipeline_run(&a, e, u, ft, RUN_N, &v), TVID_OK);
+    CHECK_STATUS(tvid_pipeline_run(&b, e, u, ft, RUN_N, &none), TVID_OK);
+    CHECK(same_state(&a, &b));
+
+    /* argument failures: nothing processed, nothing written */
+    static tvid_pipeline_t before;
+    before = b;
+    memset(&got, 0x5A, sizeof got);
+    memcpy(&want, &got, sizeof got);
+    const tvid_pipeline_run_t w = run_view(&got, 0U);
+    CHECK_STATUS(tvid_pipeline_run(NULL, e, u, ft, 4U, &w), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, e, u, ft, 4U, NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, NULL, u, ft, 4U, &w), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, e, NULL, NULL, 4U, &w), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, e, u, ft, SIZE_MAX, &w), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, e, u, ft, (SIZE_MAX / TVID_RUN_PARAMS) + 1U, &w), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_run(&b, NULL, NULL, NULL, 0U, &w), TVID_OK); /* n = 0: nothing to do */
+    CHECK(memcmp(&before, &b, sizeof b) == 0);
+    CHECK(memcmp(&want, &got, sizeof got) == 0);
+}
+
+#if TVID_WITH_SIGMA
+/* tvid_sigma_gate_open(), the rule the pipeline's gates apply (test_gate checks it there). */
+static void test_gate_rule(void)
+{
+    tvid_d2c_t d;
+    memset(&d, 0, sizeof d);
+    d.ke = (tvid_real_t)-0.1;
+    d.kedot = (tvid_real_t)0.05;
+    d.zeta = (tvid_real_t)0.3;
+    d.omega = (tvid_real_t)10;
+    const tvid_real_t s[4] = {(tvid_real_t)0.01, (tvid_real_t)0.02, (tvid_real_t)0.03, (tvid_real_t)2};
+    const tvid_real_t g = (tvid_real_t)0.2;
+    CHECK(tvid_sigma_gate_open(TVID_PARAM_KE, g, &d, s, 0x0FU));      /* 0.01 <= 0.2 * 0.1 (|Ke|) */
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_KEDOT, g, &d, s, 0x0FU));  /* 0.02 > 0.01 */
+    CHECK(tvid_sigma_gate_open(TVID_PARAM_ZETA, g, &d, s, 0x0FU));
+    CHECK(tvid_sigma_gate_open(TVID_PARAM_OMEGA, g, &d, s, 0x0FU));   /* at the limit: <= */
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_KE, g, &d, s, 0x0EU));     /* no sigma: shut */
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_TL, g, &d, s, 0x0FU));     /* Kedot's shuts TL's */
+    CHECK(tvid_sigma_gate_open(TVID_PARAM_TL, (tvid_real_t)0.5, &d, s, 0x03U));
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_TL, (tvid_real_t)0.5, &d, s, 0x02U));
+    /* the gate off: open, whatever the rest */
+    CHECK(tvid_sigma_gate_open(TVID_PARAM_KE, (tvid_real_t)0, NULL, NULL, 0U));
+    CHECK(tvid_sigma_gate_open((tvid_param_t)99, (tvid_real_t)-1, &d, s, 0U));
+    /* on: null pointers and unknown parameters shut */
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_KE, g, NULL, s, 0x0FU));
+    CHECK(!tvid_sigma_gate_open(TVID_PARAM_KE, g, &d, NULL, 0x0FU));
+    CHECK(!tvid_sigma_gate_open((tvid_param_t)5, g, &d, s, 0x0FU));
+}
+#endif
+
 int main(void)
 {
     TT_RUN(test_defaults);
@@ -1467,10 +1668,12 @@ int main(void)
     TT_RUN(test_ft_rejected);
     TT_RUN(test_iv_estimator);
     TT_RUN(test_default_form_holds);
+    TT_RUN(test_run);
 #if TVID_WITH_SIGMA
     TT_RUN(test_sigma_off_is_the_paper);
     TT_RUN(test_sigma_white_noise);
     TT_RUN(test_gate);
+    TT_RUN(test_gate_rule);
     TT_RUN(test_sigma_levels);
     TT_RUN(test_sigma_jacobian);
     TT_RUN(test_sigma_guards);

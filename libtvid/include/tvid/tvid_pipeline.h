@@ -231,6 +231,69 @@ uint32_t tvid_pipeline_ft_held(const tvid_pipeline_t *pl);
  */
 tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_real_t *ft);
 
+/** @name tvid_pipeline_run() per-sample flags (tvid_pipeline_run_t.flags)
+ * @{ */
+#define TVID_RUN_ESTIMATING 0x01U  /**< the sample updated theta (output estimating) */
+#define TVID_RUN_CONVERGING 0x02U  /**< cfg.sigma.enabled: the output's converging flag */
+/** @} */
+
+/** @name tvid_pipeline_run() per-detector flags (tvid_pipeline_run_t.det_flags)
+ * @{ */
+#define TVID_RUN_BAND_VALID 0x01U     /**< the detection's band_valid (det_centre holds the centre) */
+#define TVID_RUN_RAW 0x02U            /**< raw: the parameter is outside the band */
+#define TVID_RUN_CONFIRMED 0x04U      /**< confirmed (latched) */
+#define TVID_RUN_CONFIRMED_NOW 0x08U  /**< confirmed_now: confirmed at this sample */
+/** @} */
+
+/** Columns of tvid_pipeline_run_t.params: the fields of tvid_d2c_t in their order. */
+#define TVID_RUN_PARAMS 8U
+
+/**
+ * Where tvid_pipeline_run() writes, row i for input sample i: caller-owned arrays of at
+ * least the stated number of elements for n samples. Any pointer may be NULL: that output is
+ * not written (a caller that wants only the detections passes only det_flags). Row-major.
+ */
+typedef struct
+{
+    int8_t *status;           /**< n: the step's tvid_status_t (TVID_OK or a rejection) */
+    uint8_t *flags;           /**< n: TVID_RUN_ESTIMATING | TVID_RUN_CONVERGING bits */
+    tvid_real_t *theta;       /**< n x TVID_RLS_NPARAM: output theta (a1 a2 b0 b1) */
+    tvid_real_t *params;      /**< n x TVID_RUN_PARAMS: a1c a2c b0c b1c ke kedot zeta omega */
+    uint8_t *params_valid;    /**< n: output params.valid (TVID_D2C_VALID_* bits) */
+    uint8_t *iv_event;        /**< n: output iv_event (a tvid_iv_event_t) */
+    tvid_real_t *sigma;       /**< n x TVID_PARAM_COUNT: output sigma (0 where not valid) */
+    uint8_t *sigma_valid;     /**< n: output sigma_valid bits */
+    tvid_real_t *det_centre;  /**< n x cfg.n_detectors: detection centre of detector j */
+    uint8_t *det_flags;       /**< n x cfg.n_detectors: TVID_RUN_BAND_VALID | _RAW | _CONFIRMED |
+                                   _CONFIRMED_NOW of detector j */
+} tvid_pipeline_run_t;
+
+/**
+ * @brief Process @p n samples, exactly as n calls of tvid_pipeline_step() (@p ft NULL) or of
+ * tvid_pipeline_step_ft() (ft[i] with sample i) in order, and write each sample's output into
+ * the rows of @p out. The batch form for hosts (the Python binding's Pipeline.run), logs and
+ * replay tools; the state after the call is that after those n steps, bit for bit.
+ *
+ * Preconditions: e, u (and ft when not NULL) hold n values; each non-NULL array of @p out has
+ * room for n rows (n x n_detectors for the detector arrays); no array overlaps another or the
+ * pipeline. n = 0 is a valid call that does nothing.
+ *
+ * A rejected sample (NaN/Inf, beyond input_limit) is not a failure of the call: its row gets
+ * its status (TVID_ERR_NONFINITE or TVID_ERR_RANGE) and the output a rejected step writes, and
+ * the run goes on with the next sample, as the loop of single steps would.
+ *
+ * @return TVID_OK when all n samples were processed (whatever their own status);
+ *         TVID_ERR_ARGUMENT for a null @p pl or @p out, or null e or u with n > 0, or an n
+ *         whose longest row count, n x TVID_RUN_PARAMS, would overflow size_t:
+ *         then nothing is processed and nothing written (the pipeline and every array are
+ *         untouched).
+ * Cost: n times the step's (O(n), no allocation); memory: one tvid_pipeline_output_t in the
+ * instance (the scratch), no stack beyond the step's. Code: a translation unit of its own
+ * (tvid_pipeline_run.c), outside the estimation chain: an image that only steps links none of it.
+ */
+tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,
+                                const tvid_real_t *ft, size_t n, const tvid_pipeline_run_t *out);
+
 /**
  * @brief Invariant check of every stage (see tvid_rls_check()), of the
  * detectors' bookkeeping and of the ft held count (<= TVID_PIPELINE_FT_LEN).

@@ -152,6 +152,19 @@ uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_
  */
 uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_real_t sigma[TVID_PARAM_COUNT]);
 
+/**
+ * @brief The gate rule (tvid_pipeline_config_t.det_gate, tvid_pipeline.h): does a detector on
+ * @p param with gate @p gate see a sample whose retrieval is @p params and whose uncertainty
+ * is @p sigma, @p sigma_valid (as in tvid_pipeline_output_t)? Open when @p gate is not > 0
+ * (the gate off); otherwise when the parameter's sigma is valid (its bit in @p sigma_valid)
+ * and sigma <= gate |p|; for TVID_PARAM_TL when both Ke's and Kedot's are, each relative to
+ * its own gain. The pipeline applies exactly this to each gated detector before it steps;
+ * a host that re-tunes gates on stored traces calls it too (the Python binding's gate_mask).
+ * @return false also for a null pointer or an unknown @p param with the gate on. Cost O(1).
+ */
+bool tvid_sigma_gate_open(tvid_param_t param, tvid_real_t gate, const tvid_d2c_t *params,
+                          const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t sigma_valid);
+
 #ifdef __cplusplus
 }
 #endif
