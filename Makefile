@@ -10,7 +10,8 @@ PY_BUILD_DEPS := "setuptools>=77" wheel "cffi>=1.15"
 
 LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*.h)
 PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/simcore/*.c host_tools/simcore/*.h) \
-               host_tools/tvid/sim/_build.py host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h host_tools/pyproject.toml host_tools/setup.py
+               host_tools/tvid/sim/_build.py host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h \
+               host_tools/tvid/lib/tvid_py.c host_tools/tvid/lib/tvid_py.h host_tools/pyproject.toml host_tools/setup.py
 
 .PHONY: demo test test-c test-python test-hil test-python-assure bench deps build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure

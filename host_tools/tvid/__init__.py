@@ -5,9 +5,9 @@
 - ``tvid.sim``: plant simulator with a synthetic pilot
 - ``tvid.cli``: the ``tvid`` command (``tvid --help``)
 """
-from tvid.lib.pipeline import (PARAMS, D2C, Config, Detection, Detector, Pipeline, RunResult, Step, TraceDetector,
+from tvid.lib.pipeline import (PARAMS, D2C, Config, Detection, Detector, DetectorKind, Pipeline, RunResult, Step, TraceDetector,
                    TvidError, d2c, gate_mask, status_name)
 
 __version__ = "0.1.0"
-__all__ = ["PARAMS", "D2C", "Config", "Detection", "Detector", "Pipeline", "RunResult", "Step",
+__all__ = ["PARAMS", "D2C", "Config", "Detection", "Detector", "DetectorKind", "Pipeline", "RunResult", "Step",
            "TraceDetector", "TvidError", "d2c", "gate_mask", "status_name"]

@@ -447,3 +447,59 @@ def test_rls_form_is_validated():
     for precision in PRECISIONS:
         pl = tvid.Pipeline(tvid.Config(rls_form="ud"), precision=precision)
         assert np.array_equal(pl.P, 1e4 * np.eye(4)) and pl.check() == 0
+
+
+def test_every_default_is_libtvids():
+    """Config() and Detector() are tvid_pipeline_config_default() field for field, through the
+    binding (c_config of the defaults writes back exactly what C's default holds), the windup
+    cap included: tvid_rls_trace_max_default(p0) for the Config's own p0."""
+    from tvid.lib.backend import backend
+    from tvid.lib.pipeline import c_config
+    for precision in PRECISIONS:
+        ffi, lib = backend(precision)
+        want = ffi.new("tvid_pipeline_config_t *")
+        lib.tvid_pipeline_config_default(want)
+        got = c_config(tvid.Config(), precision)
+        size = ffi.sizeof("tvid_pipeline_config_t")
+        assert bytes(ffi.buffer(got, size)) == bytes(ffi.buffer(want, size)), precision
+        for p0 in (1.0, 123.0, 1e4):
+            assert c_config(tvid.Config(p0=p0), precision).rls.trace_max == lib.tvid_rls_trace_max_default(p0)
+    d, last = tvid.Detector(), tvid.Config().detectors[-1]
+    assert (d.param, d.method, d.delta, d.dT, d.n_s) == (last.param, last.method, last.delta, last.dT, last.n_s)
+
+
+def test_detector_kind_mirrors_the_c_enum():
+    """tvid.DetectorKind is tvid_detect_kind_t value for value, and every Detector.method is a label."""
+    from tvid.lib.backend import backend
+    from tvid.lib.pipeline import _METHODS
+    lib = backend("double")[1]
+    for k in tvid.DetectorKind:
+        assert int(k) == getattr(lib, "TVID_DETECT_" + k.name)
+        assert tvid.DetectorKind.from_method(k.label) is k
+    assert set(_METHODS) == {k.label for k in tvid.DetectorKind}
+    assert [k.label for k in tvid.DetectorKind if k.windowed] == ["MA", "CUSUM", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA"]
+    assert [k.label for k in tvid.DetectorKind if k.cusum] == ["CUSUM", "CUSUM-SIGMA"]
+    assert tvid.Detector("Ke", "TICA-REL").kind is tvid.DetectorKind.TICA_REL
+    with pytest.raises(ValueError, match="unknown detector method"):
+        tvid.DetectorKind.from_method("EWMA")
+
+
+def test_run_flags_by_name():
+    """Pipeline.run's rows are tvid_pipeline_run's: its flags are the header's TVID_RUN_* names,
+    and a run equals its samples stepped one by one (status, theta, raw, confirmed)."""
+    from tvid.lib.backend import backend
+    lib = backend("double")[1]
+    assert (lib.TVID_RUN_BAND_VALID, lib.TVID_RUN_RAW, lib.TVID_RUN_CONFIRMED) == (1, 2, 4)
+    rng = np.random.default_rng(3)
+    e = rng.standard_normal(1200) * 0.1
+    u = np.convolve(e, [0.0] * 28 + [0.05, -0.04], mode="full")[:e.size] + 1e-3 * rng.standard_normal(e.size)
+    e[500] = np.nan
+    cfg = tvid.Config(t_start=1.0, detectors=[tvid.Detector("Ke", "MA", 1e-4, 0.1, 50)])
+    for precision in PRECISIONS:
+        res = tvid.Pipeline(cfg, precision).run(e, u)
+        pl = tvid.Pipeline(cfg, precision)
+        steps = [pl.step(a, b) for a, b in zip(e, u)]
+        assert np.array_equal(res.status, [s.status for s in steps])
+        assert np.array_equal(res.theta, [s.theta for s in steps])
+        assert np.array_equal(res.detections[0].raw, [s.raw[0] for s in steps])
+        assert res.detections[0].raw.any() and res.status[500] < 0

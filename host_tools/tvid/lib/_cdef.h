@@ -47,6 +47,7 @@ typedef struct {
     ...;
 } tvid_rls_t;
 void tvid_rls_config_default(tvid_rls_config_t *cfg);
+tvid_real_t tvid_rls_trace_max_default(tvid_real_t p0);
 tvid_status_t tvid_rls_config_check(const tvid_rls_config_t *cfg);
 tvid_status_t tvid_rls_init(tvid_rls_t *rls, const tvid_rls_config_t *cfg);
 void tvid_rls_reset(tvid_rls_t *rls);
@@ -137,6 +138,8 @@ typedef struct {
 } tvid_sigma_t;
 void tvid_sigma_config_default(tvid_sigma_config_t *cfg);
 tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg);
+bool tvid_sigma_gate_open(tvid_param_t param, tvid_real_t gate, const tvid_d2c_t *params,
+                          const tvid_real_t sigma[4], uint8_t sigma_valid);
 uint8_t tvid_sigma_jacobian(const tvid_real_t theta[4], tvid_real_t t_s, const tvid_d2c_t *at,
                             tvid_real_t jac[4][4], tvid_real_t probe_theta[4], tvid_d2c_t *probe);
 
@@ -188,14 +191,31 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
 #define TVID_PIPELINE_FT_LEN ...
 tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
 
-/* Binding-only batch loop (defined in _build.py): one C call per run, outputs
- * straight into numpy buffers. det_flags bits: 1 band_valid, 2 raw, 4 confirmed.
- * ft NULL: tvid_pipeline_step; else tvid_pipeline_step_ft with ft[i]. sigma: n x 4;
- * sig_flags: sigma_valid bits, 0x80 converging. */
-int tvid_py_run(tvid_pipeline_t *pl, const double *e, const double *u, const double *ft, size_t n,
-                double *theta, double *params, uint8_t *valid, int8_t *status,
-                double *det_centre, uint8_t *det_flags, uint8_t *iv_event,
-                double *sigma, uint8_t *sig_flags);
+/* tvid_pipeline_run(): n samples in one call into caller-owned arrays (tvid_pipeline.h). */
+#define TVID_RUN_ESTIMATING ...
+#define TVID_RUN_CONVERGING ...
+#define TVID_RUN_BAND_VALID ...
+#define TVID_RUN_RAW ...
+#define TVID_RUN_CONFIRMED ...
+#define TVID_RUN_CONFIRMED_NOW ...
+#define TVID_RUN_PARAMS ...
+typedef struct {
+    int8_t *status;
+    uint8_t *flags;
+    tvid_real_t *theta;
+    tvid_real_t *params;
+    uint8_t *params_valid;
+    uint8_t *iv_event;
+    tvid_real_t *sigma;
+    uint8_t *sigma_valid;
+    tvid_real_t *det_centre;
+    uint8_t *det_flags;
+} tvid_pipeline_run_t;
+tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,
+                                const tvid_real_t *ft, size_t n, const tvid_pipeline_run_t *out);
+
+/* Binding-only helpers (tvid_py.h, tvid_py.c beside this file): a detector over a stored trace;
+ * flags are the TVID_RUN_* detector bits. */
 int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                    double *centre, uint8_t *flags);
 size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n);
@@ -204,6 +224,9 @@ size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t
 int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
                          uint8_t *flags, double *scale, double *g_up, double *g_down,
                          uint32_t *chg_up, uint32_t *chg_down);
+/* The gate rule (tvid_sigma_gate_open) over stored traces (sigma valid where not NaN). */
+void tvid_py_gate_mask(tvid_param_t param, double gate, const double *const value[4],
+                       const double *const sigma[4], size_t n, uint8_t *open);
 
 /* ---- tvid_can.h: CAN frame codec of the bus protocol (protocol/tvid.dbc) ---- */
 #define TVID_CAN_DLC ...
@@ -297,7 +320,7 @@ void tvid_node_finish(tvid_node_t *node);
 const tvid_node_counters_t *tvid_node_counters(const tvid_node_t *node);
 bool tvid_node_stale(const tvid_node_t *node);
 
-/* Binding-only (defined in _build.py): the node with its emit callback writing into a fixed
+/* Binding-only (tvid_py.c): the node with its emit callback writing into a fixed
  * out-buffer; Python reads out[0 .. n_out) and empties it (n_out = 0 or tvid_py_node_drain).
  * Frames beyond TVID_PY_NODE_OUT_MAX are counted in dropped. tvid_py_node_emit may also be
  * given to tvid_node_init directly (ffi.addressof(lib, "tvid_py_node_emit")) with a

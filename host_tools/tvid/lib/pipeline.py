@@ -19,6 +19,8 @@ from typing import List, Optional, Sequence
 import numpy as np
 
 from tvid.lib.backend import backend
+from tvid.lib.kinds import DetectorKind
+
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 ESTIMATORS = {"arx": "TVID_ESTIMATOR_ARX", "iv": "TVID_ESTIMATOR_IV"}   # Config.estimator -> C
 _PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
@@ -31,10 +33,9 @@ DETECT_PARAMS = tuple(_PARAM_ENUM)   # what a Detector may watch: PARAMS and TL
 _RLS_FORMS = {"conventional": "TVID_RLS_FORM_CONVENTIONAL", "ud": "TVID_RLS_FORM_UD"}
 RLS_FORMS = tuple(_RLS_FORMS)   # what Config.rls_form may name (None: libtvid's default)
 _SIDES = {"both": "TVID_SIDE_BOTH", "above": "TVID_SIDE_ABOVE", "below": "TVID_SIDE_BELOW"}
-_METHODS = {"TICA": "TVID_DETECT_TICA", "MA": "TVID_DETECT_MA", "CUSUM": "TVID_DETECT_CUSUM",
-            # scale-free kinds (tvid_detect.h): band delta |c|, band delta s, CUSUM of (p - c)/s
-            "TICA-REL": "TVID_DETECT_TICA_REL", "MA-REL": "TVID_DETECT_MA_REL",
-            "MA-SIGMA": "TVID_DETECT_MA_SIGMA", "CUSUM-SIGMA": "TVID_DETECT_CUSUM_SIGMA"}
+# Detector.method -> the C kind (tvid_detect.h; scale-free kinds: band delta |c|, band delta s,
+# CUSUM of (p - c)/s): DetectorKind's labels
+_METHODS = {k.label: k for k in DetectorKind}
 
 
 def _count(value, what: str) -> int:
@@ -48,7 +49,7 @@ def _fill_detect_config(lib, cdet, d: "Detector", T: float) -> None:
     if d.method not in _METHODS or d.side not in _SIDES:
         raise ValueError(f"detector {d.name}: method must be one of {tuple(_METHODS)} and side one of "
                          f"{tuple(_SIDES)}, got {d.method!r}, {d.side!r}")
-    cdet.kind = getattr(lib, _METHODS[d.method])
+    cdet.kind = int(_METHODS[d.method])
     cdet.side = getattr(lib, _SIDES[d.side])
     cdet.delta = d.delta
     cdet.centre = d.centre
@@ -123,6 +124,11 @@ def d2c(theta: Sequence[float], T: float = 0.01, precision: str = "double") -> D
                out.valid, s, ffi.string(lib.tvid_status_name(s)).decode())
 
 
+def _enum_name(lib, table: dict, value) -> str:
+    """The Python name of C enumerator ``value`` in ``table`` (Python name -> C name)."""
+    return next(name for name, enum in table.items() if getattr(lib, enum) == value)
+
+
 def _c_defaults():
     """The paper's settings as libtvid's tvid_pipeline_config_default() gives them: the one
     place they are written down (the Python defaults, the CLI and the benchmark read them here)."""
@@ -133,17 +139,28 @@ def _c_defaults():
     rls = {"lam": float(getattr(r, "lambda")), "theta0": tuple(float(x) for x in r.theta0),
            "p0": float(r.p0), "nk": int(r.nk), "T": T, "input_limit": float(r.input_limit),
            "t_start": round(r.start_sample * T, 9), "start_sample": int(r.start_sample)}
+    pipe = {"detect_from": round(c.detect_start * T, 9), "estimator": _enum_name(lib, ESTIMATORS, c.estimator),
+            "iv_boost": float(c.iv.boost_lambda), "iv_boost_samples": int(c.iv.boost_samples),
+            "iv_hold": bool(c.iv.hold), "sigma": bool(c.sigma.enabled)}
     names = {lib.TVID_PARAM_KE: "Ke", lib.TVID_PARAM_KEDOT: "Kedot"}
+    last = c.n_detectors - 1            # the Detector() default: the last default detector (Kedot)
+    dl = c.det[last]
     det = {"delta": {names[c.det_param[i]]: float(c.det[i].delta) for i in range(c.n_detectors)},
-           "dT": round(c.det[0].dwell * T, 9), "n_s": int(c.det[0].ma_len)}
-    return rls, det
+           "dT": round(c.det[0].dwell * T, 9), "n_s": int(c.det[0].ma_len),
+           "param": _enum_name(lib, _PARAM_ENUM, c.det_param[last]), "method": DetectorKind(dl.kind).label,
+           "centre": float(dl.centre), "side": _enum_name(lib, _SIDES, dl.side), "h": float(dl.threshold),
+           "gate": float(c.det_gate[last]),
+           "params": tuple(names[c.det_param[i]] for i in range(c.n_detectors)),
+           "methods": tuple(DetectorKind(c.det[i].kind).label for i in range(c.n_detectors))}
+    return rls, det, pipe
 
 
-PAPER_RLS, PAPER_DETECTOR = _c_defaults()
+# the estimator's, the Detector()'s (and the default bank's), the rest of the Config's
+PAPER_RLS, PAPER_DETECTOR, PAPER_PIPELINE = _c_defaults()
 
 
 def _rls_form_name(lib, form) -> str:
-    return next(name for name, enum in _RLS_FORMS.items() if getattr(lib, enum) == form)
+    return _enum_name(lib, _RLS_FORMS, form)
 
 
 def default_rls_form(precision: str = "double") -> str:
@@ -167,6 +184,7 @@ def _c_sigma_defaults():
 
 PAPER_SIGMA = _c_sigma_defaults()
 DETECTORS_MAX = int(backend("double")[1].TVID_DETECTORS_MAX)   # detectors per pipeline
+MA_LEN_MAX = int(backend("double")[1].TVID_MA_LEN_MAX)       # largest Detector.n_s (ma_len)
 
 
 @dataclass
@@ -191,23 +209,29 @@ class Detector:
     sigma of its parameter is at most ``gate`` times the parameter (TL: Ke's and Kedot's
     both). :class:`TraceDetector` takes its watch mask as given (:func:`gate_mask` builds it).
     """
-    param: str = "Kedot"
-    method: str = "MA"
-    delta: float = PAPER_DETECTOR["delta"]["Kedot"]
+    param: str = PAPER_DETECTOR["param"]
+    method: str = PAPER_DETECTOR["method"]
+    delta: float = PAPER_DETECTOR["delta"][PAPER_DETECTOR["param"]]
     dT: float = PAPER_DETECTOR["dT"]
     n_s: int = PAPER_DETECTOR["n_s"]
-    centre: float = 0.0
-    side: str = "both"
-    h: float = 0.0
-    gate: float = 0.0
+    centre: float = PAPER_DETECTOR["centre"]
+    side: str = PAPER_DETECTOR["side"]
+    h: float = PAPER_DETECTOR["h"]
+    gate: float = PAPER_DETECTOR["gate"]
 
     @property
     def name(self) -> str:
         return f"{self.method}-{self.param}"
 
+    @property
+    def kind(self) -> DetectorKind:
+        """``method`` as libtvid's kind (ValueError for an unknown method)."""
+        return DetectorKind.from_method(self.method)
+
 
 def _default_detectors() -> List[Detector]:
-    return [Detector(p, "MA", PAPER_DETECTOR["delta"][p]) for p in ("Ke", "Kedot")]
+    return [Detector(p, m, PAPER_DETECTOR["delta"][p])
+            for p, m in zip(PAPER_DETECTOR["params"], PAPER_DETECTOR["methods"])]
 
 
 @dataclass
@@ -219,23 +243,23 @@ class Config:
     nk: int = PAPER_RLS["nk"]                 # input delay in samples
     t_start: float = PAPER_RLS["t_start"]     # estimation starts at this time [s]
     T: float = PAPER_RLS["T"]                 # sample time [s]
-    trace_max: Optional[float] = None         # windup cap on trace(P); None: 4 p0
+    trace_max: Optional[float] = None         # windup cap on trace(P); None: tvid_rls_trace_max_default(p0) = 4 p0
     input_limit: float = PAPER_RLS["input_limit"]  # largest accepted |e|, |u|
     # covariance update: "conventional" (the paper's) or "ud" (Bierman); None: libtvid's default for
     # the Pipeline's precision (default_rls_form: "conventional" in double, "ud" in float)
     rls_form: Optional[str] = None
-    detect_from: float = 0.0                  # detectors ignore samples before [s]
-    estimator: str = "arx"                    # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
+    detect_from: float = PAPER_PIPELINE["detect_from"]  # detectors ignore samples before [s]
+    estimator: str = PAPER_PIPELINE["estimator"]   # "arx" (the paper's RLS-ARX) | "iv" (closed-loop IV, needs ft)
     # IV tracking options (tvid_iv.h, off by default): iv_boost > 0 forgets b0, b1 with that lambda
     # while the identified vehicle changes and iv_boost_samples after; iv_hold outputs the last
     # plausible IV theta where an update leaves an implausible one (docs/ESTIMATORS.md, "IV-T").
-    iv_boost: float = 0.0
-    iv_boost_samples: int = 300
-    iv_hold: bool = False
+    iv_boost: float = PAPER_PIPELINE["iv_boost"]
+    iv_boost_samples: int = PAPER_PIPELINE["iv_boost_samples"]
+    iv_hold: bool = PAPER_PIPELINE["iv_hold"]
     # Uncertainty (tvid_sigma.h): first-order sigma of Ke Kedot zeta omega and the converging flag,
     # off by default (the paper's path). sigma_level: converging while sigma_i > level_i |p_i|, one
     # float for all four or a dict by name; sigma_watch: the parameters that decide converging.
-    sigma: bool = False
+    sigma: bool = PAPER_PIPELINE["sigma"]
     sigma_level: object = PAPER_SIGMA["level"]
     sigma_watch: tuple = PAPER_SIGMA["watch"]
     detectors: List[Detector] = field(default_factory=_default_detectors)
@@ -336,7 +360,8 @@ def c_config(config: "Config", precision: str = "double"):
     for i, v in enumerate(c.theta0):
         cfg.rls.theta0[i] = v
     cfg.rls.p0 = c.p0
-    cfg.rls.trace_max = 4.0 * c.p0 if c.trace_max is None else c.trace_max
+    # None: libtvid's cap for this p0 (as tvid_rls_config_default() pairs them)
+    cfg.rls.trace_max = lib.tvid_rls_trace_max_default(c.p0) if c.trace_max is None else c.trace_max
     cfg.rls.input_limit = c.input_limit
     cfg.rls.nk = _count(c.nk, "nk")
     cfg.rls.start_sample = _count(c.samples(c.t_start), "t_start")
@@ -460,35 +485,40 @@ class Pipeline:
         elif self._config.estimator == "iv":
             raise ValueError("the 'iv' estimator needs the forcing function: run(e, u, ft=...)")
         n, nd = e.size, int(self._pl.cfg.n_detectors)      # sized from the C instance
+        ffi, lib = self._ffi, self._lib
         row0 = self._rows
-        theta = np.empty((n, 4))
-        params = np.empty((n, 8))
-        valid = np.empty(n, dtype=np.uint8)
-        status = np.empty(n, dtype=np.int8)
-        centre = np.empty((n, max(nd, 1)))
-        flags = np.empty((n, max(nd, 1)), dtype=np.uint8)
-        iv_event = np.empty(n, dtype=np.uint8)
-        sigma = np.empty((n, 4))
-        sig_flags = np.empty(n, dtype=np.uint8)
-        ffi = self._ffi
-        c_ft = ffi.NULL if ft is None else ffi.from_buffer("double[]", ft)
-        self._lib.tvid_py_run(self._pl, ffi.from_buffer("double[]", e), ffi.from_buffer("double[]", u), c_ft, n,
-                              ffi.from_buffer("double[]", theta), ffi.from_buffer("double[]", params),
-                              ffi.from_buffer("uint8_t[]", valid), ffi.from_buffer("int8_t[]", status),
-                              ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags),
-                              ffi.from_buffer("uint8_t[]", iv_event),
-                              ffi.from_buffer("double[]", sigma), ffi.from_buffer("uint8_t[]", sig_flags))
+        real = np.float32 if ffi.sizeof("tvid_real_t") == 4 else np.float64
+        with np.errstate(over="ignore"):                   # as C's cast: out of range -> Inf
+            e_r, u_r = e.astype(real, copy=False), u.astype(real, copy=False)
+            ft_r = None if ft is None else ft.astype(real, copy=False)
+        out = {"status": np.empty(n, dtype=np.int8), "flags": np.empty(n, dtype=np.uint8),
+               "theta": np.empty((n, 4), dtype=real), "params": np.empty((n, lib.TVID_RUN_PARAMS), dtype=real),
+               "params_valid": np.empty(n, dtype=np.uint8), "iv_event": np.empty(n, dtype=np.uint8),
+               "sigma": np.empty((n, 4), dtype=real), "sigma_valid": np.empty(n, dtype=np.uint8),
+               "det_centre": np.empty((n, max(nd, 1)), dtype=real),
+               "det_flags": np.empty((n, max(nd, 1)), dtype=np.uint8)}
+        c_out, ctype = ffi.new("tvid_pipeline_run_t *"), {np.dtype(np.int8): "int8_t[]", np.dtype(np.uint8): "uint8_t[]"}
+        keep = [ffi.from_buffer(ctype.get(a.dtype, "tvid_real_t[]"), a) for a in out.values()]  # alive through the call
+        for name, buf_ in zip(out, keep):
+            setattr(c_out, name, buf_)
+        buf = lambda a: ffi.NULL if a is None else ffi.from_buffer("tvid_real_t[]", a)  # noqa: E731
+        s = lib.tvid_pipeline_run(self._pl, buf(e_r), buf(u_r), buf(ft_r), n, c_out)
+        if s != 0:
+            raise TvidError(s, "tvid_pipeline_run", status_name(s, self.precision))
+        status, flags = out["status"], out["det_flags"]
         self._note_rows(status)
-        gains = (valid & self._lib.TVID_D2C_VALID_GAINS) != 0
-        nm = (valid & self._lib.TVID_D2C_VALID_NM) != 0
-        dets = [self._detection(i, np.where((flags[:, i] & 1) != 0, centre[:, i], np.nan), (flags[:, i] & 2) != 0)
+        params, valid = out["params"].astype(np.float64, copy=False), out["params_valid"]
+        gains, nm = (valid & lib.TVID_D2C_VALID_GAINS) != 0, (valid & lib.TVID_D2C_VALID_NM) != 0
+        centre = out["det_centre"].astype(np.float64, copy=False)
+        dets = [self._detection(i, np.where((flags[:, i] & lib.TVID_RUN_BAND_VALID) != 0, centre[:, i], np.nan),
+                                (flags[:, i] & lib.TVID_RUN_RAW) != 0)
                 for i in range(nd)]
         t = (row0 + np.arange(n)) * self._config.T
-        sig_ok = (sig_flags[:, None] & (1 << np.arange(4))) != 0
-        return RunResult(t, theta, params[:, :4], params[:, 4], params[:, 5], params[:, 6], params[:, 7],
-                         gains, nm, status, dets, iv_event, np.where(sig_ok, sigma, np.nan),
-                         (sig_flags & 0x80) != 0)
-
+        sig_ok = (out["sigma_valid"][:, None] & (1 << np.arange(4))) != 0
+        return RunResult(t, out["theta"].astype(np.float64, copy=False), params[:, :4], params[:, 4], params[:, 5],
+                         params[:, 6], params[:, 7], gains, nm, status, dets, out["iv_event"],
+                         np.where(sig_ok, out["sigma"].astype(np.float64, copy=False), np.nan),
+                         (out["flags"] & lib.TVID_RUN_CONVERGING) != 0)
 
     @property
     def rejected(self) -> int:
@@ -554,30 +584,31 @@ class Pipeline:
         self._lib.tvid_pipeline_flush(self._pl)
 
 
-_GATE_PARAMS = {"Ke": ("Ke",), "Kedot": ("Kedot",), "zeta": ("zeta",), "omega": ("omega",), "TL": ("Ke", "Kedot")}
-
-
 def gate_mask(gate: float, param: str, values, sigmas, precision: str = "double") -> np.ndarray:
-    """The samples a detector on ``param`` with ``gate`` > 0 sees, by tvid_pipeline.h's rule in
-    the pipeline's ``precision``: the sigma of the parameter finite (valid) and at most
-    ``gate`` times its magnitude (TL: Ke's and Kedot's both). ``values`` and ``sigmas`` map
-    the names ("Ke", "Kedot", ...) to per-sample arrays (sigma NaN where not computed), as a
-    :class:`RunResult` gives them. All True for ``gate`` 0 (length of ``values[param]``, or
-    of Ke's for TL)."""
-    if param not in _GATE_PARAMS:
-        raise ValueError(f"unknown parameter {param!r}, expected one of {tuple(_GATE_PARAMS)}")
-    names = _GATE_PARAMS[param]
-    if not gate:
-        return np.ones(np.shape(values[names[0]]), dtype=bool)
-    dt = np.float32 if precision == "float" else np.float64
-    g = dt(gate)
-    out = None
-    for n in names:
-        sig = np.asarray(sigmas[n], dtype=dt)
-        with np.errstate(invalid="ignore"):
-            ok = np.isfinite(sig) & (sig <= g * np.abs(np.asarray(values[n], dtype=dt)))
-        out = ok if out is None else (out & ok)
-    return out
+    """The samples a detector on ``param`` with ``gate`` > 0 sees, by libtvid's own rule
+    (tvid_sigma_gate_open, the one the pipeline applies) in the pipeline's ``precision``: the
+    sigma of the parameter valid and at most ``gate`` times its magnitude (TL: Ke's and
+    Kedot's both). ``values`` and ``sigmas`` map the names ("Ke", "Kedot", ...) to per-sample
+    arrays (sigma NaN where not computed), as a :class:`RunResult` gives them. All True for
+    ``gate`` 0 (length of ``values[param]``, or of Ke's for TL)."""
+    if param not in _PARAM_ENUM:
+        raise ValueError(f"unknown parameter {param!r}, expected one of {DETECT_PARAMS}")
+    n = np.shape(values["Ke" if param == "TL" else param])[0]
+    ffi, lib = backend(precision)
+    arrays = []
+
+    def column(table, name):
+        if table.get(name) is None:
+            return ffi.NULL
+        a = np.ascontiguousarray(table[name], dtype=np.float64)
+        if a.shape != (n,):
+            raise ValueError(f"{name}: {a.shape[0] if a.ndim == 1 else a.shape} samples, expected {n}")
+        arrays.append(a)
+        return ffi.from_buffer("double[]", a)
+    out = np.empty(n, dtype=np.uint8)
+    lib.tvid_py_gate_mask(getattr(lib, _PARAM_ENUM[param]), float(gate), [column(values, p) for p in PARAMS],
+                          [column(sigmas, p) for p in PARAMS], n, ffi.from_buffer("uint8_t[]", out))
+    return out != 0
 
 
 @dataclass
@@ -623,7 +654,9 @@ class TraceDetector:
         ffi = self._ffi
         self._lib.tvid_py_detect(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
                                  p.size, ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
-        return _detection(self._det, self.detector, np.where(flags & 1, centre, np.nan), (flags & 2) != 0, self.T)
+        lib = self._lib
+        return _detection(self._det, self.detector, np.where(flags & lib.TVID_RUN_BAND_VALID, centre, np.nan),
+                          (flags & lib.TVID_RUN_RAW) != 0, self.T)
 
     def first(self, p, valid=None) -> Detection:
         """:meth:`run`'s outcome (confirmed, onset, confirmation) without its per-sample centre
@@ -652,7 +685,7 @@ class TraceDetector:
                                        n, ffi.from_buffer("uint8_t[]", flags), buf("double[]", sc),
                                        buf("double[]", gu), buf("double[]", gd), buf("uint32_t[]", cu),
                                        buf("uint32_t[]", cd))
-        return DetectorStats((flags & 1) != 0, sc, gu, gd, cu, cd)
+        return DetectorStats((flags & self._lib.TVID_RUN_BAND_VALID) != 0, sc, gu, gd, cu, cd)
 
     def check(self) -> int:
         return int(self._lib.tvid_detector_check(self._det))
