@@ -63,7 +63,7 @@ def summary(h: HilRun, out=None) -> Dict[str, object]:
         cf_t = None if cf is None else cf * cfg.T
         v = classify(window_time(cf_t, sc.run_in), m=tc - sc.run_in)
         dets.append({"name": d.name, "onset_time": on_t, "confirmation_time": cf_t, "score": v})
-        drows.append([d.name, fmt(d.centre, ".4f") if d.method.startswith("TICA") else "moving", fmt(on_t),
+        drows.append([d.name, fmt(d.centre, ".4f") if d.kind.fixed_centre else "moving", fmt(on_t),
                       fmt(cf_t), fmt(None if on_t is None else on_t - tc, "+.2f"),
                       fmt(None if cf_t is None else cf_t - tc, "+.2f"),
                       fmt(None if cf_t is None else cf_t - tb, "+.2f"), v])

@@ -11,7 +11,7 @@ from tvid.bus.hil import run
 from tvid.bus.stream import FAULTS, parse_fault
 from tvid.bus.summary import summary
 from tvid.cli.common import DETECTED_PARAMS, CliError, add_detector_args, detectors_from_args, setting_from_args
-from tvid.lib.pipeline import DETECTORS_MAX, Config
+from tvid.lib.pipeline import DETECTORS_MAX, Config, DetectorKind
 from tvid.sim.plant import Scenario
 
 
@@ -62,12 +62,12 @@ def _hil_config(args) -> Config:
         keys = [(m, p) for m in methods for p in DETECTED_PARAMS]
     else:
         keys = _picked(args, setting)
-    fixed = sorted({m for m, p in keys if m.startswith("TICA") and p not in centres})
+    fixed = sorted({m for m, p in keys if DetectorKind.from_method(m).fixed_centre and p not in centres})
     if fixed:
         raise CliError(f"{'/'.join(fixed)} needs --centre-ke and --centre-kedot (the firmware's "
                        "fixed centres; TL's is their ratio)")
     dets = (detectors_from_args(args, methods, centres) if setting is None else
-            [setting.detector(m, p, centres.get(p, 0.0) if m.startswith("TICA") else 0.0) for m, p in keys])
+            [setting.detector(m, p, centres.get(p, 0.0) if DetectorKind.from_method(m).fixed_centre else 0.0) for m, p in keys])
     return Config(lam=args.lam, p0=args.p0, nk=args.nk, t_start=args.t_start, T=args.T,
                   trace_max=args.trace_max, input_limit=args.input_limit, detect_from=args.detect_from,
                   detectors=dets,

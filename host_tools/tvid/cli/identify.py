@@ -12,8 +12,7 @@ from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_ar
                              check_time_options, config_from_args, detectors_from_args, make_pipeline,
                              setting_from_args, write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
-from tvid.experiment.runner import FIXED_CENTRE
-from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, RunResult
+from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, DetectorKind, RunResult
 from tvid.tables import fmt, text_table
 
 _TRUTH_COLUMNS = ("ft", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
@@ -133,8 +132,8 @@ def detector_rows(res: RunResult, t0: float) -> List[dict]:
         rows.append({
             "name": d.detector.name, "param": d.detector.param, "method": d.detector.method,
             "delta": d.detector.delta, "dT": d.detector.dT, "side": d.detector.side,
-            "n_s": d.detector.n_s if d.detector.method == "MA" else None,
-            "centre": d.detector.centre if d.detector.method in FIXED_CENTRE else None,
+            "n_s": d.detector.n_s if d.detector.kind.windowed else None,
+            "centre": d.detector.centre if d.detector.kind.fixed_centre else None,
             "confirmed": d.confirmed,
             "onset_time": None if d.onset_time is None else t0 + d.onset_time,
             "confirmation_time": None if d.confirmation_time is None else t0 + d.confirmation_time,
@@ -182,7 +181,7 @@ def run(args) -> int:
                          optional=("ft",) + (_TRUTH_COLUMNS if args.plot else ()))
     _need_ft(args, cols, args.inp)
     centres: Dict[str, float] = {}
-    if any(m in FIXED_CENTRE for m in methods):
+    if any(DetectorKind.from_method(m).fixed_centre for m in methods):
         if args.reference is not None:
             ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol, optional=("ft",))
             _need_ft(args, ref, args.reference)

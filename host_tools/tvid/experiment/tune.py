@@ -52,7 +52,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from tvid.sim.cohort import CONDITIONS
-from tvid.lib.pipeline import Detector, TraceDetector
+from tvid.lib.pipeline import MA_LEN_MAX, Detector, DetectorKind, TraceDetector
 from tvid.experiment.runner import (DETECTOR_KEYS, EXPECTED_SIDE, FIXED_CENTRE, ExperimentResult,
                                     RunRecord, Setting, run_detector, watch_mask)
 from tvid.experiment.scoring import M, tp_mask
@@ -68,7 +68,7 @@ _DELTA_KEDOT = (0.004, 0.006, 0.008, 0.01, 0.012, 0.014, 0.016, 0.02, 0.025, 0.0
 GRID = {
     "TICA": {"delta": {"Ke": _DELTA_KE, "Kedot": _DELTA_KEDOT}, "dT": _DT},
     "MA": {"delta": {"Ke": _DELTA_KE, "Kedot": _DELTA_KEDOT}, "dT": _DT,
-           "n_s": (250, 500, 750, 1000, 1250, 1500)},       # n_s <= TVID_MA_LEN_MAX = 1500
+           "n_s": (250, 500, 750, 1000, 1250, 1500)},       # n_s <= TVID_MA_LEN_MAX (checked below)
     "CUSUM": {
         "delta": {"Ke": (0.005, 0.0075, 0.01, 0.015, 0.02, 0.03),
                   "Kedot": (0.0025, 0.004, 0.005, 0.0075, 0.01, 0.015)},
@@ -116,6 +116,9 @@ GRID["CUSUM-SIGMA"]["h"]["TL"] = GRID["CUSUM-SIGMA"]["h"]["Kedot"]
 # of the moving window and the CUSUM sums, while a fixed-centre kind has no window and a shut
 # sample does not end its raw run, so there it only lengthens runs (EXPERIMENT.md, "Gating on
 # the uncertainty", gives the leave-one-model-out result that showed it).
+# every window fits libtvid's (tvid_common.h's TVID_MA_LEN_MAX, read through the binding)
+if max(max(g.get("n_s", (1,))) for g in GRID.values()) > MA_LEN_MAX:
+    raise ImportError(f"tvid.experiment.tune: a grid n_s exceeds libtvid's TVID_MA_LEN_MAX {MA_LEN_MAX}")
 GATES = (0.0, 0.2)
 for _m in GRID:
     if _m not in FIXED_CENTRE:
@@ -260,7 +263,7 @@ class FastEvaluator:
         kv, c, dev = hit
         if method == "MA-REL":
             return kv, dev, np.abs(c)
-        if method.endswith("-SIGMA"):
+        if DetectorKind.from_method(method).sigma:
             sc = memo.get(("sigma", param, n_s, gate))
             if sc is None:
                 # libtvid's own s, and its own verdict on it (band_valid: s finite, > 0 and above
@@ -280,7 +283,7 @@ class FastEvaluator:
         statistic: (n_s, gate, side[, slack]); rows are delta (bands) or h (CUSUM kinds), columns
         the dwell. Returns (fam, members, by_ns), by_ns keyed by (n_s, gate)."""
         T = self.records[0].T if self.records else 0.01
-        cusum = method.startswith("CUSUM")
+        cusum = DetectorKind.from_method(method).cusum
         fam: Dict[tuple, Dict[str, list]] = {}
         where: List[tuple] = []
         for ci, d in enumerate(cands):
@@ -351,12 +354,12 @@ class FastEvaluator:
         for run in range(nr):
             memo: dict = {}
             for (method, param, _), (fam, members, by_ns), (onset, conf) in zip(families, plans, outs):
-                cusum = method.startswith("CUSUM")
+                cusum = DetectorKind.from_method(method).cusum
                 for (ns, gate), keys in by_ns.items():
                     kv, dev, scale = self._band(run, method, param, ns, memo, gate)
                     # a valid sample without a usable sigma is a non-detection (ends a raw run)
                     # and leaves the CUSUM sums as they were (tvid_detect.h)
-                    usable = np.isfinite(scale) if method.endswith("-SIGMA") else None
+                    usable = np.isfinite(scale) if DetectorKind.from_method(method).sigma else None
                     for key in keys:
                         side = key[2]
                         rows = fam[key]["rows_a"]
