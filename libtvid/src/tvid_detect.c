@@ -158,11 +158,7 @@ tvid_status_t tvid_detector_check(const tvid_detector_t *det)
             tvid_real_t magnitude = TVID_R(0.0);
             for (uint32_t i = 0U; ok && (i < det->count); i++)
             {
-                uint32_t idx = det->head + i;
-                if (idx >= det->cfg.ma_len)
-                {
-                    idx -= det->cfg.ma_len;
-                }
+                const uint32_t idx = tvid_ring_wrap(det->head + i, det->cfg.ma_len);
                 resum += det->window[idx];
                 magnitude += TVID_FABS(det->window[idx]);
             }

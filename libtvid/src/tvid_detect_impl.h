@@ -43,16 +43,11 @@ static inline void window_push(tvid_detector_t *det, tvid_real_t p)
     {
         compensated_add(&det->sum, &det->sum_comp, -det->window[det->head]);
         det->window[det->head] = p;
-        det->head = ((det->head + 1U) == len) ? 0U : (det->head + 1U);
+        det->head = tvid_ring_wrap(det->head + 1U, len);
     }
     else
     {
-        uint32_t idx = det->head + det->count;
-        if (idx >= len)
-        {
-            idx -= len;
-        }
-        det->window[idx] = p;
+        det->window[tvid_ring_wrap(det->head + det->count, len)] = p;
         det->count++;
     }
     compensated_add(&det->sum, &det->sum_comp, p);

@@ -301,11 +301,7 @@ static bool sigma_state_ok(const tvid_detector_t *det)
         tvid_real_t exact = TVID_R(0.0);
         for (uint32_t i = 0U; i < det->count; i++)
         {
-            uint32_t idx = det->head + i;
-            if (idx >= det->cfg.ma_len)
-            {
-                idx -= det->cfg.ma_len;
-            }
+            const uint32_t idx = tvid_ring_wrap(det->head + i, det->cfg.ma_len);
             const tvid_real_t d = det->window[idx] - mean;
             exact += d * d;
         }

@@ -198,12 +198,7 @@ void tvid_iv_flush(tvid_iv_t *iv)
 /* x(k - lag) of a ring whose sample k sits at iv->head; lag < LEN. */
 static tvid_real_t lagged(const tvid_iv_t *iv, const tvid_real_t *line, uint32_t lag)
 {
-    uint32_t idx = (iv->head + LEN) - lag;
-    if (idx >= LEN)
-    {
-        idx -= LEN;
-    }
-    return line[idx];
+    return line[tvid_ring_wrap((iv->head + LEN) - lag, LEN)];
 }
 
 /* Pce positive definite and finite: its leading principal minors are positive (Sylvester), no
@@ -429,11 +424,7 @@ static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_
 {
     tvid_iv_event_t event = TVID_IV_IDLE;
     const tvid_real_t y = ft - e;
-    iv->head++;
-    if (iv->head >= LEN)
-    {
-        iv->head = 0U;
-    }
+    iv->head = tvid_ring_wrap(iv->head + 1U, LEN);
     iv->e_line[iv->head] = e;
     if (iv->filled < LEN)
     {

@@ -1,5 +1,6 @@
 /* SPDX-License-Identifier: MIT */
-/* Private: the libm functions of the selected precision, and small helpers. */
+/* Private, the leaf of libtvid (every module may include it; it includes only tvid_common.h):
+ * the libm functions of the selected precision, and small helpers. */
 #ifndef TVID_MATH_H
 #define TVID_MATH_H
 
@@ -27,6 +28,15 @@
  * advisory rule 20.10); the compiler folds it. Every literal in libtvid converts to the same
  * float through double as written with an F suffix (checked by tools/misra/literals.py). */
 #define TVID_R(x) ((tvid_real_t)(x))
+
+/* The ring-buffer index of libtvid, its one wrap: slot index @p i of a ring of @p len slots
+ * that has run past the end by less than one turn (head + 1, head + offset, head + len - lag:
+ * i < 2 len) brought back into 0 .. len - 1. Every ring (the RLS and IV delay lines, the
+ * pipeline's ft line, the detectors' windows) advances and looks back through it. */
+static inline uint32_t tvid_ring_wrap(uint32_t i, uint32_t len)
+{
+    return (i >= len) ? (i - len) : i;
+}
 
 /* isfinite() is a macro on every C99 libm; wrap it so call sites read as bool. */
 static inline bool tvid_finite(tvid_real_t x)

@@ -319,8 +319,7 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
     if ((pl != NULL) && (ft != NULL) && (lag < pl->ft_held))
     {
         /* lag < ft_held <= TVID_PIPELINE_FT_LEN = TVID_RLS_DELAY_LEN, and e_head < that length */
-        const uint32_t idx = (pl->rls.e_head + TVID_PIPELINE_FT_LEN) - lag;
-        *ft = pl->ft_line[(idx >= TVID_PIPELINE_FT_LEN) ? (idx - TVID_PIPELINE_FT_LEN) : idx];
+        *ft = pl->ft_line[tvid_ring_wrap((pl->rls.e_head + TVID_PIPELINE_FT_LEN) - lag, TVID_PIPELINE_FT_LEN)];
         status = TVID_OK;
     }
     return status;

@@ -210,11 +210,7 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u)
     }
     else
     {
-        rls->e_head++;
-        if (rls->e_head >= TVID_RLS_DELAY_LEN)
-        {
-            rls->e_head = 0U;
-        }
+        rls->e_head = tvid_ring_wrap(rls->e_head + 1U, TVID_RLS_DELAY_LEN);
         rls->e_line[rls->e_head] = e;
         if (rls->filled < TVID_RLS_DELAY_LEN)
         {

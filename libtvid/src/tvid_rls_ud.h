@@ -7,16 +7,13 @@
 
 #include "tvid/tvid_rls.h"
 
-/* e(k - lag) from the ring; lag <= nk + 1 < TVID_RLS_DELAY_LEN. e_head points
+#include "tvid_math.h"
+
+/* e(k - lag) from the ring; lag <= nk + 1 < TVID_RLS_DELAY_LEN (tvid_rls.c, tvid_rls_ud.c). e_head points
  * at the slot that e(k) was just written to. */
 static inline tvid_real_t tvid_rls_delayed_e(const tvid_rls_t *rls, uint32_t lag)
 {
-    uint32_t idx = (rls->e_head + TVID_RLS_DELAY_LEN) - lag;
-    if (idx >= TVID_RLS_DELAY_LEN)
-    {
-        idx -= TVID_RLS_DELAY_LEN;
-    }
-    return rls->e_line[idx];
+    return rls->e_line[tvid_ring_wrap((rls->e_head + TVID_RLS_DELAY_LEN) - lag, TVID_RLS_DELAY_LEN)];
 }
 
 /* One Bierman update of U, D and theta from the current delay line and u(k); false when it
