@@ -1,7 +1,6 @@
 /* SPDX-License-Identifier: MIT */
 #include "tvid/tvid_iv.h"
 
-#include "tvid_iv_impl.h"
 #include "tvid_math.h"
 
 #define NP TVID_IV_NPARAM

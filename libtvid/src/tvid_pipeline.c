@@ -1,9 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 #include "tvid/tvid_pipeline.h"
 
-#include "tvid_iv_impl.h"
 #include "tvid_math.h"
-#include "tvid_pipeline_impl.h"
 
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 {
@@ -215,6 +213,31 @@ static void detect(tvid_pipeline_t *pl, tvid_status_t status, uint32_t watching,
     }
 }
 
+#if TVID_WITH_SIGMA
+/* The detectors' gates at one sample whose uncertainty is in @p o: bit i set for each detector
+ * whose gate is shut (det_gate[i] > 0 and its parameter's sigma missing or above det_gate[i] |p|;
+ * TL: Ke's or Kedot's, each against its own gain): it is to see this sample as missing. */
+static uint32_t shut_gates(const tvid_pipeline_t *pl, const tvid_pipeline_output_t *o)
+{
+    uint32_t shut = 0U;
+    for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+    {
+        const tvid_real_t g = pl->cfg.det_gate[i];
+        bool open = true;
+        if (g > TVID_R(0.0))
+        {
+            const uint32_t p = (uint32_t)pl->cfg.det_param[i];
+            open = (p == (uint32_t)TVID_PARAM_TL)
+                       ? (tvid_sigma_within(o->sigma, o->sigma_valid, &o->params, (uint32_t)TVID_PARAM_KE, g) &&
+                          tvid_sigma_within(o->sigma, o->sigma_valid, &o->params, (uint32_t)TVID_PARAM_KEDOT, g))
+                       : tvid_sigma_within(o->sigma, o->sigma_valid, &o->params, p, g);
+        }
+        shut |= open ? 0U : (1U << i);
+    }
+    return shut;
+}
+#endif
+
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
  * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
@@ -243,7 +266,7 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     o->estimating = (status == TVID_OK) && pl->rls.last_updated; /* tvid_rls_estimating(), inline */
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
-    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_sigma() overwrites them */
+    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_sigma_step() overwrites them */
     o->sigma[1] = TVID_R(0.0);
     o->sigma[2] = TVID_R(0.0);
     o->sigma[3] = TVID_R(0.0);
@@ -275,8 +298,10 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
 #if TVID_WITH_SIGMA
     if (pl->cfg.sigma.enabled)
     {
-        /* the uncertainty and the gates live in tvid_sigma.c, off the paper's path */
-        watching &= ~tvid_pipeline_sigma(pl, status, o);
+        /* the uncertainty (tvid_sigma.c) and the gates, off the paper's path */
+        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, status == TVID_OK, u, o->theta,
+                                         pl->cfg.t_s, &o->params, o->sigma, &o->converging);
+        watching &= ~shut_gates(pl, o);
     }
 #endif
     detect(pl, status, watching, o);

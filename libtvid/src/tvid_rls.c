@@ -298,6 +298,21 @@ static bool covariance_ok(const tvid_rls_t *rls)
     return ok;
 }
 
+tvid_status_t tvid_rls_regressor(const tvid_rls_t *rls, tvid_real_t phi[TVID_RLS_NPARAM])
+{
+    tvid_status_t status = TVID_ERR_ARGUMENT;
+    if ((rls != NULL) && (phi != NULL))
+    {
+        /* update() of the next sample: u_prev shifted by nothing yet, e_head one slot on */
+        phi[0] = -rls->u_prev[0];
+        phi[1] = -rls->u_prev[1];
+        phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk - 1U);
+        phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk);
+        status = TVID_OK;
+    }
+    return status;
+}
+
 tvid_status_t tvid_rls_check(const tvid_rls_t *rls)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;

@@ -2,8 +2,6 @@
 #include "tvid/tvid_sigma.h"
 
 #include "tvid_math.h"
-#include "tvid_pipeline_impl.h"
-#include "tvid_rls_ud.h"
 
 /* Forward-difference step as a fraction of each coordinate's scale: near sqrt(eps) would
  * be optimal for an exact function, but tvid_d2c() rounds 1 + a1 + a2 to about eps/|1 + a1
@@ -49,7 +47,7 @@ void tvid_sigma_reset(tvid_sigma_t *s, const tvid_rls_t *rls)
         s->v = TVID_R(0.0);
         s->w1 = TVID_R(0.0);
         s->w2 = TVID_R(0.0);
-        s->u2 = rls->u_prev[1];
+        (void)tvid_rls_regressor(rls, s->phi);
         for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
         {
             s->theta_prior[i] = rls->theta[i];
@@ -65,13 +63,8 @@ static tvid_real_t residual(const tvid_real_t phi[TVID_RLS_NPARAM], const tvid_r
 
 void tvid_sigma_observe(tvid_sigma_t *s, const tvid_rls_t *rls, tvid_real_t u)
 {
-    /* The regressor of the update just made, from after it: u(k-1) moved to u_prev[1], u(k-2)
-     * was kept in u2, e(k) sits at e_head. */
-    s->phi[0] = -rls->u_prev[1];
-    s->phi[1] = -s->u2;
-    s->phi[2] = tvid_rls_delayed_e(rls, rls->cfg.nk);
-    s->phi[3] = tvid_rls_delayed_e(rls, rls->cfg.nk + 1U);
-    /* eps epost = eps^2 lambda / (lambda + phi' P phi) >= 0 in exact arithmetic. */
+    /* s->phi: the regressor of the update just made, taken from rls after the sample before it
+     * (tvid_rls_regressor()). eps epost = eps^2 lambda / (lambda + phi' P phi) >= 0 in exact arithmetic. */
     const tvid_real_t r = residual(s->phi, s->theta_prior, u) * residual(s->phi, rls->theta, u);
     s->v = (s->lambda * s->v) + ((r > TVID_R(0.0)) ? r : TVID_R(0.0));
     s->w1 = (s->lambda * s->w1) + TVID_R(1.0);
@@ -222,78 +215,58 @@ uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_
     return ok;
 }
 
-/* One sample of the pipeline, after the step whose tvid_rls_step() took stick u: when estimating
- * (theta updated) observe the residual, then map P through the Jacobian at theta (the estimate
- * the retrieval saw, params its tvid_d2c()) into sigma; set converging as tvid_sigma.h says; when
- * accepted keep theta and u(k-1) for the next sample (a rejected sample leaves s untouched).
- * Returns the TVID_PARAM bits whose sigma is valid (0 when not estimating, before N_eff reaches
- * 5, or for a parameter the retrieval did not give). Static, with one caller: inlined, so the
- * bus node's deepest call chain (tvid_pipeline_sigma() > ... > tvid_d2c) carries no frame of
- * its own nor its eleven arguments (the 512 B budget, make target-cost). */
-static uint8_t sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, tvid_real_t u,
-                          bool accepted, bool estimating, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
-                          const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
+/* The rule of tvid_sigma_within(), for arguments known good. */
+static bool within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid, const tvid_d2c_t *params, uint32_t param,
+                   tvid_real_t rel)
+{
+    return ((valid & (1U << param)) != 0U) && (sigma[param] <= (rel * TVID_FABS(param_of(params, param))));
+}
+
+bool tvid_sigma_within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid, const tvid_d2c_t *params,
+                       uint32_t param, tvid_real_t rel)
+{
+    return (sigma != NULL) && (params != NULL) && (param < TVID_PARAM_COUNT) && within(sigma, valid, params, param, rel);
+}
+
+uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, bool accepted,
+                        tvid_real_t u, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
 {
     uint8_t ok = 0U;
-    uint8_t rows = 0U;
-    tvid_real_t c = TVID_R(0.0);
-    if (estimating)
+    if ((s != NULL) && (cfg != NULL) && (rls != NULL) && (theta != NULL) && (params != NULL) && (sigma != NULL) &&
+        (converging != NULL))
     {
-        tvid_sigma_observe(s, rls, u);
-        if (tvid_sigma_scale(s, &c) == TVID_OK)
+        uint8_t rows = 0U;
+        tvid_real_t c = TVID_R(0.0);
+        if (accepted && tvid_rls_estimating(rls))
         {
-            rows = tvid_sigma_jacobian(theta, t_s, params, s->jac, s->probe_theta, &s->probe);
+            tvid_sigma_observe(s, rls, u);
+            if (tvid_sigma_scale(s, &c) == TVID_OK)
+            {
+                rows = tvid_sigma_jacobian(theta, t_s, params, s->jac, s->probe_theta, &s->probe);
+            }
         }
-    }
-    if (rows != 0U)
-    {
-        (void)tvid_rls_covariance(rls, s->p);
-    }
-    ok = tvid_sigma_map(s, c, rows, sigma); /* rows 0: only writes the zeros */
-    bool conv = (cfg->watch & ~(uint32_t)ok) != 0U; /* a watched sigma missing */
-    for (uint32_t i = 0U; (!conv) && (i < TVID_PARAM_COUNT); i++)
-    {
-        conv = ((cfg->watch & (1U << i)) != 0U) && (sigma[i] > (cfg->level[i] * TVID_FABS(param_of(params, i))));
-    }
-    *converging = conv;
-    if (accepted)
-    {
-        /* what the next update's residuals need (a rejected sample changes nothing) */
-        s->u2 = rls->u_prev[1];
-        for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+        if (rows != 0U)
         {
-            s->theta_prior[i] = rls->theta[i];
+            (void)tvid_rls_covariance(rls, s->p);
+        }
+        ok = tvid_sigma_map(s, c, rows, sigma); /* rows 0: only writes the zeros */
+        bool conv = false;
+        for (uint32_t i = 0U; (!conv) && (i < TVID_PARAM_COUNT); i++)
+        {
+            /* a watched sigma missing, or above its level */
+            conv = ((cfg->watch & (1U << i)) != 0U) && !within(sigma, ok, params, i, cfg->level[i]);
+        }
+        *converging = conv;
+        if (accepted)
+        {
+            /* what the next update's residuals need (a rejected sample changes nothing) */
+            (void)tvid_rls_regressor(rls, s->phi);
+            for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+            {
+                s->theta_prior[i] = rls->theta[i];
+            }
         }
     }
     return ok;
-}
-
-/* The detector sees the sample when its parameter's sigma is valid and within gate |p|. */
-static bool gate_open(const tvid_pipeline_output_t *o, uint32_t param, tvid_real_t gate)
-{
-    return ((o->sigma_valid & (1U << param)) != 0U) &&
-           (o->sigma[param] <= (gate * TVID_FABS(param_of(&o->params, param))));
-}
-
-uint32_t tvid_pipeline_sigma(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o)
-{
-    /* u(k) only matters to an accepted sample, and tvid_rls_step() has just stored it */
-    const tvid_real_t u = pl->rls.u_prev[0];
-    o->sigma_valid = sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, u, status == TVID_OK, o->estimating, o->theta,
-                                pl->cfg.t_s, &o->params, o->sigma, &o->converging);
-    uint32_t gated = 0U;
-    for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
-    {
-        const tvid_real_t g = pl->cfg.det_gate[i];
-        bool open = true;
-        if (g > TVID_R(0.0))
-        {
-            const uint32_t p = (uint32_t)pl->cfg.det_param[i];
-            open = (p == (uint32_t)TVID_PARAM_TL)
-                       ? (gate_open(o, (uint32_t)TVID_PARAM_KE, g) && gate_open(o, (uint32_t)TVID_PARAM_KEDOT, g))
-                       : gate_open(o, p, g);
-        }
-        gated |= open ? 0U : (1U << i);
-    }
-    return gated;
 }

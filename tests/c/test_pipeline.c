@@ -1264,10 +1264,15 @@ static void test_sigma_guards(void)
     CHECK_STATUS(tvid_sigma_scale(NULL, &c), TVID_ERR_ARGUMENT);
     CHECK_STATUS(tvid_sigma_scale(&s, NULL), TVID_ERR_ARGUMENT);
     /* an overflowing residual restarts the estimate instead of poisoning it for good */
-    s.u2 = (tvid_real_t)2;
+    r.u_prev[0] = (tvid_real_t)2;
     r.u_prev[1] = (tvid_real_t)2;
-    r.e_line[TVID_RLS_DELAY_LEN - 1U] = (tvid_real_t)-2; /* phi = (-2 -2 -2 -2): no cancellation */
-    r.e_line[TVID_RLS_DELAY_LEN - 2U] = (tvid_real_t)-2;
+    r.e_line[0] = (tvid_real_t)-2; /* e(k+1-nk) with nk 1: phi = (-2 -2 -2 -2), no cancellation */
+    r.e_line[TVID_RLS_DELAY_LEN - 1U] = (tvid_real_t)-2;
+    CHECK_STATUS(tvid_rls_regressor(&r, s.phi), TVID_OK); /* what tvid_sigma_step() keeps */
+    CHECK((s.phi[0] <= (tvid_real_t)-2) && (s.phi[1] <= (tvid_real_t)-2) && (s.phi[2] <= (tvid_real_t)-2) &&
+          (s.phi[3] <= (tvid_real_t)-2));
+    CHECK_STATUS(tvid_rls_regressor(NULL, s.phi), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_regressor(&r, NULL), TVID_ERR_ARGUMENT);
     for (uint32_t i = 0U; i < 4U; i++)
     {
         s.theta_prior[i] = (tvid_real_t)1e30;
@@ -1323,6 +1328,30 @@ static void test_sigma_guards(void)
     /* an overflowing quadratic form gives no sigma either */
     CHECK_EQ_INT(tvid_sigma_map(&s, (TVID_REAL_IS_FLOAT != 0) ? (tvid_real_t)3e38 : (tvid_real_t)1.7e308, 0x01U, sig),
                  0U);
+    /* the rule of the converging flag and the gates: valid, and sigma <= rel |p| */
+    tvid_d2c_t at;
+    memset(&at, 0, sizeof at);
+    at.kedot = (tvid_real_t)-4;
+    sig[1] = (tvid_real_t)2;
+    CHECK(tvid_sigma_within(sig, 0x02U, &at, 1U, (tvid_real_t)0.5));
+    CHECK(!tvid_sigma_within(sig, 0x02U, &at, 1U, (tvid_real_t)0.25));
+    CHECK(!tvid_sigma_within(sig, 0x01U, &at, 1U, (tvid_real_t)1)); /* no value */
+    CHECK(!tvid_sigma_within(NULL, 0x02U, &at, 1U, (tvid_real_t)1));
+    CHECK(!tvid_sigma_within(sig, 0x02U, NULL, 1U, (tvid_real_t)1));
+    CHECK(!tvid_sigma_within(sig, 0xFFU, &at, TVID_PARAM_COUNT, (tvid_real_t)1));
+    /* a null argument of the step: nothing written, no sigma */
+    tvid_sigma_config_t sc;
+    tvid_sigma_config_default(&sc);
+    bool conv = false;
+    const tvid_real_t th[4] = {(tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0};
+    CHECK_EQ_INT(tvid_sigma_step(NULL, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, NULL, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, NULL, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, NULL, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, NULL, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, NULL, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, NULL), 0U);
+    CHECK(!conv);
 }
 #endif /* TVID_WITH_SIGMA */
 

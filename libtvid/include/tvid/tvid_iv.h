@@ -245,6 +245,20 @@ tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_rea
                            const tvid_real_t fallback[TVID_IV_NPARAM], tvid_iv_output_t *out);
 
 /**
+ * @brief tvid_iv_step() of a sample the caller has validated itself, without the input checks
+ * and without the output copy (tvid_pipeline.c: tvid_rls has accepted e and u, and ft has passed
+ * the RLS input limit, which is <= the IV's).
+ * Preconditions (not checked): @p iv initialised, @p fallback and @p event not null, e, u, ft
+ * finite and within cfg.input_limit. A non-finite @p fallback entry: theta0 is used in the IV's
+ * state, as in tvid_iv_step().
+ * Stores the event in *@p event and iv->last_event.
+ * @return the estimate to retrieve from: on UPDATED iv->theta (iv->aux where the hold option
+ *         holds it), on any other event @p fallback. Cost: tvid_iv_step()'s less its checks.
+ */
+const tvid_real_t *tvid_iv_step_valid(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                      const tvid_real_t fallback[TVID_IV_NPARAM], tvid_iv_event_t *event);
+
+/**
  * @brief The auxiliary loop's acceptance test of a pilot estimate: a1 < 0 < a2 < 0.999,
  * -a1 < 1 + a2 - 1e-4 (stable, poles in the right half of the unit disc), b0 + b1 > 0.
  * false for a null or non-finite @p theta. Cost O(1).

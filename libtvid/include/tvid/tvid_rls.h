@@ -224,6 +224,20 @@ tvid_status_t tvid_rls_step(tvid_rls_t *rls, tvid_real_t e, tvid_real_t u);
 bool tvid_rls_estimating(const tvid_rls_t *rls);
 
 /**
+ * @brief The regressor the next update will use, as far as this sample has made it:
+ * phi(k+1) = (-u(k) -u(k-1) e(k+1-nk) e(k-nk)) after sample k was accepted (nk >= 1, so every
+ * entry is held now), for a caller that needs the regressor of an update after it has been
+ * made (tvid_sigma.h: the residual of the update). Taken after the last accepted sample and
+ * kept, it is exactly the phi of the next tvid_rls_step() that updates theta: a rejected
+ * sample changes nothing, and after init, reset or flush nothing is updated before nk + 2
+ * accepted samples have refilled the delay line. Entries the delay line does not hold yet
+ * are those of its last contents (0 after init and reset).
+ * @return TVID_OK; TVID_ERR_ARGUMENT for a null pointer (@p phi then untouched).
+ * Cost O(1). Never modifies the instance.
+ */
+tvid_status_t tvid_rls_regressor(const tvid_rls_t *rls, tvid_real_t phi[TVID_RLS_NPARAM]);
+
+/**
  * @brief Run-time invariant check: theta finite, ring indices in range, no update
  * before the start sample, and the covariance:
  * - conventional form: P finite, exactly symmetric, positive definite (Cholesky), trace(P)

@@ -48,10 +48,17 @@
  * coloured equation error makes the sigma too small: read it as a lower bound). The demo's
  * start-up transient (Ke -10.8 .. +4.2, t = 3.0 .. 3.4 s) is flagged converging until 3.69 s.
  *
- * Cost: Cortex-M4F (float, qemu -icount, make target-cost): the pipeline step with it 3678
- * instructions per estimating sample (without: 892), about four tvid_d2c() calls more; 1824 B of
- * text (tvid_sigma.c, the detectors' gates included), measured stack 280 B for the step. Memory: sizeof(tvid_sigma_t) in the
- * pipeline instance, 232 B in float (464 B double), scratch included: no stack, no heap.
+ * Layer: above tvid_rls and tvid_d2c, below tvid_pipeline. The pipeline calls tvid_sigma_step()
+ * once per sample with what it has (the estimator, the sample's stick, the estimate its retrieval
+ * saw and that retrieval); this module knows nothing of the pipeline.
+ *
+ * Cost: per estimating sample, four tvid_d2c() calls (the Jacobian), one tvid_rls_covariance(),
+ * the quadratic forms J P J' of four rows and four square roots, O(1) and constant time apart
+ * from tvid_d2c()'s own branches; a sample that does not update theta costs a few stores.
+ * Memory: sizeof(tvid_sigma_t) in the pipeline instance, which is
+ * 48 reals + sizeof(tvid_d2c_t) (P, the Jacobian, a probe and the residuals' state), scratch included: no stack buffer, no
+ * heap. Instruction counts, code size and stack on the Cortex-M4F: ASSURANCE.md, the cost table
+ * (written by make target-cost).
  */
 #ifndef TVID_SIGMA_H
 #define TVID_SIGMA_H
@@ -87,9 +94,9 @@ typedef struct
     tvid_real_t v;                      /**< V = sum lambda^(N-k) eps_k epost_k */
     tvid_real_t w1;                     /**< W1 = sum lambda^(N-k) */
     tvid_real_t w2;                     /**< W2 = sum lambda^(2(N-k)) */
-    tvid_real_t u2;                     /**< u_prev[1] after the last accepted sample: u(k-2) of the next */
     tvid_real_t theta_prior[TVID_RLS_NPARAM]; /**< theta after the last accepted sample: before the next update */
-    tvid_real_t phi[TVID_RLS_NPARAM];   /**< regressor of the last update */
+    tvid_real_t phi[TVID_RLS_NPARAM];   /**< tvid_rls_regressor() after the last accepted sample: the
+                                             regressor of the next update */
     tvid_real_t p[TVID_RLS_NPARAM][TVID_RLS_NPARAM];   /**< P of the RLS */
     tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM]; /**< d(Ke Kedot zeta omega)/d theta */
     tvid_real_t probe_theta[TVID_RLS_NPARAM];
@@ -107,13 +114,14 @@ void tvid_sigma_config_default(tvid_sigma_config_t *cfg);
 tvid_status_t tvid_sigma_config_check(const tvid_sigma_config_t *cfg);
 
 /** @brief Empty the noise-variance estimate (V = W1 = W2 = 0), take the forgetting factor,
- * theta and u(k-1) of @p rls (just initialised, reset or flushed). Null is ignored. Cost O(1). */
+ * theta and the next regressor (tvid_rls_regressor()) of @p rls (just initialised, reset or
+ * flushed). Null is ignored. Cost O(1). */
 void tvid_sigma_reset(tvid_sigma_t *s, const tvid_rls_t *rls);
 
 /**
- * @brief After a tvid_rls_step() that updated theta with stick @p u: rebuild that update's
- * regressor phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (u(k-2) from s->u2), take the a-priori
- * residual with s->theta_prior and the a-posteriori one with the new theta, add their product
+ * @brief After a tvid_rls_step() that updated theta with stick @p u: with that update's
+ * regressor phi(k) = (-u(k-1) -u(k-2) e(k-nk) e(k-nk-1)) (s->phi, kept from the sample before),
+ * take the a-priori residual with s->theta_prior and the a-posteriori one with the new theta, add their product
  * to V (a negative product, possible only through rounding, counts as 0) and forget V, W1, W2;
  * an overflow of V empties them. Cost O(1), no division.
  */
@@ -139,7 +147,7 @@ tvid_status_t tvid_sigma_scale(const tvid_sigma_t *s, tvid_real_t *c);
  * @param probe  scratch for the perturbed retrievals (@p probe_theta 4 reals of scratch too).
  * @return bit i set when row i is valid: parameter i valid at @p theta and at all four probes,
  *         every entry finite; rows not valid are 0. 0 for a null pointer or t_s <= 0.
- * Cost: four tvid_d2c() calls (Cortex-M4F: docs/ESTIMATORS.md), no state, reentrant.
+ * Cost: four tvid_d2c() calls, no state, reentrant.
  */
 uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *at,
                             tvid_real_t jac[TVID_PARAM_COUNT][TVID_RLS_NPARAM],
@@ -151,6 +159,34 @@ uint8_t tvid_sigma_jacobian(const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_
  *         F1, can make it negative); sigma of the others is 0. Cost O(1), 4 square roots.
  */
 uint8_t tvid_sigma_map(const tvid_sigma_t *s, tvid_real_t c, uint8_t rows, tvid_real_t sigma[TVID_PARAM_COUNT]);
+
+/**
+ * @brief The rule by which a standard deviation is small enough, for the converging flag (level)
+ * and the pipeline's detector gates (tvid_pipeline_config_t.det_gate): true when sigma[@p param]
+ * holds a value (bit @p param of @p valid) and sigma[param] <= @p rel |p|, p the parameter
+ * @p param (tvid_param_t order, < TVID_PARAM_COUNT) of @p params.
+ * @return false too for a null pointer or param >= TVID_PARAM_COUNT. Cost O(1).
+ */
+bool tvid_sigma_within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid, const tvid_d2c_t *params,
+                       uint32_t param, tvid_real_t rel);
+
+/**
+ * @brief One sample of the uncertainty, after the tvid_rls_step() of @p rls that took stick @p u
+ * (@p accepted: it returned TVID_OK). When that sample updated theta (tvid_rls_estimating()):
+ * tvid_sigma_observe(), tvid_sigma_scale(), and, once N_eff >= 5, the Jacobian at @p theta (the
+ * estimate the retrieval saw: the RLS's, or another estimator's where it stands in) with
+ * @p params = tvid_d2c(@p theta, @p t_s), and P of @p rls mapped through it into @p sigma. Then
+ * *@p converging: some watched parameter (cfg->watch) is not tvid_sigma_within() its level.
+ * An accepted sample finally keeps theta and tvid_rls_regressor() of @p rls for the next update;
+ * a rejected one (accepted false) leaves @p s untouched.
+ * @return the TVID_PARAM bits whose sigma is valid (sigma of the others 0): 0 when not
+ *         estimating, before N_eff reaches 5, for a parameter the retrieval or a probe did not
+ *         give, or for a null pointer (then nothing is written).
+ * Cost: see the file comment; O(1), no allocation, no stack buffer (scratch is in @p s).
+ */
+uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, bool accepted,
+                        tvid_real_t u, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
+                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging);
 
 #ifdef __cplusplus
 }
