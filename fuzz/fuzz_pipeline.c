@@ -98,16 +98,13 @@ static void read_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
         d->ma_len = 1U + (fuzz_u8(in) % (uint32_t)TVID_MA_LEN_MAX);
     }
     /* One more byte: bit 0 selects the closed-loop IV (tvid_iv.h), whose samples then carry
-     * ft; it shares the RLS's model, start, limit and forgetting factor; bits 1 and 2 turn on its
+     * ft; it takes the RLS's model, start and limit (tvid_iv_init()) and is given its forgetting factor; bits 1 and 2 turn on its
      * tracking options (boost 0.98 for 300 samples, hold). */
     const uint32_t est = fuzz_u8(in);
     if ((est & 1U) != 0U)
     {
         cfg->estimator = TVID_ESTIMATOR_IV;
         cfg->iv.lambda = cfg->rls.lambda;
-        cfg->iv.nk = cfg->rls.nk;
-        cfg->iv.start_sample = cfg->rls.start_sample;
-        cfg->iv.input_limit = cfg->rls.input_limit;
         cfg->iv.boost_lambda = ((est & 2U) != 0U) ? (tvid_real_t)0.98 : (tvid_real_t)0.0;
         cfg->iv.hold = (est & 4U) != 0U;
     }

@@ -33,9 +33,6 @@ void tvid_iv_config_default(tvid_iv_config_t *cfg)
         TVID_R(1.0e4),                                                                    /* p0_ce */
         {TVID_R(0.9), TVID_R(0.0), TVID_R(0.0)},                                          /* ce0 */
         TVID_R(20.0),                                                                     /* guard */
-        TVID_R(1.0e4),                                                                    /* input_limit */
-        28U,                                                                              /* nk */
-        300U,                                                                             /* start_sample */
         TVID_R(0.0),                                                                      /* boost_lambda: off */
         300U,                                                                             /* boost_samples */
         false                                                                             /* hold */
@@ -74,14 +71,13 @@ static bool iv_config_valid(const tvid_iv_config_t *cfg)
 {
     bool ok = tvid_finite(cfg->lambda) && tvid_finite(cfg->p0) && tvid_finite(cfg->p_max) &&
               tvid_finite(cfg->theta_limit) && tvid_finite(cfg->z_min) && tvid_finite(cfg->lambda_ce) &&
-              tvid_finite(cfg->p0_ce) && tvid_finite(cfg->guard) && tvid_finite(cfg->input_limit);
+              tvid_finite(cfg->p0_ce) && tvid_finite(cfg->guard);
     ok = ok && all_finite(cfg->theta0, NP) && all_finite(cfg->theta_aux0, NP) && all_finite(cfg->ce0, NC);
     ok = ok && (cfg->lambda > TVID_R(0.0)) && (cfg->lambda <= TVID_R(1.0));
     ok = ok && (cfg->lambda_ce > TVID_R(0.0)) && (cfg->lambda_ce <= TVID_R(1.0));
     ok = ok && (cfg->p0 > TVID_R(0.0)) && (cfg->p_max >= ((tvid_real_t)NP * cfg->p0)) && (cfg->p0_ce > TVID_R(0.0));
     ok = ok && (cfg->theta_limit > TVID_R(0.0)) && (cfg->z_min >= TVID_R(0.0));
-    ok = ok && (cfg->guard > TVID_R(0.0)) && (cfg->input_limit > TVID_R(0.0));
-    ok = ok && (cfg->nk >= 1U) && (cfg->nk <= (uint32_t)TVID_NK_MAX);
+    ok = ok && (cfg->guard > TVID_R(0.0));
     ok = ok && tvid_iv_plausible(cfg->theta_aux0);
     ok = ok && tvid_finite(cfg->boost_lambda) && (cfg->boost_lambda >= TVID_R(0.0)) &&
          (cfg->boost_lambda <= TVID_R(1.0));
@@ -93,12 +89,15 @@ tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg)
     return ((cfg != NULL) && iv_config_valid(cfg)) ? TVID_OK : TVID_ERR_ARGUMENT;
 }
 
-tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg)
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg, const tvid_rls_config_t *arx)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
-    if ((iv != NULL) && (cfg != NULL) && iv_config_valid(cfg))
+    if ((iv != NULL) && (cfg != NULL) && iv_config_valid(cfg) && (tvid_rls_config_check(arx) == TVID_OK))
     {
         iv->cfg = *cfg;
+        iv->nk = arx->nk;
+        iv->start_sample = arx->start_sample;
+        iv->input_limit = arx->input_limit;
         iv->inv_lambda = TVID_R(1.0) / cfg->lambda;
         iv->inv_lambda_ce = TVID_R(1.0) / cfg->lambda_ce;
         iv->inv_boost_ab = iv->inv_lambda;
@@ -296,8 +295,8 @@ static void aux_step(tvid_iv_t *iv, tvid_real_t ft, tvid_real_t *uh_k, tvid_real
                      ((iv->ce[1] * iv->uh_prev[0]) + (iv->ce[2] * iv->uh_prev[1]));
     tvid_real_t eh = ft - yh;
     tvid_real_t uh = ((-(a[0] * iv->uh_prev[0])) - (a[1] * iv->uh_prev[1])) +
-                     ((a[2] * lagged(iv, iv->eh_line, iv->cfg.nk)) +
-                      (a[3] * lagged(iv, iv->eh_line, iv->cfg.nk + 1U)));
+                     ((a[2] * lagged(iv, iv->eh_line, iv->nk)) +
+                      (a[3] * lagged(iv, iv->eh_line, iv->nk + 1U)));
     /* |uh| <= guard RMS(u) + floor and |eh| <= max(guard RMS(e) + floor, 2 |ft| + floor),
      * without square roots: x <= g sqrt(ms) + floor  <=>  x - floor <= 0 or (x - floor)^2 <= g^2 ms.
      * Written so that a NaN fails the test too. */
@@ -447,13 +446,13 @@ static tvid_iv_event_t accept(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_
     tvid_real_t uh = TVID_R(0.0);
     tvid_real_t yh = TVID_R(0.0);
     aux_step(iv, ft, &uh, &yh);
-    iv->started = iv->started || (iv->k >= iv->cfg.start_sample);
-    if ((iv->filled >= (iv->cfg.nk + 2U)) && iv->started)
+    iv->started = iv->started || (iv->k >= iv->start_sample);
+    if ((iv->filled >= (iv->nk + 2U)) && iv->started)
     {
-        const tvid_real_t phi[NP] = {-iv->u_prev[0], -iv->u_prev[1], lagged(iv, iv->e_line, iv->cfg.nk),
-                                     lagged(iv, iv->e_line, iv->cfg.nk + 1U)};
-        const tvid_real_t z[NP] = {-iv->uh_prev[0], -iv->uh_prev[1], lagged(iv, iv->eh_line, iv->cfg.nk),
-                                   lagged(iv, iv->eh_line, iv->cfg.nk + 1U)};
+        const tvid_real_t phi[NP] = {-iv->u_prev[0], -iv->u_prev[1], lagged(iv, iv->e_line, iv->nk),
+                                     lagged(iv, iv->e_line, iv->nk + 1U)};
+        const tvid_real_t z[NP] = {-iv->uh_prev[0], -iv->uh_prev[1], lagged(iv, iv->eh_line, iv->nk),
+                                   lagged(iv, iv->eh_line, iv->nk + 1U)};
         event = iv_update(iv, phi, z, u, fb);
     }
     iv->uh_prev[1] = iv->uh_prev[0];
@@ -513,8 +512,8 @@ tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_rea
     {
         status = TVID_ERR_NONFINITE;
     }
-    else if ((TVID_FABS(e) > iv->cfg.input_limit) || (TVID_FABS(u) > iv->cfg.input_limit) ||
-             (TVID_FABS(ft) > iv->cfg.input_limit))
+    else if ((TVID_FABS(e) > iv->input_limit) || (TVID_FABS(u) > iv->input_limit) ||
+             (TVID_FABS(ft) > iv->input_limit))
     {
         status = TVID_ERR_RANGE;
     }

@@ -42,12 +42,10 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
          (cfg->n_detectors <= (uint32_t)TVID_DETECTORS_MAX);
     /* Validate every stage before writing anything, so a failure leaves pl untouched. */
     ok = ok && (tvid_rls_config_check(&cfg->rls) == TVID_OK);
-    /* The IV falls back on the ARX theta of the same sample: both must see the same model
-     * (nk), start together, and the IV must accept every sample the RLS accepts. */
+    /* The IV falls back on the ARX theta of the same sample: it takes the model (nk), the start
+     * and the input limit from cfg->rls (tvid_iv_init()). */
     ok = ok && ((cfg->estimator == TVID_ESTIMATOR_ARX) ||
-                ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK) &&
-                 (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
-                 (cfg->iv.input_limit >= cfg->rls.input_limit)));
+                ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK)));
     ok = ok && (tvid_sigma_config_check(&cfg->sigma) == TVID_OK);
 #if !TVID_WITH_SIGMA
     ok = ok && !cfg->sigma.enabled; /* the uncertainty is not built (tvid_common.h) */
@@ -64,7 +62,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         (void)tvid_rls_init(&pl->rls, &cfg->rls);
         if (cfg->estimator == TVID_ESTIMATOR_IV)
         {
-            (void)tvid_iv_init(&pl->iv, &cfg->iv);
+            (void)tvid_iv_init(&pl->iv, &cfg->iv, &cfg->rls);
         }
         for (uint32_t i = 0U; i < cfg->n_detectors; i++)
         {

@@ -441,7 +441,7 @@ static void measure_iv(void)
     tvid_iv_config_default(&ic);
     tvid_rls_config_t rc;
     tvid_rls_config_default(&rc);
-    if ((tvid_iv_init(&iv, &ic) != TVID_OK) || (tvid_rls_init(&rls, &rc) != TVID_OK))
+    if ((tvid_iv_init(&iv, &ic, &rc) != TVID_OK) || (tvid_rls_init(&rls, &rc) != TVID_OK))
     {
         status = 1;
     }

@@ -115,6 +115,19 @@ static void loop_next(loop_t *L, double *e, double *u, double *ft, const double 
     *ft = f;
 }
 
+/* The RLS-ARX configuration the IV takes its model, start and limit from: the paper's. */
+static const tvid_rls_config_t *arx(void)
+{
+    static tvid_rls_config_t c;
+    static bool done = false;
+    if (!done)
+    {
+        tvid_rls_config_default(&c);
+        done = true;
+    }
+    return &c;
+}
+
 static tvid_iv_config_t cfg_default(void)
 {
     tvid_iv_config_t c;
@@ -145,8 +158,6 @@ static void test_config_default(void)
     CHECK_STATUS(tvid_iv_config_check(&c), TVID_OK);
     CHECK_NEAR(c.lambda, 0.99609, TT_TOL(1e-15, 1e-7));
     CHECK_NEAR(c.p0, 100.0, 0.0);
-    CHECK_EQ_INT(c.nk, 28);
-    CHECK_EQ_INT(c.start_sample, 300);
     CHECK_NEAR(c.boost_lambda, 0.0, 0.0); /* the tracking options are off by default */
     CHECK_EQ_INT(c.boost_samples, 300);
     CHECK(!c.hold);
@@ -154,9 +165,17 @@ static void test_config_default(void)
     CHECK(!tvid_iv_plausible(c.theta0)); /* theta0 has a pole at z = 1 */
     CHECK_STATUS(tvid_iv_config_check(NULL), TVID_ERR_ARGUMENT);
     tvid_iv_t iv;
-    CHECK_STATUS(tvid_iv_init(NULL, &c), TVID_ERR_ARGUMENT);
-    CHECK_STATUS(tvid_iv_init(&iv, NULL), TVID_ERR_ARGUMENT);
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(NULL, &c, arx()), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_iv_init(&iv, NULL, arx()), TVID_ERR_ARGUMENT);
+    tvid_rls_config_t bad_arx = *arx();
+    bad_arx.nk = 0U;
+    CHECK_STATUS(tvid_iv_init(&iv, &c, NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, &bad_arx), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
+    /* the model, the start and the limit are the RLS configuration's */
+    CHECK_EQ_INT(iv.nk, 28);
+    CHECK_EQ_INT(iv.start_sample, 300);
+    CHECK_NEAR(iv.input_limit, 1e4, 0.0);
     CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
     CHECK_STATUS(tvid_iv_check(NULL), TVID_ERR_ARGUMENT);
     CHECK_STATUS(tvid_iv_step(NULL, 0, 0, 0, NULL, NULL), TVID_ERR_ARGUMENT);
@@ -181,9 +200,6 @@ static void test_config_validation(void)
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta_limit = TVID_R(0.0), "theta_limit 0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->z_min = TVID_R(-1.0), "z_min < 0");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->guard = TVID_R(0.0), "guard 0");
-    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->input_limit = TVID_R(0.0), "input_limit 0");
-    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->nk = 0U, "nk 0");
-    TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->nk = (uint32_t)TVID_NK_MAX + 1U, "nk > max");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta0[2] = (tvid_real_t)INFINITY, "theta0 inf");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->ce0[1] = (tvid_real_t)NAN, "ce0 NaN");
     TT_BAD_CONFIG(tvid_iv_config_t, bad, why, n, base, c->theta_aux0[1] = TVID_R(1.0), "aux0 unstable");
@@ -198,7 +214,7 @@ static void test_config_validation(void)
         memset(&iv, 0xA5, sizeof(iv));
         before = iv;
         CHECK_MSG(tvid_iv_config_check(&bad[i]) == TVID_ERR_ARGUMENT, "%s accepted", why[i]);
-        CHECK_MSG(tvid_iv_init(&iv, &bad[i]) == TVID_ERR_ARGUMENT, "%s initialised", why[i]);
+        CHECK_MSG(tvid_iv_init(&iv, &bad[i], arx()) == TVID_ERR_ARGUMENT, "%s initialised", why[i]);
         CHECK_BYTES_EQ(&iv, &before, sizeof(iv));
     }
 }
@@ -209,7 +225,7 @@ static void test_convergence_noise_free(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.0, 1ULL);
     tvid_iv_output_t o;
     uint32_t idle = 0U;
@@ -296,7 +312,7 @@ static void test_batch_oracle(void)
     c.theta_limit = TVID_R(1.0e30);
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 7ULL);
     /* Weighted sums, scaled by lambda each sample: R = lambda^N P0^-1 + sum lambda^(N-k) z phi'. */
     long double R[4][4];
@@ -379,7 +395,7 @@ static void test_rejection(void)
     tvid_iv_t iv;
     (void)memset(&iv, 0, sizeof(iv)); /* defined padding: the state is compared byte by byte */
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 3ULL);
     for (uint32_t k = 0U; k < 700U; k++)
     {
@@ -418,7 +434,7 @@ static void test_degenerate_fallback(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 5ULL);
     const tvid_real_t fb[4] = {TVID_R(-1.9), TVID_R(0.91), TVID_R(0.05), TVID_R(-0.049)};
     tvid_iv_output_t o;
@@ -457,7 +473,7 @@ static void test_stuck_inputs(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 9ULL);
     double e = 0.0;
     double u = 0.0;
@@ -487,7 +503,7 @@ static void test_ce_nonfinite_restarts(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 21ULL);
     double e = 0.0;
     double u = 0.0;
@@ -519,7 +535,7 @@ static void test_stick_release(void)
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 11ULL);
     const double zero = 0.0;
     long bad = 0;
@@ -541,7 +557,7 @@ static void test_huge_inputs(void)
 {
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     unsigned long long s = 99ULL;
     long bad = 0;
     for (uint32_t k = 0U; k < 20000U; k++)
@@ -568,8 +584,8 @@ static void test_nan_inputs_interleaved(void)
     loop_t L;
     memset(&a, 0, sizeof(a)); /* padding bytes equal too */
     memset(&b, 0, sizeof(b));
-    CHECK_STATUS(tvid_iv_init(&a, &c), TVID_OK);
-    CHECK_STATUS(tvid_iv_init(&b, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&a, &c, arx()), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&b, &c, arx()), TVID_OK);
     loop_init(&L, 0.004, 13ULL);
     for (uint32_t k = 0U; k < 3000U; k++)
     {
@@ -597,7 +613,7 @@ static void test_flush_and_reset(void)
     tvid_iv_t fresh;
     (void)memset(&iv, 0, sizeof(iv)); /* defined padding: the state is compared byte by byte */
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     (void)memcpy(&fresh, &iv, sizeof(iv));
     loop_init(&L, 0.004, 17ULL);
     tvid_iv_output_t o;
@@ -637,7 +653,7 @@ static void test_check_detects_corruption(void)
 {
     const tvid_iv_config_t c = cfg_default();
     tvid_iv_t iv;
-    CHECK_STATUS(tvid_iv_init(&iv, &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
     tvid_iv_t x = iv;
     x.p[1][2] = (tvid_real_t)NAN;
     CHECK_STATUS(tvid_iv_check(&x), TVID_ERR_INVARIANT);
@@ -675,7 +691,7 @@ static double run_change(const tvid_iv_config_t *c, uint32_t *boosted, uint32_t 
     static const double b_new[2] = {0.09768467, -0.09659942}; /* Kedot 0.08, same Ke and A */
     tvid_iv_t iv;
     loop_t L;
-    CHECK_STATUS(tvid_iv_init(&iv, c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, c, arx()), TVID_OK);
     loop_init(&L, 0.0, 3ULL);
     tvid_iv_output_t o;
     *err_at = 0.0;
@@ -748,9 +764,9 @@ static void test_tracking_hold(void)
     {
         c.theta0[i] = (tvid_real_t)theta_true[i]; /* plausible from the start */
     }
-    CHECK_STATUS(tvid_iv_init(&iv[0], &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv[0], &c, arx()), TVID_OK);
     c.hold = true;
-    CHECK_STATUS(tvid_iv_init(&iv[1], &c), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv[1], &c, arx()), TVID_OK);
     loop_init(&L, 0.0, 4ULL);
     for (uint32_t k = 0U; k < 400U; k++)
     {

@@ -490,10 +490,6 @@ static void test_config_validation(void)
     BAD(c->rls.p0 = (tvid_real_t)NAN, "rls p0 NaN");
     BAD((c->n_detectors = 4U, c->det[3].ma_len = 0U), "detector 3 of 4 invalid");
     BAD(c->estimator = (tvid_estimator_t)2, "unknown estimator");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.nk = c->rls.nk + 1U), "IV nk != RLS nk");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.start_sample = 0U), "IV start != RLS start");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.input_limit = c->rls.input_limit / (tvid_real_t)2),
-        "IV input limit below the RLS's");
     BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.lambda = (tvid_real_t)0), "IV lambda 0");
 #undef BAD
     for (int i = 0; i < n; i++)
@@ -752,7 +748,7 @@ static void test_iv_estimator(void)
     CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
     CHECK_STATUS(tvid_pipeline_init(&arx, &c_arx), TVID_OK);
     CHECK_STATUS(tvid_rls_init(&rls, &c.rls), TVID_OK);
-    CHECK_STATUS(tvid_iv_init(&iv, &c.iv), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c.iv, &c.rls), TVID_OK);
     arx_gen_t g;
     gen_init(&g, theta_vec, c.rls.nk, 77ULL);
     long bad_theta = 0;

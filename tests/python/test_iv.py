@@ -36,8 +36,10 @@ def run_iv(e, u, ft, fallback, precision="double"):
     ffi, lib = b.ffi, b.lib
     cfg = ffi.new("tvid_iv_config_t *")
     lib.tvid_iv_config_default(cfg)
+    arx = ffi.new("tvid_rls_config_t *")
+    lib.tvid_rls_config_default(arx)
     iv = ffi.new("tvid_iv_t *")
-    assert lib.tvid_iv_init(iv, cfg) == lib.TVID_OK
+    assert lib.tvid_iv_init(iv, cfg, arx) == lib.TVID_OK
     out = ffi.new("tvid_iv_output_t *")
     fb = ffi.new("tvid_real_t[4]")
     n = len(e)

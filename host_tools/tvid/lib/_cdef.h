@@ -93,9 +93,6 @@ typedef struct {
     tvid_real_t p0_ce;
     tvid_real_t ce0[3];
     tvid_real_t guard;
-    tvid_real_t input_limit;
-    uint32_t nk;
-    uint32_t start_sample;
     tvid_real_t boost_lambda;
     uint32_t boost_samples;
     bool hold;
@@ -112,7 +109,7 @@ typedef struct {
 typedef struct { tvid_real_t theta[4]; tvid_iv_event_t event; bool estimating; } tvid_iv_output_t;
 void tvid_iv_config_default(tvid_iv_config_t *cfg);
 tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg);
-tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg, const tvid_rls_config_t *arx);
 void tvid_iv_reset(tvid_iv_t *iv);
 void tvid_iv_flush(tvid_iv_t *iv);
 tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_real_t ft,

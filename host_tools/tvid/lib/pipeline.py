@@ -347,13 +347,11 @@ def c_config(config: "Config", precision: str = "double"):
     if c.estimator not in ESTIMATORS:
         raise ValueError(f"unknown estimator {c.estimator!r}, expected one of {', '.join(ESTIMATORS)}")
     cfg.estimator = getattr(lib, ESTIMATORS[c.estimator])
-    # The IV shares the model and the sample bookkeeping of the RLS it falls back on.
+    # The IV takes the model and the sample bookkeeping from cfg.rls (tvid_iv_init()); its
+    # forgetting and start estimate are the RLS's here.
     setattr(cfg.iv, "lambda", c.lam)
     for i, v in enumerate(c.theta0):
         cfg.iv.theta0[i] = v
-    cfg.iv.input_limit = c.input_limit
-    cfg.iv.nk = cfg.rls.nk
-    cfg.iv.start_sample = cfg.rls.start_sample
     cfg.iv.boost_lambda = float(c.iv_boost)
     cfg.iv.boost_samples = _count(c.iv_boost_samples, "iv_boost_samples")
     cfg.iv.hold = bool(c.iv_hold)

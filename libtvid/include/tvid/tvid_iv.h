@@ -83,9 +83,8 @@
  *
  * In the pipeline (tvid_pipeline.h, cfg.estimator = TVID_ESTIMATOR_IV): every accepted sample
  * that came with ft steps the IV after tvid_rls_step(), with the ARX theta of the same sample
- * as the fallback; the IV is configured with the RLS's nk and start_sample and an input_limit
- * at least the RLS's (checked by tvid_pipeline_init()), so it never rejects what the RLS
- * accepted. A sample without ft and tvid_pipeline_flush() call tvid_iv_flush() (the
+ * as the fallback; the IV takes nk, start_sample and input_limit from the RLS's configuration
+ * (tvid_iv_init()), so it never rejects what the RLS accepted. A sample without ft and tvid_pipeline_flush() call tvid_iv_flush() (the
  * instrument needs consecutive ft); tvid_pipeline_reset() calls tvid_iv_reset(). The IV keeps
  * its own e and instrument delay lines: only ft(k) enters, the delays act on eh.
  *
@@ -104,6 +103,7 @@
 #define TVID_IV_H
 
 #include "tvid_common.h"
+#include "tvid_rls.h"
 
 #ifdef __cplusplus
 extern "C" {
@@ -124,7 +124,9 @@ typedef enum
     TVID_IV_RESET = 3       /**< an invariant broke: the IV restarted from the fallback, output = fallback */
 } tvid_iv_event_t;
 
-/** Estimator settings. tvid_iv_config_default() gives the values of tools/iv_study.py. */
+/** Estimator settings. tvid_iv_config_default() gives the values of tools/iv_study.py. The model
+ * and the sample bookkeeping are not here: the IV takes them from the RLS-ARX configuration it
+ * falls back on (tvid_iv_init(): nk, start_sample, input_limit of a tvid_rls_config_t). */
 typedef struct
 {
     tvid_real_t lambda;                    /**< forgetting of theta, 0 < lambda <= 1 (0.99609) */
@@ -140,9 +142,6 @@ typedef struct
     tvid_real_t p0_ce;                     /**< its initial covariance p0_ce I, > 0 (1e4) */
     tvid_real_t ce0[TVID_IV_NCE];          /**< initial (E d1 d2) (0.9 0 0) */
     tvid_real_t guard;                     /**< auxiliary-loop bound in running RMS, > 0 (20) */
-    tvid_real_t input_limit;               /**< largest accepted |e|, |u|, |ft|, > 0 (1e4) */
-    uint32_t nk;                           /**< input delay, 1..TVID_NK_MAX (28) */
-    uint32_t start_sample;                 /**< first sample that updates theta (300) */
     tvid_real_t boost_lambda;              /**< tracking option: forgetting of b0, b1 while the identified
                                                 vehicle changes and boost_samples after; 0 = off (default),
                                                 else 0 < . <= 1 (tools/forgetting_study.py: 0.98) */
@@ -155,6 +154,9 @@ typedef struct
 typedef struct
 {
     tvid_iv_config_t cfg;
+    uint32_t nk;                                   /**< input delay: the RLS configuration's nk */
+    uint32_t start_sample;                         /**< first sample that updates theta: the RLS's */
+    tvid_real_t input_limit;                       /**< largest accepted |e|, |u|, |ft|: the RLS's */
     tvid_real_t inv_lambda;
     tvid_real_t inv_lambda_ce;
     tvid_real_t theta[TVID_IV_NPARAM];
@@ -212,10 +214,16 @@ void tvid_iv_config_default(tvid_iv_config_t *cfg);
 tvid_status_t tvid_iv_config_check(const tvid_iv_config_t *cfg);
 
 /**
- * @brief Validate @p cfg, copy it and reset. @return TVID_OK or TVID_ERR_ARGUMENT
- * (@p iv untouched on failure). Cost O(TVID_NK_MAX). Memory: sizeof(tvid_iv_t), caller-owned.
+ * @brief Validate @p cfg and @p arx, copy @p cfg and reset. @p arx is the configuration of the
+ * RLS-ARX estimator the IV runs beside and falls back on (tvid_pipeline_init() passes its own
+ * cfg.rls): the IV takes from it the model structure nk, start_sample and input_limit (it accepts
+ * exactly the e and u the RLS accepts, and ft within the same limit), so the two cannot disagree;
+ * the rest of @p arx (its forgetting, P0, theta0, form) is the RLS's own and is not used.
+ * @return TVID_OK or TVID_ERR_ARGUMENT (a null pointer, @p cfg failing tvid_iv_config_check(),
+ *         @p arx failing tvid_rls_config_check()); @p iv untouched on failure.
+ * Cost O(TVID_NK_MAX). Memory: sizeof(tvid_iv_t), caller-owned.
  */
-tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg);
+tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg, const tvid_rls_config_t *arx);
 
 /**
  * @brief Back to the just-initialised state (theta0, P = p0 I, theta_aux0, ce0, empty
@@ -247,9 +255,9 @@ tvid_status_t tvid_iv_step(tvid_iv_t *iv, tvid_real_t e, tvid_real_t u, tvid_rea
 /**
  * @brief tvid_iv_step() of a sample the caller has validated itself, without the input checks
  * and without the output copy (tvid_pipeline.c: tvid_rls has accepted e and u, and ft has passed
- * the RLS input limit, which is <= the IV's).
+ * the RLS input limit, which is the IV's).
  * Preconditions (not checked): @p iv initialised, @p fallback and @p event not null, e, u, ft
- * finite and within cfg.input_limit. A non-finite @p fallback entry: theta0 is used in the IV's
+ * finite and within the input limit. A non-finite @p fallback entry: theta0 is used in the IV's
  * state, as in tvid_iv_step().
  * Stores the event in *@p event and iv->last_event.
  * @return the estimate to retrieve from: on UPDATED iv->theta (iv->aux where the hold option

@@ -86,10 +86,9 @@ typedef struct
 {
     tvid_rls_config_t rls;
     tvid_estimator_t estimator;                      /**< TVID_ESTIMATOR_ARX (default) or _IV */
-    tvid_iv_config_t iv;                             /**< IV settings (used with TVID_ESTIMATOR_IV);
-                                                          with it nk and start_sample must equal
-                                                          rls's and input_limit be >= rls's
-                                                          (default: tvid_iv_config_default()) */
+    tvid_iv_config_t iv;                             /**< IV settings (used with TVID_ESTIMATOR_IV;
+                                                          default: tvid_iv_config_default()); its
+                                                          model (nk), start and input limit are rls's */
     tvid_real_t t_s;                                 /**< sample time [s], > 0 (0.01) */
     uint32_t detect_start;                           /**< first sample index the detectors see */
     uint32_t n_detectors;                            /**< 0..TVID_DETECTORS_MAX */
