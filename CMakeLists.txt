@@ -38,7 +38,7 @@ set(TVID_SOURCES
 option(TVID_CAN "Build the CAN codec (tvid_can.c) and the bus node (tvid_node.c) into libtvid" ON)
 # Options an image may leave out (tvid_common.h, TVID_WITH_*): OFF, libtvid's entry points never
 # reach them and reject their configuration, so an application linked with --gc-sections carries
-# none of their code (ASSURANCE.md, cost: the bias-free application with the codec, 12 086 B).
+# none of their code (what the bias-free application with the codec links: ASSURANCE.md, the cost table).
 option(TVID_SCALE_FREE "Scale-free detector kinds (TICA_REL, MA_REL, MA_SIGMA, CUSUM_SIGMA)" ON)
 option(TVID_SIGMA "The pipeline's uncertainty (cfg.sigma)" ON)
 option(TVID_RLS_UD "The RLS's UD covariance form (TVID_RLS_FORM_UD)" ON)
@@ -56,7 +56,8 @@ if(TVID_CAN AND EXISTS ${PROJECT_SOURCE_DIR}/libtvid/src/tvid_can.c)
 endif()
 if(TVID_BAREMETAL)
     # The RLS update's fixed 4x4 loops fully peeled (what -O3 does to them, without -O3's growth
-    # elsewhere): 238 instead of 441 instructions per tvid_rls_step on the M4F (ASSURANCE.md).
+    # elsewhere): straight-line code, no loop overhead per entry of P (tvid_rls_step's count on
+    # the M4F: ASSURANCE.md, the cost table).
     set_source_files_properties(libtvid/src/tvid_rls.c PROPERTIES COMPILE_OPTIONS -fpeel-loops)
 endif()
 

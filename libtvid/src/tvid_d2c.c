@@ -68,7 +68,7 @@ static tvid_real_t atan_reduced(tvid_real_t t)
  * atan(t) = pi/4 + atan((t - 1)/(t + 1)) = pi/2 - atan(1/t).
  * Within 2.7 ulp of atan2 in either precision (libm: 0.5 double, 1.4 float; measured on
  * 2e6 angles clustered at the branch switches), mostly from t = y (1/x): dividing y/x
- * instead costs 1 ns per step and moved no d2c output measurably (tests/python/test_d2c.py). */
+ * instead puts a division on the step's dependency chain and moved no d2c output measurably (tests/python/test_d2c.py). */
 static tvid_real_t pole_angle(tvid_real_t y, tvid_real_t y2, tvid_real_t x)
 {
     const tvid_real_t a = TVID_FABS(x);

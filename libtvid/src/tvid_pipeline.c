@@ -165,8 +165,8 @@ static void latched_detections(const tvid_pipeline_t *pl, tvid_pipeline_output_t
 /* TVID_ESTIMATOR_IV, an accepted sample: step the IV (with ft) or flush it (without), and
  * return the estimate the retrieval sees: the IV's where it updated, else the ARX one.
  * tvid_iv_step_valid(), not tvid_iv_step(): the IV accepts every sample tvid_rls accepted
- * (same input_limit, ft checked before), so its input checks and its output copy (about 70
- * instructions a sample on the M4F) would only repeat what is known here. It returns the
+ * (same input_limit, ft checked before), so its input checks and its output copy would only
+ * repeat what is known here. It returns the
  * estimate tvid_iv_step() would output on UPDATED (iv.theta, or the held one with the hold
  * option), and on any other event the fallback, the ARX theta the retrieval sees anyway. */
 static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,

@@ -50,8 +50,8 @@
  * checks at compile time from <float.h> (#error otherwise). No libm is used.
  *
  * Optional: a libtvid configured with -DTVID_CAN=OFF (CMake) has neither this codec nor
- * the bus node (tvid_node.h), for an image with no bus of its own (the codec is 1.3 KB of
- * text on the Cortex-M4F; ASSURANCE.md, cost). This header stays installed; its functions
+ * the bus node (tvid_node.h), for an image with no bus of its own (the codec's text on the
+ * Cortex-M4F: ASSURANCE.md, the cost table). This header stays installed; its functions
  * are absent from such a library.
  */
 #ifndef TVID_CAN_H

@@ -27,9 +27,9 @@
  * that asks for it fails its check with TVID_ERR_ARGUMENT: a scale-free kind in
  * tvid_detect_config_check(), TVID_RLS_FORM_UD in tvid_rls_config_check(),
  * cfg.sigma.enabled in tvid_pipeline_init(). Types, sizes and the option's own
- * functions (tvid_sigma.h, tvid_rls_covariance()) are unchanged. The bias-free image
- * with the CAN codec and all three at 0 is within 12 KB on the Cortex-M4F (ASSURANCE.md,
- * cost).
+ * functions (tvid_sigma.h, tvid_rls_covariance()) are unchanged. What the bias-free image
+ * with the CAN codec and all three at 0 links on the Cortex-M4F, against its 12 KB target:
+ * ASSURANCE.md, the cost table (written by make target-cost).
  */
 #ifndef TVID_COMMON_H
 #define TVID_COMMON_H

@@ -219,9 +219,9 @@ void tvid_detector_reset(tvid_detector_t *det);
  * Cost: O(1), about 20 flops (compensated add and remove; CUSUM 6 more; *_REL 2
  * more; MA_SIGMA and CUSUM_SIGMA about 110 more: the means as hi + lo (4 divisions,
  * 4 fma), the M2 update and its shadow's with their TwoSum/fma error terms, a
- * square root; CUSUM_SIGMA one more division). Measured on the Cortex-M4F (float,
- * n_s 1500, tools/target_cost.py): MA 127 instructions per step, TICA_REL 85,
- * MA_REL 146, MA_SIGMA 368, CUSUM_SIGMA 414. Cannot fail.
+ * square root; CUSUM_SIGMA one more division). Constant time: no loop over the window,
+ * whatever ma_len. Instructions per step of each kind on the Cortex-M4F: ASSURANCE.md, the
+ * cost table (written by make target-cost). Cannot fail.
  */
 void tvid_detector_step(tvid_detector_t *det, tvid_real_t p, bool valid, tvid_detection_t *out);
 

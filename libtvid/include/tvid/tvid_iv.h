@@ -90,14 +90,11 @@
  *
  * Cost: tvid_iv_step is straight-line apart from the auxiliary-loop restart (a bounded loop
  * over TVID_IV_DELAY_LEN, rare): about 200 multiply-adds and 2 divisions per sample, no square
- * root. Measured on the Cortex-M4F (float, qemu -icount, targets/cortex-m/target_cost.c):
- * 798 instructions per steady-state step, 5308 bytes of text; the pipeline step with it 1741
- * instructions (the paper's: 892), 1715 with the tracking options (boost 0.98, hold), the
- * pipeline stepping it through a private entry without the input checks it has already made.
- * Host (tvid bench, x86-64 AMD EPYC guest, -O3): the pipeline step with the IV 2.07 x the
- * paper's in double, 2.12 x in float (medians of 8 runs, BENCHMARKS.md). Memory:
- * sizeof(tvid_iv_t), 896 bytes in float with TVID_NK_MAX 64 (2 (TVID_NK_MAX + 2) + 88 reals,
- * 15 words and 3 bools, padded), caller-owned.
+ * root, independent of the data otherwise; the pipeline steps it through tvid_iv_step_valid(),
+ * without the input checks it has already made. Instruction counts and code size on the
+ * Cortex-M4F: ASSURANCE.md, the cost table (written by make target-cost); on the host:
+ * BENCHMARKS.md. Memory: sizeof(tvid_iv_t), 2 (TVID_NK_MAX + 2) + 88 reals, 15 words and
+ * 3 bools, padded; caller-owned.
  */
 #ifndef TVID_IV_H
 #define TVID_IV_H

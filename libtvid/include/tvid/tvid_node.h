@@ -111,9 +111,11 @@ typedef struct
  */
 typedef void (*tvid_node_emit_fn)(void *ctx, const tvid_can_frame_t *frames, size_t n);
 
-/** Node instance; treat as opaque. Caller-owned (static storage: it is large). About 52 kB in
- * double with the default capacities (49.6 kB of it the pipeline, mostly the MA windows), 2.8 kB
- * of its own; the float build on the Cortex-M4F: see ASSURANCE.md, "Cost on the target". */
+/** Node instance; treat as opaque. Caller-owned (static storage: it is large). Memory:
+ * sizeof(tvid_node_t) = a tvid_pipeline_t (mostly its TVID_DETECTORS_MAX x TVID_MA_LEN_MAX
+ * reals of MA windows) + 3 x 256 floats and 256 bytes of slots + TVID_NODE_BURST_SIGMA_LEN
+ * frames + a tvid_pipeline_output_t + counters; the float build's size on the Cortex-M4F:
+ * ASSURANCE.md, the cost table. */
 typedef struct
 {
     tvid_node_config_t cfg;
@@ -143,8 +145,9 @@ typedef struct
      * deepest call chain of tvid_node_rx() within the library's 512 B stack budget). */
     tvid_pipeline_output_t out;                  /**< pipeline output of that sample */
     tvid_can_frame_t burst[TVID_NODE_BURST_SIGMA_LEN]; /**< the frames given to emit */
-    /* Last: the pipeline is 26 kB, and what follows it would sit beyond the 4 kB reach of the
-     * Cortex-M's load/store offsets (every access to the slots cost an address computation). */
+    /* Last: the pipeline (its MA windows) is far larger than the 4 kB reach of the Cortex-M's
+     * load/store offsets, and what followed it would sit beyond (every access to the slots an
+     * address computation). */
     tvid_pipeline_t pl;
 } tvid_node_t;
 

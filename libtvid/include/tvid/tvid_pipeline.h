@@ -46,8 +46,9 @@
  * from the RLS covariance and an online noise-variance estimate, and the converging flag,
  * set while a watched sigma is above its level relative to its parameter: the start-up
  * transient is then flagged instead of published as an estimate. The detectors are not
- * affected unless gated. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md
- * gives the Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it.
+ * affected unless gated. Cost: four more tvid_d2c() per estimating sample (tvid_sigma.h;
+ * instruction counts on the Cortex-M4F: ASSURANCE.md, the cost table); memory
+ * sizeof(tvid_sigma_t) in the instance, no stack for it.
  * Built unless TVID_WITH_SIGMA is 0 (tvid_common.h): then tvid_pipeline_init() rejects
  * cfg.sigma.enabled (and so any gate) with TVID_ERR_ARGUMENT.
  *
