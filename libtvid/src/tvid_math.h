@@ -35,7 +35,12 @@
  * pipeline's ft line, the detectors' windows) advances and looks back through it. */
 static inline uint32_t tvid_ring_wrap(uint32_t i, uint32_t len)
 {
-    return (i >= len) ? (i - len) : i;
+    uint32_t j = i;
+    if (j >= len)
+    {
+        j -= len;
+    }
+    return j;
 }
 
 /* isfinite() is a macro on every C99 libm; wrap it so call sites read as bool. */
