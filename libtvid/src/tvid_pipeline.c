@@ -297,8 +297,8 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     if (pl->cfg.sigma.enabled)
     {
         /* the uncertainty (tvid_sigma.c) and the gates, off the paper's path */
-        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, status == TVID_OK, u, o->theta,
-                                         pl->cfg.t_s, &o->params, o->sigma, &o->converging);
+        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, status == TVID_OK, o->theta, pl->cfg.t_s,
+                                         &o->params, o->sigma, &o->converging);
         watching &= ~shut_gates(pl, o);
     }
 #endif

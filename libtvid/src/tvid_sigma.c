@@ -229,22 +229,34 @@ bool tvid_sigma_within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid,
 }
 
 uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, bool accepted,
-                        tvid_real_t u, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
-                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
+                        const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *params,
+                        tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging)
 {
     uint8_t ok = 0U;
     if ((s != NULL) && (cfg != NULL) && (rls != NULL) && (theta != NULL) && (params != NULL) && (sigma != NULL) &&
         (converging != NULL))
     {
+        const bool estimating = accepted && tvid_rls_estimating(rls);
         uint8_t rows = 0U;
         tvid_real_t c = TVID_R(0.0);
-        if (accepted && tvid_rls_estimating(rls))
+        if (accepted)
         {
-            tvid_sigma_observe(s, rls, u);
-            if (tvid_sigma_scale(s, &c) == TVID_OK)
+            /* The next update's regressor, parked in the probe's scratch while the residual uses
+             * the current one (s->phi); its first entry is -u(k), the stick just taken. */
+            (void)tvid_rls_regressor(rls, s->probe_theta);
+            if (estimating)
             {
-                rows = tvid_sigma_jacobian(theta, t_s, params, s->jac, s->probe_theta, &s->probe);
+                tvid_sigma_observe(s, rls, -s->probe_theta[0]);
             }
+            for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
+            {
+                s->phi[i] = s->probe_theta[i]; /* kept before the Jacobian's probes overwrite it */
+                s->theta_prior[i] = rls->theta[i];
+            }
+        }
+        if (estimating && (tvid_sigma_scale(s, &c) == TVID_OK))
+        {
+            rows = tvid_sigma_jacobian(theta, t_s, params, s->jac, s->probe_theta, &s->probe);
         }
         if (rows != 0U)
         {
@@ -258,15 +270,6 @@ uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const t
             conv = ((cfg->watch & (1U << i)) != 0U) && !within(sigma, ok, params, i, cfg->level[i]);
         }
         *converging = conv;
-        if (accepted)
-        {
-            /* what the next update's residuals need (a rejected sample changes nothing) */
-            (void)tvid_rls_regressor(rls, s->phi);
-            for (uint32_t i = 0U; i < TVID_RLS_NPARAM; i++)
-            {
-                s->theta_prior[i] = rls->theta[i];
-            }
-        }
     }
     return ok;
 }

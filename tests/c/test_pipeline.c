@@ -1340,13 +1340,13 @@ static void test_sigma_guards(void)
     tvid_sigma_config_default(&sc);
     bool conv = false;
     const tvid_real_t th[4] = {(tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0};
-    CHECK_EQ_INT(tvid_sigma_step(NULL, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, NULL, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, NULL, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, NULL, (tvid_real_t)0.01, &at, sig, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, NULL, sig, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, NULL, &conv), 0U);
-    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, (tvid_real_t)0, th, (tvid_real_t)0.01, &at, sig, NULL), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(NULL, &sc, &r, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, NULL, &r, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, NULL, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, NULL, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, NULL, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, &at, NULL, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, &at, sig, NULL), 0U);
     CHECK(!conv);
 }
 #endif /* TVID_WITH_SIGMA */

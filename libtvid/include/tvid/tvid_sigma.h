@@ -171,9 +171,9 @@ bool tvid_sigma_within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid,
                        uint32_t param, tvid_real_t rel);
 
 /**
- * @brief One sample of the uncertainty, after the tvid_rls_step() of @p rls that took stick @p u
- * (@p accepted: it returned TVID_OK). When that sample updated theta (tvid_rls_estimating()):
- * tvid_sigma_observe(), tvid_sigma_scale(), and, once N_eff >= 5, the Jacobian at @p theta (the
+ * @brief One sample of the uncertainty, after the tvid_rls_step() of @p rls (@p accepted: it
+ * returned TVID_OK). When that sample updated theta (tvid_rls_estimating()): tvid_sigma_observe()
+ * with the stick it took, tvid_sigma_scale(), and, once N_eff >= 5, the Jacobian at @p theta (the
  * estimate the retrieval saw: the RLS's, or another estimator's where it stands in) with
  * @p params = tvid_d2c(@p theta, @p t_s), and P of @p rls mapped through it into @p sigma. Then
  * *@p converging: some watched parameter (cfg->watch) is not tvid_sigma_within() its level.
@@ -185,8 +185,8 @@ bool tvid_sigma_within(const tvid_real_t sigma[TVID_PARAM_COUNT], uint8_t valid,
  * Cost: see the file comment; O(1), no allocation, no stack buffer (scratch is in @p s).
  */
 uint8_t tvid_sigma_step(tvid_sigma_t *s, const tvid_sigma_config_t *cfg, const tvid_rls_t *rls, bool accepted,
-                        tvid_real_t u, const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s,
-                        const tvid_d2c_t *params, tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging);
+                        const tvid_real_t theta[TVID_RLS_NPARAM], tvid_real_t t_s, const tvid_d2c_t *params,
+                        tvid_real_t sigma[TVID_PARAM_COUNT], bool *converging);
 
 #ifdef __cplusplus
 }
