@@ -1,9 +1,7 @@
 /* SPDX-License-Identifier: MIT */
 #include "tvid/tvid_pipeline.h"
 
-#include "tvid_iv_impl.h"
 #include "tvid_math.h"
-#include "tvid_pipeline_impl.h"
 
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 {
@@ -44,12 +42,10 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
          (cfg->n_detectors <= (uint32_t)TVID_DETECTORS_MAX);
     /* Validate every stage before writing anything, so a failure leaves pl untouched. */
     ok = ok && (tvid_rls_config_check(&cfg->rls) == TVID_OK);
-    /* The IV falls back on the ARX theta of the same sample: both must see the same model
-     * (nk), start together, and the IV must accept every sample the RLS accepts. */
+    /* The IV falls back on the ARX theta of the same sample: it takes the model (nk), the start
+     * and the input limit from cfg->rls (tvid_iv_init()). */
     ok = ok && ((cfg->estimator == TVID_ESTIMATOR_ARX) ||
-                ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK) &&
-                 (cfg->iv.nk == cfg->rls.nk) && (cfg->iv.start_sample == cfg->rls.start_sample) &&
-                 (cfg->iv.input_limit >= cfg->rls.input_limit)));
+                ((cfg->estimator == TVID_ESTIMATOR_IV) && (tvid_iv_config_check(&cfg->iv) == TVID_OK)));
     ok = ok && (tvid_sigma_config_check(&cfg->sigma) == TVID_OK);
 #if !TVID_WITH_SIGMA
     ok = ok && !cfg->sigma.enabled; /* the uncertainty is not built (tvid_common.h) */
@@ -66,7 +62,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
         (void)tvid_rls_init(&pl->rls, &cfg->rls);
         if (cfg->estimator == TVID_ESTIMATOR_IV)
         {
-            (void)tvid_iv_init(&pl->iv, &cfg->iv);
+            (void)tvid_iv_init(&pl->iv, &cfg->iv, &cfg->rls);
         }
         for (uint32_t i = 0U; i < cfg->n_detectors; i++)
         {
@@ -169,8 +165,8 @@ static void latched_detections(const tvid_pipeline_t *pl, tvid_pipeline_output_t
 /* TVID_ESTIMATOR_IV, an accepted sample: step the IV (with ft) or flush it (without), and
  * return the estimate the retrieval sees: the IV's where it updated, else the ARX one.
  * tvid_iv_step_valid(), not tvid_iv_step(): the IV accepts every sample tvid_rls accepted
- * (same input_limit, ft checked before), so its input checks and its output copy (about 70
- * instructions a sample on the M4F) would only repeat what is known here. It returns the
+ * (same input_limit, ft checked before), so its input checks and its output copy would only
+ * repeat what is known here. It returns the
  * estimate tvid_iv_step() would output on UPDATED (iv.theta, or the held one with the hold
  * option), and on any other event the fallback, the ARX theta the retrieval sees anyway. */
 static const tvid_real_t *step_iv(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
@@ -215,6 +211,23 @@ static void detect(tvid_pipeline_t *pl, tvid_status_t status, uint32_t watching,
     }
 }
 
+#if TVID_WITH_SIGMA
+/* The detectors' gates at one sample whose uncertainty is in @p o: bit i set for each detector
+ * whose gate is shut (det_gate[i] > 0 and its parameter's sigma missing or above det_gate[i] |p|;
+ * TL: Ke's or Kedot's, each against its own gain): it is to see this sample as missing. */
+static uint32_t shut_gates(const tvid_pipeline_t *pl, const tvid_pipeline_output_t *o)
+{
+    uint32_t shut = 0U;
+    for (uint32_t i = 0U; i < pl->cfg.n_detectors; i++)
+    {
+        const bool open =
+            tvid_sigma_gate_open(pl->cfg.det_param[i], pl->cfg.det_gate[i], &o->params, o->sigma, o->sigma_valid);
+        shut |= open ? 0U : (1U << i);
+    }
+    return shut;
+}
+#endif
+
 /* tvid_pipeline_step() (ft 0, has_ft false) and tvid_pipeline_step_ft() with a non-null
  * output. A rejected ft takes the estimator's own rejection path (a non-finite e): nothing
  * advances, the rejection is counted and o is written as for any rejected sample. */
@@ -243,7 +256,7 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     o->estimating = (status == TVID_OK) && pl->rls.last_updated; /* tvid_rls_estimating(), inline */
     const tvid_real_t *theta = pl->rls.theta;
     o->iv_event = TVID_IV_IDLE;
-    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_pipeline_sigma() overwrites them */
+    o->sigma[0] = TVID_R(0.0); /* the uncertainty off; tvid_sigma_step() overwrites them */
     o->sigma[1] = TVID_R(0.0);
     o->sigma[2] = TVID_R(0.0);
     o->sigma[3] = TVID_R(0.0);
@@ -275,8 +288,10 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
 #if TVID_WITH_SIGMA
     if (pl->cfg.sigma.enabled)
     {
-        /* the uncertainty and the gates live in tvid_sigma.c, off the paper's path */
-        watching &= ~tvid_pipeline_sigma(pl, status, o);
+        /* the uncertainty (tvid_sigma.c) and the gates, off the paper's path */
+        o->sigma_valid = tvid_sigma_step(&pl->sig, &pl->cfg.sigma, &pl->rls, status == TVID_OK, o->theta, pl->cfg.t_s,
+                                         &o->params, o->sigma, &o->converging);
+        watching &= ~shut_gates(pl, o);
     }
 #endif
     detect(pl, status, watching, o);
@@ -319,8 +334,7 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
     if ((pl != NULL) && (ft != NULL) && (lag < pl->ft_held))
     {
         /* lag < ft_held <= TVID_PIPELINE_FT_LEN = TVID_RLS_DELAY_LEN, and e_head < that length */
-        const uint32_t idx = (pl->rls.e_head + TVID_PIPELINE_FT_LEN) - lag;
-        *ft = pl->ft_line[(idx >= TVID_PIPELINE_FT_LEN) ? (idx - TVID_PIPELINE_FT_LEN) : idx];
+        *ft = pl->ft_line[tvid_ring_wrap((pl->rls.e_head + TVID_PIPELINE_FT_LEN) - lag, TVID_PIPELINE_FT_LEN)];
         status = TVID_OK;
     }
     return status;

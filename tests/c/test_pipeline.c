@@ -490,10 +490,6 @@ static void test_config_validation(void)
     BAD(c->rls.p0 = (tvid_real_t)NAN, "rls p0 NaN");
     BAD((c->n_detectors = 4U, c->det[3].ma_len = 0U), "detector 3 of 4 invalid");
     BAD(c->estimator = (tvid_estimator_t)2, "unknown estimator");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.nk = c->rls.nk + 1U), "IV nk != RLS nk");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.start_sample = 0U), "IV start != RLS start");
-    BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.input_limit = c->rls.input_limit / (tvid_real_t)2),
-        "IV input limit below the RLS's");
     BAD((c->estimator = TVID_ESTIMATOR_IV, c->iv.lambda = (tvid_real_t)0), "IV lambda 0");
 #undef BAD
     for (int i = 0; i < n; i++)
@@ -752,7 +748,7 @@ static void test_iv_estimator(void)
     CHECK_STATUS(tvid_pipeline_init(&pl, &c), TVID_OK);
     CHECK_STATUS(tvid_pipeline_init(&arx, &c_arx), TVID_OK);
     CHECK_STATUS(tvid_rls_init(&rls, &c.rls), TVID_OK);
-    CHECK_STATUS(tvid_iv_init(&iv, &c.iv), TVID_OK);
+    CHECK_STATUS(tvid_iv_init(&iv, &c.iv, &c.rls), TVID_OK);
     arx_gen_t g;
     gen_init(&g, theta_vec, c.rls.nk, 77ULL);
     long bad_theta = 0;
@@ -1264,10 +1260,15 @@ static void test_sigma_guards(void)
     CHECK_STATUS(tvid_sigma_scale(NULL, &c), TVID_ERR_ARGUMENT);
     CHECK_STATUS(tvid_sigma_scale(&s, NULL), TVID_ERR_ARGUMENT);
     /* an overflowing residual restarts the estimate instead of poisoning it for good */
-    s.u2 = (tvid_real_t)2;
+    r.u_prev[0] = (tvid_real_t)2;
     r.u_prev[1] = (tvid_real_t)2;
-    r.e_line[TVID_RLS_DELAY_LEN - 1U] = (tvid_real_t)-2; /* phi = (-2 -2 -2 -2): no cancellation */
-    r.e_line[TVID_RLS_DELAY_LEN - 2U] = (tvid_real_t)-2;
+    r.e_line[0] = (tvid_real_t)-2; /* e(k+1-nk) with nk 1: phi = (-2 -2 -2 -2), no cancellation */
+    r.e_line[TVID_RLS_DELAY_LEN - 1U] = (tvid_real_t)-2;
+    CHECK_STATUS(tvid_rls_regressor(&r, s.phi), TVID_OK); /* what tvid_sigma_step() keeps */
+    CHECK((s.phi[0] <= (tvid_real_t)-2) && (s.phi[1] <= (tvid_real_t)-2) && (s.phi[2] <= (tvid_real_t)-2) &&
+          (s.phi[3] <= (tvid_real_t)-2));
+    CHECK_STATUS(tvid_rls_regressor(NULL, s.phi), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_rls_regressor(&r, NULL), TVID_ERR_ARGUMENT);
     for (uint32_t i = 0U; i < 4U; i++)
     {
         s.theta_prior[i] = (tvid_real_t)1e30;
@@ -1323,6 +1324,30 @@ static void test_sigma_guards(void)
     /* an overflowing quadratic form gives no sigma either */
     CHECK_EQ_INT(tvid_sigma_map(&s, (TVID_REAL_IS_FLOAT != 0) ? (tvid_real_t)3e38 : (tvid_real_t)1.7e308, 0x01U, sig),
                  0U);
+    /* the rule of the converging flag and the gates: valid, and sigma <= rel |p| */
+    tvid_d2c_t at;
+    memset(&at, 0, sizeof at);
+    at.kedot = (tvid_real_t)-4;
+    sig[1] = (tvid_real_t)2;
+    CHECK(tvid_sigma_within(sig, 0x02U, &at, 1U, (tvid_real_t)0.5));
+    CHECK(!tvid_sigma_within(sig, 0x02U, &at, 1U, (tvid_real_t)0.25));
+    CHECK(!tvid_sigma_within(sig, 0x01U, &at, 1U, (tvid_real_t)1)); /* no value */
+    CHECK(!tvid_sigma_within(NULL, 0x02U, &at, 1U, (tvid_real_t)1));
+    CHECK(!tvid_sigma_within(sig, 0x02U, NULL, 1U, (tvid_real_t)1));
+    CHECK(!tvid_sigma_within(sig, 0xFFU, &at, TVID_PARAM_COUNT, (tvid_real_t)1));
+    /* a null argument of the step: nothing written, no sigma */
+    tvid_sigma_config_t sc;
+    tvid_sigma_config_default(&sc);
+    bool conv = false;
+    const tvid_real_t th[4] = {(tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0, (tvid_real_t)0};
+    CHECK_EQ_INT(tvid_sigma_step(NULL, &sc, &r, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, NULL, &r, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, NULL, true, th, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, NULL, (tvid_real_t)0.01, &at, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, NULL, sig, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, &at, NULL, &conv), 0U);
+    CHECK_EQ_INT(tvid_sigma_step(&s, &sc, &r, true, th, (tvid_real_t)0.01, &at, sig, NULL), 0U);
+    CHECK(!conv);
 }
 #endif /* TVID_WITH_SIGMA */
 

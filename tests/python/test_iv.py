@@ -24,8 +24,10 @@ def run_iv(e, u, ft, fallback, precision="double"):
     ffi, lib = b.ffi, b.lib
     cfg = ffi.new("tvid_iv_config_t *")
     lib.tvid_iv_config_default(cfg)
+    arx = ffi.new("tvid_rls_config_t *")
+    lib.tvid_rls_config_default(arx)
     iv = ffi.new("tvid_iv_t *")
-    assert lib.tvid_iv_init(iv, cfg) == lib.TVID_OK
+    assert lib.tvid_iv_init(iv, cfg, arx) == lib.TVID_OK
     out = ffi.new("tvid_iv_output_t *")
     fb = ffi.new("tvid_real_t[4]")
     n = len(e)
@@ -71,7 +73,8 @@ def post_bias(run, theta):
 
 
 def test_c_defaults_are_the_oracles_constants():
-    """tvid_iv_config_default() gives what iv_oracle.py states (it reads nothing from libtvid)."""
+    """tvid_iv_config_default() (and, for the model and the start, tvid_rls_config_default(),
+    which the IV takes them from) give what iv_oracle.py states (it reads nothing from libtvid)."""
     ffi, lib = _libtvid_f64.ffi, _libtvid_f64.lib
     cfg = ffi.new("tvid_iv_config_t *")
     lib.tvid_iv_config_default(cfg)
@@ -80,7 +83,9 @@ def test_c_defaults_are_the_oracles_constants():
                                                                             o.THETA_LIMIT, o.Z_MIN)
     assert tuple(cfg.theta0) == o.THETA0 and tuple(cfg.theta_aux0) == o.THETA_AUX0
     assert (cfg.lambda_ce, cfg.p0_ce, tuple(cfg.ce0), cfg.guard) == (o.LAMBDA_CE, o.P0_CE, o.CE0, o.GUARD)
-    assert (cfg.nk, cfg.start_sample) == (o.NK, o.START)
+    rls = ffi.new("tvid_rls_config_t *")      # the IV's model and start come from the RLS's
+    lib.tvid_rls_config_default(rls)
+    assert (rls.nk, rls.start_sample) == (o.NK, o.START)
     assert (cfg.boost_lambda, cfg.boost_samples, cfg.hold) == (0.0, 300, False)
 
 

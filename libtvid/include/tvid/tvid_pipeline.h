@@ -46,8 +46,9 @@
  * from the RLS covariance and an online noise-variance estimate, and the converging flag,
  * set while a watched sigma is above its level relative to its parameter: the start-up
  * transient is then flagged instead of published as an estimate. The detectors are not
- * affected unless gated. Cost: four more tvid_d2c() per estimating sample (docs/ESTIMATORS.md
- * gives the Cortex-M4F figures); memory sizeof(tvid_sigma_t) in the instance, no stack for it.
+ * affected unless gated. Cost: four more tvid_d2c() per estimating sample (tvid_sigma.h;
+ * instruction counts on the Cortex-M4F: ASSURANCE.md, the cost table); memory
+ * sizeof(tvid_sigma_t) in the instance, no stack for it.
  * Built unless TVID_WITH_SIGMA is 0 (tvid_common.h): then tvid_pipeline_init() rejects
  * cfg.sigma.enabled (and so any gate) with TVID_ERR_ARGUMENT.
  *
@@ -86,10 +87,9 @@ typedef struct
 {
     tvid_rls_config_t rls;
     tvid_estimator_t estimator;                      /**< TVID_ESTIMATOR_ARX (default) or _IV */
-    tvid_iv_config_t iv;                             /**< IV settings (used with TVID_ESTIMATOR_IV);
-                                                          with it nk and start_sample must equal
-                                                          rls's and input_limit be >= rls's
-                                                          (default: tvid_iv_config_default()) */
+    tvid_iv_config_t iv;                             /**< IV settings (used with TVID_ESTIMATOR_IV;
+                                                          default: tvid_iv_config_default()); its
+                                                          model (nk), start and input limit are rls's */
     tvid_real_t t_s;                                 /**< sample time [s], > 0 (0.01) */
     uint32_t detect_start;                           /**< first sample index the detectors see */
     uint32_t n_detectors;                            /**< 0..TVID_DETECTORS_MAX */
