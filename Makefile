@@ -78,7 +78,7 @@ $(VENV)/.venv-ok: $(LOCK)
 
 # Editable install: Python edits are live; C/C++ edits re-run this rule (compiles the cffi modules).
 $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
-	$(PY) -m pip install -q --no-build-isolation -c $(LOCK) -e "./host_tools[test]"
+	$(PY) -m pip install -q --no-build-isolation -c $(LOCK) -e "./host_tools[test,dist]"
 	rm -rf host_tools/build host_tools/tvid.egg-info
 	touch $@
 

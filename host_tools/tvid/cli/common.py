@@ -8,6 +8,7 @@ import json
 from dataclasses import replace
 from typing import Dict, List, Sequence
 
+from tvid.experiment.executor import Executor, make_executor
 from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, TvidError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
@@ -30,6 +31,26 @@ def write_json(path: str, obj) -> None:
     with open(path, "w", encoding="utf-8") as fh:
         json.dump(obj, fh, indent=2)
         fh.write("\n")
+
+
+def add_sweep_args(g) -> None:
+    """``--jobs`` and ``--scheduler``: where a sweep's independent work items run."""
+    g.add_argument("--jobs", type=int, default=2, metavar="N",
+                   help="worker processes (default: %(default)s; 1 = in-process)")
+    g.add_argument("--scheduler", metavar="ADDRESS",
+                   help="run the work items on the Dask cluster of this scheduler (e.g. "
+                        "tcp://host:8786; needs tvid[dist]) instead of --jobs local processes; "
+                        "the results are the same")
+
+
+def executor_from_args(args) -> Executor:
+    """The executor of ``--jobs`` / ``--scheduler`` (a context manager)."""
+    if args.jobs < 1:
+        raise CliError(f"--jobs must be at least 1, got {args.jobs}")
+    try:
+        return make_executor(args.jobs, getattr(args, "scheduler", None))
+    except (RuntimeError, OSError, TimeoutError, ValueError) as exc:
+        raise CliError(f"--scheduler {args.scheduler}: {exc}") from None
 
 
 def add_rls_args(p: argparse.ArgumentParser) -> None:

@@ -7,7 +7,7 @@ import os
 import time
 from typing import List, Optional, Sequence
 
-from tvid.cli.common import CliError
+from tvid.cli.common import CliError, add_sweep_args, executor_from_args
 from tvid.experiment.report import check_targets, text_tables, write_report
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, Setting, load_setting, parse_detect_from,
                                     run_experiment)
@@ -33,8 +33,7 @@ def add_protocol_args(p, with_seed: bool = True, cohort: str = "stationary") -> 
     g.add_argument("--detect-from", default=str(DEFAULT_DETECT_FROM), metavar="S|window",
                    help="detectors watch from S seconds after the start of every recording, or "
                         "'window' = from each run's measurement window (default: %(default)s)")
-    g.add_argument("--jobs", type=int, default=2, metavar="N",
-                   help="worker processes (default: %(default)s; 1 = in-process)")
+    add_sweep_args(g)
     g.add_argument("--precision", choices=("double", "float"), default="double",
                    help="libtvid build (default: %(default)s)")
     g.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
@@ -109,8 +108,9 @@ def run_and_report(args, prog: str, verbose: bool) -> int:
         os.makedirs(args.out_dir, exist_ok=True)
     except OSError as exc:
         raise CliError(f"cannot create output directory {args.out_dir}: {exc.strerror or exc}") from None
-    exp = run_experiment(cohort, settings, jobs=args.jobs, detect_from=detect_from, on=args.score_on,
-                         progress=not args.no_progress, precision=args.precision)
+    with executor_from_args(args) as ex:
+        exp = run_experiment(cohort, settings, detect_from=detect_from, on=args.score_on,
+                             progress=not args.no_progress, precision=args.precision, executor=ex)
     if verbose:
         for name, ev in exp.evaluations.items():
             print(text_tables(ev, f"\n{name} hyperparameters (cohort seed {cohort.seed}, "
@@ -128,8 +128,8 @@ def run_and_report(args, prog: str, verbose: bool) -> int:
     wall = time.perf_counter() - t0
     print(f"wrote {files[0]} (+ {len(files) - 1} files in {args.out_dir})")
     print(f"{exp.n_runs} runs ({len(exp.records)} protocol + {len(exp.refs)} reference) in "
-          f"{wall:.2f} s wall time: {exp.n_runs / wall:.1f} runs/s ({exp.jobs} worker"
-          f"{'s' if exp.jobs > 1 else ''}; identification {exp.timings['identify_total']:.2f} s)")
+          f"{wall:.2f} s wall time: {exp.n_runs / wall:.1f} runs/s ({ex.where}; "
+          f"identification {exp.timings['identify_total']:.2f} s)")
     return 0
 
 

@@ -5,7 +5,7 @@ from __future__ import annotations
 
 import argparse
 
-from tvid.cli.common import EXIT_OK, CliError, write_json
+from tvid.cli.common import EXIT_OK, CliError, add_sweep_args, executor_from_args, write_json
 from tvid.experiment.identify_eval import (RATIOS, REMNANT_MODELS, TRACKING, estimators, format_evaluation,
                                            run_evaluation, to_json)
 
@@ -19,9 +19,11 @@ def _cmd(args) -> int:
         raise CliError("--iv-boost must be in [0, 1] (0: off)")
     if args.iv_boost_samples < 0:
         raise CliError("--iv-boost-samples must be at least 0")
-    ev = run_evaluation(n_pilots=args.pilots, seed=args.seed, models=args.remnant, ratios=args.ratio,
-                        precision=args.precision,
-                        configs=estimators(args.iv_boost, args.iv_boost_samples, args.iv_hold))
+    with executor_from_args(args) as ex:
+        ev = run_evaluation(n_pilots=args.pilots, seed=args.seed, models=args.remnant, ratios=args.ratio,
+                            precision=args.precision,
+                            configs=estimators(args.iv_boost, args.iv_boost_samples, args.iv_hold),
+                            executor=ex, progress=not args.no_progress)
     print(f"tvid identify-eval: {len(ev.runs)} runs (seed {args.seed}, {args.pilots} pilots per remnant "
           f"model, ratio and condition), estimators {', '.join(ev.names)}, {args.precision}\n")
     print(format_evaluation(ev))
@@ -58,4 +60,6 @@ def add_parser(sub) -> None:
                    help="IV-T: output the last plausible estimate where an update leaves an "
                         "implausible one (default: on)")
     p.add_argument("--json", metavar="PATH", help="also write every cell as JSON")
+    add_sweep_args(p)
+    p.add_argument("--no-progress", action="store_true", help="no progress bar on stderr")
     p.set_defaults(func=_cmd)

@@ -4,17 +4,17 @@ from __future__ import annotations
 
 import json
 import math
-import multiprocessing as mp
 import os
 import time
 from typing import Optional
 
-from tvid.cli.common import CliError
+from tvid.cli.common import CliError, executor_from_args
 from tvid.cli.experiment import add_protocol_args, cohort_from_args, command_line, detect_from_args
 from tvid.experiment.generalise import (best_header, best_rows, generalisation, pairing_header,
                                         matrix_header, matrix_rows, pairing_rows, reference_header,
                                         reference_rows)
 from tvid.experiment.report import check_targets, write_report
+from tvid.experiment.executor import make_executor
 from tvid.experiment.runner import ESTIMATORS, default_setting, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
 from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
@@ -41,52 +41,11 @@ def _cmd_tune(args) -> int:
     extra = list(dict.fromkeys(x for x in args.extra_test_seeds if x != args.test_seed))
     if args.train_seed in extra:
         raise CliError("--extra-test-seeds must not contain the training seed")
-    kw = dict(jobs=args.jobs, detect_from=detect_from, on=args.score_on,
-              progress=not args.no_progress, precision=args.precision)
-    tkw = dict(fp_weight=args.fp_weight, on=args.score_on, lag_constraint=args.lag_constraint,
-               lag_margin=args.lag_margin)
-    # The training cohort (--cohort) and, for the generalisation matrix, a second training
-    # cohort (--gen-cohort, default "mixed": several pilot/remnant models, so that each can be
-    # left out of training); each is tested on its own spec's other seeds and on the other's.
-    specs = [args.cohort] + ([args.gen_cohort] if args.gen_cohort not in ("none", args.cohort) else [])
-    # Held-out cohorts whose gains drift with a correlation below 1 (--corr-cohorts), at the
-    # test seed: scored by every matrix, never trained on.
-    corr_specs = [c for c in dict.fromkeys(args.corr_cohorts) if c != "none" and c not in specs]
-    # Each run is simulated once and identified by every estimator (--estimators); the first
-    # gives the train/test tables and tuned.json, each gets its generalisation matrices.
-    ests = list(dict.fromkeys(args.estimators))
-    exps = {e: {} for e in ests}
-    for sp in specs:
-        args_sp = _with_cohort(args, sp)
-        for seed in [args.train_seed, args.test_seed] + extra:
-            for e, res in run_experiments(cohort_from_args(args_sp, seed), ests, **kw).items():
-                exps[e].setdefault(sp, {})[seed] = res
-    for sp in corr_specs:
-        for e, res in run_experiments(cohort_from_args(_with_cohort(args, sp), args.test_seed), ests,
-                                      **kw).items():
-            exps[e].setdefault(sp, {})[args.test_seed] = res
+    with executor_from_args(args) as ex:
+        out, exps, keys = _sweep(args, ex, detect_from, extra)
+    ests = list(exps)
     first = exps[ests[0]]
     train, test = first[args.cohort][args.train_seed], first[args.cohort][args.test_seed]
-    keys = [(e, sp) for e in ests for sp in specs]
-    _JOB.update(exps=exps, specs=specs, corr_specs=corr_specs, seeds=[args.test_seed] + extra,
-                train_seed=args.train_seed, tkw=tkw)
-    out = {}
-    try:
-        if args.jobs > 1 and len(keys) > 1 and "fork" in mp.get_all_start_methods():
-            # The matrices are independent: tuned and judged in forked workers that read the
-            # identified runs from this process's memory (the cohorts with leave-one-model-out
-            # folds first, the longest jobs). Single-process: one memo for every matrix.
-            order = sorted(keys, key=lambda k: -len({r.spec.participant.model
-                                                      for r in exps[k[0]][k[1]][args.train_seed].records}))
-            with mp.get_context("fork").Pool(min(args.jobs, len(keys))) as pool:
-                for k, tr, g in pool.imap_unordered(_matrix, order):
-                    out[k] = (tr, g)
-        else:
-            memo: dict = {}
-            for k in keys:
-                out[k] = _matrix(k, memo, progress=not args.no_progress and k == keys[0])[1:]
-    finally:
-        _JOB.clear()
     tres = out[(ests[0], args.cohort)][0]
     gens = [out[k][1] for k in keys]
     for exp in (train, test):
@@ -142,16 +101,10 @@ def _cmd_tune(args) -> int:
             reps = [(os.path.join(args.out_dir, name), exp,
                      experiment_command(args, exp.cohort.seed, p_json), not args.no_plots)
                     for name, exp in (("train", train), ("test", test))]
-            if args.jobs > 1 and "fork" in mp.get_all_start_methods():
-                # the two reports (mostly their figures) in two forked workers
-                _JOB.update(reports=reps)
-                try:
-                    with mp.get_context("fork").Pool(min(args.jobs, len(reps))) as pool:
-                        files += pool.map(_report, range(len(reps)))
-                finally:
-                    _JOB.clear()
-            else:
-                files += [_report(i, reps) for i in range(len(reps))]
+            # the two reports (mostly their figures) in two local processes: they write here
+            # even when the runs went to a Dask cluster
+            with make_executor(min(args.jobs, len(reps))) as local:
+                files += local.map(_report, range(len(reps)), shared=reps)
         wall = time.perf_counter() - t0
         p_md = os.path.join(args.out_dir, "tune.md")
         with open(p_md, "w", encoding="utf-8") as fh:
@@ -173,14 +126,58 @@ def _cmd_tune(args) -> int:
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
 
-_JOB: dict = {}      # what the matrix workers read (set before they fork, cleared after)
+def _sweep(args, ex, detect_from, extra):
+    """The identified cohorts (every run on ``ex``) and each estimator x training cohort's tuned
+    setting and generalisation matrix: (matrices by key, experiments, keys)."""
+    kw = dict(detect_from=detect_from, on=args.score_on, progress=not args.no_progress,
+              precision=args.precision, executor=ex)
+    tkw = dict(fp_weight=args.fp_weight, on=args.score_on, lag_constraint=args.lag_constraint,
+               lag_margin=args.lag_margin)
+    # The training cohort (--cohort) and, for the generalisation matrix, a second training
+    # cohort (--gen-cohort, default "mixed": several pilot/remnant models, so that each can be
+    # left out of training); each is tested on its own spec's other seeds and on the other's.
+    specs = [args.cohort] + ([args.gen_cohort] if args.gen_cohort not in ("none", args.cohort) else [])
+    # Held-out cohorts whose gains drift with a correlation below 1 (--corr-cohorts), at the
+    # test seed: scored by every matrix, never trained on.
+    corr_specs = [c for c in dict.fromkeys(args.corr_cohorts) if c != "none" and c not in specs]
+    # Each run is simulated once and identified by every estimator (--estimators); the first
+    # gives the train/test tables and tuned.json, each gets its generalisation matrices.
+    ests = list(dict.fromkeys(args.estimators))
+    exps = {e: {} for e in ests}
+    for sp in specs:
+        args_sp = _with_cohort(args, sp)
+        for seed in [args.train_seed, args.test_seed] + extra:
+            for e, res in run_experiments(cohort_from_args(args_sp, seed), ests, **kw).items():
+                exps[e].setdefault(sp, {})[seed] = res
+    for sp in corr_specs:
+        for e, res in run_experiments(cohort_from_args(_with_cohort(args, sp), args.test_seed), ests,
+                                      **kw).items():
+            exps[e].setdefault(sp, {})[args.test_seed] = res
+    keys = [(e, sp) for e in ests for sp in specs]
+    job = dict(exps=exps, specs=specs, corr_specs=corr_specs, seeds=[args.test_seed] + extra,
+               train_seed=args.train_seed, tkw=tkw)
+    out = {}
+    if ex.workers > 1 and len(keys) > 1:
+        # The matrices are independent: tuned and judged by the executor's workers, which get
+        # the identified runs once (forked from this process's memory, or sent to each Dask
+        # worker), the cohorts with leave-one-model-out folds first, the longest jobs.
+        # Single-process: one memo for every matrix.
+        order = sorted(keys, key=lambda k: -len({r.spec.participant.model
+                                                  for r in exps[k[0]][k[1]][args.train_seed].records}))
+        for k, tr, g in ex.imap_unordered(_matrix, order, shared=job):
+            out[k] = (tr, g)
+    else:
+        memo: dict = {}
+        for k in keys:
+            out[k] = _matrix(k, job, memo, progress=not args.no_progress and k == keys[0])[1:]
+    return out, exps, keys
 
 
-def _matrix(key, memo: Optional[dict] = None, progress: bool = False):
+def _matrix(key, job: dict, memo: Optional[dict] = None, progress: bool = False):
     """One estimator x training cohort: the setting tuned on its training seed and its
     generalisation matrix (held-out seeds, the other training cohorts, the drift-correlation
     cohorts, leave-one-model-out)."""
-    j = _JOB
+    j = job
     e, sp = key
     exps, seeds = j["exps"][e], j["seeds"]
     tr_sp = exps[sp][j["train_seed"]]
@@ -193,9 +190,9 @@ def _matrix(key, memo: Optional[dict] = None, progress: bool = False):
                                         corr=corr, **j["tkw"])
 
 
-def _report(i: int, reps=None) -> str:
+def _report(i: int, reps) -> str:
     """Write the i-th of tune's train/test reports; its summary.md's path."""
-    out_dir, exp, command, plots = (_JOB["reports"] if reps is None else reps)[i]
+    out_dir, exp, command, plots = reps[i]
     return write_report(exp, out_dir, command, plots=plots)[0]
 
 

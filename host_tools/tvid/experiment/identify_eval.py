@@ -27,6 +27,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from tvid.experiment.executor import Executor, InProcess
 from tvid.lib.pipeline import Config, Pipeline
 from tvid.sim.plant import PilotParams, Scenario, simulate
 from tvid.tables import text_table
@@ -170,12 +171,32 @@ class Evaluation:
         return seen
 
 
+def _evaluate_item(item: Tuple[int, EvalRun], shared) -> Tuple[int, Dict[str, dict]]:
+    i, run = item
+    configs, precision = shared
+    return i, evaluate_run(run, configs, precision)
+
+
 def run_evaluation(n_pilots: int = 6, seed: int = 11, configs: Optional[Dict[str, Config]] = None,
                    models: Sequence[str] = tuple(REMNANT_MODELS), ratios: Sequence[float] = RATIOS,
-                   precision: str = "double") -> Evaluation:
+                   precision: str = "double", executor: Optional[Executor] = None,
+                   progress: bool = False) -> Evaluation:
+    """Every run of the population evaluated (:func:`evaluate_run`), one work item per run on
+    ``executor`` (default: in this process), with a progress bar on stderr."""
+    import sys
+
+    from tqdm import tqdm
+
     configs = estimators() if configs is None else configs
     runs = population(n_pilots, seed, models=models, ratios=ratios)
-    return Evaluation(runs, [evaluate_run(r, configs, precision) for r in runs], tuple(configs))
+    ex = InProcess() if executor is None else executor
+    figures: List[Optional[Dict[str, dict]]] = [None] * len(runs)
+    with tqdm(total=len(runs), desc="identify-eval", unit="run", file=sys.stderr,
+              disable=not progress, dynamic_ncols=True, leave=False) as bar:
+        for i, f in ex.imap_unordered(_evaluate_item, list(enumerate(runs)), shared=(configs, precision)):
+            figures[i] = f
+            bar.update(1)
+    return Evaluation(runs, figures, tuple(configs))   # type: ignore[arg-type]
 
 
 def _pct(x: float) -> str:

@@ -31,13 +31,13 @@ estimator asked for (the paper's RLS-ARX, the bias-free IV of docs/ESTIMATORS.md
 given the forcing function), one :class:`ExperimentResult` per estimator, each with the TICA
 centres of its own reference-run estimates.
 
-Runs are spread over ``jobs`` worker processes (fork where available) in chunks (each chunk
-simulated, then identified), with a tqdm progress bar on stderr.
+Runs are spread in chunks (each chunk simulated, then identified) over ``jobs`` worker processes
+(fork where available) or the workers of a Dask cluster (``executor``:
+:mod:`tvid.experiment.executor`), with a tqdm progress bar on stderr.
 """
 from __future__ import annotations
 
 import math
-import multiprocessing as mp
 import sys
 import time
 from dataclasses import asdict, dataclass, field, fields, replace
@@ -45,6 +45,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from tvid.experiment.executor import Executor, make_executor, pool_context
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
 from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector, gate_mask
@@ -283,17 +284,16 @@ def _identify_chunk(chunk) -> List[Tuple[int, List[RunRecord]]]:
     return [_identify(job, simr) for job, simr in zip(chunk, sims)]
 
 
-def _pool_context():
-    methods = mp.get_all_start_methods()
-    return mp.get_context("fork" if "fork" in methods else "spawn")
+_pool_context = pool_context     # the studies' own pools (tools/detectability.py, fa_per_hour.py)
 
 
 def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Sequence[Config]]], jobs: int = 2,
                   progress: bool = True, desc: str = "runs", precision: str = "double", pool=None,
-                  bar=None) -> List[List[RunRecord]]:
+                  bar=None, executor: Optional[Executor] = None) -> List[List[RunRecord]]:
     """Simulate and identify runs (in order), each once per config of its job: per run the list
     of records, one per config; ``jobs`` worker processes (1 = in-process), each given chunks
-    of runs to simulate together (:func:`_identify_chunk`)."""
+    of runs to simulate together (:func:`_identify_chunk`), through ``executor`` (its workers
+    set the chunking) or a ``multiprocessing`` ``pool``."""
     work = [(i, spec, tuple(cfgs), precision) for i, (spec, cfgs) in enumerate(jobs_list)]
     out: List[Optional[List[RunRecord]]] = [None] * len(work)
     own_bar = bar is None
@@ -302,14 +302,16 @@ def identify_runs(jobs_list: Sequence[Tuple[RunSpec, Sequence[Config]]], jobs: i
         bar = tqdm(total=len(work), desc=desc, unit="run", file=sys.stderr, disable=not progress,
                    dynamic_ncols=True, leave=False)
     # equal chunks of at most CHUNK runs, a multiple of the workers: none is left alone at the end
-    workers = max(1, jobs)
+    workers = max(1, executor.workers if executor is not None else jobs)
     n = -(-len(work) // (workers * CHUNK)) * workers if work else 0
     chunks = [work[i * len(work) // n:(i + 1) * len(work) // n] for i in range(n)]
     try:
-        if pool is None and jobs <= 1:
+        if executor is not None:
+            it = executor.imap_unordered(_identify_chunk, chunks)
+        elif pool is None and jobs <= 1:
             it = map(_identify_chunk, chunks)
         elif pool is None:
-            raise ValueError("jobs > 1 needs a pool (use run_experiment or pass one)")
+            raise ValueError("jobs > 1 needs a pool or an executor (use run_experiment or pass one)")
         else:
             it = pool.imap_unordered(_identify_chunk, chunks)
         for done in it:
@@ -485,20 +487,22 @@ class ExperimentResult:
 def run_experiment(cohort: Cohort, settings: Sequence[Setting] = (), jobs: int = 2,
                    detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
                    progress: bool = True, precision: str = "double",
-                   estimator: str = "arx") -> ExperimentResult:
+                   estimator: str = "arx", executor: Optional[Executor] = None) -> ExperimentResult:
     """Reference runs -> TICA centres -> protocol runs (paper detectors in the pipeline) ->
     evaluation of the paper setting and of each of ``settings``."""
     return run_experiments(cohort, (estimator,), settings, jobs, detect_from, on, progress,
-                           precision)[estimator]
+                           precision, executor)[estimator]
 
 
 def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
                     settings: Sequence[Setting] = (), jobs: int = 2,
                     detect_from: Optional[float] = DEFAULT_DETECT_FROM, on: str = "confirmation",
-                    progress: bool = True, precision: str = "double") -> Dict[str, ExperimentResult]:
+                    progress: bool = True, precision: str = "double",
+                    executor: Optional[Executor] = None) -> Dict[str, ExperimentResult]:
     """:func:`run_experiment` once per estimator on the same simulated runs (each run is
     simulated once and identified by every estimator; the TICA centres of each estimator come
-    from its own identification of the reference runs)."""
+    from its own identification of the reference runs). The runs go to ``executor`` when given
+    (a Dask cluster, a pool the caller keeps), else to ``jobs`` local processes."""
     t0 = time.perf_counter()
     estimators = list(dict.fromkeys(estimators))
     bad = [e for e in estimators if e not in ESTIMATORS]
@@ -526,19 +530,19 @@ def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
     from tqdm import tqdm
     bar = tqdm(total=len(refs_specs) + len(specs), desc=f"experiment (seed {cohort.seed})",
                unit="run", file=sys.stderr, disable=not progress, dynamic_ncols=True)
-    pool = _pool_context().Pool(jobs) if jobs > 1 else None
+    ex = make_executor(jobs) if executor is None else executor
+    jobs = ex.workers
     try:
         refs = identify_runs([(s, cfgs_for(s, None)) for s in refs_specs], jobs, progress,
-                             precision=precision, pool=pool, bar=bar)
+                             precision=precision, bar=bar, executor=ex)
         centres = [tica_centres([r[i] for r in refs], detect_from) for i in range(len(bases))]
         t1 = time.perf_counter()
         records = identify_runs([(s, cfgs_for(s, centres)) for s in specs], jobs,
-                                progress, precision=precision, pool=pool, bar=bar)
+                                progress, precision=precision, bar=bar, executor=ex)
     finally:
         bar.close()
-        if pool is not None:
-            pool.close()
-            pool.join()
+        if executor is None:
+            ex.close()
     t2 = time.perf_counter()
     out = {}
     for i, (est, base) in enumerate(zip(estimators, bases)):
