@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import sys
 
-from tvid.lib.bench import BenchError, run
+from tvid.bench import BenchError, run
 
 
 def add_parser(sub) -> None:
