@@ -1,15 +1,20 @@
 # SPDX-License-Identifier: MIT
-"""What the ``tvid`` subcommands share: the usage error, the estimator and detector options,
-building a pipeline from them with a precise error, and writing output files."""
+"""What the ``tvid`` subcommands share: the usage error, the estimator, detector and sweep
+options, building a pipeline from them with a precise error, a pipeline run as output columns
+and detector rows (``identify``, ``demo``), and writing output files. No subcommand module
+imports another's."""
 from __future__ import annotations
 
 import argparse
 import json
 from dataclasses import replace
-from typing import Dict, List, Sequence
+from typing import Dict, List, Sequence, Tuple
+
+import numpy as np
 
 from tvid.experiment.executor import Executor, make_executor
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, TvidError
+from tvid.experiment.runner import FIXED_CENTRE
+from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, RunResult, TvidError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
 DETECTED_PARAMS = ("Ke", "Kedot")   # the two detected parameters (paper §2.4)
@@ -196,3 +201,63 @@ def check_time_options(args) -> None:
     if not getattr(args, "tol", 0.0) >= 0:
         raise CliError(f"--tol must not be negative, got {args.tol:g}")
 
+
+# --- a pipeline run as output: tvid identify and tvid demo -------------------------------------
+
+def tica_centres(e: np.ndarray, u: np.ndarray, t: np.ndarray, config: Config,
+                 precision: str = "double", t_from: float = 10.0, ft=None) -> Tuple[Dict[str, float], RunResult]:
+    """TICA band centres from a time-invariant reference run: the mean of the valid identified
+    ``Ke`` and ``Kedot`` at ``t >= t_from`` (paper §2.4: a-priori, from time-invariant runs), and
+    of the lead time constant ``TL`` = Kedot / Ke where Ke > 0 (for a TICA detector on TL)."""
+    res = make_pipeline(replace(config, detectors=[]), precision).run(e, u, ft)
+    m = res.valid & (np.asarray(t) >= t_from)
+    if not m.any():
+        raise CliError(f"the reference run has no valid identified samples after t = {t_from:g} s")
+    out = {"Ke": float(np.mean(res.Ke[m])), "Kedot": float(np.mean(res.Kedot[m]))}
+    mt = m & (res.Ke > 0.0)
+    if mt.any():
+        out["TL"] = float(np.mean(res.Kedot[mt] / res.Ke[mt]))
+    return out, res
+
+
+def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool = False) -> Dict[str, np.ndarray]:
+    """Per-sample output columns of ``identify``: estimates, validity, with ``sigma`` the
+    standard deviations (NaN where not computed) and the converging flag, and each detector's
+    band centre (NaN where the band is not valid), raw flag and confirmed flag
+    (1 from the confirmation sample on, as an online consumer would see it)."""
+    cols: Dict[str, np.ndarray] = {"t": t}
+    for i, n in enumerate(("a1", "a2", "b0", "b1")):
+        cols[n] = res.theta[:, i]
+    for n in ("Ke", "Kedot", "zeta", "omega"):
+        cols[n] = getattr(res, n)
+    cols["valid"] = res.valid
+    cols["valid_nm"] = res.valid_nm
+    if sigma:
+        for i, n in enumerate(("Ke", "Kedot", "zeta", "omega")):
+            cols[f"sigma_{n}"] = res.sigma[:, i]
+        cols["converging"] = res.converging
+    k = np.arange(t.size)
+    k0 = int(round(res.t[0] / T))      # onset/confirmation are pipeline sample counts
+    for d in res.detections:
+        n = d.detector.name
+        cols[f"{n}_centre"] = d.centre
+        cols[f"{n}_raw"] = d.raw
+        cols[f"{n}_confirmed"] = (k + k0 >= d.confirmation) if d.confirmed else np.zeros(t.size, bool)
+    return cols
+
+
+def detector_rows(res: RunResult, t0: float) -> List[dict]:
+    """Detector results as dicts; times are on the input's time base (``t0`` = first sample)."""
+    rows = []
+    for d in res.detections:
+        rows.append({
+            "name": d.detector.name, "param": d.detector.param, "method": d.detector.method,
+            "delta": d.detector.delta, "dT": d.detector.dT, "side": d.detector.side,
+            "n_s": d.detector.n_s if d.detector.method == "MA" else None,
+            "centre": d.detector.centre if d.detector.method in FIXED_CENTRE else None,
+            "confirmed": d.confirmed,
+            "onset_time": None if d.onset_time is None else t0 + d.onset_time,
+            "confirmation_time": None if d.confirmation_time is None else t0 + d.confirmation_time,
+            "raw_samples": int(np.count_nonzero(d.raw)),
+        })
+    return rows

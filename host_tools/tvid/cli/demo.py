@@ -9,8 +9,8 @@ import time
 import numpy as np
 
 from tvid.cli.common import (EXIT_OK, CliError, add_detector_args, add_rls_args, check_time_options,
-                             config_from_args, detectors_from_args, make_pipeline, write_output)
-from tvid.cli.identify import detector_rows, estimate_columns, tica_centres
+                             config_from_args, detector_rows, detectors_from_args, estimate_columns,
+                             make_pipeline, tica_centres, write_output)
 from tvid.csvio import write_columns
 from tvid.experiment.scoring import TP_LIMIT, classify, window_time
 from tvid.sim.plant import PilotParams, Scenario, simulate
