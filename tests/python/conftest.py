@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
-"""Shared simulated runs (deterministic seeds), the Eigen oracle, the version lock; tests/ on
-sys.path for hil_checks."""
+"""Shared simulated runs (deterministic seeds), the Eigen oracle, the version lock, the HIL pipe
+tests' firmware and clean run; tests/ on sys.path for hil_checks."""
 import os
 import sys
 from pathlib import Path
@@ -62,3 +62,38 @@ def tv12f_run():
 def exact_arx_run():
     """A constant pilot whose delay is (nk-1) T: an exact ARX(2,2,28) process."""
     return sim.simulate(sim.Scenario("TI", seed=3), sim.PilotParams.constant(remnant_ratio=0.0))
+
+
+# --- HIL over the pipe bus (test_hil_pipe.py, test_hil_faults.py) ------------------------------
+
+DBC = REPO / "protocol" / "tvid.dbc"
+
+
+@pytest.fixture(scope="session")
+def fw() -> str:
+    from tvid.bus.firmware import find_firmware
+
+    try:
+        return str(find_firmware())
+    except FileNotFoundError as exc:
+        pytest.fail(f"tvid-fw is not built: {exc}")
+
+
+@pytest.fixture(scope="session")
+def proto():
+    from tvid.bus.protocol import Protocol
+
+    assert DBC.is_file(), f"{DBC} missing"
+    return Protocol()
+
+
+@pytest.fixture(scope="session")
+def clean_tv12f(fw):
+    """A fault-free full TV12F run and its offline reference (shared by the HIL pipe and fault tests)."""
+    from tvid.bus import hil
+    from tvid.bus.offline import offline_reference
+
+    h = hil.run("pipe", condition="TV12F", seed=1, fw=fw)
+    res, conf = offline_reference(h.e32, h.u32)
+    return h, res, conf
+
