@@ -1,14 +1,13 @@
 # SPDX-License-Identifier: MIT
-"""Tests of the experiment replication: scoring (tvid.scoring), the synthetic cohort
-(tvid.cohort), the experiment runner (tvid.experiment), tuning (tvid.tune), the report
-(tvid.report) and the experiment/tune/report subcommands.
+"""Tests of the experiment replication: the experiment runner (tvid.experiment), tuning
+(tvid.tune), the report (tvid.report) and the experiment/tune/report subcommands (scoring on
+hand-made cases: test_scoring.py; the cohort: test_cohort.py).
 
 Small cohorts only (2 participants, one run-in level, one repetition: 4 protocol runs), so the
 whole file runs in a few seconds.
 """
 import itertools
 import json
-import math
 import os
 import re
 import subprocess
@@ -18,7 +17,6 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from scipy import stats
 
 import tvid
 from tvid.cli import main
@@ -28,145 +26,6 @@ from tvid.lib.pipeline import Detector, TraceDetector
 from tvid.sim import cohort as co
 
 M = scoring.M
-
-
-# --- scoring on hand-made cases ----------------------------------------------------------------
-
-@pytest.mark.parametrize("t_d, kind", [
-    (None, "FN"), (math.nan, "FN"),
-    (M, "FP"),                      # the bounds are strict: exactly at M is not after it
-    (np.nextafter(M, 100.0), "TP"),
-    (M + 0.01, "TP"), (50.0, "TP"), (59.99, "TP"),
-    (60.0, "FP"),                   # exactly at the 60 s limit: outside
-    (60.01, "FP"), (81.0, "FP"),
-    (40.0, "FP"), (0.0, "FP"), (-3.0, "FP"),   # before M, and during the run-in
-])
-def test_classify_boundaries(t_d, kind):
-    assert scoring.classify(t_d) == kind
-
-
-def test_score_run_uses_measurement_window_time():
-    run_in = 15.0
-    # confirmation at recording time 15 + 45 = 60 s -> window time 45 s: TP, lag 4.04 s
-    o = scoring.score_run(run_in + 44.0, run_in + 45.0, run_in, subjective_lag=4.5)
-    assert o.kind == "TP" and o.t_d == pytest.approx(45.0) and o.lag == pytest.approx(45.0 - M)
-    assert o.onset == pytest.approx(44.0) and o.subjective_lag == 4.5
-    # the same recording time with run-in 0 would be past 60 s: FP
-    assert scoring.score_run(59.0, 60.0, 0.0).kind == "FP"
-    # a detection during the run-in: negative window time, FP
-    o = scoring.score_run(8.0, 11.0, run_in)
-    assert o.kind == "FP" and o.t_d == pytest.approx(-4.0)
-    # no detection
-    o = scoring.score_run(None, None, run_in)
-    assert o.kind == "FN" and o.t_d is None and o.lag is None
-
-
-def test_score_on_onset_versus_confirmation():
-    run_in = 10.0
-    onset, conf = run_in + 39.0, run_in + 42.0          # onset before M, confirmed after it
-    assert scoring.score_run(onset, conf, run_in, on="confirmation").kind == "TP"
-    assert scoring.score_run(onset, conf, run_in, on="onset").kind == "FP"
-    onset, conf = run_in + 58.0, run_in + 61.0          # onset inside, confirmation past 60 s
-    assert scoring.score_run(onset, conf, run_in, on="confirmation").kind == "FP"
-    assert scoring.score_run(onset, conf, run_in, on="onset").kind == "TP"
-    with pytest.raises(ValueError):
-        scoring.score_run(1.0, 2.0, 0.0, on="middle")
-    with pytest.raises(ValueError):
-        scoring.score_run(1.0, None, 0.0)
-
-
-def test_confusion_counts_and_lags():
-    outs = [scoring.score_run(None if t is None else t - 1.0, t, 5.0)
-            for t in (None, 50.0, 52.0, 44.0, 70.0, 5.0 + 46.0, None)]
-    # window times: -, 45 (TP), 47 (TP), 39 (FP), 65 (FP), 46 (TP), -
-    c = scoring.confusion(outs)
-    assert (c.TP, c.FP, c.TN, c.FN, c.n) == (3, 2, 0, 2, 7)
-    assert sorted(c.tp_lags) == pytest.approx(sorted([45.0 - M, 47.0 - M, 46.0 - M]))
-
-
-def test_welch_against_scipy():
-    rng = np.random.default_rng(4)
-    a = rng.normal(4.0, 1.0, 40)
-    b = rng.normal(4.5, 2.0, 72)
-    t, df, p = scoring.welch(a, b)
-    ref = stats.ttest_ind(a, b, equal_var=False)
-    assert t == pytest.approx(ref.statistic) and p == pytest.approx(ref.pvalue)
-    if hasattr(ref, "df"):                       # scipy >= 1.11 reports the Welch df
-        assert df == pytest.approx(float(ref.df))
-    ls = scoring.lag_stats(list(a) + [None, math.nan], b)
-    assert ls.n == 40 and ls.median == pytest.approx(np.median(a)) and ls.n_subj == 72
-    assert ls.sd == pytest.approx(np.std(a, ddof=1))
-    assert math.isnan(scoring.welch([1.0], b)[0])
-
-
-# --- the cohort ----------------------------------------------------------------------------------
-
-def test_cohort_is_deterministic_and_seeds_are_disjoint():
-    a, b, c = co.Cohort(5), co.Cohort(5), co.Cohort(6)
-    assert a.participants == b.participants
-    assert [r.seed for r in a.runs()] == [r.seed for r in b.runs()]
-    assert [r.pilot() for r in a.runs()[:6]] == [r.pilot() for r in b.runs()[:6]]
-    seeds_a = {r.seed for r in a.runs() + a.references()}
-    seeds_c = {r.seed for r in c.runs() + c.references()}
-    assert len(seeds_a) == 144 + 24 and not seeds_a & seeds_c
-    pa = {tuple(sorted(p.as_dict().items() - {("pid", p.pid), ("cohort_seed", p.cohort_seed)}))
-          for p in a}
-    pc = {tuple(sorted(p.as_dict().items() - {("pid", p.pid), ("cohort_seed", p.cohort_seed)}))
-          for p in c}
-    assert not pa & pc
-    # participant i does not depend on how many follow it
-    assert co.Cohort(5, n_participants=3).participants == a.participants[:3]
-
-
-def test_cohort_protocol_and_spread():
-    c = co.Cohort(1)
-    runs = c.runs()
-    assert len(runs) == 144 and len(c.references()) == 24
-    for cond in co.CONDITIONS:
-        rs = [r for r in runs if r.condition == cond]
-        assert len(rs) == 72
-        assert sorted({r.run_in for r in rs}) == [5.0, 10.0, 15.0]
-        assert sorted({r.rep for r in rs}) == [0, 1, 2]
-    assert {r.condition for r in c.references()} == {"TI"}
-    for p in c:
-        for k, (_, _, lo, hi) in co.SPREAD.items():
-            if k in ("tl_before", "tl_after"):
-                continue
-            assert lo <= getattr(p, k) <= hi, k
-        assert 0.35 * p.ke_before <= p.kedot_before <= 0.51 * p.ke_before
-        for k, (lo, hi) in co.UNIFORM.items():
-            assert lo <= getattr(p, k) <= hi, k
-        assert p.ke_after < p.ke_before and p.kedot_after > p.kedot_before
-    # button press later for the gradual change, per participant and on average per run
-    for p in c:
-        assert p.pilot("TV12S").button_lag > p.pilot("TV12F").button_lag
-    lag = {cond: np.mean([r.pilot().button_lag for r in runs if r.condition == cond])
-           for cond in co.CONDITIONS}
-    assert lag["TV12S"] - lag["TV12F"] > 3.0
-    # repetitions differ (jitter), the same spec does not
-    r0, r1 = runs[0], runs[1]
-    assert r0.pilot() == runs[0].pilot() and r0.pilot().adapt_lag != r1.pilot().adapt_lag
-    with pytest.raises(ValueError):
-        co.Cohort(1, conditions=("TI",))
-
-
-def test_mixed_cohort_assigns_models_round_robin():
-    """The "mixed" spec: four pilot/remnant models, two participants each; the base draws are
-    those of the other specs (same seed), the named specs keep one model each."""
-    mixed, hl = co.Cohort(1, spec="mixed"), co.Cohort(1, spec="human-like")
-    models = co.COHORT_SPECS["mixed"].models
-    assert [p.model for p in mixed] == list(models) * 2
-    for p, q in zip(mixed, hl):
-        assert p.ke_before == q.ke_before and p.remnant_ratio == q.remnant_ratio
-        at, filt, eff = co.parse_model(p.model)
-        assert (p.remnant_at, p.remnant_filter) == (at, filt)
-        assert (p.drift_sd > 0) == ("drift" in eff) and (p.lapse_rate > 0) == ("lapse" in eff)
-    assert {p.model for p in co.Cohort(1)} == {"nm/lp1/none"}
-    assert {p.model for p in hl} == {"nm/lp1/drift+lapse"}
-    spec = co.CohortSpec.from_dict(co.COHORT_SPECS["mixed"].to_dict())
-    assert spec == co.COHORT_SPECS["mixed"]
-    with pytest.raises(ValueError):
-        co.CohortSpec(models=("nm/lp2/none",))
 
 
 # --- a small experiment ------------------------------------------------------------------------
