@@ -127,7 +127,7 @@ def test_human_like_identified_spread_reaches_the_calibration():
 
 def test_experiment_defaults_to_human_like_and_tune_keeps_stationary():
     from tvid.cli import build_parser  # noqa: PLC0415
-    from tvid.cli.experiment import command_line  # noqa: PLC0415
+    from tvid.cli.protocol import command_line  # noqa: PLC0415
     ap = build_parser()
     for cmd in ("experiment", "report"):
         args = ap.parse_args([cmd])

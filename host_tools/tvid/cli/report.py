@@ -2,7 +2,7 @@
 """``tvid report``: regenerate the experiment's report directory from the cohort seed."""
 from __future__ import annotations
 
-from tvid.cli.experiment import DEFAULT_COHORT, add_protocol_args, add_report_args, run_and_report
+from tvid.cli.protocol import DEFAULT_COHORT, add_protocol_args, add_report_args, run_and_report
 
 
 def _cmd_report(args) -> int:

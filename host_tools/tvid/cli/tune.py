@@ -9,7 +9,7 @@ import time
 from typing import Optional
 
 from tvid.cli.common import CliError, executor_from_args
-from tvid.cli.experiment import add_protocol_args, cohort_from_args, command_line, detect_from_args
+from tvid.cli.protocol import add_protocol_args, cohort_from_args, command_line, detect_from_args
 from tvid.experiment.generalise import (best_header, best_rows, generalisation, pairing_header,
                                         matrix_header, matrix_rows, pairing_rows, reference_header,
                                         reference_rows)
