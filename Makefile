@@ -12,7 +12,7 @@ LIB_SOURCES := $(wildcard libtvid/src/*.c libtvid/src/*.h libtvid/include/tvid/*
 PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/simcore/*.c host_tools/simcore/*.h) \
                host_tools/tvid/sim/_build.py host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h host_tools/pyproject.toml host_tools/setup.py
 
-.PHONY: demo test test-c test-python test-hil test-python-assure bench deps build clean
+.PHONY: demo test check test-c test-python test-hil test-python-assure bench deps build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
 
 # The offline demo, then the same run plant -> bus -> tvid-fw -> back: over vcan0 where it
@@ -44,6 +44,13 @@ test-c: build
 	cmake -S . -B $(BUILD)-min -DCMAKE_BUILD_TYPE=Release $(MIN_OPTIONS)
 	cmake --build $(BUILD)-min -j2
 	ctest --test-dir $(BUILD)-min --output-on-failure --no-tests=error
+
+# The quick loop for everyday changes (README): build, the C tests, and the Python tests less
+# those marked slow (tests/python/pytest.ini: cohorts, tunes, full HIL runs, the documents'
+# tables). `make test` runs them all, and the rest.
+check: $(VENV)/.installed build
+	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error -j2
+	$(PY) -m pytest tests/python -m "not slow" -q
 
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
 test-python: $(VENV)/.installed build

@@ -14,6 +14,43 @@ sys.path.insert(0, str(REPO / "tests"))                       # tests/hil_checks
 sys.path.insert(0, str(REPO / "host_tools" / "reference"))    # oracle.py
 
 
+# The slow tests (marker `slow`, tests/python/pytest.ini): what `make check`'s quick loop leaves
+# to `make test`. Picked by `pytest --durations=0` (2026-12-25, 2-core EPYC guest, load 8-20):
+# every test of 4 s or more (or whose fixture is: a tune, the Eigen oracle's build, the d2c
+# systems), and the HIL fault runs. By module, then test function (every parameter of it).
+SLOW = {
+    "test_docs.py": {"test_experiment_md_false_alarms_per_hour_are_what_the_tool_prints",
+                     "test_experiment_md_detectability_is_what_the_tool_prints",
+                     "test_experiment_md_results_table_is_what_tvid_tune_prints",
+                     "test_every_experiment_md_table_is_what_tvid_tune_prints",
+                     "test_estimators_md_holds_what_tvid_identify_eval_prints"},
+    "test_pipeline.py": {"test_against_eigen_reference_full_run", "test_eigen_reference_d2c_agrees"},
+    "test_d2c.py": {"test_double_round_trip_10000", "test_double_against_40_digit_logm",
+                    "test_float_against_logm_10000", "test_logm_oracle_agrees_with_cont2discrete"},
+    "test_experiment.py": {"test_cli_tune_small", "test_report_builds_from_small_cohort",
+                           "test_fast_path_agreement_under_numpy_dispatch_variations",
+                           "test_cli_tune_reports_regenerate_the_test_cohort",
+                           "test_worst_case_objective_and_leave_one_model_out",
+                           "test_tuning_is_reproducible_and_agrees_with_c"},
+    "test_executor.py": {"test_tune_on_dask_cluster_matches_local_run"},
+    "test_dispatch.py": {"test_results_do_not_depend_on_the_vector_extensions"},
+    "test_packaging.py": {"test_wheel_builds_without_cxx_and_runs_in_a_clean_venv"},
+    "test_cli.py": {"test_bench_quick_agrees_with_padasip_and_numpy", "test_demo_writes_png_and_prints_summary",
+                    "test_console_script_subprocess"},
+    "test_sigma.py": {"test_jacobian_against_scipy_logm",
+                      "test_sigma_under_predicts_with_the_simulators_remnant"},
+    "test_hil_faults.py": "*",
+    "test_hil_pipe.py": {"test_bench_prints_latency_and_throughput"},
+}
+
+
+def pytest_collection_modifyitems(config, items):
+    for item in items:
+        slow = SLOW.get(item.path.name, ())
+        if slow == "*" or getattr(item, "originalname", item.name) in slow:
+            item.add_marker(pytest.mark.slow)
+
+
 LOCK = REPO / "host_tools" / "constraints.txt"
 # The packages whose versions set results: numpy's random streams feed every simulation, and
 # scipy's statistics the reports' tests.

@@ -64,7 +64,6 @@ def test_identify_eval_on_dask_equals_in_process(dask_cluster):
     assert json.dumps(ie.to_json(there)) == json.dumps(ie.to_json(here))
 
 
-@pytest.mark.slow
 def test_tune_on_dask_cluster_matches_local_run(dask_cluster, tmp_path, capsys):
     assert main(TUNE + ["--out-dir", str(tmp_path / "local")]) == 0
     assert main(TUNE + ["--out-dir", str(tmp_path / "dask"), "--scheduler", dask_cluster]) == 0
