@@ -13,7 +13,6 @@ from typing import Dict, List, Sequence, Tuple
 import numpy as np
 
 from tvid.experiment.executor import Executor, make_executor
-from tvid.experiment.runner import FIXED_CENTRE
 from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, RunResult, TvidError
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
@@ -253,8 +252,8 @@ def detector_rows(res: RunResult, t0: float) -> List[dict]:
         rows.append({
             "name": d.detector.name, "param": d.detector.param, "method": d.detector.method,
             "delta": d.detector.delta, "dT": d.detector.dT, "side": d.detector.side,
-            "n_s": d.detector.n_s if d.detector.method == "MA" else None,
-            "centre": d.detector.centre if d.detector.method in FIXED_CENTRE else None,
+            "n_s": d.detector.n_s if d.detector.kind.windowed else None,
+            "centre": d.detector.centre if d.detector.kind.fixed_centre else None,
             "confirmed": d.confirmed,
             "onset_time": None if d.onset_time is None else t0 + d.onset_time,
             "confirmation_time": None if d.confirmation_time is None else t0 + d.confirmation_time,

@@ -13,8 +13,7 @@ from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_ar
                              estimate_columns, make_pipeline, setting_from_args, tica_centres,
                              write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
-from tvid.experiment.runner import FIXED_CENTRE
-from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config
+from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, DetectorKind
 from tvid.tables import fmt, text_table
 
 _TRUTH_COLUMNS = ("ft", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
@@ -124,7 +123,7 @@ def run(args) -> int:
                          optional=("ft",) + (_TRUTH_COLUMNS if args.plot else ()))
     _need_ft(args, cols, args.inp)
     centres: Dict[str, float] = {}
-    if any(m in FIXED_CENTRE for m in methods):
+    if any(DetectorKind.from_method(m).fixed_centre for m in methods):
         if args.reference is not None:
             ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol, optional=("ft",))
             _need_ft(args, ref, args.reference)
