@@ -174,19 +174,14 @@ from typing import Dict, List, Optional, Tuple, Union
 
 import numpy as np
 
-from tvid.sim import numerics
+from tvid.sim import numerics, task
 from tvid.sim.task import (  # noqa: F401 (re-exported: the task is part of the plant's API)
     CONDITIONS, FF_A, FF_N, FF_PHI, FF_SHIFT, G_FAST, G_SLOW, KC_AFTER, KC_BEFORE, LAPSE_MODES,
     REMNANT_AT, REMNANT_FILTERS, REMNANT_LP3_OMEGA, REMNANT_TAU, TM, WC_AFTER, WC_BEFORE, WM,
     band_limited_drift, ce_coefficients, ce_matrices, forcing_function, lapse_mask, pilot_theta,
     remnant_lp3_zoh, sigmoid)
 
-__all__ = [
-    "FF_N", "FF_A", "FF_PHI", "FF_SHIFT", "TM", "WM",
-    "KC_BEFORE", "KC_AFTER", "WC_BEFORE", "WC_AFTER", "G_FAST", "G_SLOW", "REMNANT_TAU",
-    "REMNANT_AT", "REMNANT_FILTERS", "REMNANT_LP3_OMEGA", "LAPSE_MODES", "CONDITIONS",
-    "forcing_function", "sigmoid", "pilot_theta", "ce_coefficients", "ce_matrices",
-    "remnant_lp3_zoh", "band_limited_drift", "lapse_mask",
+__all__ = task.__all__ + [
     "PilotParams", "Scenario", "SimResult", "simulate", "simulate_many", "from_csv",
 ]
 
