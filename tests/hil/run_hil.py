@@ -142,8 +142,32 @@ def pytest_cmd(python: str, results: Path, extra: Sequence[str]) -> List[str]:
             "-q", "-rfEsxX", *extra]
 
 
+def mpl_config_dir(results: Path) -> Path:
+    """matplotlib's cache for the guest: its home is read-only there, so without a writable,
+    pre-built cache every `python -m cantools` (which imports pyplot) rebuilds the font cache,
+    minutes under TCG (CI stop 23: the cantools decode test timed out at 300 s)."""
+    return results / "mplconfig"
+
+
+def prepare_mpl_cache(results: Path) -> None:
+    d = mpl_config_dir(results)
+    d.mkdir(parents=True, exist_ok=True)
+    env = dict(os.environ, MPLCONFIGDIR=str(d))
+    try:
+        p = subprocess.run([sys.executable, "-c", "import matplotlib.font_manager"], env=env,
+                           stdin=subprocess.DEVNULL, capture_output=True, text=True,
+                           timeout=300, check=False)
+        why = "" if p.returncode == 0 else f"rc {p.returncode}: {p.stderr.strip()[-300:]}"
+    except subprocess.TimeoutExpired:
+        why = "timed out after 300 s"
+    if why:  # not fatal: the guest then builds it itself, slowly
+        log(f"matplotlib font cache not pre-built ({why})")
+
+
 def pytest_env(build_dir: Path, results: Path, where: str) -> Dict[str, str]:
     env = dict(os.environ)
+    if where == "vm":
+        env["MPLCONFIGDIR"] = str(mpl_config_dir(results))
     env.update({
         "TVID_BUILD_DIR": str(build_dir),
         "TVID_HIL_WHERE": where,
@@ -479,6 +503,7 @@ def run_vm(args: argparse.Namespace, build_dir: Path, results: Path, why_not_nat
         log(f"SETUP ERROR: {exc}")
         finish(False, "set-up failed, no test ran", {"passed": 0, "failed": 0, "errors": 1, "skipped": 0})
         return 2
+    prepare_mpl_cache(results)
     setup_s = time.monotonic() - t_setup
     log(f"setup {setup_s:.1f} s: kernel {kimg} ({kver}), {vng}")
 

@@ -206,8 +206,11 @@ def test_vcan_log_python_can_and_cantools(vcan_channel, fwp, tmp_path):
     frames = [(m.arbitration_id, bytes(m.data), m.is_extended_id) for m in msgs]
     assert sorted(frames) == sorted(sent + recvd)
     assert all(m.channel == vcan_channel for m in msgs)
-    r = subprocess.run([sys.executable, "-m", "cantools", "decode", "-s", str(DBC)], stdin=open(log),
-                       capture_output=True, text=True, timeout=300)
+    # cantools imports pyplot at start-up; in the emulated VM that alone takes minutes under load
+    # (run_hil.py pre-builds matplotlib's font cache for it), hence the wide margin.
+    with open(log) as fh:
+        r = subprocess.run([sys.executable, "-m", "cantools", "decode", "-s", str(DBC)], stdin=fh,
+                           capture_output=True, text=True, timeout=1200)
     assert r.returncode == 0, r.stderr
     lines = r.stdout.splitlines()
     assert len(lines) == len(msgs)
