@@ -207,4 +207,5 @@ target-m3: deps-assure $(VENV)/.installed
 target-cost: target
 	python3 tools/target_cost.py --build-dir build-m4f --json build-m4f/cost.json
 	python3 tools/check_doc_figures.py cost build-m4f/cost.json ASSURANCE.md
+	python3 tools/cost_table.py build-m4f/cost.json ASSURANCE.md
 

@@ -53,6 +53,8 @@ import sys
 import tempfile
 from pathlib import Path
 
+import cost_table  # beside this script: the document's table, rendered from the same figures
+
 ROOT = Path(__file__).resolve().parent.parent
 BUDGET = {"instr_per_step": 1000, "text": 8192, "text_all": 24576, "stack": 512}
 TARGET_IV = {"instr_per_step": 1800, "text": 12288}   # the estimator issue's targets: reported, not gates
@@ -257,6 +259,8 @@ def main(argv=None) -> int:
     ap.add_argument("--build-dir", type=Path, default=ROOT / "build-m4f")
     ap.add_argument("--machine", default="mps2-an386")
     ap.add_argument("--json", type=Path, help="also write the figures as JSON")
+    ap.add_argument("--update-doc", type=Path, metavar="DOC",
+                    help="also rewrite DOC's cost table (ASSURANCE.md) from these figures")
     a = ap.parse_args(argv)
     b = a.build_dir
     tdir = b / "targets" / "cortex-m"
@@ -339,6 +343,7 @@ def main(argv=None) -> int:
         "pipeline_t_4_detectors": probes.get((4, "pipeline")),
         "lib_text_without_node": budget_text, "node_text": node_text, "detect_sf_text": sf_text,
         "rls_ud_text": rls_ud_text, "iv_text": iv_text, "sigma_text": sigma_text, "run_text": run_text,
+        "budget": BUDGET, "target_iv": TARGET_IV,
     }
     if "pipeline_step_iv" in cost:  # the closed-loop IV, same samples, a stand-in ft
         res["instr_iv_step"] = round(per_call("iv_step"), 1)
@@ -467,6 +472,10 @@ def main(argv=None) -> int:
         print(f"  functions with a dynamic frame: {', '.join(dynamic)}")
     if a.json:
         a.json.write_text(json.dumps(res, indent=2) + "\n")
+    if a.update_doc:
+        doc = a.update_doc.read_text()
+        a.update_doc.write_text(cost_table.replace(doc, cost_table.render(res)))
+        print(f"target_cost: the cost table of {a.update_doc} rewritten")
 
     fails = []
     if step > BUDGET["instr_per_step"]:
