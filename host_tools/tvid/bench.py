@@ -43,6 +43,7 @@ from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
+from tvid import bench_report
 from tvid.lib.pipeline import PAPER_RLS
 from tvid.sim import plant as _sim
 
@@ -418,6 +419,10 @@ def run(args) -> int:
     rounds = args.rounds if args.rounds is not None else (1 if args.quick else 5)
     if reps < 1 or py_reps < 1 or rounds < 1:
         raise BenchError("--rounds, --reps and --py-reps must be >= 1")
+    if args.update_doc:  # before a run of minutes, not after it
+        page = Path(args.update_doc)
+        if not page.is_file() or bench_report.BEGIN not in page.read_text(encoding="utf-8"):
+            raise BenchError(f"{page}: no report block to update (a line {bench_report.BEGIN!r})")
     t_wall = time.perf_counter()
     started = _dt.datetime.now().astimezone()
     mach = machine()
@@ -490,116 +495,20 @@ def run(args) -> int:
                     "final_abs_theta_diff": float(np.max(diff[-1])),
                     "theta_final": py_theta[name][-1].tolist()}
 
-    # --- report ---
-    r64 = c64["results"]
-    full = r64["pipeline_est"]["median_ns"]
-    rows: List[Tuple[str, str, float, float, Optional[float]]] = []
-
-    def add(label: str, unit: str, med: float, mn: float, ratio: Optional[float] = None) -> None:
-        rows.append((label, unit, med, mn, (med / full) if ratio is None else ratio))
-
-    add("C tvid_pipeline_step, double (full step)", "sample", full, r64["pipeline_est"]["min_ns"])
-    add("  same, averaged over all samples incl. warm-up", "sample", r64["pipeline"]["median_ns"],
-        r64["pipeline"]["min_ns"])
-    if c32 is not None:
-        r32 = c32["results"]
-        add("C tvid_pipeline_step, float (full step)", "sample", r32["pipeline_est"]["median_ns"],
-            r32["pipeline_est"]["min_ns"])
-    if "pipeline_iv_est" in r64:  # the pipeline with the closed-loop IV, same e, u, a stand-in ft
-        add("C tvid_pipeline_step_ft, IV estimator, double", "sample", r64["pipeline_iv_est"]["median_ns"],
-            r64["pipeline_iv_est"]["min_ns"])
-        if c32 is not None and "pipeline_iv_est" in c32["results"]:
-            add("C tvid_pipeline_step_ft, IV estimator, float", "sample",
-                c32["results"]["pipeline_iv_est"]["median_ns"], c32["results"]["pipeline_iv_est"]["min_ns"])
-    add("C tvid_rls_step alone, double", "sample", r64["rls_est"]["median_ns"], r64["rls_est"]["min_ns"])
-    if "rls_ud_est" in r64:  # the UD (Bierman) form of the covariance update, same data
-        add("C tvid_rls_step alone, UD form, double", "sample", r64["rls_ud_est"]["median_ns"],
-            r64["rls_ud_est"]["min_ns"])
-        if c32 is not None and "rls_ud_est" in c32["results"]:
-            add("C tvid_rls_step alone, float", "sample", c32["results"]["rls_est"]["median_ns"],
-                c32["results"]["rls_est"]["min_ns"])
-            add("C tvid_rls_step alone, UD form, float", "sample", c32["results"]["rls_ud_est"]["median_ns"],
-                c32["results"]["rls_ud_est"]["min_ns"])
-    add("C tvid_d2c alone, double", "call", r64["d2c"]["median_ns"], r64["d2c"]["min_ns"])
-    add("C two tvid_detector_step, double", "sample", r64["detect2"]["median_ns"],
-        r64["detect2"]["min_ns"])
-    for name, label in (("padasip", "padasip FilterRLS.adapt (RLS only)"),
-                        ("numpy", "numpy RLS loop (RLS only)")):
-        if name in py:
-            add(label, "sample", py[name]["median_ns"], py[name]["min_ns"],
-                _median(py[name]["ratio_by_round"]))
-
-    meta = c64["meta"]
-    est = meta["estimating"]
-    print(f"tvid bench — {started.isoformat(timespec='seconds')}")
-    cores = mach.get("cores")
-    print(f"machine: {mach['cpu']}" + (f" @ {mach['cpu_mhz']:.0f} MHz" if "cpu_mhz" in mach else "") +
-          f", {cores if cores else '?'} cores / {mach['logical_cpus']} logical CPUs" +
-          (", virtual machine" if mach.get("virtualised") else "") +
-          (f", load average {mach['loadavg'][0]:.2f} at start, {_load1():.2f} at end"
-           if "loadavg" in mach else ""))
-    print(f"software: {mach['os']}, C compiler {meta['compiler']}, Python {mach['python']}, "
-          f"numpy {mach['numpy']}, padasip {mach['padasip'] or 'not installed'}")
-    git = _git_state(source_dir)
-    print(f"C benchmark: {bins.origin}" + (f"; libtvid at {git}" if git else ""))
-    print(f"data: TV12F run-in {args.run_in:g} s seed {args.seed}: {meta['samples']} samples, "
-          f"{est} estimating (k >= {meta['first_estimating']}), e/u sha256 {data_id}")
-    print(f"timing: {rounds} round(s) of C {reps} reps then Python {py_reps} rep(s); figures are "
-          f"medians over the rounds of each round's median, ratios the median of the rounds' ratios")
-    print()
-    w = max(len(r[0]) for r in rows)
-    print(f"{'method':<{w}}  {'ns (median)':>12}  {'ns (min)':>10}  {'x C full step':>13}")
-    for label, unit, med, mn, ratio in rows:
-        rs = f"{ratio:.2f}" if ratio is not None and ratio < 10 else (f"{ratio:.0f}" if ratio else "")
-        print(f"{label:<{w}}  {med:>12.1f}  {mn:>10.1f}  {rs:>13}   per {unit}")
-    print()
-    d2c_share = r64["d2c"]["median_ns"]
-    glue = full - r64["rls_est"]["median_ns"] - d2c_share - r64["detect2"]["median_ns"]
-    if "pipeline_iv_est" in r64:
-        print(f"IV estimator / the paper's pipeline, full step: double "
-              f"{r64['pipeline_iv_est']['median_ns'] / full:.2f}" +
-              (f", float {c32['results']['pipeline_iv_est']['median_ns'] / c32['results']['pipeline_est']['median_ns']:.2f}"
-               if c32 is not None and "pipeline_iv_est" in c32["results"] else "") + " (target <= 2)")
-    if "rls_ud_est" in r64:
-        print(f"UD form / conventional, tvid_rls_step alone: double "
-              f"{r64['rls_ud_est']['median_ns'] / r64['rls_est']['median_ns']:.2f}" +
-              (f", float {c32['results']['rls_ud_est']['median_ns'] / c32['results']['rls_est']['median_ns']:.2f}"
-               if c32 is not None and "rls_ud_est" in c32["results"] else ""))
-    print(f"C full step = RLS {r64['rls_est']['median_ns']:.1f} + d2c {d2c_share:.1f} + detectors "
-          f"{r64['detect2']['median_ns']:.1f} + pipeline glue {glue:.1f} ns (glue = the remainder)")
-    print(f"C run: windup holds {meta['windup_holds']}, d2c not fully valid at {meta['d2c_failures']} "
-          f"of {est} estimating samples, rejected inputs {meta['rejected']}")
-    for name in ("padasip", "numpy"):
-        if name in py:
-            print(f"cross-check {name} vs C pipeline theta: max |diff| {py[name]['max_abs_theta_diff']:.3g} "
-                  f"over all {py[name]['calls']} updates, {py[name]['final_abs_theta_diff']:.3g} at the end")
-    if rounds > 1:
-        print("by round: full step " + " ".join(f"{x:.1f}" for x in full_by_round) + " ns" +
-              ("; padasip / full step " + " ".join(f"{x:.0f}" for x in py["padasip"]["ratio_by_round"])
-               if "padasip" in py else ""))
-        best = min(range(rounds), key=lambda i: full_by_round[i])
-        print(f"least disturbed round ({best + 1}): full step {full_by_round[best]:.1f} ns" +
-              (f", padasip / full step {py['padasip']['ratio_by_round'][best]:.0f}x" if "padasip" in py else "") +
-              " (the median is the figure; this shows what a slow spell of the machine hides)")
-    print()
-    ok_ns = full <= TARGET_NS
-    print(f"target C full step <= {TARGET_NS:.0f} ns (double): {'met' if ok_ns else 'NOT met'} "
-          f"({full:.1f} ns)")
-    ok_ratio: Optional[bool] = None
-    if "padasip" in py:
-        ratio = _median(py["padasip"]["ratio_by_round"])
-        ok_ratio = ratio >= TARGET_RATIO
-        print(f"target padasip / C full step >= {TARGET_RATIO:.0f}x: {'met' if ok_ratio else 'NOT met'} "
-              f"({ratio:.0f}x)")
+    doc = {"date": started.isoformat(timespec="seconds"), "machine": mach, "load_at_end": round(_load1(), 2),
+           "binary": bins.origin, "libtvid": _git_state(source_dir),
+           "scenario": {"condition": "TV12F", "run_in": args.run_in, "seed": args.seed, "sha256_12": data_id},
+           "rounds": rounds, "reps": reps, "py_reps": py_reps, "c_double": c64, "c_float": c32, "python": py,
+           "targets": {"full_step_ns": TARGET_NS, "padasip_ratio": TARGET_RATIO}}
+    ok_ns, ok_ratio = bench_report.verdicts(doc)
+    doc["targets"].update(full_step_met=ok_ns, padasip_ratio_met=ok_ratio)
+    print(bench_report.render(doc))
     status("done")
-
     if args.json:
-        doc = {"date": started.isoformat(timespec="seconds"), "machine": mach, "binary": bins.origin,
-               "libtvid": git, "scenario": {"condition": "TV12F", "run_in": args.run_in,
-                                             "seed": args.seed, "sha256_12": data_id},
-               "rounds": rounds, "c_double": c64, "c_float": c32, "python": py,
-               "targets": {"full_step_ns": TARGET_NS, "full_step_met": ok_ns,
-                           "padasip_ratio": TARGET_RATIO, "padasip_ratio_met": ok_ratio}}
         Path(args.json).write_text(json.dumps(doc, indent=2) + "\n")
+    if args.update_doc:
+        bench_report.update_doc(Path(args.update_doc), doc)
+        status(f"{args.update_doc}: results written, with the run's figures in "
+               f"{bench_report.record_path(Path(args.update_doc))}")
     return 1 if (args.strict and not (ok_ns and ok_ratio is not False)) else 0
 

@@ -312,7 +312,10 @@ def test_bench_quick_agrees_with_padasip_and_numpy(tmp_path, capsys):
     assert doc["c_float"]["results"]["pipeline_est"]["median_ns"] > 0
     for name in ("padasip", "numpy"):
         assert doc["python"][name]["max_abs_theta_diff"] < 1e-9
-    assert "padasip / C full step" in capsys.readouterr().out
+    out = capsys.readouterr().out
+    assert "padasip / C full step" in out
+    from tvid import bench_report    # the printed report is the JSON document's, figure for figure
+    assert bench_report.render(doc) in out
 
 
 # --- demo ---------------------------------------------------------------------------------

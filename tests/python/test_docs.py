@@ -160,3 +160,31 @@ def test_estimators_md_holds_what_tvid_identify_eval_prints(capsys):
     doc = (REPO / "docs" / "ESTIMATORS.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```text\n(.*?)\n```", doc, re.S)
     assert printed in blocks, "docs/ESTIMATORS.md does not hold the output of `tvid identify-eval`"
+
+
+def test_benchmarks_md_holds_the_report_of_its_recorded_run():
+    """BENCHMARKS.md's figures are `tvid bench --update-doc`'s: its report block is the report
+    rendered from the run's JSON document beside it, and that document is a full run (every
+    method timed, the cross-check passed), not a --quick smoke run."""
+    import json
+    from tvid import bench_report
+    page = REPO / "BENCHMARKS.md"
+    doc = json.loads(bench_report.record_path(page).read_text(encoding="utf-8"))
+    text = page.read_text(encoding="utf-8")
+    assert bench_report.block(doc) in text, "BENCHMARKS.md is not the report of bench/last_run.json: " \
+        "run `tvid bench --build-dir build --update-doc BENCHMARKS.md`"
+    assert doc["rounds"] >= 5 and doc["reps"] >= 21
+    assert {"padasip", "numpy"} <= set(doc["python"])
+    assert all(doc["python"][n]["max_abs_theta_diff"] < 1e-9 for n in ("padasip", "numpy"))
+    assert doc["c_float"] is not None
+
+
+def test_bench_report_block_replaces_only_its_own_lines():
+    from tvid import bench_report
+    doc = __import__("json").loads((REPO / "bench" / "last_run.json").read_text(encoding="utf-8"))
+    page = f"intro\n{bench_report.BEGIN}\nSTALE REPORT\n{bench_report.END}\noutro\n"
+    new = bench_report.replace(page, doc)
+    assert new.startswith("intro\n") and new.endswith("\noutro\n") and "STALE REPORT" not in new
+    assert bench_report.replace(new, doc) == new
+    with pytest.raises(ValueError):
+        bench_report.replace("no markers\n", doc)

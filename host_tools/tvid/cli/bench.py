@@ -45,6 +45,9 @@ def add_parser(sub) -> None:
     p.add_argument("--quick", action="store_true",
                    help="few repetitions, for CI smoke tests (well under 10 s)")
     p.add_argument("--json", metavar="FILE", help="also write every figure to FILE as JSON")
+    p.add_argument("--update-doc", metavar="PAGE",
+                   help="also write the report into PAGE (BENCHMARKS.md) between its markers, and the "
+                        "run's JSON beside it (bench/last_run.json), which tests hold the page to")
     p.add_argument("--strict", action="store_true",
                    help="exit 1 when the C full step exceeds 60 ns or padasip/C is below 130x")
     p.add_argument("-v", "--verbose", action="store_true", help="show how the binary was found/built")
