@@ -467,10 +467,10 @@ int main(int argc, char **argv)
         {NULL, 0, NULL, 0}};
     tvid_node_config_t cfg;
     const char *bus = "pipe";
-    double t_start = 3.0;
-    double t_s = 0.01;
-    double detect_from = 0.0;
-    double p0 = 1e4;
+    double t_start;
+    double t_s;
+    double detect_from;
+    double p0;
     double trace_max = -1.0; /* < 0: libtvid's default for p0 (tvid_rls_trace_max_default) */
     bool quiet = false;
     det_spec_t dets[TVID_DETECTORS_MAX];
@@ -483,6 +483,11 @@ int main(int argc, char **argv)
     int opt;
 
     tvid_node_config_default(&cfg);
+    /* The options given in seconds start from libtvid's defaults, never a second copy of them. */
+    t_s = (double)cfg.pipeline.t_s;
+    t_start = (double)cfg.pipeline.rls.start_sample * t_s;
+    detect_from = (double)cfg.pipeline.detect_start * t_s;
+    p0 = (double)cfg.pipeline.rls.p0;
     while ((opt = getopt_long(argc, argv, "qh", opts, NULL)) != -1)
     {
         switch (opt)

@@ -128,8 +128,8 @@ def detectors_from_args(args, methods: Sequence[str], centres: Dict[str, float])
     out = []
     for m in methods:
         for p in DETECTED_PARAMS:
-            out.append(Detector(param=p, method=m, delta=delta[p], dT=args.dT, n_s=args.n_s,
-                                centre=centres.get(p, 0.0) if m == "TICA" else 0.0, side=side[p]))
+            d = Detector(param=p, method=m, delta=delta[p], dT=args.dT, n_s=args.n_s, side=side[p])
+            out.append(replace(d, centre=centres.get(p, 0.0)) if d.kind.fixed_centre else d)
     return out
 
 

@@ -92,7 +92,7 @@ def _band_centre(d, t: np.ndarray) -> np.ndarray:
     if not ok.any():
         return c
     first = int(np.argmax(ok))
-    if d.detector.method == "TICA":
+    if d.detector.kind.fixed_centre:
         c[first:] = d.detector.centre
         return c
     idx = np.where(ok, np.arange(c.size), 0)
@@ -205,7 +205,7 @@ def plot_run(sim, run, path=None, *, params: Sequence[str] = ("Ke", "Kedot"),
             # reference range) but say which side is active in the label.
             side = {"both": "", "above": ", fires above", "below": ", fires below"}[d.detector.side]
             lbl = (f"{d.detector.method} band: "
-                   + (f"{d.detector.centre:.3g}" if d.detector.method == "TICA" else "moving mean")
+                   + (f"{d.detector.centre:.3g}" if d.detector.kind.fixed_centre else "moving mean")
                    + f" ± {d.detector.delta:g}{side}")
             ax.fill_between(t, lo, hi, where=np.isfinite(c), color=col, alpha=0.16, lw=0,
                             label=lbl)

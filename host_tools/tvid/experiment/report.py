@@ -20,8 +20,8 @@ from typing import List, Optional, Sequence, Tuple
 
 from tvid.sim.cohort import CONDITIONS, RunSpec
 from tvid.lib.pipeline import Pipeline
-from tvid.experiment.runner import (METHODS, PARAMS, Evaluation, ExperimentResult, RunRecord, Setting,
-                         run_detect_from)
+from tvid.experiment.runner import (FIXED_CENTRE, METHODS, PARAMS, Evaluation, ExperimentResult, RunRecord,
+                                    Setting, run_detect_from)
 from tvid.experiment.scoring import M, TP_LIMIT
 from tvid.tables import fmt, md_table, text_table
 
@@ -203,7 +203,7 @@ def _fig_run(exp: ExperimentResult, rec: RunRecord, setting: Setting, method: st
     spec: RunSpec = rec.spec
     simr = simulate(spec.scenario(), spec.pilot())
     c = exp.centres[spec.participant.pid]
-    dets = [setting.detector(method, p, c[p] if method == "TICA" else 0.0) for p in PARAMS]
+    dets = [setting.detector(method, p, c[p] if method in FIXED_CENTRE else 0.0) for p in PARAMS]
     cfg = replace(exp.config, detect_from=run_detect_from(exp.detect_from, spec.run_in), detectors=dets)
     res = Pipeline(cfg, exp.precision).run(simr.e, simr.u)
     truth = {"t": simr.t, "ke_true": simr.ke, "kedot_true": simr.kedot}

@@ -48,7 +48,8 @@ import numpy as np
 from tvid.experiment.executor import Executor, make_executor, pool_context
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, Pipeline, TraceDetector, gate_mask
+from tvid.lib.pipeline import (PAPER_DETECTOR, Config, Detection, Detector, DetectorKind, Pipeline, TraceDetector,
+                               gate_mask)
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import SimResult, simulate, simulate_many
 
@@ -62,7 +63,7 @@ __all__ = ["METHODS", "SF_METHODS", "ALL_METHODS", "FIXED_CENTRE", "ESTIMATORS",
 METHODS = ("TICA", "MA", "CUSUM")                    # the paper's kinds and CUSUM (reports, figures)
 SF_METHODS = ("TICA-REL", "MA-REL", "MA-SIGMA", "CUSUM-SIGMA")   # scale-free kinds (tvid_detect.h)
 ALL_METHODS = METHODS + SF_METHODS                   # what a setting and the tuning may hold
-FIXED_CENTRE = ("TICA", "TICA-REL")                  # centred on the participant's reference runs
+FIXED_CENTRE = tuple(k.label for k in DetectorKind if k.fixed_centre)   # centred on the reference runs
 ESTIMATORS = tuple(LIB_ESTIMATORS)                   # Config.estimator: "arx", "iv"
 # Zaal (2016) pre-change means, the cohort's centre (docs/PARTICIPANTS.md): the relative defaults
 # are the paper's absolute bands over them.
@@ -117,12 +118,13 @@ class Setting:
 
     def describe(self, method: str, param: str) -> str:
         d = self.detectors[(method, param)]
-        unit = " σ" if d.method.endswith("-SIGMA") else "·|c|" if d.method.endswith("-REL") else ""
+        kind = d.kind
+        unit = " σ" if kind.sigma else "·|c|" if kind.relative else ""
         parts = [f"δ {d.delta:g}{unit}"]
-        if d.method.startswith("CUSUM"):
+        if kind.cusum:
             parts.append(f"h {d.h:g}{unit}")
         parts.append(f"ΔT {d.dT:g} s")
-        if d.method not in FIXED_CENTRE:
+        if not kind.fixed_centre:
             parts.append(f"n_s {d.n_s}")
         parts.append({"both": "two-sided", "above": "above", "below": "below"}[d.side])
         if d.gate:
@@ -435,8 +437,8 @@ def check_pipeline_detections(records: Sequence[RunRecord], centres, setting: Se
     n = bad = 0
     for r in records:
         for name, got in r.pipeline.items():
-            m, p = name.split("-", 1)
-            centre = centres[r.spec.participant.pid][p] if m == "TICA" else 0.0
+            m, p = name.rsplit("-", 1)
+            centre = centres[r.spec.participant.pid][p] if m in FIXED_CENTRE else 0.0
             d = detect_outcome(r, setting.detector(m, p, centre), detect_from, precision)
             want = (d.onset, d.confirmation) if d.confirmed else None
             n += 1
@@ -522,7 +524,7 @@ def run_experiments(cohort: Cohort, estimators: Sequence[str] = ("arx",),
                 dets = [paper.detector("MA", p) for p in PARAMS]
             else:
                 c = centres[i][spec.participant.pid]
-                dets = [paper.detector(m, p, c[p] if m == "TICA" else 0.0)
+                dets = [paper.detector(m, p, c[p] if m in FIXED_CENTRE else 0.0)
                         for m in ("MA", "TICA") for p in PARAMS]
             out.append(replace(base, detect_from=df, detectors=dets))
         return out
