@@ -70,11 +70,12 @@ bench: $(VENV)/.installed build
 # from the product. `make studies` runs each as its document names it and prints what it
 # prints; `make study-NAME` runs one; each NAME_ARGS overrides its arguments. `make docs-check`
 # runs the tests that hold the documents to the commands (a `tvid tune` of about 2 min inside).
-STUDIES := atan_poly tl_spread detectability fa_per_hour participant_spread iv_study forgetting_study
+STUDIES := atan_poly tl_spread detectability fa_per_hour participant_spread iv_study forgetting_study innovation_lead
 TUNED   := out/tune/tuned.json
 atan_poly_ARGS          :=
 tl_spread_ARGS          :=
 iv_study_ARGS           :=
+innovation_lead_ARGS    :=
 # The candidates libtvid implements beside the plain IV; empty: every candidate (about 10 min).
 forgetting_study_ARGS   := --only IV,IV/hold,IV/bstB.98,IV/bstB.98/hold
 .PHONY: studies docs-check $(addprefix study-,$(STUDIES))
@@ -84,7 +85,7 @@ studies: $(addprefix study-,$(STUDIES))
 docs-check: $(VENV)/.installed
 	$(PY) -m pytest tests/python/test_docs.py tests/python/test_studies.py
 
-study-atan_poly study-tl_spread study-iv_study study-forgetting_study: study-%: $(VENV)/.installed
+study-atan_poly study-tl_spread study-iv_study study-forgetting_study study-innovation_lead: study-%: $(VENV)/.installed
 	$(PY) studies/$*.py $($*_ARGS)
 
 # EXPERIMENT.md: on the paper's RLS-ARX and on the bias-free IV.

@@ -7,6 +7,7 @@
 #   fuzz_run_f64/_f32       tvid_pipeline_run (the batch form) against single steps
 #   fuzz_detector_f64/_f32  one detector on an arbitrary trace
 #   fuzz_d2c_f64/_f32       the inverse ZOH on arbitrary theta and T
+#   fuzz_innov_f64/_f32     the innovation detector on arbitrary configurations and samples
 #   fuzz_can                the CAN frame decoders against a reference decoder (when the codec exists)
 #   fuzz_node_f64/_f32      the bus node (receive policy) on arbitrary frame sequences
 cmake_minimum_required(VERSION 3.21)
@@ -35,7 +36,7 @@ foreach(prec IN ITEMS f64 f32)
     target_link_options(tvid_fuzz_${prec} PUBLIC ${SAN})
     target_link_libraries(tvid_fuzz_${prec} PUBLIC m)
     set_target_properties(tvid_fuzz_${prec} PROPERTIES C_STANDARD 99 C_EXTENSIONS OFF)
-    set(harnesses pipeline run detector d2c)
+    set(harnesses pipeline run detector d2c innov)
     if(EXISTS ${TVID_ROOT}/libtvid/src/tvid_node.c)
         list(APPEND harnesses node)
     endif()

@@ -9,6 +9,7 @@ Seeds follow each harness's input format (see the comments at the top of fuzz_*.
             and without ft, outputs left out and every argument-failure probe
   detector  every kind and side on a Kedot-like trace with a step, with invalid samples
   d2c       the d2c test vectors of the target run (docs/DESIGN.md vector, every domain failure)
+  innov     the innovation detector with short bins on the recorded run, one direction and a bank
   can       one valid frame of each of the 8 messages, and one per decoder rejection
   node      frame sequences for the bus node: in order, a reorder tail at the end of input,
             loss runs (bridged, gap), every rejection and foreign frames, timeout and
@@ -166,6 +167,13 @@ def main() -> int:
                 p = 0.036 if k < 200 else 0.08
                 trace += bytes([0 if k % 37 == 0 else 1]) + real(p + 0.001 * ((k * 7919) % 13 - 6))
             files[f"detector/kind{kind}-side{side}"] = head + trace
+    # fuzz_innov.c: a, ref lambda, nk-1, start, n_dirs, 4 reals, bin, delay, ref_warm, v_warm,
+    # lambda_s, lambda_v, threshold x16, dwell, detect_start; then the recorded run
+    innov = bytes([1, 254, 15, 20, 1]) + b"".join(real(x) for x in (0.114, -0.13, 0.695, -0.698))
+    innov += bytes([5, 3, 10, 20, 230, 250, 40, 5, 0])
+    files["innov/recorded"] = innov + samples[:12000]
+    files["innov/recorded-ud-two-dirs"] = (bytes([3, 254, 15, 20, 2]) + b"".join(
+        real(x) for x in (0.114, -0.13, 0.695, -0.698, -0.114, 0.13, -0.695, 0.698)) + innov[21:] + samples[:12000])
     for i, th in enumerate(d2c_vectors([])):
         files[f"d2c/vector{i:02d}"] = b"".join(real(x) for x in th) + bytes([0])
 

@@ -23,6 +23,7 @@ CHAIN = ("tvid_common", "tvid_rls", "tvid_d2c", "tvid_detect", "tvid_pipeline")
 ENTRY_POINTS = {"tvid_pipeline_step": "pipeline_step", "tvid_pipeline_step_ft": "pipeline_step_iv",
                 "tvid_pipeline_init": "pipeline_init", "tvid_pipeline_check": "pipeline_check",
                 "tvid_rls_step": "rls_step", "tvid_d2c": "d2c", "tvid_detector_step": "detector_step",
+                "tvid_innov_step": "innov_step",
                 "tvid_node_rx": "node_rx", "tvid_node_init": "node_init", "tvid_node_finish": "node_finish"}
 
 
@@ -65,6 +66,13 @@ def rows(js: dict) -> list:
         out.append(("the pipeline step with the IV estimator (`TVID_ESTIMATOR_IV`)",
                     cell + f"; measured stack {js['stack_measured']['pipeline_step_iv']} B",
                     f"{t['instr_per_step']} (target)"))
+    if "instr_innov_step" in js:
+        ti, inn = js["target_innov"]["instr_per_step"], js["instr_innov_step"]
+        out.append(("the innovation detector, `tvid_innov_step` beside the pipeline (its reference RLS "
+                    "included)", f"**{inn:.0f}** with one direction (target {ti}: {_met(inn, ti)}), "
+                    f"{js['instr_innov_step_bank']:.0f} with a bank of {js['config'].get('TVID_INNOV_DIRS_MAX', 4)}; "
+                    f"measured stack {js['stack_measured']['innov_step']} B; `tvid_innov.c` {js['innov_text']} B "
+                    "of text", f"{ti} (target)"))
     if js.get("instr_detector_scale_free"):
         out.append(("scale-free detectors, one `tvid_detector_step` each (Kedot trace, in the band)",
                     ", ".join(f"{k.upper()} {v:.0f}" for k, v in js["instr_detector_scale_free"].items()), ""))

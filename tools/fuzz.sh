@@ -13,7 +13,7 @@ mkdir -p "$b" && b=$(cd "$b" && pwd)
 cmake -S "$root/fuzz" -B "$b" -DCMAKE_C_COMPILER=clang -DCMAKE_BUILD_TYPE=RelWithDebInfo >/dev/null
 cmake --build "$b" -j2 >/dev/null
 mkdir -p "$b/artifacts" "$b/logs"
-harnesses="fuzz_pipeline_f64 fuzz_pipeline_f32 fuzz_run_f64 fuzz_run_f32 fuzz_detector_f64 fuzz_detector_f32 fuzz_d2c_f64 fuzz_d2c_f32"
+harnesses="fuzz_pipeline_f64 fuzz_pipeline_f32 fuzz_run_f64 fuzz_run_f32 fuzz_detector_f64 fuzz_detector_f32 fuzz_d2c_f64 fuzz_d2c_f32 fuzz_innov_f64 fuzz_innov_f32"
 [ -x "$b/fuzz_can" ] && harnesses="$harnesses fuzz_can"
 [ -x "$b/fuzz_node_f64" ] && harnesses="$harnesses fuzz_node_f64 fuzz_node_f32"
 run() {

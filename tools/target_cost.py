@@ -32,15 +32,16 @@ From a cross build (cmake --toolchain cmake/arm-none-eabi.cmake, default build-m
                 0, --gc-sections) against the estimator issue's 12 KB, reported; the chain,
                 tvid_iv and the codec as whole objects beside it
 Exit status 1 when a budget is exceeded: > 1000 instructions per steady-state step (the default
-pipeline: the paper's, in the float default's UD form), > 8192 bytes of text in the paper's estimation chain (tvid_common,
-tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 24576 bytes in the whole library (with the CAN
-codec, the bus node tvid_node, and the options the pipeline links because it dispatches to them:
-the scale-free detector kinds tvid_detect_sf, the UD form tvid_rls_ud, the IV tvid_iv), any heap
-use, > 512 bytes of stack on any call chain. The whole-library budget was 16384 until the IV
-came in (2026-12-18): the library is a set of options an image links together, 20 KB with all
-of them; the estimation chain, the part every image runs, keeps its 8 KB. The estimator issue's
-targets for the IV (<= 1800 instructions per pipeline step, <= 12 KB of text with the codec) are
-printed as met or NOT met; they are targets of open work, not gates.
+pipeline: the paper's, in the float default's UD form), > 8192 bytes of text in the paper's
+estimation chain (tvid_common, tvid_rls, tvid_d2c, tvid_detect, tvid_pipeline), > 28672 bytes in
+the whole library, any heap use, > 512 bytes of stack on any call chain. The whole library is a
+set of options an image links together (the CAN codec, the bus node tvid_node, the scale-free
+kinds tvid_detect_sf, the UD form tvid_rls_ud, the IV tvid_iv, the uncertainty tvid_sigma, the
+innovation detector tvid_innov, the host batch form): its budget grows with the options, while
+the estimation chain, the part every image runs, keeps its 8 KB. The estimator issue's targets
+for the IV (<= 1800 instructions per pipeline step, <= 12 KB of text with the codec) and the
+innovation issue's (<= 500 instructions per sample beside the paper's step) are printed as met
+or NOT met; they are targets of open work, not gates.
 """
 from __future__ import annotations
 
@@ -56,8 +57,9 @@ from pathlib import Path
 import cost_table  # beside this script: the document's table, rendered from the same figures
 
 ROOT = Path(__file__).resolve().parent.parent
-BUDGET = {"instr_per_step": 1000, "text": 8192, "text_all": 24576, "stack": 512}
+BUDGET = {"instr_per_step": 1000, "text": 8192, "text_all": 28672, "stack": 512}
 TARGET_IV = {"instr_per_step": 1800, "text": 12288}   # the estimator issue's targets: reported, not gates
+TARGET_INNOV = {"instr_per_step": 500}                 # the innovation issue's: on top of the paper's step
 ALLOCATORS = {"malloc", "calloc", "realloc", "free", "_sbrk", "_sbrk_r", "_malloc_r", "_free_r",
               "_calloc_r", "_realloc_r", "sbrk", "aligned_alloc", "posix_memalign", "alloca"}
 TOOL = "arm-none-eabi-"
@@ -297,7 +299,7 @@ def main(argv=None) -> int:
     # the uncertainty (tvid_sigma, opt-in too), and the batch form for hosts (tvid_pipeline_run).
     core_text = sum(o["text"] for n, o in objs.items()
                     if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv", "tvid_sigma",
-                                 "tvid_pipeline_run"))
+                                 "tvid_pipeline_run", "tvid_innov"))
     sigma_text = objs.get("tvid_sigma", {}).get("text", 0)
     run_text = objs.get("tvid_pipeline_run", {}).get("text", 0)
     iv_text = objs.get("tvid_iv", {}).get("text", 0)
@@ -367,6 +369,12 @@ def main(argv=None) -> int:
         res["stack_measured"]["rls_step_ud"] = res["stack_measured"]["rls_step"]
     # the estimation chain with the UD form's text, what a float image of the default links and runs
     res["lib_core_text_with_ud"] = core_text + rls_ud_text
+    if "innov_step" in cost:  # the innovation detector beside the pipeline, same samples
+        res["instr_innov_step"] = round(per_call("innov_step"), 1)
+        res["instr_innov_step_bank"] = round(per_call("innov_step_bank"), 1)
+        res["stack_measured"]["innov_step"] = cost["innov_step_bank"]["stack"]
+        res["innov_text"] = objs.get("tvid_innov", {}).get("text", 0)
+        res["target_innov"] = TARGET_INNOV
     if "pipeline_step_sigma" in cost:  # the uncertainty (tvid_sigma), same samples
         res["instr_per_step_steady_sigma"] = round(per_call("pipeline_step_sigma"), 1)
         res["stack_measured"]["pipeline_step_sigma"] = cost["pipeline_step_sigma"]["stack"]
@@ -406,6 +414,12 @@ def main(argv=None) -> int:
     if "instr_per_step_steady_iv_t" in res:
         print(f"      the pipeline step with the IV's tracking options (boost 0.98, hold) "
               f"{res['instr_per_step_steady_iv_t']:.0f}; measured stack {res['stack_measured']['pipeline_step_iv_t']}")
+    if "instr_innov_step" in res:
+        met = res["instr_innov_step"] <= TARGET_INNOV["instr_per_step"]
+        print(f"  instructions per step, innov    {res['instr_innov_step']:7.0f}  tvid_innov_step, one direction, "
+              f"beside the pipeline (target {TARGET_INNOV['instr_per_step']}: {'met' if met else 'NOT met'}); "
+              f"a bank of {config.get('TVID_INNOV_DIRS_MAX', 4)} directions {res['instr_innov_step_bank']:.0f}; "
+              f"measured stack {res['stack_measured']['innov_step']}; text of tvid_innov {res['innov_text']} B")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"
@@ -458,11 +472,12 @@ def main(argv=None) -> int:
     print(f"  stack, worst call chain         {chains[worst_fn][0]:7d}  bytes ({' > '.join(chains[worst_fn][1])}), "
           f"budget {BUDGET['stack']}")
     for f in ("tvid_pipeline_step", "tvid_pipeline_step_ft", "tvid_pipeline_init", "tvid_pipeline_check", "tvid_rls_step", "tvid_d2c",
-              "tvid_detector_step", "tvid_node_rx", "tvid_node_init", "tvid_node_finish"):
+              "tvid_detector_step", "tvid_innov_step", "tvid_node_rx", "tvid_node_init", "tvid_node_finish"):
         if f in chains:
             meas = {"tvid_pipeline_step": "pipeline_step", "tvid_pipeline_step_ft": "pipeline_step_iv",
                     "tvid_rls_step": "rls_step", "tvid_d2c": "d2c",
                     "tvid_detector_step": "detector_step", "tvid_pipeline_check": "pipeline_check",
+                    "tvid_innov_step": "innov_step",
                     "tvid_pipeline_init": "pipeline_init", "tvid_node_rx": "node_rx",
                     "tvid_node_init": "node_init", "tvid_node_finish": "node_finish"}[f]
             if meas not in res["stack_measured"]:

@@ -14,7 +14,7 @@
  * The bus node (tvid_node.h) then gets the same run as e/u frames (the paper's pipeline behind
  * it, the protocol defaults): each tvid_node_rx() timed on its own, the e frame (stored) and
  * the u frame (completes the pair: pipeline step and one 6-frame burst into a sink that only
- * counts) apart, and tvid_node_finish() at the end.
+ * counts) apart, and tvid_node_finish() at the end. Last, the innovation detector (tvid_innov.h).
  * Output: "key value" lines (tools/target_cost.py parses them). Exit 0, or 1 when a call
  * failed its contract.
  */
@@ -483,6 +483,50 @@ static void measure_iv(void)
     measure_pipeline_with(&cfg, ft_stand_in, "pipeline_step_iv_t");
 }
 
+/* The innovation detector (tvid_innov.h) on the same run: its reference RLS in the float
+ * default's form and the scores, with one direction and with a bank of TVID_INNOV_DIRS_MAX. The
+ * warm-ups are shortened so that the 20 s run scores (the defaults first score after 24 s);
+ * steady state = the statistic valid, every part of the step running. */
+static tvid_innov_t innov;
+
+static void measure_innov_with(uint32_t n_dirs, const char *name)
+{
+    tvid_innov_config_t ic;
+    tvid_innov_config_default(&ic);
+    ic.ref_warm = 100U;
+    ic.v_warm = 200U;
+    ic.n_dirs = n_dirs;
+    for (uint32_t j = 0U; j < n_dirs; j++)
+    {
+        ic.dir[j][0] = (tvid_real_t)0.114F;
+        ic.dir[j][1] = (tvid_real_t)-0.130F;
+        ic.dir[j][2] = (tvid_real_t)(0.695F - (0.1F * (float)j));
+        ic.dir[j][3] = (tvid_real_t)-0.698F;
+    }
+    if (tvid_innov_init(&innov, &ic) != TVID_OK)
+    {
+        status = 1;
+    }
+    cost_t c = {0UL, 0UL, 0UL, 0UL, 0UL};
+    tvid_target_stack_paint();
+    const uint32_t sp = tvid_target_sp();
+    for (uint32_t i = 0U; i < RUN_N; i++)
+    {
+        tvid_innov_output_t o;
+        const tvid_real_t e = sample(run_e_bits, i);
+        const tvid_real_t u = sample(run_u_bits, i);
+        const uint32_t t0 = tvid_target_ticks_now();
+        const tvid_status_t s = tvid_innov_step(&innov, e, u, &o);
+        const uint32_t t1 = tvid_target_ticks_now();
+        account(&c, tvid_target_ticks_elapsed(t0, t1), (s == TVID_OK) && o.valid);
+    }
+    report(name, &c, stack_depth(sp));
+    if ((tvid_innov_check(&innov) != TVID_OK) || (c.est_calls == 0UL))
+    {
+        status = 1;
+    }
+}
+
 int main(void)
 {
     tvid_target_ticks_start();
@@ -493,6 +537,9 @@ int main(void)
     measure_pipeline_sigma();
     measure_node();
     measure_iv();
+    measure_innov_with(1U, "innov_step");
+    measure_innov_with(TVID_INNOV_DIRS_MAX, "innov_step_bank");
+    (void)printf("size tvid_innov_t %lu\n", (unsigned long)sizeof(tvid_innov_t));
     (void)printf("size tvid_iv_t %lu\n", (unsigned long)sizeof(tvid_iv_t));
     (void)printf("size tvid_real_t %lu\n", (unsigned long)sizeof(tvid_real_t));
     (void)printf("size tvid_rls_t %lu\n", (unsigned long)sizeof(tvid_rls_t));
@@ -507,6 +554,7 @@ int main(void)
     tvid_rls_config_t rc;
     tvid_rls_config_default(&rc);
     (void)printf("config rls_form_default %lu\n", (unsigned long)((rc.form == TVID_RLS_FORM_UD) ? 1U : 0U));
+    (void)printf("config TVID_INNOV_DIRS_MAX %lu\n", (unsigned long)TVID_INNOV_DIRS_MAX);
     (void)printf("samples %lu\n", (unsigned long)RUN_N);
     (void)printf("status %d\n", status);
     return status;

@@ -188,3 +188,15 @@ def test_bench_report_block_replaces_only_its_own_lines():
     assert bench_report.replace(new, doc) == new
     with pytest.raises(ValueError):
         bench_report.replace("no markers\n", doc)
+
+
+@pytest.mark.parametrize("doc", ["docs/INNOVATION.md"])
+def test_innovation_md_holds_what_the_study_prints(doc):
+    """docs/INNOVATION.md's scores are `studies/innovation_lead.py`'s, run here."""
+    import subprocess
+    import sys
+    p = subprocess.run([sys.executable, str(REPO / "studies" / "innovation_lead.py")], capture_output=True,
+                       text=True, cwd=REPO, timeout=900)
+    assert p.returncode == 0, p.stderr
+    blocks = re.findall(r"```text\n(.*?)\n```", (REPO / doc).read_text(encoding="utf-8"), re.S)
+    assert p.stdout.strip("\n") in blocks, f"{doc} does not hold what studies/innovation_lead.py prints"

@@ -225,6 +225,43 @@ int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *v
 void tvid_py_gate_mask(tvid_param_t param, double gate, const double *const value[4],
                        const double *const sigma[4], size_t n, uint8_t *open);
 
+/* ---- tvid_innov.h: adaptation detection in a reference model's innovations ---- */
+#define TVID_INNOV_DIRS_MAX ...
+#define TVID_INNOV_DELAY_MAX ...
+typedef struct {
+    tvid_rls_config_t ref;
+    tvid_real_t dir[...][4];
+    uint32_t n_dirs, bin_len, delay_bins, ref_warm, v_warm;
+    tvid_real_t lambda_s, lambda_v, threshold;
+    uint32_t dwell, detect_start;
+} tvid_innov_config_t;
+typedef struct {
+    tvid_real_t stat;
+    uint32_t dir;
+    bool valid, raw, detected;
+    uint32_t onset, confirmation;
+} tvid_innov_output_t;
+typedef struct {
+    tvid_innov_config_t cfg;
+    tvid_rls_t ref;
+    uint32_t k, rejected;
+    tvid_innov_output_t out;
+    ...;
+} tvid_innov_t;
+void tvid_innov_config_default(tvid_innov_config_t *cfg);
+tvid_status_t tvid_innov_config_check(const tvid_innov_config_t *cfg);
+tvid_status_t tvid_innov_init(tvid_innov_t *inn, const tvid_innov_config_t *cfg);
+void tvid_innov_reset(tvid_innov_t *inn);
+tvid_status_t tvid_innov_step(tvid_innov_t *inn, tvid_real_t e, tvid_real_t u, tvid_innov_output_t *out);
+tvid_status_t tvid_innov_check(const tvid_innov_t *inn);
+/* Binding-only (tvid_py.h): the detector over stored e, u; per sample T, the direction, the
+ * step's status and the flags TVID_PY_INNOV_VALID, _RAW, _DETECTED. */
+#define TVID_PY_INNOV_VALID ...
+#define TVID_PY_INNOV_RAW ...
+#define TVID_PY_INNOV_DETECTED ...
+void tvid_py_innov_run(tvid_innov_t *inn, const double *e, const double *u, size_t n, double *stat,
+                       uint8_t *dir, int8_t *status, uint8_t *flags);
+
 /* ---- tvid_can.h: CAN frame codec of the bus protocol (protocol/tvid.dbc) ---- */
 #define TVID_CAN_DLC ...
 #define TVID_CAN_ID_BASE_DEFAULT ...

@@ -134,3 +134,16 @@ size_t tvid_py_node_drain(tvid_py_node_t *pn, tvid_can_frame_t *dst, size_t max)
     pn->n_out -= n;
     return n;
 }
+
+void tvid_py_innov_run(tvid_innov_t *inn, const double *e, const double *u, size_t n, double *stat, uint8_t *dir,
+                       int8_t *status, uint8_t *flags)
+{
+    tvid_innov_output_t o;
+    for (size_t i = 0; i < n; i++) {
+        status[i] = (int8_t)tvid_innov_step(inn, (tvid_real_t)e[i], (tvid_real_t)u[i], &o);
+        stat[i] = (double)o.stat;
+        dir[i] = (uint8_t)o.dir;
+        flags[i] = (uint8_t)((o.valid ? TVID_PY_INNOV_VALID : 0u) | (o.raw ? TVID_PY_INNOV_RAW : 0u) |
+                             (o.detected ? TVID_PY_INNOV_DETECTED : 0u));
+    }
+}

@@ -60,4 +60,12 @@ size_t tvid_py_node_finish(tvid_py_node_t *pn);
 /* Move up to max frames from the front of the out-buffer to dst; @return how many. */
 size_t tvid_py_node_drain(tvid_py_node_t *pn, tvid_can_frame_t *dst, size_t max);
 
+/* The innovation detector (tvid_innov.h) over stored e, u: per sample its statistic T, the
+ * direction that gave it, the step's status and the flags below (nothing written past n). */
+#define TVID_PY_INNOV_VALID 1u
+#define TVID_PY_INNOV_RAW 2u
+#define TVID_PY_INNOV_DETECTED 4u
+void tvid_py_innov_run(tvid_innov_t *inn, const double *e, const double *u, size_t n, double *stat, uint8_t *dir,
+                       int8_t *status, uint8_t *flags);
+
 #endif /* TVID_PY_H */

@@ -10,6 +10,7 @@
  * - tvid_d2c.h      discrete -> continuous model, Ke Kedot zeta_nm omega_nm
  * - tvid_detect.h   MA and TICA band detectors with dwell time
  * - tvid_sigma.h    standard deviations of the parameters, the converging flag (opt-in)
+ * - tvid_innov.h    adaptation detection in a reference model's innovations (no gains)
  * - tvid_pipeline.h the per-sample chain of the three
  * - tvid_can.h      CAN frame codec of the bus protocol (protocol/tvid.dbc)
  * - tvid_node.h     the support computer's bus node: receive policy, pipeline, output bursts
@@ -24,6 +25,7 @@
 #include "tvid_common.h"
 #include "tvid_d2c.h"
 #include "tvid_detect.h"
+#include "tvid_innov.h"
 #include "tvid_iv.h"
 #include "tvid_node.h"
 #include "tvid_pipeline.h"

@@ -1,0 +1,96 @@
+# SPDX-License-Identifier: MIT
+"""The innovation detector (tvid_innov.h) against an oracle built from the header's equations
+with other code: the reference theta from libtvid's RLS as the pipeline runs it (itself checked
+against padasip, test_cli's bench), the exponential windows by scipy.signal.lfilter, the ring's
+timing from the header's rules; then its detection on the simulator's TV12F run."""
+import numpy as np
+import pytest
+from scipy.signal import lfilter
+
+from tvid import Config, Innovation, InnovationDetector, Pipeline, TvidError
+from tvid.sim.plant import PilotParams, Scenario, simulate
+
+LEAD = (0.114, -0.130, 0.695, -0.698)   # the mean adaptation of a training cohort (studies/innovation_lead.py)
+
+
+@pytest.fixture(scope="module")
+def run():
+    return simulate(Scenario("TV12F", run_in=10.0, seed=3), PilotParams.default("TV12F"))
+
+
+def oracle(cfg: Innovation, e, u):
+    """T(k) and valid(k) as tvid_innov.h defines them, computed without its loop."""
+    n, nk = e.size, cfg.nk
+    slow = Pipeline(Config(lam=cfg.ref_lambda, rls_form="conventional")).run(e, u).theta
+    phi = np.zeros((n, 4))
+    phi[1:, 0], phi[2:, 1] = -u[:-1], -u[:-2]
+    phi[nk:, 2], phi[nk + 1:, 3] = e[:-nk], e[:-nk - 1]
+    k0 = cfg.start_sample                                   # every sample estimates from here on
+    snaps = np.arange(k0 + cfg.ref_warm + cfg.bin_len - 1, n, cfg.bin_len)   # after the step of k
+    D = cfg.delay_bins
+    k_s = snaps[D - 1] + 1                                  # scoring starts once the ring is full
+    ks = np.arange(k_s, n)
+    taken = np.searchsorted(snaps, ks, side="left")         # snapshots before sample k
+    oldest = snaps[taken - D]
+    eps = u[ks] - np.einsum("ij,ij->i", phi[ks], slow[oldest])
+    dirs = np.asarray(cfg.directions, float)
+    S = lfilter([1.0], [1.0, -cfg.lambda_s], (phi[ks] @ dirs.T) * eps[:, None], axis=0)
+    V2 = lfilter([1.0 - cfg.lambda_v], [1.0, -cfg.lambda_v], S ** 2, axis=0)
+    scored = np.arange(1, ks.size + 1)
+    V = V2 / (1.0 - cfg.lambda_v ** scored)[:, None]
+    at = np.searchsorted(ks, oldest)                        # the scored row of each oldest snapshot
+    has = oldest >= k_s
+    v_old = np.where(has[:, None], V[np.minimum(at, ks.size - 1)], 0.0)
+    n_old = np.where(has, scored[np.minimum(at, ks.size - 1)], 0)
+    valid = np.zeros(n, bool)
+    valid[ks] = n_old >= cfg.v_warm
+    r = np.where((S > 0) & (v_old > 0), S ** 2 / np.where(v_old > 0, v_old, 1.0), 0.0)
+    stat = np.zeros(n)
+    stat[ks] = np.sqrt(r.max(axis=1))
+    return np.where(valid, stat, 0.0), valid
+
+
+def test_statistic_is_the_headers(run):
+    cfg = Innovation(directions=(LEAD, tuple(-x for x in LEAD)))
+    got = InnovationDetector(cfg).run(run.e, run.u)
+    want, valid = oracle(cfg, run.e, run.u)
+    assert np.array_equal(got.valid, valid) and valid.sum() > 3000
+    np.testing.assert_allclose(got.stat[valid], want[valid], rtol=1e-9, atol=1e-12)
+    assert (got.stat[~valid] == 0).all()
+    first = int(np.argmax(valid))     # the header's formula for the first valid sample
+    assert first == cfg.start_sample + cfg.ref_warm + (2 * cfg.delay_bins - 1) * cfg.bin_len + cfg.v_warm
+
+
+def test_detects_the_tv12f_adaptation_after_the_change(run):
+    k_change = int(round(run.t_change / 0.01))
+    for precision in ("double", "float"):
+        det = InnovationDetector(Innovation(directions=(LEAD,)), precision)
+        r = det.run(run.e, run.u)
+        assert det.check() == 0
+        assert r.confirmation is not None, precision
+        assert k_change < r.onset and r.confirmation == r.onset + det.config.dwell - 1
+        assert r.confirmation < k_change + 500, precision    # within 5 s of a sudden change
+        assert r.raw[r.onset:r.confirmation + 1].all() and not r.raw[r.onset - 1]
+
+
+def test_rejected_samples_change_nothing_but_the_count(run):
+    cfg = Innovation(directions=(LEAD,))
+    e, u = run.e.copy(), run.u.copy()
+    e[4000], u[6000] = np.nan, 1e6
+    r = InnovationDetector(cfg).run(e, u)
+    assert r.rejected == 2 and r.status[4000] == -2 and r.status[6000] == -3
+    clean = InnovationDetector(cfg).run(np.delete(e, [4000, 6000]), np.delete(u, [4000, 6000]))
+    np.testing.assert_array_equal(np.delete(r.stat, [4000, 6000]), clean.stat)
+
+
+def test_bad_configurations_are_refused():
+    with pytest.raises(ValueError, match="directions"):
+        Innovation(directions=()).c_config()
+    with pytest.raises(ValueError, match="directions"):
+        Innovation(directions=((1.0, 2.0),)).c_config()
+    for bad in ({"directions": ((0.0, 0.0, 0.0, 0.0),)}, {"directions": (LEAD,), "threshold": 0.0},
+                {"directions": (LEAD,), "lambda_s": 1.0}, {"directions": (LEAD,), "delay_bins": 0}):
+        with pytest.raises(TvidError):
+            InnovationDetector(Innovation(**bad))
+    with pytest.raises(ValueError):
+        InnovationDetector(Innovation(directions=(LEAD,))).run(np.zeros(3), np.zeros(4))
