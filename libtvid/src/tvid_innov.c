@@ -143,34 +143,38 @@ static void snapshot(tvid_innov_t *inn)
     }
 }
 
+/* d' phi */
+static tvid_real_t along(const tvid_real_t d[TVID_RLS_NPARAM], const tvid_real_t phi[TVID_RLS_NPARAM])
+{
+    return ((d[0] * phi[0]) + (d[1] * phi[1])) + ((d[2] * phi[2]) + (d[3] * phi[3]));
+}
+
 /* Scores of sample k against the oldest snapshot; false (nothing kept) when a result would not
- * be finite (inputs or a reference near the overflow range). */
+ * be finite (inputs or a reference near the overflow range). The first pass only checks, the
+ * second recomputes and stores: cheaper on the core than keeping the results aside, whose copy
+ * the compiler makes a call to memcpy. */
 static bool score(tvid_innov_t *inn, const tvid_real_t phi[TVID_RLS_NPARAM], tvid_real_t u)
 {
     const tvid_real_t *theta_r = inn->ring_theta[inn->head];
     const tvid_real_t ls = inn->cfg.lambda_s;
     const tvid_real_t lv = inn->cfg.lambda_v;
+    const tvid_real_t wv = TVID_R(1.0) - lv;
     /* V = v2 / (1 - lambda_v^n) <= v2 / (1 - lambda_v): v2 below this keeps every scale finite */
-    const tvid_real_t v_limit = INNOV_REAL_MAX * (TVID_R(1.0) - lv);
-    const tvid_real_t eps = u - (((phi[0] * theta_r[0]) + (phi[1] * theta_r[1])) +
-                                 ((phi[2] * theta_r[2]) + (phi[3] * theta_r[3])));
-    tvid_real_t s_new[TVID_INNOV_DIRS_MAX];
-    tvid_real_t v_new[TVID_INNOV_DIRS_MAX];
+    const tvid_real_t v_limit = INNOV_REAL_MAX * wv;
+    const tvid_real_t eps = u - along(theta_r, phi);
     bool ok = tvid_finite(eps);
     for (uint32_t j = 0U; ok && (j < inn->cfg.n_dirs); j++)
     {
-        const tvid_real_t *d = inn->cfg.dir[j];
-        const tvid_real_t z = ((d[0] * phi[0]) + (d[1] * phi[1])) + ((d[2] * phi[2]) + (d[3] * phi[3]));
-        s_new[j] = (ls * inn->s[j]) + (z * eps);
-        v_new[j] = (lv * inn->v2[j]) + ((TVID_R(1.0) - lv) * (s_new[j] * s_new[j]));
-        ok = v_new[j] <= v_limit; /* false for NaN too */
+        const tvid_real_t s = (ls * inn->s[j]) + (along(inn->cfg.dir[j], phi) * eps);
+        ok = ((lv * inn->v2[j]) + (wv * (s * s))) <= v_limit; /* false for NaN too */
     }
     if (ok)
     {
         for (uint32_t j = 0U; j < inn->cfg.n_dirs; j++)
         {
-            inn->s[j] = s_new[j];
-            inn->v2[j] = v_new[j];
+            const tvid_real_t s = (ls * inn->s[j]) + (along(inn->cfg.dir[j], phi) * eps);
+            inn->s[j] = s;
+            inn->v2[j] = (lv * inn->v2[j]) + (wv * (s * s));
         }
         inn->decay *= lv;
         if (inn->scored < UINT32_MAX)
@@ -223,6 +227,18 @@ static void decide(tvid_innov_t *inn, uint32_t idx, bool valid, tvid_real_t t2, 
     }
 }
 
+/* Field by field: a struct assignment becomes a call to memcpy on the Cortex-M. */
+static void copy_output(tvid_innov_output_t *dst, const tvid_innov_output_t *src)
+{
+    dst->stat = src->stat;
+    dst->dir = src->dir;
+    dst->valid = src->valid;
+    dst->raw = src->raw;
+    dst->detected = src->detected;
+    dst->onset = src->onset;
+    dst->confirmation = src->confirmation;
+}
+
 tvid_status_t tvid_innov_step(tvid_innov_t *inn, tvid_real_t e, tvid_real_t u, tvid_innov_output_t *out)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
@@ -267,7 +283,7 @@ tvid_status_t tvid_innov_step(tvid_innov_t *inn, tvid_real_t e, tvid_real_t u, t
         }
         if (out != NULL)
         {
-            *out = inn->out;
+            copy_output(out, &inn->out);
         }
     }
     return status;
