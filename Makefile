@@ -70,7 +70,7 @@ bench: $(VENV)/.installed build
 # from the product. `make studies` runs each as its document names it and prints what it
 # prints; `make study-NAME` runs one; each NAME_ARGS overrides its arguments. `make docs-check`
 # runs the tests that hold the documents to the commands (a `tvid tune` of about 2 min inside).
-STUDIES := atan_poly tl_spread detectability fa_per_hour participant_spread iv_study forgetting_study
+STUDIES := atan_poly tl_spread detectability fa_per_hour participant_spread task_spread iv_study forgetting_study
 TUNED   := out/tune/tuned.json
 atan_poly_ARGS          :=
 tl_spread_ARGS          :=
@@ -110,6 +110,12 @@ study-participant_spread: $(VENV)/.installed
 	$(PY) studies/participant_spread.py --seed 1 --spec stationary --spec human-like --spec mixed
 	$(PY) studies/participant_spread.py --seed 3
 	$(PY) studies/participant_spread.py --seed 4
+
+# docs/PARTICIPANTS.md, "Calibrated on the data set's task": the human-like cohort on the
+# published data set's task beside issue 21's human figures, and the calibration trials.
+study-task_spread: $(VENV)/.installed
+	$(PY) studies/task_spread.py --spec human-like-task
+	$(PY) studies/task_spread.py --spec human-like-task --candidates
 
 build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release

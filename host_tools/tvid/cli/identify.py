@@ -4,7 +4,7 @@ from __future__ import annotations
 
 import os
 from dataclasses import replace
-from typing import Dict
+from typing import Dict, Sequence
 
 import numpy as np
 
@@ -82,6 +82,19 @@ def add_parser(sub) -> None:
                     help="average the reference from this time on [s] (default: %(default)s)")
     i.set_defaults(func=run)
 
+
+
+def config_for(options: Sequence[str]) -> Config:
+    """The Config ``tvid identify OPTIONS`` runs: this parser, its defaults, its detectors (MA
+    unless ``--method``); no file is read. tvid.experiment.task_spread's figures use it, so
+    that they are measured as the issue measured the human trials."""
+    import argparse   # noqa: PLC0415
+
+    sub = argparse.ArgumentParser(prog="tvid").add_subparsers(dest="command")
+    add_parser(sub)
+    args = sub.choices["identify"].parse_args(["--in", "-", "--out", "-", *options])
+    check_time_options(args)
+    return config_from_args(args, detectors_from_args(args, list(dict.fromkeys(args.method or ["MA"])), {}))
 
 
 def config_dict(c: Config) -> dict:

@@ -200,6 +200,15 @@ _HUMAN_LIKE = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
                    lapse_rate=(0.5, 2.0), lapse_duration=(0.2, 0.6),
                    lapse_mode=("hold", "gain"), lapse_gain=(0.0, 0.5))
 
+# Calibrated on the published data set's task (issue 21, section 1; tvid.sim.dataset_task,
+# tvid.experiment.task_spread, docs/PARTICIPANTS.md): remnant, drift size, correlation and cap
+# fitted so that the identified Ke and Kedot spreads of 5 cohorts x 72 trials match the human
+# medians and quartiles; the lapses and the remnant's change with the CE are the human-like
+# spec's stated assumptions. The cap sits below the smallest gain margin (x1.31) of the loops
+# the crossover-model pilots close on that task: above it a drifting pilot destabilises them.
+_HUMAN_LIKE_TASK = dict(_HUMAN_LIKE, remnant_ratio=(0.40, 0.80), drift_sd=(0.0, 1.1),
+                        drift_corr=0.5, drift_cap=1.15)
+
 COHORT_SPECS: Dict[str, CohortSpec] = {
     "stationary": CohortSpec(),
     "human-like": CohortSpec(name="human-like", **_HUMAN_LIKE),
@@ -215,6 +224,7 @@ COHORT_SPECS: Dict[str, CohortSpec] = {
     # Ke drift is the human-like one, Kedot's drift has the same size.
     "human-like-corr0": CohortSpec(name="human-like-corr0", **{**_HUMAN_LIKE, "drift_corr": 0.0}),
     "human-like-corr0.5": CohortSpec(name="human-like-corr0.5", **{**_HUMAN_LIKE, "drift_corr": 0.5}),
+    "human-like-task": CohortSpec(name="human-like-task", **_HUMAN_LIKE_TASK),
 }
 
 

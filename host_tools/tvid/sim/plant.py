@@ -182,7 +182,8 @@ from tvid.sim.task import (  # noqa: F401 (re-exported: the task is part of the 
     remnant_lp3_zoh, sigmoid)
 
 __all__ = task.__all__ + [
-    "PilotParams", "Scenario", "SimResult", "simulate", "simulate_many", "from_csv",
+    "PilotParams", "Scenario", "SimResult", "simulate", "simulate_many", "simulate_task",
+    "from_csv",
 ]
 
 ArrayLike = Union[float, np.ndarray]
@@ -407,6 +408,25 @@ def _remnant_gain(uf: np.ndarray, un: np.ndarray, r: float) -> float:
 def simulate(scenario: Scenario, pilot: PilotParams, seed: Optional[int] = None) -> SimResult:
     """Simulate one closed-loop run; ``seed`` (if given) overrides ``scenario.seed``."""
     run = _prepare(scenario, pilot, seed)
+    return _finish(run, *_loop(run))
+
+
+def simulate_task(scenario: Scenario, pilot: PilotParams, ft: np.ndarray, kc: float, wc: float,
+                  seed: Optional[int] = None) -> SimResult:
+    """``simulate`` of a time-invariant ``scenario`` on another task: the error is taken from
+    ``ft`` (one value per sample) instead of the forcing function, and the controlled element
+    is ``kc/(s^2 + wc s)`` throughout. The same pilot, effects, remnant scaling and closed-loop
+    kernel as ``simulate`` (tvid.sim.dataset_task drives the data set's disturbance task with
+    it); ``SimResult.ft``, ``kc`` and ``wc`` report what was used."""
+    if scenario.condition != "TI":
+        raise ValueError("simulate_task runs a time-invariant scenario (condition 'TI')")
+    run = _prepare(scenario, pilot, seed)
+    ft = np.array(ft, dtype=np.float64)
+    if ft.shape != run.ft.shape:
+        raise ValueError(f"ft needs {run.ft.shape[0]} samples, got {ft.shape}")
+    kca, wca = np.full(len(ft), float(kc)), np.full(len(ft), float(wc))
+    run = replace(run, ft=ft, ce=ce_coefficients(kca, wca, 1.0 / float(scenario.fs)),
+                  fields={**run.fields, "ft": ft, "kc": kca, "wc": wca})
     return _finish(run, *_loop(run))
 
 
