@@ -102,20 +102,20 @@ $(TUNED): $(VENV)/.installed
 	mkdir -p $(dir $@)
 	$(VENV)/bin/tvid tune --out-dir $(dir $@) --no-reports --no-plots --no-progress > $(dir $@)tune.log
 
-# docs/PARTICIPANTS.md: the statistic reconciled, the chosen human-like spec (16 TI runs per
-# participant), and the cohorts checked on seeds 1, 3, 4.
+# docs/PARTICIPANTS.md: the statistic reconciled, the chosen high-drift spec (the human-like one
+# until issue 21; 16 TI runs per participant), and the cohorts checked on seeds 1, 3, 4.
 study-participant_spread: $(VENV)/.installed
 	$(PY) studies/participant_spread.py --reconcile --seeds 60
-	$(PY) studies/participant_spread.py --spec human-like --reference 16
-	$(PY) studies/participant_spread.py --seed 1 --spec stationary --spec human-like --spec mixed
+	$(PY) studies/participant_spread.py --spec high-drift --reference 16
+	$(PY) studies/participant_spread.py --seed 1 --spec stationary --spec high-drift --spec mixed
 	$(PY) studies/participant_spread.py --seed 3
 	$(PY) studies/participant_spread.py --seed 4
 
 # docs/PARTICIPANTS.md, "Calibrated on the data set's task": the human-like cohort on the
 # published data set's task beside issue 21's human figures, and the calibration trials.
 study-task_spread: $(VENV)/.installed
-	$(PY) studies/task_spread.py --spec human-like-task
-	$(PY) studies/task_spread.py --spec human-like-task --candidates
+	$(PY) studies/task_spread.py
+	$(PY) studies/task_spread.py --candidates
 
 build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release

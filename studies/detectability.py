@@ -2,7 +2,7 @@
 # SPDX-License-Identifier: MIT
 """How much of the detection problem is the estimator's: the detectors on the true gains.
 
-    .venv/bin/python studies/detectability.py [--cohort human-like] [--seed 3] [--lam L]
+    .venv/bin/python studies/detectability.py [--cohort high-drift] [--seed 3] [--lam L]
         [--estimator arx|iv|iv-t] [--jobs 2]
 
 For one cohort (the protocol runs: 72 per condition, and its 24 reference runs for the TICA
@@ -90,8 +90,8 @@ def main(argv=None) -> int:
     ap = argparse.ArgumentParser(prog="detectability.py", description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter,
                                  epilog=__doc__.split("\n\n", 2)[2])
-    ap.add_argument("--cohort", default="human-like", choices=sorted(COHORT_SPECS),
-                    help="cohort spec (default: human-like)")
+    ap.add_argument("--cohort", default="high-drift", choices=sorted(COHORT_SPECS),
+                    help="cohort spec (default: high-drift)")
     ap.add_argument("--seed", type=int, default=3, help="cohort seed (default: 3, a test seed of tvid tune)")
     ap.add_argument("--lam", type=float, default=PAPER_LAM,
                     help=f"RLS forgetting factor of the identification (default: the paper's {PAPER_LAM:g})")

@@ -3,7 +3,7 @@
 """False alarms per hour of no-change tracking for the tuned detectors of ``tvid tune``.
 
     .venv/bin/python studies/fa_per_hour.py [--settings out/tune/tuned.json] [--seed 21]
-        [--runs-per-participant 15] [--cohorts human-like mixed] [--jobs 2]
+        [--runs-per-participant 15] [--cohorts high-drift mixed] [--jobs 2]
 
 For each cohort spec: 8 participants (cohort seed ``--seed``, disjoint from tune's seeds 1, 3,
 4), each with ``--runs-per-participant`` time-invariant (TI: no CE change) runs of the paper's
@@ -88,7 +88,7 @@ def main(argv=None) -> int:
                     help="cohort seed, disjoint from tune's 1, 3, 4 (default: %(default)s)")
     ap.add_argument("--runs-per-participant", type=int, default=15, metavar="N",
                     help=f"TI runs per participant, {N_CENTRE_RUNS} of them for the TICA centres (default: %(default)s)")
-    ap.add_argument("--cohorts", nargs="+", default=["human-like", "mixed"], metavar="SPEC",
+    ap.add_argument("--cohorts", nargs="+", default=["high-drift", "mixed"], metavar="SPEC",
                     help="cohort specs to count on (default: %(default)s)")
     ap.add_argument("--detect-from", type=float, default=DEFAULT_DETECT_FROM, metavar="S",
                     help="watch from this time of each run [s] (default: %(default)s)")

@@ -4,7 +4,7 @@
 (tvid.sim.cohort.spread_report): the figure docs/PARTICIPANTS.md calibrates against.
 
     .venv/bin/python studies/participant_spread.py [--seed 1] [--participants 8] [--reference 8]
-                                                 [--spec stationary --spec human-like | spec.json]
+                                                 [--spec stationary --spec high-drift | spec.json]
                                                  [--override '{"drift_sd": [0.3, 1.2]}']
     .venv/bin/python studies/participant_spread.py --reconcile [--seeds 60]
 
@@ -153,7 +153,7 @@ def main() -> int:
     if a.reconcile:
         print(reconcile(a.seeds))
         return 0
-    for spec in a.spec or ["stationary", "human-like"]:
+    for spec in a.spec or ["stationary", "high-drift"]:
         if os.path.exists(spec):
             with open(spec, encoding="utf-8") as fh:
                 spec = json.load(fh)
@@ -164,7 +164,8 @@ def main() -> int:
                                                  mode=a.mode)))
         if spec.drift_sd[1] > 0:
             print(drift_factor(spec, a.seed, a.participants, a.reference))
-    print(f"target (issue's measurement, 60 stationary human trials): Ke median "
+    print(f"the high-drift cohort's target (an earlier issue's measurement on 60 human trials of "
+          f"mixed vehicles; the human-like cohort's is issue 21's, studies/task_spread.py): Ke median "
           f"{HUMAN_SPREAD['ke_median']:.2f}, IQR/median {HUMAN_SPREAD['ke_iqr_over_median']:.2f}")
     return 0
 

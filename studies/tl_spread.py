@@ -4,7 +4,7 @@
 
     .venv/bin/python studies/tl_spread.py
 
-Cohorts stationary, human-like (drift_corr 1) and human-like-corr0, seed 1, 8 participants x 2
+Cohorts stationary, high-drift (drift_corr 1) and high-drift-corr0, seed 1, 8 participants x 2
 TI runs, the paper's RLS-ARX (tvid.Pipeline defaults). Per run, on the measurement window
 (all three where the gains are valid and Ke > 0), the deviation of each sample (every 50th) from the
 mean of the previous 10 s: a robust spread (IQR / 1.349) and the standard deviation, both over
@@ -40,7 +40,7 @@ def main(argv=None) -> None:
     argparse.ArgumentParser(description=__doc__.split("\n")[0],
                             formatter_class=argparse.RawDescriptionHelpFormatter,
                             epilog=__doc__.split("\n", 1)[1]).parse_args(argv)
-    for spec in ("stationary", "human-like", "human-like-corr0"):
+    for spec in ("stationary", "high-drift", "high-drift-corr0"):
         c = Cohort(1, n_participants=8, n_reference=2, spec=spec)
         per = {"Ke": [], "Kedot": [], "TL": []}
         for rs in c.references():

@@ -58,8 +58,9 @@ def test_cohort_protocol_and_spread():
 
 def test_mixed_cohort_assigns_models_round_robin():
     """The "mixed" spec: four pilot/remnant models, two participants each; the base draws are
-    those of the other specs (same seed), the named specs keep one model each."""
-    mixed, hl = co.Cohort(1, spec="mixed"), co.Cohort(1, spec="human-like")
+    those of the other specs (same seed), its remnant ranges the high-drift spec's, the named
+    specs keep one model each."""
+    mixed, hl = co.Cohort(1, spec="mixed"), co.Cohort(1, spec="high-drift")
     models = co.COHORT_SPECS["mixed"].models
     assert [p.model for p in mixed] == list(models) * 2
     for p, q in zip(mixed, hl):

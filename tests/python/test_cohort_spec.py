@@ -1,8 +1,9 @@
 # SPDX-License-Identifier: MIT
 """Cohort specs (tvid.sim.cohort): the stationary cohort unchanged and Cohort()'s default, the
-human-like cohort's draws and their separate stream, spec round trip, the spread statistic and
-its reconciliation with the issue's figures, the human-like cohort's identified spread of
-time-invariant runs against the calibration figure, and tvid experiment's default cohort."""
+human-like and high-drift cohorts' draws and their separate stream, spec round trip, the spread
+statistic and its reconciliation with the issue's figures, the high-drift cohort's identified
+spread of time-invariant runs against its calibration figure, and tvid experiment's default
+cohort (the human-like cohort's own calibration: test_task_spread.py)."""
 import json
 from dataclasses import replace
 
@@ -25,8 +26,9 @@ def test_stationary_is_the_default_and_has_todays_pilots():
                 off.remnant_scale_after)
 
 
-def test_human_like_shares_the_base_draws_and_draws_its_effects():
-    st, hu = co.Cohort(4), co.Cohort(4, spec="human-like")
+@pytest.mark.parametrize("name", ["human-like", "high-drift"])
+def test_drifting_specs_share_the_base_draws_and_draw_their_effects(name):
+    st, hu = co.Cohort(4), co.Cohort(4, spec=name)
     sp = hu.spec
     for ps, ph in zip(st, hu):
         base = ("ke_before", "kedot_before", "ke_after", "kedot_after", "tau", "zeta_nm",
@@ -37,10 +39,10 @@ def test_human_like_shares_the_base_draws_and_draws_its_effects():
         assert sp.lapse_rate[0] <= ph.lapse_rate <= sp.lapse_rate[1]
         assert 1.0 <= ph.remnant_scale_after <= 1.5 and ph.lapse_mode in ("hold", "gain")
     assert len({p.drift_sd for p in hu}) == len(hu)                # differs per participant
-    assert len({p.lapse_mode for p in co.Cohort(4, n_participants=8, spec="human-like")}) == 2
+    assert len({p.lapse_mode for p in co.Cohort(4, n_participants=8, spec=name)}) == 2
     r = hu.runs()[0]
     assert r.pilot().drift_sd == r.participant.drift_sd and r.pilot() == hu.runs()[0].pilot()
-    assert co.Cohort(4, n_participants=3, spec="human-like").participants == hu.participants[:3]
+    assert co.Cohort(4, n_participants=3, spec=name).participants == hu.participants[:3]
 
 
 def test_spec_round_trip_and_validation(tmp_path):
@@ -105,16 +107,17 @@ def test_trailing_statistic_reproduces_the_issues_simulator_figures():
         assert np.median(got["centred"]) < 0.85 * issue, r
 
 
-def test_human_like_identified_spread_reaches_the_calibration():
-    """Calibration figure (HUMAN_SPREAD, the issue's measurement on 60 stationary trials of a
-    published human data set): identified Ke deviation from its 10 s moving mean, sd 0.40 of
-    the median, IQR/median 0.37. The human-like cohort, calibrated on seed 1 with the trailing
+def test_high_drift_identified_spread_reaches_its_calibration():
+    """Calibration figure of the high-drift cohort (HUMAN_SPREAD, an earlier issue's measurement
+    on 60 trials of a published human data set, vehicles mixed): identified Ke deviation from
+    its 10 s moving mean, sd 0.40 of the median, IQR/median 0.37. The high-drift cohort (the
+    human-like one until issue 21), calibrated on seed 1 with the trailing
     statistic, reaches 0.40 (64 runs; docs/PARTICIPANTS.md). On 32 runs of seed 1 this test
     holds it to 0.40 +- 15 % (the centred statistic, or the drift halved, fall outside; 32 runs
     cannot resolve the 5 % step from the previous drift range), IQR/median to 0.37 +- 0.15, at
     least 3x the stationary spread, a stable loop in every run and a finite, moderate Kedot
     spread."""
-    hu = co.spread_report("human-like", seed=1, n_reference=4)
+    hu = co.spread_report("high-drift", seed=1, n_reference=4)
     st = co.spread_report("stationary", seed=1, n_reference=4)
     assert hu["runs"] == st["runs"] == 32 and hu["mode"] == "trailing"
     assert hu["Ke"]["median"] == pytest.approx(co.HUMAN_SPREAD["ke_median"], rel=0.15)

@@ -492,8 +492,8 @@ def test_cli_tune_small(tmp_path, capsys):
     assert [(g["cohort"], g["estimator"]) for g in gens] == [
         ("stationary", "arx"), ("mixed", "arx"), ("stationary", "iv"), ("mixed", "iv")]
     models = list(co.COHORT_SPECS["mixed"].models[:2])
-    assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3", "human-like s3",
-                                                      "human-like-corr0.5 s3", "human-like-corr0 s3"]
+    assert [s["label"] for s in gens[1]["sets"]] == (["train s1", "s3", "stationary s3", "high-drift s3",
+                                                      "high-drift-corr0.5 s3", "high-drift-corr0 s3"]
                                                      + [f"LOMO {m}" for m in models])
     lomo = gens[1]["sets"][-1]
     assert lomo["runs"] == {"TV12F": 9, "TV12S": 9} and lomo["reference_runs"] == 3

@@ -5,7 +5,6 @@ the disturbance's lines and ramp, the disturbance entering at the stick, the tas
 the plant's, the crossover-model pilot, the identification configured as `tvid identify`, and
 the calibrated spreads beside the human figures of issue 21."""
 import math
-from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -18,7 +17,7 @@ from tvid.sim.cohort import Cohort
 from tvid.sim.plant import PilotParams, Scenario, simulate, simulate_task
 from tvid.sim.task import KC_AFTER, KC_BEFORE, WC_AFTER, WC_BEFORE
 
-CALIBRATED = "human-like-task"
+CALIBRATED = "human-like"
 
 
 def test_disturbance_lines_amplitudes_and_ramp():
@@ -115,10 +114,8 @@ def test_calibrated_cohort_matches_the_human_spreads():
     assert full["e_over_d_rms_max"] < 1.0 and math.isfinite(still["e_over_d_rms_max"])
 
 
-def test_todays_drift_is_too_large_for_this_task():
-    """The spec calibrated on the old figure (the high-drift stress case) overshoots the human
-    Ke spread on this task by more than half."""
-    old = replace(Cohort(1, spec=CALIBRATED).spec, name="old", remnant_ratio=(0.20, 0.45),
-                  drift_sd=(0.35, 1.35), drift_corr=1.0, drift_cap=1.5)
-    rep = ts.task_spread(old, CFG, seeds=(1, 2))
+def test_high_drift_is_too_drifty_for_this_task():
+    """The spec calibrated on the earlier figure (the human-like cohort until issue 21, now the
+    high-drift stress case) overshoots the human Ke spread on this task by more than half."""
+    rep = ts.task_spread("high-drift", CFG, seeds=(1, 2))
     assert rep["Ke"]["median"] > 1.5 * ts.HUMAN_TASK_SPREAD["Ke"]["median"]

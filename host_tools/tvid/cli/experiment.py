@@ -14,7 +14,8 @@ def add_parser(sub) -> None:
     p = sub.add_parser(
         "experiment", help="the paper's protocol on synthetic participants: score, lags, report",
         description="Run the paper's experiment on 8 synthetic participants (cohort from --seed; "
-                    "human-like by default, --cohort stationary for the calm ones): "
+                    "human-like by default, calibrated on a published data set's task; --cohort "
+                    "high-drift for the stress case, stationary for the calm ones): "
                     "time-invariant reference runs (TICA centres), then TV12F and TV12S at run-in "
                     "5/10/15 s x 3 repetitions (144 runs), all identified with one libtvid "
                     "pipeline configuration; score the paper's MA/TICA detectors and CUSUM (and "

@@ -16,8 +16,8 @@ from tvid.experiment.runner import (DEFAULT_DETECT_FROM, Setting, load_setting, 
 from tvid.lib.pipeline import TvidError
 from tvid.sim.cohort import COHORT_SPECS, Cohort
 
-# The cohort of `tvid experiment` / `tvid report` (the issue: the human-like one; "stationary"
-# by name). `tvid tune` keeps its own training default (add_protocol_args(cohort=...)).
+# The cohort of `tvid experiment` / `tvid report` (the issue: the human-like one, calibrated
+# on the data set's task since issue 21; "high-drift" and "stationary" by name). `tvid tune` keeps its own training default (add_protocol_args(cohort=...)).
 DEFAULT_COHORT = "human-like"
 
 

@@ -21,7 +21,7 @@ from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_do
                                          tune_markdown)
 from tvid.tables import text_table
 
-CORR_COHORTS = ("human-like", "human-like-corr0.5", "human-like-corr0")
+CORR_COHORTS = ("high-drift", "high-drift-corr0.5", "high-drift-corr0")
 
 
 def _cmd_tune(args) -> int:
@@ -233,7 +233,7 @@ def add_parser(sub) -> None:
                     "objective is the worst case over the training cohort's pilot/remnant models. "
                     "Then the generalisation matrix: the setting tuned on --cohort and one tuned "
                     "on --gen-cohort (default mixed), each scored on other seeds, on the other "
-                    "cohort, on the human-like cohort with its gain drifts correlated 1, 0.5 and 0 "
+                    "cohort, on the high-drift cohort with its gain drifts correlated 1, 0.5 and 0 "
                     "(--corr-cohorts, reported apart), and (several models) with each model left "
                     "out of training; worst "
                     "case and mean per detector, false alarms on the no-change reference runs; "

@@ -276,7 +276,7 @@ def pairing_rows(gens: Sequence[Generalisation]) -> List[list]:
     """Per estimator, training cohort and detector: :func:`_held_out` of the tuned setting and
     of the default over the held-out sets but the drift-correlation cohorts, the tuned
     setting's held-out false alarms; then the tuned setting's worst case on each
-    drift-correlation cohort ("corr" sets: the human-like cohort at the test seed with its Ke
+    drift-correlation cohort ("corr" sets: the high-drift cohort at the test seed with its Ke
     and Kedot drifts correlated 1, 0.5, 0) and its false alarms on their no-change runs."""
     rows = []
     labels = _corr_labels(gens)

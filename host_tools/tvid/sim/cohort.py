@@ -49,22 +49,25 @@ Cohort specs (``Cohort(seed, spec=...)``; docs/PARTICIPANTS.md has sources and c
     * ``"human-like"`` (the default of ``tvid experiment`` / ``tvid report``): the same base
       draws plus, per participant (from a separate stream, so the base parameters are those of
       the stationary cohort of the same seed, except the remnant ratio, drawn from the spec's
-      range with the same random number): a remnant ratio ``U(0.20, 0.45)``, a remnant
-      intensity factor after the CE change ``U(1.0, 1.5)``, slow log-normal gain drift of Ke
-      and Kedot together (sd ``U(0.35, 1.35)`` per participant, band 1.0 rad/s, correlation 1:
-      lead time constant; factor capped at 1.5 so that the frozen TI loop stays stable), lapses
-      of attention ``U(0.5, 2.0)`` per minute of 0.2-0.6 s (stick held or gains dropped to
-      ``U(0, 0.5)``). The drift size is *calibrated* (not measured) on seed 1 against the
-      issue's measurement on a published human data set (``HUMAN_SPREAD``, identified-Ke
-      spread 0.40, IQR/median 0.37) with the statistic reconciled to the issue's own figures
-      (``moving_deviation_spread``, trailing 10 s mean): it reaches 0.40 (IQR/median 0.42) on
-      seed 1, 0.41 on seeds 3 and 4 (docs/PARTICIPANTS.md). The other ranges are stated
-      assumptions.
+      range with the same random number): a remnant ratio ``U(0.40, 0.80)``, slow log-normal
+      drift of Ke and Kedot (sd ``U(0, 1.1)`` per participant, band 1.0 rad/s, correlation 0.5,
+      factor capped at 1.15), lapses of attention ``U(0.5, 2.0)`` per minute of 0.2-0.6 s
+      (stick held or gains dropped to ``U(0, 0.5)``), a remnant intensity factor after the CE
+      change ``U(1.0, 1.5)``. Remnant and drift are *calibrated* (not measured) on the
+      published data set's task (``tvid.sim.dataset_task``) against issue 21's figures from
+      70 human trials: identified Ke spread 0.174 (IQR 0.129-0.233), Kedot 0.270 (IQR
+      0.196-0.644) (``tvid.experiment.task_spread``; docs/PARTICIPANTS.md, "Calibrated on the
+      data set's task"). The lapses and the CE factor are stated assumptions.
+    * ``"high-drift"`` (a stress case; the human-like cohort until issue 21): the same
+      structure with a remnant ratio ``U(0.20, 0.45)``, drift sd ``U(0.35, 1.35)``, correlation
+      1 (lead time constant), cap 1.5, calibrated on seed 1 against an earlier figure
+      (``HUMAN_SPREAD``, identified-Ke spread 0.40, IQR/median 0.37) that mixed vehicles: on
+      the data set's task it gives 1.6 times the human Ke spread (docs/PARTICIPANTS.md).
 
-    * ``"mixed"``: the human-like ranges, with four pilot/remnant models assigned round-robin
+    * ``"mixed"``: the high-drift ranges, with four pilot/remnant models assigned round-robin
       (``CohortSpec.models``; two participants each of 8): ``nm/lp1/drift+lapse`` (the
-      human-like model), ``stick/lp3/drift+lapse``, ``e/lp1/drift+lapse`` and ``nm/lp1/none``
-      (human-like remnant level, no drift, no lapses). ``Participant.model`` is the label; the
+      high-drift model), ``stick/lp3/drift+lapse``, ``e/lp1/drift+lapse`` and ``nm/lp1/none``
+      (high-drift remnant level, no drift, no lapses). ``Participant.model`` is the label; the
       leave-one-model-out folds of ``tvid tune`` group the participants by it.
 
     A spec round-trips through ``CohortSpec.to_dict`` / ``from_dict`` (JSON-safe).
@@ -112,7 +115,7 @@ UNIFORM = {"tau": (0.27, 0.29), "zeta_nm": (0.31, 0.41), "omega_nm": (10.9, 11.9
            "remnant_ratio": (0.05, 0.25)}
 RUN_JITTER = {"adapt_lag_sudden": 0.2, "adapt_lag_gradual": 0.6, "button_log_sd": 0.25}
 
-# The calibration target of the human-like cohort (issue "detection that holds beyond its own
+# The calibration target of the high-drift cohort (issue "detection that holds beyond its own
 # simulator"): measured by the issue's author on 60 stationary trials of a published human
 # tracking data set, run through `tvid identify`: the identified Ke's deviation from its own
 # 10 s moving mean has a standard deviation of 40 % of its median (median over trials), with
@@ -193,9 +196,10 @@ def parse_model(label: str) -> Tuple[str, str, str]:
     return parts[0], parts[1], parts[2]
 
 
-# Drift size calibrated on seed 1 to HUMAN_SPREAD with the trailing statistic; the other
-# ranges are stated assumptions (docs/PARTICIPANTS.md "Calibration").
-_HUMAN_LIKE = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
+# The high-drift stress case (the human-like spec until issue 21): drift size calibrated on
+# seed 1 to HUMAN_SPREAD with the trailing statistic; the other ranges are stated assumptions
+# (docs/PARTICIPANTS.md "Calibration").
+_HIGH_DRIFT = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
                    drift_sd=(0.35, 1.35), drift_band=1.0, drift_corr=1.0, drift_cap=1.5,
                    lapse_rate=(0.5, 2.0), lapse_duration=(0.2, 0.6),
                    lapse_mode=("hold", "gain"), lapse_gain=(0.0, 0.5))
@@ -203,28 +207,30 @@ _HUMAN_LIKE = dict(remnant_ratio=(0.20, 0.45), remnant_scale_after=(1.0, 1.5),
 # Calibrated on the published data set's task (issue 21, section 1; tvid.sim.dataset_task,
 # tvid.experiment.task_spread, docs/PARTICIPANTS.md): remnant, drift size, correlation and cap
 # fitted so that the identified Ke and Kedot spreads of 5 cohorts x 72 trials match the human
-# medians and quartiles; the lapses and the remnant's change with the CE are the human-like
+# medians and quartiles; the lapses and the remnant's change with the CE are the high-drift
 # spec's stated assumptions. The cap sits below the smallest gain margin (x1.31) of the loops
 # the crossover-model pilots close on that task: above it a drifting pilot destabilises them.
-_HUMAN_LIKE_TASK = dict(_HUMAN_LIKE, remnant_ratio=(0.40, 0.80), drift_sd=(0.0, 1.1),
-                        drift_corr=0.5, drift_cap=1.15)
+_HUMAN_LIKE = dict(_HIGH_DRIFT, remnant_ratio=(0.40, 0.80), drift_sd=(0.0, 1.1),
+                   drift_corr=0.5, drift_cap=1.15)
 
 COHORT_SPECS: Dict[str, CohortSpec] = {
     "stationary": CohortSpec(),
-    "human-like": CohortSpec(name="human-like", **_HUMAN_LIKE),
-    # Four pilot/remnant models, two participants each (pid 1, 5: the human-like model; 2, 6:
+    "high-drift": CohortSpec(name="high-drift", **_HIGH_DRIFT),
+    # Four pilot/remnant models, two participants each (pid 1, 5: the high-drift model; 2, 6:
     # remnant at the stick through the third-order filter; 3, 7: observation noise on e; 4, 8:
-    # the human-like remnant level without drift or lapses): the cohort of `tvid tune`'s
-    # leave-one-model-out generalisation matrix.
+    # the high-drift remnant level without drift or lapses): the cohort of `tvid tune`'s
+    # leave-one-model-out generalisation matrix (its ranges left where they were, so that the
+    # tuned settings and EXPERIMENT.md's matrices stand).
     "mixed": CohortSpec(name="mixed", models=("nm/lp1/drift+lapse", "stick/lp3/drift+lapse",
-                                              "e/lp1/drift+lapse", "nm/lp1/none"), **_HUMAN_LIKE),
-    # The human-like cohort with Ke and Kedot drifting independently (drift_corr 0) and partly
+                                              "e/lp1/drift+lapse", "nm/lp1/none"), **_HIGH_DRIFT),
+    # The high-drift cohort with Ke and Kedot drifting independently (drift_corr 0) and partly
     # together (0.5): held-out tests of the assumption drift_corr = 1 (one gain drift, lead time
     # constant), on which a detector of TL = Kedot / Ke relies. Not calibrated otherwise: the
-    # Ke drift is the human-like one, Kedot's drift has the same size.
-    "human-like-corr0": CohortSpec(name="human-like-corr0", **{**_HUMAN_LIKE, "drift_corr": 0.0}),
-    "human-like-corr0.5": CohortSpec(name="human-like-corr0.5", **{**_HUMAN_LIKE, "drift_corr": 0.5}),
-    "human-like-task": CohortSpec(name="human-like-task", **_HUMAN_LIKE_TASK),
+    # Ke drift is the high-drift one, Kedot's drift has the same size.
+    "high-drift-corr0": CohortSpec(name="high-drift-corr0", **{**_HIGH_DRIFT, "drift_corr": 0.0}),
+    "high-drift-corr0.5": CohortSpec(name="high-drift-corr0.5", **{**_HIGH_DRIFT, "drift_corr": 0.5}),
+    # Last, so that the simulator pins of the specs before it keep their places.
+    "human-like": CohortSpec(name="human-like", **_HUMAN_LIKE),
 }
 
 
@@ -478,7 +484,7 @@ def moving_deviation_spread(x: np.ndarray, window: int, valid: Optional[np.ndarr
     return numerics.std(d) / float(np.median(x[ok]))
 
 
-def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed: int = 1,
+def spread_report(spec: Union[str, dict, CohortSpec, None] = "high-drift", seed: int = 1,
                   n_participants: int = N_PARTICIPANTS, n_reference: int = 8,
                   window: float = 10.0, config=None, mode: str = "trailing") -> dict:
     """Spread of identified Ke/Kedot in a cohort's time-invariant (TI reference) runs.
@@ -487,8 +493,8 @@ def spread_report(spec: Union[str, dict, CohortSpec, None] = "human-like", seed:
     settings, as ``tvid identify``) on the run's ``e``, ``u``; on the measurement window the
     statistic ``moving_deviation_spread`` of the identified Ke and Kedot (deviation from the
     ``window`` s moving mean, trailing by default: sd over median). Over the runs: the median
-    and IQR/median. The calibration target (HUMAN_SPREAD, Ke): median 0.40, IQR/median 0.37,
-    measured by the issue's author on 60 stationary trials of a published human data set.
+    and IQR/median. The high-drift cohort's calibration target (HUMAN_SPREAD, Ke): median 0.40,
+    IQR/median 0.37, measured by the issue's author on 60 trials of a published human data set.
     Returns ``{"spec", "seed", "runs", "mode", "e_rms_median", "e_rms_max", "Ke", "Kedot"}``,
     each with ``median``, ``iqr_over_median`` and ``per_run``.
     """

@@ -128,7 +128,7 @@ Human-like effects (off by default; each from its own random stream)
       clipping adds content above the band). Why a cap: the TI loop's frozen poles leave the
       unit circle near gain x1.8 (x1.5: radius 0.997), and a human does not destabilise it. ``theta_true`` and the ``ke``/``kedot`` traces include the drift sample by sample
       (frozen coefficient), so the ground truth stays exact. Assumption: the size and band are
-      calibrated (tvid.sim.cohort "human-like", docs/PARTICIPANTS.md), not measured drift.
+      calibrated (tvid.sim.cohort "human-like", "high-drift", docs/PARTICIPANTS.md), not measured drift.
     * Lapses of attention (``lapse_rate`` per attentive minute, Poisson; durations
       ``U(lapse_duration)`` s; ``lapse_mask``): ``lapse_mode="hold"`` holds the stick,
       ``u(k) = u(k-1)``, i.e. ``theta_true = (-1, 0, 0, 0)``, ``ke = kedot = 0`` and no remnant
