@@ -116,6 +116,7 @@ study-participant_spread: $(VENV)/.installed
 study-task_spread: $(VENV)/.installed
 	$(PY) studies/task_spread.py
 	$(PY) studies/task_spread.py --candidates
+	$(PY) studies/task_spread.py --paper-task
 
 build: deps
 	cmake -S . -B $(BUILD) -DCMAKE_BUILD_TYPE=Release

@@ -7,13 +7,15 @@ human-like cohort in docs/PARTICIPANTS.md.
     .venv/bin/python studies/task_spread.py [--spec human-like] [--seeds 1 2 3 4 5]
                                             [--override '{"drift_sd": [0.0, 1.0]}']
     .venv/bin/python studies/task_spread.py --candidates
+    .venv/bin/python studies/task_spread.py --paper-task
 
 Default: the spec as specified and without drift and lapses (beside the human stationary-pilot
 bootstrap), pooled over the seeds' cohorts (8 participants x 9 trials each), then each seed's
 72 trials alone, how often the drifting gain sits at its cap, and the margins of the first
 seed's loops on the task. ``--override`` replaces
 CohortSpec fields (JSON). ``--candidates``: the calibration trials, one line per override of
-the spec, pooled.
+the spec, pooled. ``--paper-task``: the tracking error of the cohorts' runs after the paper's
+CE change (what the drift does to the loop there).
 """
 import argparse
 import json
@@ -107,6 +109,25 @@ def margins(seed: int) -> str:
             f"-{r[:, 3].max():.2f}")
 
 
+def paper_task_errors(specs, seeds=(1, 3)) -> str:
+    """The tracking error of the cohorts' protocol runs on the paper's task from 10 s after the
+    CE change on (the vehicle then near a double integrator): e RMS percentiles over runs."""
+    from tvid.sim.plant import simulate   # noqa: PLC0415
+    lines = [f"paper's task, protocol runs of seeds {list(seeds)}, e RMS [deg] from 10 s after "
+             "the CE change (ft RMS 1.5 deg): median / 95th percentile / largest, runs > 1.5"]
+    for name in specs:
+        w = []
+        for seed in seeds:
+            for rs in Cohort(seed, spec=name).runs():
+                res = simulate(rs.scenario(), rs.pilot())
+                k = int(round((res.t_change + 10.0) * rs.scenario().fs))
+                w.append(float(np.sqrt(np.mean(res.e[k:] ** 2))))
+        a = np.asarray(w)
+        lines.append(f"  {name:11s} {np.median(a):.2f} / {np.percentile(a, 95):.2f} / "
+                     f"{a.max():.2f}, {int((a > 1.5).sum())}/{len(a)}")
+    return "\n".join(lines)
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
     ap.add_argument("--spec", default="human-like", help="cohort spec name (default: %(default)s)")
@@ -115,10 +136,16 @@ def main() -> int:
     ap.add_argument("--override", metavar="JSON", help="CohortSpec fields to replace")
     ap.add_argument("--candidates", action="store_true",
                     help="print the calibration trials (overrides of the spec) instead")
+    ap.add_argument("--paper-task", action="store_true",
+                    help="print the tracking error of the stationary, human-like and high-drift "
+                         "cohorts' protocol runs after the paper's CE change instead")
     a = ap.parse_args()
     spec = cohort_spec(a.spec)
     if a.override:
         spec = replace(spec, **json.loads(a.override))
+    if a.paper_task:
+        print(paper_task_errors(("stationary", "human-like", "high-drift")))
+        return 0
     cfg = config_for(IDENTIFY_ARGS)
     if a.candidates:
         print(f"spec {spec.name!r}, seeds {a.seeds} pooled (8 participants x 9 trials each):")
