@@ -160,3 +160,27 @@ def test_estimators_md_holds_what_tvid_identify_eval_prints(capsys):
     doc = (REPO / "docs" / "ESTIMATORS.md").read_text(encoding="utf-8")
     blocks = re.findall(r"```text\n(.*?)\n```", doc, re.S)
     assert printed in blocks, "docs/ESTIMATORS.md does not hold the output of `tvid identify-eval`"
+
+
+@pytest.mark.parametrize("option, first_cell", [("--candidates", "override of the spec"),
+                                                ("--paper-task", None)])
+def test_participants_md_calibration_is_what_task_spread_prints(option, first_cell):
+    """docs/PARTICIPANTS.md's calibration on the data set's task: studies/task_spread.py's
+    candidates table row by row, and its paper's-task error figures in the document's table."""
+    import subprocess
+    import sys
+
+    out = subprocess.run([sys.executable, str(REPO / "studies" / "task_spread.py"), option],
+                         check=True, capture_output=True, text=True).stdout
+    doc = (REPO / "docs" / "PARTICIPANTS.md").read_text(encoding="utf-8")
+    if first_cell is not None:
+        printed = md_tables(out)[first_cell][1]
+        assert md_rows(doc, first_cell) == printed
+        return
+    rows = {r[0]: r[1:] for r in md_rows(doc, "protocol runs of seeds 1 and 3 (288), e RMS "
+                                               "from 10 s after the change")}
+    for line in out.splitlines()[1:]:
+        name, figs = line.split(None, 1)
+        med, p95, rest = figs.split(" / ")
+        top, n = rest.split(", ")
+        assert rows[name] == [med, p95, top, n], name
