@@ -10,7 +10,7 @@ the detector's largest statistic on the training cohort's no-change (TI) runs af
 paper's scoring (tvid.experiment.scoring: TP for a confirmation in (M, 60 s)) of the TV12F and
 TV12S runs, the median lag against the median button lag, and false alarms per hour of the
 test cohort's TI runs (the detector restarted 15 s after each alarm). Every cohort named by
-``--cohort`` (default: human-like, mixed and stationary) is judged with its own training seed.
+``--cohort`` (default: human-like, high-drift, mixed and stationary) is judged with its own training seed.
 
     python studies/innovation_lead.py [--cohort human-like stationary] [--seed 1] [--train-seed 2]
 """
@@ -105,7 +105,7 @@ def judge(name: str, seed: int, train_seed: int, quantile: float, detect_from: f
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__.split("\n\n")[0],
                                  formatter_class=argparse.RawDescriptionHelpFormatter, epilog=__doc__)
-    ap.add_argument("--cohort", nargs="+", default=["human-like", "mixed", "stationary"], help="cohort specs to judge")
+    ap.add_argument("--cohort", nargs="+", default=["human-like", "high-drift", "mixed", "stationary"], help="cohort specs to judge")
     ap.add_argument("--seed", type=int, default=1, help="the judged cohort's seed (default 1)")
     ap.add_argument("--train-seed", type=int, default=2, help="the training cohort's seed (default 2)")
     ap.add_argument("--quantile", type=float, default=0.97, help="threshold quantile (default 0.97)")
