@@ -13,7 +13,7 @@ PKG_SOURCES := $(LIB_SOURCES) $(wildcard host_tools/simcore/*.c host_tools/simco
                host_tools/tvid/sim/_build.py host_tools/tvid/lib/_build.py host_tools/tvid/lib/_cdef.h \
                host_tools/tvid/lib/tvid_py.c host_tools/tvid/lib/tvid_py.h host_tools/pyproject.toml host_tools/setup.py
 
-.PHONY: demo test check test-c test-python test-hil test-python-assure bench deps build clean
+.PHONY: demo test check test-c test-python test-hil test-python-assure bench deps deps-browser build clean
 .PHONY: assure misra tidy coverage sanitize valgrind fuzz fuzz-long target target-m3 target-cost deps-assure
 
 # The offline demo, then the same run plant -> bus -> tvid-fw -> back: over vcan0 where it
@@ -29,8 +29,8 @@ demo: $(VENV)/.installed build
 # ten minutes, much of it in emulated syscalls, and shares no file with them. -O keeps each
 # stage's output in one piece (the VM's appears when it ends); assure runs its stages in order.
 # Its Debian packages are installed first: the VM's runner installs its own meanwhile, and two
-# apt-get runs at once fail on dpkg's lock.
-test: test-c deps-assure
+# apt-get runs at once fail on dpkg's lock (so are the lab's, deps-browser).
+test: test-c deps-assure deps-browser
 	$(MAKE) --no-print-directory -j2 -O test-hil test-python-assure
 
 test-python-assure: test-python
@@ -54,7 +54,8 @@ check: $(VENV)/.installed build
 	$(PY) -m pytest tests/python -m "not slow" -q
 
 # pytest's exit 5 (no test collected) is a failure too: it exits non-zero like any other.
-test-python: $(VENV)/.installed build
+# The lab's browser test needs Debian's chromium (deps-browser).
+test-python: $(VENV)/.installed build deps-browser
 	$(PY) -m pytest tests/python
 
 # HIL over real SocketCAN: natively where vcan exists, else inside a throwaway VM.
@@ -122,6 +123,16 @@ deps:
 	  else echo "missing Debian packages:$$missing (run: sudo apt-get install$$missing)"; exit 1; fi; \
 	fi
 
+# Debian's chromium for the lab's browser test (tests/python/test_lab_browser.py), installed like
+# `deps` when root; otherwise a note: that test then skips outside CI and fails under CI.
+BROWSER_APT := chromium
+deps-browser:
+	@missing=""; for p in $(BROWSER_APT); do dpkg -s $$p >/dev/null 2>&1 || missing="$$missing $$p"; done; \
+	if [ -n "$$missing" ]; then \
+	  if [ "$$(id -u)" = 0 ]; then apt-get update -qq && DEBIAN_FRONTEND=noninteractive apt-get install -y -qq $$missing; \
+	  else echo "missing Debian packages:$$missing (the lab's browser test needs them: sudo apt-get install$$missing)"; fi; \
+	fi
+
 # The lock (exact versions the pins and documents were recorded with) for every install.
 LOCK := host_tools/constraints.txt
 
@@ -130,9 +141,10 @@ $(VENV)/.venv-ok: $(LOCK)
 	$(PY) -m pip install -q --upgrade -c $(LOCK) pip $(PY_BUILD_DEPS)
 	touch $@
 
-# Editable install: Python edits are live; C/C++ edits re-run this rule (compiles the cffi modules).
+# Editable install (the lab extra and playwright included; playwright drives Debian's chromium,
+# it downloads no browser): Python edits are live; C/C++ edits re-run this rule (compiles the cffi modules).
 $(VENV)/.installed: $(VENV)/.venv-ok $(PKG_SOURCES) | deps
-	$(PY) -m pip install -q --no-build-isolation -c $(LOCK) -e "./host_tools[test,dist]"
+	PLAYWRIGHT_SKIP_BROWSER_DOWNLOAD=1 $(PY) -m pip install -q --no-build-isolation -c $(LOCK) -e "./host_tools[test,dist,lab]"
 	rm -rf host_tools/build host_tools/tvid.egg-info
 	touch $@
 

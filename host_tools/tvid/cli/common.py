@@ -13,7 +13,9 @@ from typing import Dict, List, Sequence, Tuple
 import numpy as np
 
 from tvid.experiment.executor import Executor, make_executor
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detector, Pipeline, RunResult, TvidError
+from tvid.csvio import SPACING_TOL, read_run_file
+from tvid.lib.pipeline import (DETECTORS_MAX, PAPER_DETECTOR, Config, Detector, DetectorKind, Pipeline,
+                                RunResult, TvidError)
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
 DETECTED_PARAMS = ("Ke", "Kedot")   # the two detected parameters (paper §2.4)
@@ -260,3 +262,93 @@ def detector_rows(res: RunResult, t0: float) -> List[dict]:
             "raw_samples": int(np.count_nonzero(d.raw)),
         })
     return rows
+
+
+# --- the detector bank of identify's options: tvid identify, tvid lab, tvid score ----------------
+
+def add_bank_args(p: argparse.ArgumentParser) -> None:
+    """--method, --settings and the TICA reference (--centre-*, --reference)."""
+    tg = p.add_argument_group("detection method and TICA reference")
+    tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
+                    help="detection method(s): MA moving average, TICA fixed a-priori centre "
+                         "(default: MA)")
+    tg.add_argument("--settings", metavar="TUNED.json",
+                    help="run this detector bank instead of --method and the detection "
+                         "hyperparameter options: tvid tune's tuned.json or a "
+                         "Setting.to_json() file (any of the detector kinds on Ke and Kedot; TICA "
+                         "and TICA-REL need --reference or --centre-*). The bank was tuned with detectors watching "
+                         "from 5 s after the start of each recording: give --detect-from 5 to "
+                         "match")
+    tg.add_argument("--centre-ke", type=float, metavar="C", help="TICA band centre on Ke")
+    tg.add_argument("--centre-kedot", type=float, metavar="C", help="TICA band centre on Kedot [s]")
+    tg.add_argument("--reference", metavar="TI.csv|TI.mat",
+                    help="time-invariant reference run: TICA centres = mean of its valid "
+                         "identified Ke, Kedot (explicit --centre-* override)")
+    tg.add_argument("--reference-from", type=float, default=10.0, metavar="S",
+                    help="average the reference from this time on [s] (default: %(default)s)")
+
+
+def need_ft(args, cols, path) -> None:
+    """--estimator iv needs the forcing function in the run file."""
+    if getattr(args, "estimator", "arx") == "iv" and "ft" not in cols:
+        raise CliError(f"--estimator iv needs the forcing function: {path} has no ft column or variable")
+
+
+def bank_config(args, setting) -> Config:
+    """The pipeline configuration of the options: RLS, detectors of --method or of ``setting``
+    (``setting_from_args(args)``), TICA centres from --reference / --centre-*, the uncertainty on
+    when a gated detector needs it."""
+    if setting is not None:
+        methods = list(dict.fromkeys(m for m, _ in setting.keys()))
+    else:
+        methods = list(dict.fromkeys(args.method or ["MA"]))   # keep order, drop repeats
+    centres: Dict[str, float] = {}
+    if any(DetectorKind.from_method(m).fixed_centre for m in methods):
+        if args.reference is not None:
+            ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T,
+                                tol=getattr(args, "tol", SPACING_TOL), optional=("ft",))
+            need_ft(args, ref, args.reference)
+            centres, _ = tica_centres(ref["e"], ref["u"], ref["t"], config_from_args(args, []),
+                                      args.precision, args.reference_from, ref.get("ft"))
+            print(f"TICA centres from {args.reference} (mean of valid estimates, "
+                  f"t >= {args.reference_from:g} s): Ke {centres['Ke']:.4f}, "
+                  f"Kedot {centres['Kedot']:.4f}")
+        for p, v in (("Ke", args.centre_ke), ("Kedot", args.centre_kedot)):
+            if v is not None:
+                centres[p] = v      # an explicit centre overrides the reference
+        if "TL" not in centres and centres.get("Ke", 0.0) > 0.0 and "Kedot" in centres:
+            centres["TL"] = centres["Kedot"] / centres["Ke"]    # no reference: their ratio
+        missing = [f"--centre-{p.lower()}" for p in DETECTED_PARAMS if p not in centres]
+        if missing:
+            raise CliError(f"TICA needs a fixed band centre: give {' and '.join(missing)} "
+                           f"or --reference TI_RUN.csv")
+    if setting is not None:
+        dets = [setting.detector(m, p, centres.get(p, 0.0)) for m, p in setting.keys()]
+    else:
+        dets = detectors_from_args(args, methods, centres)
+    config = config_from_args(args, dets)
+    if any(d.gate for d in dets) and not config.sigma:
+        config = replace(config, sigma=True)    # a gated detector of the bank needs the uncertainty
+    return config
+
+
+def bank_configs(config: Config) -> List[Config]:
+    """``config`` split into pipelines of at most libtvid's TVID_DETECTORS_MAX detectors each
+    (a tuned setting has 6): the same estimator configuration, the bank's detectors in order."""
+    n_max = DETECTORS_MAX
+    chunks = [config.detectors[i:i + n_max] for i in range(0, len(config.detectors), n_max)] or [[]]
+    return [replace(config, detectors=ch) for ch in chunks]
+
+
+def run_bank(config: Config, precision: str, e: np.ndarray, u: np.ndarray, ft=None):
+    """The pipeline with ``config``'s detector bank: a bank larger than libtvid's
+    TVID_DETECTORS_MAX runs as several pipelines of the same configuration on the same input
+    (:func:`bank_configs`; identical estimates: the estimator does not depend on the detectors),
+    the detections concatenated in bank order. Returns (first pipeline, result)."""
+    cfgs = bank_configs(config)
+    pl = make_pipeline(cfgs[0], precision)
+    res = pl.run(e, u, ft)
+    dets = list(res.detections)
+    for c in cfgs[1:]:
+        dets += make_pipeline(c, precision).run(e, u, ft).detections
+    return pl, replace(res, detections=dets)

@@ -3,17 +3,15 @@
 from __future__ import annotations
 
 import os
-from dataclasses import replace
-from typing import Dict
 
 import numpy as np
 
-from tvid.cli.common import (DETECTED_PARAMS, EXIT_OK, CliError, add_detector_args, add_rls_args,
-                             check_time_options, config_from_args, detector_rows, detectors_from_args,
-                             estimate_columns, make_pipeline, setting_from_args, tica_centres,
-                             write_json, write_output)
+from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args,
+                             bank_config, check_time_options, detector_rows, estimate_columns,
+                             need_ft, run_bank, setting_from_args, write_json,
+                             write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
-from tvid.lib.pipeline import DETECTORS_MAX, ESTIMATORS, Config, DetectorKind
+from tvid.lib.pipeline import ESTIMATORS, Config
 from tvid.tables import fmt, text_table
 
 _TRUTH_COLUMNS = ("ft", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
@@ -62,24 +60,7 @@ def add_parser(sub) -> None:
                    help="converging while the sigma of Ke or Kedot exceeds X times the parameter "
                         "(default: 0.2; implies --sigma)")
     add_detector_args(i)
-    tg = i.add_argument_group("detection method and TICA reference")
-    tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
-                    help="detection method(s): MA moving average, TICA fixed a-priori centre "
-                         "(default: MA)")
-    tg.add_argument("--settings", metavar="TUNED.json",
-                    help="run this detector bank instead of --method and the detection "
-                         "hyperparameter options: tvid tune's tuned.json or a "
-                         "Setting.to_json() file (any of the detector kinds on Ke and Kedot; TICA "
-                         "and TICA-REL need --reference or --centre-*). The bank was tuned with detectors watching "
-                         "from 5 s after the start of each recording: give --detect-from 5 to "
-                         "match")
-    tg.add_argument("--centre-ke", type=float, metavar="C", help="TICA band centre on Ke")
-    tg.add_argument("--centre-kedot", type=float, metavar="C", help="TICA band centre on Kedot [s]")
-    tg.add_argument("--reference", metavar="TI.csv|TI.mat",
-                    help="time-invariant reference run: TICA centres = mean of its valid "
-                         "identified Ke, Kedot (explicit --centre-* override)")
-    tg.add_argument("--reference-from", type=float, default=10.0, metavar="S",
-                    help="average the reference from this time on [s] (default: %(default)s)")
+    add_bank_args(i)
     i.set_defaults(func=run)
 
 
@@ -90,64 +71,15 @@ def config_dict(c: Config) -> dict:
             "detect_from": c.detect_from}
 
 
-def run_bank(config: Config, precision: str, e: np.ndarray, u: np.ndarray, ft=None):
-    """The pipeline with ``config``'s detector bank: a bank larger than libtvid's
-    TVID_DETECTORS_MAX (a tuned setting has 6) runs as several pipelines of the same
-    configuration on the same input (identical estimates: the estimator does not depend on the
-    detectors), the detections concatenated in bank order. Returns (first pipeline, result)."""
-    n_max = DETECTORS_MAX
-    chunks = [config.detectors[i:i + n_max] for i in range(0, len(config.detectors), n_max)] or [[]]
-    pl = make_pipeline(replace(config, detectors=chunks[0]), precision)
-    res = pl.run(e, u, ft)
-    dets = list(res.detections)
-    for ch in chunks[1:]:
-        dets += make_pipeline(replace(config, detectors=ch), precision).run(e, u, ft).detections
-    return pl, replace(res, detections=dets)
-
-
-def _need_ft(args, cols, path) -> None:
-    if args.estimator == "iv" and "ft" not in cols:
-        raise CliError(f"--estimator iv needs the forcing function: {path} has no ft column or variable")
-
-
 def run(args) -> int:
     check_time_options(args)
-    setting = setting_from_args(args)
-    if setting is not None:
-        methods = list(dict.fromkeys(m for m, _ in setting.keys()))
-    else:
-        methods = list(dict.fromkeys(args.method or ["MA"]))   # keep order, drop repeats
+    setting = setting_from_args(args)       # an unusable settings file is reported first
     if args.out is None and args.summary_json is None and args.plot is None:
         raise CliError("nothing to write: give --out (and/or --summary-json, --plot)")
     cols = read_run_file(args.inp, ("t", "e", "u"), T=args.T, tol=args.tol,
                          optional=("ft",) + (_TRUTH_COLUMNS if args.plot else ()))
-    _need_ft(args, cols, args.inp)
-    centres: Dict[str, float] = {}
-    if any(DetectorKind.from_method(m).fixed_centre for m in methods):
-        if args.reference is not None:
-            ref = read_run_file(args.reference, ("t", "e", "u"), T=args.T, tol=args.tol, optional=("ft",))
-            _need_ft(args, ref, args.reference)
-            centres, _ = tica_centres(ref["e"], ref["u"], ref["t"], config_from_args(args, []),
-                                      args.precision, args.reference_from, ref.get("ft"))
-            print(f"TICA centres from {args.reference} (mean of valid estimates, "
-                  f"t >= {args.reference_from:g} s): Ke {centres['Ke']:.4f}, "
-                  f"Kedot {centres['Kedot']:.4f}")
-        for p, v in (("Ke", args.centre_ke), ("Kedot", args.centre_kedot)):
-            if v is not None:
-                centres[p] = v      # an explicit centre overrides the reference
-        if "TL" not in centres and centres.get("Ke", 0.0) > 0.0 and "Kedot" in centres:
-            centres["TL"] = centres["Kedot"] / centres["Ke"]    # no reference: their ratio
-        missing = [f"--centre-{p.lower()}" for p in DETECTED_PARAMS if p not in centres]
-        if missing:
-            raise CliError(f"TICA needs a fixed band centre: give {' and '.join(missing)} "
-                           f"or --reference TI_RUN.csv")
-    if setting is not None:
-        dets = [setting.detector(m, p, centres.get(p, 0.0)) for m, p in setting.keys()]
-    else:
-        dets = detectors_from_args(args, methods, centres)
-    config = config_from_args(args, dets)
-    if any(d.gate for d in dets) and not config.sigma:
-        config = replace(config, sigma=True)    # a gated detector of the bank needs the uncertainty
+    need_ft(args, cols, args.inp)
+    config = bank_config(args, setting)
     has_ft = "ft" in cols
     pl, res = run_bank(config, args.precision, cols["e"], cols["u"], cols["ft"] if has_ft else None)
     t = cols["t"]
