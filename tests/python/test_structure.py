@@ -59,7 +59,7 @@ LAYERS = (
     ("tvid", "tvid.lib", "tvid.tables", "tvid.csvio"),   # the binding; leaf utilities
     ("tvid.sim",),
     ("tvid.experiment",),
-    ("tvid.bus", "tvid.bench"),
+    ("tvid.bus", "tvid.bench", "tvid.lab"),
     ("tvid.cli",),
 )
 

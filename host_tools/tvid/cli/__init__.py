@@ -12,6 +12,8 @@
     tvid hil --bus pipe                  plant simulator against tvid-fw over CAN
     tvid hil-bench                       HIL latency and throughput
     tvid monitor --bus vcan0             live outputs of a running tvid-fw
+    tvid lab --out-dir out/lab/p01       the tracking task in a browser, identified live
+    tvid score out/lab/p01               recorded lab runs scored (Table-1 matrix, lags)
 
 Exit status: 0 success, 2 unusable input or options (message on stderr, starting
 ``tvid: error:``), 1 an unexpected failure or a failed check.
@@ -31,7 +33,7 @@ __all__ = ["main", "build_parser", "CliError", "COMMANDS"]
 
 # Subcommand modules of this package, in the order --help lists them.
 COMMANDS = ("simulate", "identify", "identify_eval", "demo", "bench", "experiment", "tune", "report", "hil",
-            "hil_bench", "monitor")
+            "hil_bench", "monitor", "lab", "score")
 
 
 def build_parser() -> argparse.ArgumentParser:

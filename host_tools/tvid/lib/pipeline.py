@@ -336,6 +336,7 @@ class Step:
     confirmed: tuple
     sigma: tuple = (float("nan"),) * 4   # Config.sigma: sd of Ke Kedot zeta omega, NaN where not computed
     converging: bool = False
+    centre: tuple = ()                   # each detector's band centre at this sample, NaN where no band
 
 
 def _fill_sigma_config(lib, cs, c: "Config") -> None:
@@ -464,7 +465,10 @@ class Pipeline:
                     tuple(bool(o.det[i].raw) for i in range(n)),
                     tuple(bool(o.det[i].confirmed) for i in range(n)),
                     tuple(float(o.sigma[i]) if o.sigma_valid & (1 << i) else float("nan") for i in range(4)),
-                    bool(o.converging))
+                    bool(o.converging), tuple(o.det[i].centre if o.det[i].band_valid else np.nan for i in range(n)))
+
+    def detection(self, i: int) -> Detection:      # detector i so far, after step(): no per-sample arrays
+        return self._detection(range(int(self._pl.cfg.n_detectors))[i], np.empty(0), np.empty(0, dtype=bool))
 
     def run(self, e, u, ft=None) -> RunResult:
         """Process whole arrays e, u (one C call); the pipeline continues from its state.

@@ -1,0 +1,108 @@
+# SPDX-License-Identifier: MIT
+"""``tvid lab``: the paper's tracking task in a browser, identified live, every run recorded."""
+from __future__ import annotations
+
+import os
+import secrets
+from datetime import datetime, timezone
+
+from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args, bank_config,
+                             bank_configs, check_time_options, make_pipeline, setting_from_args)
+from tvid.lab.protocol import LAB_CONDITIONS, RUN_INS, session_plan
+
+
+def add_parser(sub) -> None:
+    p = sub.add_parser(
+        "lab", help="the tracking task in a browser: a person flies it, libtvid identifies live",
+        description="Serve the paper's compensatory tracking task (docs/DESIGN.md: forcing function, "
+                    "vehicle Kc/(s(s+wc)), TI, TV12F, TV12S with the change at M after the run-in, "
+                    "81.92 s window) as a web page. The vehicle and the 100 Hz sample clock run in "
+                    "this server; the participant's page (http://HOST:PORT/) shows the error and "
+                    "streams the stick (gamepad through the Gamepad API, or mouse/trackpad; Space or "
+                    "gamepad button A = 'I noticed a change'). Every sample goes through the live "
+                    "libtvid pipeline built from the options below exactly as tvid identify builds "
+                    "it (--settings included). The experimenter's page (the URL printed at start, "
+                    "with the session key) shows Ke, Kedot, bands, detections, the true change time "
+                    "and the press live, the protocol's progress, and starts each run. Every run is "
+                    "written to --out-dir as LABEL.csv, LABEL.mat and LABEL.json (the run's truth, "
+                    "press, device, timing; incomplete runs marked), readable by tvid identify and "
+                    "scored by tvid score. The clock's jitter, late and missed samples, the page's "
+                    "frame times and input-to-display delay are printed after each run. "
+                    "--bench S times the server's loop without a browser instead.")
+    g = p.add_argument_group("server")
+    g.add_argument("--host", default="127.0.0.1",
+                   help="address to listen on (default: %(default)s, this machine only; 0.0.0.0 "
+                        "exposes the pages to the network)")
+    g.add_argument("--port", type=int, default=8022, help="TCP port (default: %(default)s)")
+    g.add_argument("--experimenter-key", metavar="KEY",
+                   help="the session key of the experimenter's page and socket (default: a random one, printed)")
+    s = p.add_argument_group("session protocol")
+    s.add_argument("--out-dir", metavar="DIR",
+                   help="where the runs are recorded (default: out/lab/<UTC date-time>)")
+    s.add_argument("--conditions", nargs="+", choices=LAB_CONDITIONS, default=list(LAB_CONDITIONS),
+                   help="conditions of the measured runs (default: %(default)s)")
+    s.add_argument("--runs-per-condition", type=int, default=3, metavar="N",
+                   help="measured runs of each condition, run-ins 5/10/15 s in turn (default: %(default)s)")
+    s.add_argument("--training", type=int, default=2, metavar="N",
+                   help="training runs first, not scored (default: %(default)s)")
+    s.add_argument("--seed", type=int, default=1, help="seed of the run order (default: %(default)s)")
+    s.add_argument("--rest", type=float, default=30.0, metavar="S",
+                   help="least rest between runs before the next may start [s] (default: %(default)s)")
+    s.add_argument("--bench", type=float, default=None, metavar="S",
+                   help="no server: run the sample clock with the live pipeline and the simulator's "
+                        "pilot for S seconds and print its timing")
+    add_rls_args(p)
+    add_detector_args(p)
+    add_bank_args(p)
+    p.set_defaults(func=run)
+
+
+def run(args) -> int:
+    check_time_options(args)
+    config = bank_config(args, setting_from_args(args))
+    cfgs = bank_configs(config)
+    for c in cfgs:
+        make_pipeline(c, args.precision)          # an invalid configuration is reported now
+    make = lambda: [make_pipeline(c, args.precision) for c in cfgs]  # noqa: E731
+    if args.bench is not None:
+        from tvid.lab.bench import bench
+        if not args.bench > 0:
+            raise CliError(f"--bench needs a positive duration, got {args.bench:g}")
+        bench(args.bench, make, config.T)
+        return EXIT_OK
+    if not 0 <= args.port <= 65535:
+        raise CliError(f"--port must be 0-65535, got {args.port}")
+    if args.rest < 0:
+        raise CliError(f"--rest must not be negative, got {args.rest:g}")
+    try:
+        plan = session_plan(args.runs_per_condition, args.conditions, args.training, args.seed, RUN_INS)
+    except ValueError as exc:
+        raise CliError(str(exc)) from None
+    try:
+        from tvid.lab.server import build_app, make_server
+        from tvid.lab.session import LabSession
+    except ImportError as exc:
+        raise CliError(f"tvid lab needs the lab extra (pip install 'tvid[lab]'): {exc}") from None
+    out = args.out_dir or os.path.join("out", "lab", datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
+    info = {"precision": args.precision, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
+            "detect_from": config.detect_from, "settings": args.settings,
+            "detectors": [{"name": d.name, "delta": d.delta, "dT": d.dT, "n_s": d.n_s, "side": d.side,
+                           "centre": d.centre, "h": d.h, "gate": d.gate} for d in config.detectors]}
+    session = LabSession(plan, out, make, info, T=config.T, rest=args.rest, log=lambda m: print(m, flush=True))
+    key = args.experimenter_key or secrets.token_urlsafe(12)
+    try:
+        server, sock = make_server(build_app(session, key), args.host, args.port)
+    except OSError as exc:
+        raise CliError(f"cannot listen on {args.host}:{args.port}: {exc.strerror or exc}") from None
+    port = sock.getsockname()[1]
+    host = f"[{args.host}]" if ":" in args.host else args.host
+    print(f"tvid lab: {len(plan)} runs ({args.training} training), recording into {out}\n"
+          f"  participant:  http://{host}:{port}/\n"
+          f"  experimenter: http://{host}:{port}/experimenter?key={key}\n"
+          f"Ctrl-C stops the server (a run in flight is recorded as incomplete).", flush=True)
+    import asyncio
+    try:
+        asyncio.run(server.serve(sockets=[sock]))
+    except KeyboardInterrupt:
+        pass
+    return EXIT_OK
