@@ -40,6 +40,7 @@ SLOW = {
     "test_sigma.py": {"test_jacobian_against_scipy_logm",
                       "test_sigma_under_predicts_with_the_simulators_remnant"},
     "test_hil_faults.py": "*",
+    "test_lab_browser.py": "*",         # one full 87 s run in chromium
     "test_hil_pipe.py": {"test_bench_prints_latency_and_throughput"},
 }
 

@@ -254,3 +254,21 @@ def test_dropped_page_mid_run_saves_an_incomplete_run(lab, tmp_path):
     assert 30 <= rec["t"].size == meta["samples"] < meta["samples_planned"]
     assert np.array_equal(rec["t"], np.arange(rec["t"].size) / 100.0)
     assert any(line.startswith("run001_TI:") and "clock jitter" in line for line in lab.logs)
+
+
+def test_unwritable_folder_is_reported_and_the_session_goes_on(tmp_path):
+    blocker = tmp_path / "not-a-folder"
+    blocker.write_text("a file where the session's folder should be\n")
+    lab = LabServer(blocker, plan=session_plan(2, ["TI"], 0, 1))
+    try:
+        with experimenter(lab) as exp, connect(lab.url("/ws/participant", ws=True)) as part:
+            recv_type(part, "config")
+            start_run(lab, exp)
+            recv_type(part, "state")
+            exp.send('{"type": "abort"}')
+            st = lab.wait(lambda s: s["finished"], what="the run to end")
+    finally:
+        lab.stop()
+    err = st["finished"][0]["error"]
+    assert err.startswith("cannot write run001_TI into ") and st["finished"][0]["files"] == []
+    assert err in lab.logs and st["phase"] == "ready" and st["next"]["index"] == 2

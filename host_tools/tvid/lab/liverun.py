@@ -16,7 +16,7 @@ from typing import Callable, Dict, List, Optional, Sequence
 
 import numpy as np
 
-from tvid.lab.clock import lateness_stats, quantiles_ms
+from tvid.lab.clock import LATE_S, lateness_stats, quantiles_ms
 from tvid.lab.protocol import RunPlan
 from tvid.lab.vehicle import Vehicle
 from tvid.lib.pipeline import Pipeline
@@ -98,13 +98,12 @@ class LiveRun:
     # --- the run's results -----------------------------------------------------------------
     def detections(self) -> List[dict]:
         """Each detector's live result: onset and confirmation times [s, recording time]."""
-        out, j = [], 0
+        out = []
         for pl in self.pipelines:
             for i, d in enumerate(pl.config.detectors):
                 det = pl.detection(i)
                 out.append({"name": d.name, "confirmed": det.confirmed, "onset_time": det.onset_time,
                             "confirmation_time": det.confirmation_time})
-                j += 1
         return out
 
     def timing_stats(self) -> dict:
@@ -134,4 +133,4 @@ class LiveRun:
                 "e": f(c["e"][k]), "u": f(c["u"][k]),
                 "centre": [f(x) for x in self.centre[k]], "raw": self.raw[k].tolist(),
                 "confirmed": self.confirmed[k].tolist(), "presses": self.presses,
-                "late": int(np.count_nonzero(c["lateness"][:self.k] > 0.002))}
+                "late": int(np.count_nonzero(c["lateness"][:self.k] > LATE_S))}

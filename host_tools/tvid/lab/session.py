@@ -233,7 +233,8 @@ class LabSession:
             saved, err = [], f"cannot write {run.plan.label} into {self.out_dir}: {exc.strerror or exc}"
             self.log(err)
         complete = run.k == run.n and run.end_reason is None
-        self.finished.append({"label": run.plan.label, "complete": complete, "end_reason": run.end_reason,
+        self.finished.append({"label": run.plan.label, "condition": run.plan.condition,
+                              "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete, "end_reason": run.end_reason,
                               "samples": run.k, "files": saved, "error": err, "timing": run.timing_stats(),
                               "detections": run.detections(), "t_press": run.presses[:1]})
         self.current = None

@@ -27,7 +27,7 @@
       const tr = body.insertRow();
       const det = f.detections.filter((d) => d.confirmed).map((d) => `${d.name} ${fmt(d.confirmation_time)}`).join(", ") || "none";
       const t = f.timing;
-      const cells = [f.label, f.label.split("_").pop(), "", f.complete ? "complete" : `incomplete: ${f.end_reason}`,
+      const cells = [f.label, f.condition + (f.training ? " (training)" : ""), f.run_in, f.complete ? "complete" : `incomplete: ${f.end_reason}`,
         f.t_press.length ? fmt(f.t_press[0]) : "none", det, fmt(t.jitter_ms.p99), `${t.late} / ${t.missed}`,
         fmt(t.input_to_display_ms.p50, 1)];
       for (const c of cells) tr.insertCell().textContent = c;

@@ -1,0 +1,102 @@
+# SPDX-License-Identifier: MIT
+"""tvid lab in a real browser: Playwright driving Debian's chromium headless. The simulator's
+pilot (tests/python/lab_pilot.js) flies one full TV12F run through the participant's page --
+it reads the error the page displays and moves the mouse and presses Space with events
+dispatched into the page, so the stick reaches the server only through the page's own input
+path -- while the experimenter's page starts the run. The recording must re-identify offline
+bit-identically to the live estimates, with the same detections.
+
+Chromium missing: under CI (env CI set) this fails; elsewhere it skips with the reason. Set
+TVID_LAB_SCREENSHOTS=DIR to save both pages mid-run (docs/lab_*.png were made so). The timing
+figures are printed, not judged: they depend on the machine."""
+import json
+import os
+import shutil
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+from tvid.cli import main
+from tvid.csvio import read_run_file
+from tvid.lab.pilot import SyntheticPilot
+from tvid.lab.protocol import RunPlan
+from tvid.lab.record import read_meta
+
+HERE = Path(__file__).resolve().parent
+
+
+def _missing(why):
+    if os.environ.get("CI"):
+        pytest.fail(f"the lab's browser test cannot run under CI: {why}")
+    pytest.skip(why)
+
+
+def _chromium():
+    path = os.environ.get("TVID_CHROMIUM") or shutil.which("chromium")
+    if not path:
+        _missing("Debian's chromium is not installed (make deps-browser, as root, installs it)")
+    try:
+        import playwright.sync_api  # noqa: F401
+        import starlette  # noqa: F401
+    except ImportError as exc:
+        _missing(f"{exc.name} is not installed (make .venv/.installed installs the lab extra)")
+    return path
+
+
+def test_synthetic_pilot_flies_tv12f_through_the_page(tmp_path, capsys):
+    exe = _chromium()
+    from playwright.sync_api import sync_playwright
+
+    from lab_server import KEY, LabServer
+
+    plan = [RunPlan(1, "TV12F", 5.0, False)]
+    lab = LabServer(tmp_path, plan=plan)
+    shots = os.environ.get("TVID_LAB_SCREENSHOTS")
+    pilot = SyntheticPilot("TV12F", 5.0 + 40.96)
+    try:
+        with sync_playwright() as pw:
+            browser = pw.chromium.launch(executable_path=exe, headless=True)
+            part = browser.new_context(viewport={"width": 900, "height": 700}).new_page()
+            part.add_init_script(f"window.__tvidPilot = {json.dumps(pilot.js_params())};")
+            part.add_init_script(path=str(HERE / "lab_pilot.js"))
+            part.goto(lab.url("/"))
+            lab.wait(lambda s: s["participant"], what="the participant's page to connect")
+            exp = browser.new_context(viewport={"width": 1000, "height": 900}).new_page()
+            exp.goto(lab.url(f"/experimenter?key={KEY}"))
+            exp.wait_for_selector("text=participant page connected", timeout=30000)
+            exp.click("#start")
+            lab.wait(lambda s: s["phase"] == "running", what="the run to start")
+            if shots:
+                time.sleep(60)               # past the change and the press
+                part.screenshot(path=os.path.join(shots, "lab_participant.png"))
+                exp.screenshot(path=os.path.join(shots, "lab_experimenter.png"))
+            # 86.92 s of run; the limit is a backstop for a stuck loop, not a timing verdict
+            st = lab.wait(lambda s: s["finished"], timeout=600, what="the run to end")
+            browser.close()
+    finally:
+        lab.stop()
+    fin = st["finished"][0]
+    assert fin["complete"], fin
+    meta = read_meta(str(tmp_path / "run001_TV12F.json"))
+    csv = tmp_path / "run001_TV12F.csv"
+    rec = read_run_file(csv, ("t", "e", "u", "ft", "Ke_live", "Kedot_live", "valid_live"))
+    assert rec["t"].size == meta["samples"] == 8692 and meta["device"]["kind"] == "mouse"
+    assert np.count_nonzero(rec["u"]) > 8000, "the page's input moved the stick"
+    assert meta["t_press"] == pytest.approx(pilot.t_press, abs=0.5)
+
+    est, summ = tmp_path / "est.csv", tmp_path / "summary.json"
+    assert main(["identify", "--in", str(csv), "--out", str(est), "--summary-json", str(summ)]) == 0
+    off = read_run_file(est, ("Ke", "Kedot", "valid"))
+    assert np.array_equal(off["Ke"], rec["Ke_live"]) and np.array_equal(off["Kedot"], rec["Kedot_live"])
+    assert np.array_equal(off["valid"], rec["valid_live"]) and off["valid"].mean() > 0.9
+    offline = [(d["name"], d["confirmed"], d["onset_time"], d["confirmation_time"])
+               for d in json.loads(summ.read_text())["detectors"]]
+    live = [(d["name"], d["confirmed"], d["onset_time"], d["confirmation_time"]) for d in meta["live_detections"]]
+    assert offline == live
+    tm = meta["timing"]
+    assert tm["frame_ms"]["n"] > 100 and tm["input_to_display_ms"]["n"] > 100
+    with capsys.disabled():
+        print("\n" + next(line for line in lab.logs if "clock jitter" in line))
+        print(f"live detections: {live}")
