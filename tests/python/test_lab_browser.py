@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: MIT
 """tvid lab in a real browser: Playwright driving Debian's chromium headless. The simulator's
-pilot (tests/python/lab_pilot.js) flies one full TV12F run through the participant's page --
+pilot (tvid/lab/static/pilot.js) flies one full TV12F run through the participant's page --
 it reads the error the page displays and moves the mouse and presses Space with events
 dispatched into the page, so the stick reaches the server only through the page's own input
 path -- while the experimenter's page starts the run. The recording must re-identify offline
@@ -13,7 +13,6 @@ import json
 import os
 import shutil
 import time
-from pathlib import Path
 
 import numpy as np
 import pytest
@@ -23,8 +22,6 @@ from tvid.csvio import read_run_file
 from tvid.lab.pilot import SyntheticPilot
 from tvid.lab.protocol import RunPlan
 from tvid.lab.record import read_meta
-
-HERE = Path(__file__).resolve().parent
 
 
 def _missing(why):
@@ -50,6 +47,7 @@ def test_synthetic_pilot_flies_tv12f_through_the_page(tmp_path, capsys):
     from playwright.sync_api import sync_playwright
 
     from lab_server import KEY, LabServer
+    from tvid.lab.server import STATIC
 
     plan = [RunPlan(1, "TV12F", 5.0, False)]
     lab = LabServer(tmp_path, plan=plan)
@@ -60,7 +58,7 @@ def test_synthetic_pilot_flies_tv12f_through_the_page(tmp_path, capsys):
             browser = pw.chromium.launch(executable_path=exe, headless=True)
             part = browser.new_context(viewport={"width": 900, "height": 700}).new_page()
             part.add_init_script(f"window.__tvidPilot = {json.dumps(pilot.js_params())};")
-            part.add_init_script(path=str(HERE / "lab_pilot.js"))
+            part.add_init_script(path=os.path.join(STATIC, "pilot.js"))
             part.goto(lab.url("/"))
             lab.wait(lambda s: s["participant"], what="the participant's page to connect")
             exp = browser.new_context(viewport={"width": 1000, "height": 900}).new_page()

@@ -51,10 +51,26 @@ def add_parser(sub) -> None:
     s.add_argument("--bench", type=float, default=None, metavar="S",
                    help="no server: run the sample clock with the live pipeline and the simulator's "
                         "pilot for S seconds and print its timing")
+    s.add_argument("--bench-browser", metavar="CHROMIUM",
+                   help="no session: fly one TV12F run with the simulator's pilot in this headless "
+                        "chromium (e.g. /usr/bin/chromium; needs playwright) against a tvid lab "
+                        "server process (identify's default configuration), and print its timing, "
+                        "page included")
     add_rls_args(p)
     add_detector_args(p)
     add_bank_args(p)
     p.set_defaults(func=run)
+
+
+def _bench_browser(args) -> int:
+    try:
+        from tvid.lab.browserbench import browser_bench
+        browser_bench(args.bench_browser)
+    except ImportError as exc:
+        raise CliError(f"--bench-browser needs playwright (pip install 'tvid[test]'): {exc}") from None
+    except RuntimeError as exc:
+        raise CliError(f"--bench-browser: {exc}") from None
+    return EXIT_OK
 
 
 def run(args) -> int:
@@ -70,6 +86,8 @@ def run(args) -> int:
             raise CliError(f"--bench needs a positive duration, got {args.bench:g}")
         bench(args.bench, make, config.T)
         return EXIT_OK
+    if args.bench_browser is not None:
+        return _bench_browser(args)
     if not 0 <= args.port <= 65535:
         raise CliError(f"--port must be 0-65535, got {args.port}")
     if args.rest < 0:

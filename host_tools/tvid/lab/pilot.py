@@ -52,6 +52,6 @@ class SyntheticPilot:
         return u
 
     def js_params(self) -> dict:
-        """What the page-side copy of this pilot needs (tests/python/lab_pilot.js)."""
+        """What the page-side copy of this pilot needs (static/pilot.js)."""
         return {"nk": self.nk, "before": self.before, "after": self.after, "t_mid": self.t_mid,
                 "rate": self.rate, "adapts": self.adapts, "t_press": self.t_press, "T": self.T}

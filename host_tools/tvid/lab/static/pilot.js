@@ -2,7 +2,8 @@
 // The simulator's pilot (tvid.lab.pilot.SyntheticPilot, no remnant) flying the participant's page
 // through its own input path: it reads the displayed error as the page announces it (the
 // 'tvid-state' event), and moves the "mouse" and presses Space with events dispatched into the
-// page, as a person's hand would. window.__tvidPilot holds SyntheticPilot.js_params().
+// page, as a person's hand would. window.__tvidPilot holds SyntheticPilot.js_params(). The
+// participant's page never loads it: the browser benchmark and test inject it (add_init_script).
 "use strict";
 (function () {
   const P = window.__tvidPilot;
