@@ -6,7 +6,8 @@ input device, the page's timing; nothing on it can start, stop or change a run. 
 experimenter's carries the protocol commands. A message that is not one of these exactly (too
 long, not JSON, not an object, an unknown type, a missing or extra field, a non-finite number,
 a stick beyond [-1, 1]) raises :class:`MessageError` whose ``reason`` is a short key the session
-counts and whose text says what was wrong.
+counts and whose text says what was wrong. A frame beyond 4 x MAX_BYTES never gets here: the
+server (uvicorn's ``ws_max_size``) closes that socket (1009), which ends a run like a closed tab.
 """
 from __future__ import annotations
 
