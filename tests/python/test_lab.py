@@ -272,3 +272,35 @@ def test_unwritable_folder_is_reported_and_the_session_goes_on(tmp_path):
     err = st["finished"][0]["error"]
     assert err.startswith("cannot write run001_TI into ") and st["finished"][0]["files"] == []
     assert err in lab.logs and st["phase"] == "ready" and st["next"]["index"] == 2
+
+
+# --- the clock's figures ----------------------------------------------------------------------------
+
+def test_lateness_counts_late_and_missed_samples():
+    from tvid.lab.clock import lateness_stats
+    st = lateness_stats([0.0, 0.0015, 0.0021, 0.0099, 0.01, 0.25], 0.01)
+    assert st["late"] == 4 and st["missed"] == 2 and st["jitter_ms"]["max"] == pytest.approx(250.0)
+    assert st["jitter_ms"]["n"] == 6 and lateness_stats([], 0.01)["jitter_ms"]["p99"] is None
+
+
+def test_clock_keeps_absolute_deadlines_after_a_stall():
+    """A stalled loop makes the samples after it late, never later than their own deadlines
+    require: the clock catches up instead of shifting the schedule."""
+    import asyncio
+
+    from tvid.lab.clock import SampleClock
+
+    async def go():
+        clock, woke = SampleClock(0.01), []
+        async for k in clock.ticks(40, lead=0.0):
+            woke.append(time.perf_counter())
+            if k == 10:
+                time.sleep(0.3)             # a 300 ms stall: samples 11-40 are due meanwhile
+        return clock, woke
+    clock, woke = asyncio.run(go())
+    assert len(clock.lateness) == 40
+    assert min(clock.lateness[11:20]) >= 0.01, "the samples due during the stall are taken late"
+    # the whole run takes its nominal 0.39 s (+ a wide margin), not nominal + the 0.3 s stall
+    assert woke[-1] - woke[0] < 0.39 + 0.25
+    with pytest.raises(ValueError):
+        SampleClock(0.01, spin=0.02)
