@@ -304,3 +304,21 @@ def test_clock_keeps_absolute_deadlines_after_a_stall():
     assert woke[-1] - woke[0] < 0.39 + 0.25
     with pytest.raises(ValueError):
         SampleClock(0.01, spin=0.02)
+
+
+def test_score_centres_tica_on_the_folders_ti_runs(recorded, tmp_path, capsys):
+    import shutil
+    out, _ = recorded
+    for ext in (".csv", ".mat", ".json"):
+        shutil.copy(out / f"run001_TV12F{ext}", tmp_path / f"run001_TV12F{ext}")
+    assert main(["score", str(tmp_path), "--method", "TICA"]) == 2
+    assert "no complete measured TI run" in capsys.readouterr().err
+    ti = fly(RunPlan(2, "TI", 5.0, False), Config())
+    write_run(str(tmp_path), ti, {})
+    assert main(["score", str(tmp_path), "--method", "MA", "TICA"]) == 0
+    text = capsys.readouterr().out
+    m = ti.valid & (ti.cols["t"] >= 10.0)
+    assert f"TICA centres from run002_TI (mean of valid estimates, t >= 10 s): Ke " \
+           f"{np.mean(ti.cols['Ke_live'][m]):.4f}, Kedot {np.mean(ti.cols['Kedot_live'][m]):.4f}" in text
+    assert "run002_TI (TI: no change to detect)" in text
+    assert any(ln.split()[:3] == ["TV12F", "TICA", "Kedot"] for ln in text.splitlines())

@@ -3,9 +3,10 @@
 from __future__ import annotations
 
 from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args, bank_config,
-                             check_time_options, run_bank, setting_from_args)
+                             check_time_options, config_from_args, run_bank, setting_from_args)
 from tvid.lab.record import RunRecordError
-from tvid.lab.score import score_folder
+from tvid.lab.score import folder_centres, score_folder
+from tvid.lib.pipeline import DetectorKind
 
 
 def add_parser(sub) -> None:
@@ -17,7 +18,10 @@ def add_parser(sub) -> None:
                                    "Table-1-style matrix and the detection lags against the "
                                    "participant's press lags (Welch t), as tvid experiment does. "
                                    "Training runs, incomplete runs and TI runs are listed as left out. "
-                                   "TICA needs --centre-* or --reference (a TI run of the folder).")
+                                   "TICA is centred on --centre-* or --reference, else on the "
+                                   "folder's own complete measured TI runs (mean of the valid "
+                                   "Ke, Kedot from --reference-from on), as the experiment "
+                                   "centres it on a participant's reference runs.")
     p.add_argument("runs", metavar="RUNS/", help="folder of recorded runs (tvid lab --out-dir)")
     p.add_argument("--on", choices=("confirmation", "onset"), default="confirmation",
                    help="score the confirmation or the onset time (default: %(default)s)")
@@ -27,10 +31,31 @@ def add_parser(sub) -> None:
     p.set_defaults(func=run)
 
 
+def _tica_from_folder(args, setting) -> None:
+    """No centre given for a TICA detector: the folder's TI runs give it (--centre-* set)."""
+    methods = [m for m, _ in setting.keys()] if setting is not None else (args.method or [])
+    if not any(DetectorKind.from_method(m).fixed_centre for m in methods):
+        return
+    if args.reference is not None or (args.centre_ke is not None and args.centre_kedot is not None):
+        return
+    plain = config_from_args(args, [])
+    try:
+        c = folder_centres(args.runs, lambda e, u, ft: run_bank(plain, args.precision, e, u, ft),
+                           args.reference_from, args.T)
+    except ValueError as exc:
+        raise CliError(f"{exc}: give --centre-ke and --centre-kedot or --reference TI_RUN.csv") from None
+    args.centre_ke = c["Ke"] if args.centre_ke is None else args.centre_ke
+    args.centre_kedot = c["Kedot"] if args.centre_kedot is None else args.centre_kedot
+    print(f"TICA centres from {', '.join(c['runs'])} (mean of valid estimates, t >= "
+          f"{args.reference_from:g} s): Ke {args.centre_ke:.4f}, Kedot {args.centre_kedot:.4f}")
+
+
 def run(args) -> int:
     check_time_options(args)
-    config = bank_config(args, setting_from_args(args))
+    setting = setting_from_args(args)
     try:
+        _tica_from_folder(args, setting)
+        config = bank_config(args, setting)
         res = score_folder(args.runs, lambda e, u, ft: run_bank(config, args.precision, e, u, ft),
                            T=args.T, on=args.on)
     except RunRecordError as exc:

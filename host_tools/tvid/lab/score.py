@@ -13,6 +13,8 @@ from __future__ import annotations
 
 import math
 import os
+
+import numpy as np
 from dataclasses import dataclass, field
 from typing import Callable, Dict, List, Tuple
 
@@ -24,7 +26,7 @@ from tvid.lab.record import list_runs, read_meta
 from tvid.sim.cohort import CONDITIONS
 from tvid.tables import text_table
 
-__all__ = ["FolderScore", "score_folder"]
+__all__ = ["FolderScore", "score_folder", "folder_centres"]
 
 
 @dataclass
@@ -73,3 +75,26 @@ def score_folder(folder: str, identify: Callable, T: float = 0.01, on: str = "co
                 score_run(d.onset_time, d.confirmation_time, float(meta["run_in"]), on, subj))
         res.scored.append(label)
     return res
+
+
+def folder_centres(folder: str, identify: Callable, t_from: float = 10.0, T: float = 0.01) -> Dict[str, float]:
+    """TICA centres from the folder's own time-invariant runs, as the experiment takes them from
+    a participant's reference runs: the mean of the valid identified Ke and Kedot at
+    ``t >= t_from`` over all complete, measured TI runs (``identify(e, u, ft)`` -> (pipeline,
+    RunResult), the bank's estimator). Raises ValueError when the folder has none."""
+    ke, kedot, used = [], [], []
+    for path in list_runs(folder):
+        meta = read_meta(path)
+        if meta["condition"] != "TI" or meta["training"] or not meta["complete"]:
+            continue
+        cols = read_run_file(os.path.splitext(path)[0] + ".csv", ("t", "e", "u"), T=T, optional=("ft",))
+        _, r = identify(cols["e"], cols["u"], cols.get("ft"))
+        m = r.valid & (cols["t"] >= t_from)
+        ke.append(r.Ke[m])
+        kedot.append(r.Kedot[m])
+        used.append(meta["label"])
+    if not used or not sum(a.size for a in ke):
+        raise ValueError(f"{folder}: no complete measured TI run with valid estimates after "
+                         f"t = {t_from:g} s to centre TICA on")
+    k, kd = np.concatenate(ke), np.concatenate(kedot)
+    return {"Ke": float(np.mean(k)), "Kedot": float(np.mean(kd)), "runs": used}
