@@ -322,3 +322,17 @@ def test_score_centres_tica_on_the_folders_ti_runs(recorded, tmp_path, capsys):
            f"{np.mean(ti.cols['Ke_live'][m]):.4f}, Kedot {np.mean(ti.cols['Kedot_live'][m]):.4f}" in text
     assert "run002_TI (TI: no change to detect)" in text
     assert any(ln.split()[:3] == ["TV12F", "TICA", "Kedot"] for ln in text.splitlines())
+
+
+def test_live_sigma_is_what_identify_sigma_computes(tmp_path):
+    from dataclasses import replace
+    run = fly(RunPlan(1, "TV12S", 10.0, False), replace(Config(), sigma=True))
+    write_run(str(tmp_path), run, {})
+    csv, est = tmp_path / "run001_TV12S.csv", tmp_path / "est.csv"
+    assert main(["identify", "--in", str(csv), "--out", str(est), "--sigma"]) == 0
+    from tvid.sim.plant import from_csv         # reads NaN (sigma where none is computed)
+    off, rec = from_csv(est), from_csv(csv)
+    assert np.array_equal(off["sigma_Ke"], rec["sigma_Ke_live"], equal_nan=True)
+    assert np.array_equal(off["sigma_Kedot"], rec["sigma_Kedot_live"], equal_nan=True)
+    assert np.array_equal(off["converging"], rec["converging_live"]) and 0 < rec["converging_live"].sum() < run.n
+    assert run.live_view()["converging"] is False

@@ -57,6 +57,10 @@ def add_parser(sub) -> None:
                         "server process (identify's default configuration), and print its timing, "
                         "page included")
     add_rls_args(p)
+    p.add_argument("--sigma", action="store_true",
+                   help="also compute the first-order sigma of Ke and Kedot and the converging flag "
+                        "live (as tvid identify --sigma): shown on the experimenter's page and "
+                        "recorded (sigma_Ke_live, sigma_Kedot_live, converging_live)")
     add_detector_args(p)
     add_bank_args(p)
     p.set_defaults(func=run)
@@ -102,7 +106,7 @@ def run(args) -> int:
     except ImportError as exc:
         raise CliError(f"tvid lab needs the lab extra (pip install 'tvid[lab]'): {exc}") from None
     out = args.out_dir or os.path.join("out", "lab", datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
-    info = {"precision": args.precision, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
+    info = {"precision": args.precision, "sigma": config.sigma, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
             "detect_from": config.detect_from, "settings": args.settings,
             "detectors": [{"name": d.name, "delta": d.delta, "dT": d.dT, "n_s": d.n_s, "side": d.side,
                            "centre": d.centre, "h": d.h, "gate": d.gate} for d in config.detectors]}

@@ -39,6 +39,10 @@ class LiveRun:
         n, nd = self.vehicle.n, len(self.detectors)
         self.cols = {c: np.full(n, np.nan) for c in ("t", "ft", "e", "u", "y", "kc", "wc", "Ke_live",
                                                     "Kedot_live", "lateness")}
+        self.sigma = bool(self.pipelines[0].config.sigma)     # the uncertainty of Ke, Kedot is computed
+        if self.sigma:
+            self.cols.update({c: np.full(n, np.nan) for c in ("sigma_Ke_live", "sigma_Kedot_live")})
+        self.converging = np.zeros(n, dtype=bool)
         self.valid = np.zeros(n, dtype=bool)
         self.raw = np.zeros((n, nd), dtype=bool)
         self.confirmed = np.zeros((n, nd), dtype=bool)
@@ -88,6 +92,9 @@ class LiveRun:
             if i == 0:                      # the estimator is the same in every pipeline
                 c["Ke_live"][k], c["Kedot_live"][k] = s.params.Ke, s.params.Kedot
                 self.valid[k] = s.params.gains_valid
+                if self.sigma:
+                    c["sigma_Ke_live"][k], c["sigma_Kedot_live"][k] = s.sigma[0], s.sigma[1]
+                    self.converging[k] = s.converging
             m = len(s.raw)
             self.raw[k, j:j + m], self.confirmed[k, j:j + m], self.centre[k, j:j + m] = s.raw, s.confirmed, s.centre
             j += m
@@ -133,4 +140,7 @@ class LiveRun:
                 "e": f(c["e"][k]), "u": f(c["u"][k]),
                 "centre": [f(x) for x in self.centre[k]], "raw": self.raw[k].tolist(),
                 "confirmed": self.confirmed[k].tolist(), "presses": self.presses,
+                "sigma_Ke": f(c["sigma_Ke_live"][k]) if self.sigma else None,
+                "sigma_Kedot": f(c["sigma_Kedot_live"][k]) if self.sigma else None,
+                "converging": bool(self.converging[k]) if self.sigma else None,
                 "late": int(np.count_nonzero(c["lateness"][:self.k] > LATE_S))}

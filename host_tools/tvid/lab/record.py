@@ -4,8 +4,9 @@ simulated run:
 
 - ``LABEL.csv``: one row a sample, ``%.17g`` (exact round trip): t, ft, e, u, y (the truth of
   the loop), kc, wc (the vehicle's parameters per sample), press (1 at a sample the participant
-  pressed), Ke_live, Kedot_live, valid_live (what libtvid estimated live), lateness [s] (how late
-  the server's clock took the sample);
+  pressed), Ke_live, Kedot_live, valid_live (what libtvid estimated live; with --sigma also
+  sigma_Ke_live, sigma_Kedot_live, converging_live), lateness [s] (how late the server's clock
+  took the sample);
 - ``LABEL.mat``: the same vectors, and the run's facts as MATLAB variables (condition,
   t_change, t_press, run_in, device, complete, timing figures);
 - ``LABEL.json``: the run's facts in full: plan, condition, true change time, presses, input
@@ -46,6 +47,9 @@ def _columns(run: LiveRun) -> Dict[str, np.ndarray]:
     c["press"] = press
     c["Ke_live"], c["Kedot_live"] = run.cols["Ke_live"][:n], run.cols["Kedot_live"][:n]
     c["valid_live"] = run.valid[:n]
+    if run.sigma:               # with --sigma: the uncertainty as identify --sigma writes it
+        c["sigma_Ke_live"], c["sigma_Kedot_live"] = run.cols["sigma_Ke_live"][:n], run.cols["sigma_Kedot_live"][:n]
+        c["converging_live"] = run.converging[:n]
     c["lateness"] = run.cols["lateness"][:n]
     return c
 

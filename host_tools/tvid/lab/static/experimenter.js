@@ -83,7 +83,9 @@
         trace.push(m); presses = m.presses;
         m.confirmed.forEach((c, i) => { if (c && confirmedAt[i] === undefined) confirmedAt[i] = m.t; });
         $("live").textContent = `t ${fmt(m.t)} s of ${fmt(m.n * 0.01)} · Ke ${fmt(m.Ke, 4)} · Kedot ${fmt(m.Kedot, 4)}` +
-          (m.valid ? "" : " (not valid)") + ` · late samples ${m.late}`;
+          (m.valid ? "" : " (not valid)") +
+          (m.converging === null ? "" : ` · σ Ke ${fmt(m.sigma_Ke, 4)} · σ Kedot ${fmt(m.sigma_Kedot, 4)}` +
+           (m.converging ? " · converging" : " · converged")) + ` · late samples ${m.late}`;
         plot("Ke"); plot("Kedot");
       } else if (m.type === "error") {
         $("msg").textContent = m.message;
