@@ -99,7 +99,9 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             return 0;
         }
         FUZZ_ASSERT(tvid_innov_check(&inn) == TVID_OK);
-        FUZZ_ASSERT(memcmp(&o, &inn.out, sizeof o) == 0);
+        FUZZ_ASSERT((memcmp(&o.stat, &inn.out.stat, sizeof o.stat) == 0) && (o.dir == inn.out.dir) &&
+                    (o.valid == inn.out.valid) && (o.raw == inn.out.raw) && (o.detected == inn.out.detected) &&
+                    (o.onset == inn.out.onset) && (o.confirmation == inn.out.confirmation)); /* fields: no padding */
         if (!isfinite(e) || !isfinite(u))
         {
             FUZZ_ASSERT(s == TVID_ERR_NONFINITE);

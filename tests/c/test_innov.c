@@ -49,6 +49,7 @@ static const tvid_real_t lead[4] = {0.0, 0.0, 0.7071, -0.7071};
 static tvid_innov_config_t cfg_lead(void)
 {
     tvid_innov_config_t c;
+    memset(&c, 0, sizeof(c)); /* padding too: init copies the struct, and the tests compare instances whole */
     tvid_innov_config_default(&c);
     for (uint32_t i = 0U; i < 4U; i++)
     {
@@ -207,6 +208,14 @@ static void test_change_along_the_direction(void)
     CHECK_MSG(o.onset == c.detect_start, "onset %u, detect_start %u", (unsigned)o.onset, (unsigned)c.detect_start);
 }
 
+/* Field by field: the step copies the output fields, not the struct's padding. */
+static bool same_output(const tvid_innov_output_t *a, const tvid_innov_output_t *b)
+{
+    return (memcmp(&a->stat, &b->stat, sizeof(a->stat)) == 0) && (a->dir == b->dir) && (a->valid == b->valid) &&
+           (a->raw == b->raw) && (a->detected == b->detected) && (a->onset == b->onset) &&
+           (a->confirmation == b->confirmation);
+}
+
 static void test_rejection_reset_and_null_output(void)
 {
     const tvid_innov_config_t c = cfg_lead();
@@ -230,7 +239,7 @@ static void test_rejection_reset_and_null_output(void)
     CHECK_STATUS(tvid_innov_step(&inn, (tvid_real_t)0.0, (tvid_real_t)1e5, &o), TVID_ERR_RANGE);
     CHECK_EQ_INT(inn.rejected, 2);
     CHECK_EQ_INT(inn.ref.rejected, 2);
-    CHECK(memcmp(&o, &before.out, sizeof(o)) == 0); /* the previous sample's output */
+    CHECK(same_output(&o, &before.out)); /* the previous sample's output */
     inn.rejected = before.rejected;
     inn.ref.rejected = before.ref.rejected;
     CHECK(memcmp(&inn, &before, sizeof(inn)) == 0);
