@@ -39,15 +39,17 @@ cd "$root"
 # `tvid tune`), the studies' check (their --help), test_experiment (tuning grids over the
 # pipelines and detectors test_cli and test_pipeline drive) and test_d2c's accuracy sweeps
 # against scipy/mpmath (numerics: the round trips through the same tvid_d2c stay). Together they took 5 of the 7 minutes here.
+# Files are left out by path (--ignore); single tests by node id, which is relative to
+# tests/python (its pytest.ini is the rootdir): a path-prefixed --deselect matches nothing.
 # And the lab's browser test: chromium cannot start with libasan preloaded, and without it the
 # page did not connect to the sanitized server within a minute; test_lab.py drives the same live
 # pipeline and recording under the sanitizers.
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1 PYTHONPATH="$b/python" \
     TVID_BUILD_DIR="$b" TVID_ORACLE_DIR="$root/build/oracle" \
     "$py" -m pytest -q -p no:cacheprovider tests/python \
-    --deselect tests/python/test_packaging.py --deselect tests/python/test_docs.py \
-    --deselect tests/python/test_studies.py --deselect tests/python/test_lab_browser.py \
-    --deselect tests/python/test_experiment.py \
-    --deselect tests/python/test_d2c.py::test_float_against_logm_10000 \
-    --deselect tests/python/test_d2c.py::test_double_against_40_digit_logm \
-    --deselect tests/python/test_d2c.py::test_logm_oracle_agrees_with_cont2discrete
+    --ignore=tests/python/test_packaging.py --ignore=tests/python/test_docs.py \
+    --ignore=tests/python/test_studies.py --ignore=tests/python/test_lab_browser.py \
+    --ignore=tests/python/test_experiment.py \
+    --deselect test_d2c.py::test_float_against_logm_10000 \
+    --deselect test_d2c.py::test_double_against_40_digit_logm \
+    --deselect test_d2c.py::test_logm_oracle_agrees_with_cont2discrete
