@@ -39,7 +39,7 @@ test-python-assure: test-python
 # Then the library with every build option off (the README's options for a smaller image: no
 # CAN codec and bus node, no scale-free detectors, uncertainty or UD form): it must build
 # warning-free and pass its tests, which check that each option left out is rejected.
-MIN_OPTIONS := -DTVID_CAN=OFF -DTVID_SCALE_FREE=OFF -DTVID_SIGMA=OFF -DTVID_RLS_UD=OFF
+MIN_OPTIONS := -DTVID_CAN=OFF -DTVID_SCALE_FREE=OFF -DTVID_SIGMA=OFF -DTVID_RLS_UD=OFF -DTVID_INNOV=OFF
 test-c: build
 	ctest --test-dir $(BUILD) --output-on-failure --no-tests=error
 	cmake -S . -B $(BUILD)-min -DCMAKE_BUILD_TYPE=Release $(MIN_OPTIONS)

@@ -122,6 +122,14 @@ tvid_status_t tvid_innov_init(tvid_innov_t *inn, const tvid_innov_config_t *cfg)
     return status;
 }
 
+void tvid_innov_flush(tvid_innov_t *inn)
+{
+    if (inn != NULL)
+    {
+        tvid_rls_flush(&inn->ref);
+    }
+}
+
 /* The reference's theta and the scores' scales into the oldest slot, which becomes the newest. */
 static void snapshot(tvid_innov_t *inn)
 {

@@ -68,6 +68,30 @@ static void run_store_params(const tvid_d2c_t *p, size_t i, const tvid_pipeline_
     }
 }
 
+/* The innovation detector and the verdict of one sample into row i. */
+static void run_store_innov(const tvid_pipeline_output_t *o, size_t i, const tvid_pipeline_run_t *out)
+{
+    const tvid_innov_output_t *io = &o->innov;
+    if (out->innov_stat != NULL)
+    {
+        out->innov_stat[i] = io->stat;
+    }
+    if (out->innov_dir != NULL)
+    {
+        out->innov_dir[i] = (uint8_t)io->dir;
+    }
+    if (out->innov_flags != NULL)
+    {
+        const bool now = io->detected && io->raw && (io->confirmation == o->k);
+        out->innov_flags[i] = (uint8_t)((io->valid ? TVID_RUN_INNOV_VALID : 0U) | (io->raw ? TVID_RUN_RAW : 0U) |
+                                        (io->detected ? TVID_RUN_CONFIRMED : 0U) | (now ? TVID_RUN_CONFIRMED_NOW : 0U));
+    }
+    if (out->verdict != NULL)
+    {
+        out->verdict[i] = o->verdict.detected ? o->verdict.source : (uint8_t)TVID_RUN_NO_VERDICT;
+    }
+}
+
 /* One sample's output into row i of the non-null arrays of @p out (nd detectors a row). */
 static void run_store(const tvid_pipeline_output_t *o, tvid_status_t status, size_t i, uint32_t nd,
                       const tvid_pipeline_run_t *out)
@@ -78,7 +102,8 @@ static void run_store(const tvid_pipeline_output_t *o, tvid_status_t status, siz
     }
     if (out->flags != NULL)
     {
-        out->flags[i] = (uint8_t)((o->estimating ? TVID_RUN_ESTIMATING : 0U) | (o->converging ? TVID_RUN_CONVERGING : 0U));
+        out->flags[i] = (uint8_t)((o->estimating ? TVID_RUN_ESTIMATING : 0U) | (o->converging ? TVID_RUN_CONVERGING : 0U) |
+                                  (o->retrieved ? TVID_RUN_RETRIEVED : 0U));
     }
     if (out->theta != NULL)
     {
@@ -94,6 +119,7 @@ static void run_store(const tvid_pipeline_output_t *o, tvid_status_t status, siz
     run_store_params(&o->params, i, out);
     run_store_sigma(o, i, out);
     run_store_det(o, i, nd, out);
+    run_store_innov(o, i, out);
 }
 
 tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,

@@ -52,6 +52,7 @@ tvid_c_test(iv) # closed-loop recursive IV (tvid_iv.c)
 tvid_c_test(detect)
 tvid_c_test(pipeline)
 tvid_c_test(innov) # the innovation detector (tvid_innov.c)
+tvid_c_test(pipeline_innov) # the pipeline's innovation detector, verdict and sparse retrieval
 if(TVID_CAN) # the codec and the node are optional (TVID_CAN in the top-level CMakeLists.txt)
     tvid_c_test(can)
     tvid_c_test(node) # the bus node (tvid_node.c): receive policy, pipeline, bursts

@@ -1496,6 +1496,10 @@ typedef struct
     uint8_t sigma_valid[RUN_N];
     tvid_real_t det_centre[RUN_N * RUN_ND];
     uint8_t det_flags[RUN_N * RUN_ND];
+    tvid_real_t innov_stat[RUN_N];
+    uint8_t innov_dir[RUN_N];
+    uint8_t innov_flags[RUN_N];
+    uint8_t verdict[RUN_N];
 } run_rows_t;
 
 static tvid_pipeline_run_t run_view(run_rows_t *r, size_t at)
@@ -1511,6 +1515,10 @@ static tvid_pipeline_run_t run_view(run_rows_t *r, size_t at)
     v.sigma_valid = &r->sigma_valid[at];
     v.det_centre = &r->det_centre[at * RUN_ND];
     v.det_flags = &r->det_flags[at * RUN_ND];
+    v.innov_stat = &r->innov_stat[at];
+    v.innov_dir = &r->innov_dir[at];
+    v.innov_flags = &r->innov_flags[at];
+    v.verdict = &r->verdict[at];
     return v;
 }
 
@@ -1551,6 +1559,19 @@ static void test_run(void)
     c.sigma.enabled = true;
     c.det_gate[1] = (tvid_real_t)0.2;
 #endif
+#if TVID_WITH_INNOV
+    /* short warm-ups, so that the statistic is valid and confirms within the run */
+    c.innov_enabled = true;
+    c.innov.n_dirs = 2U;
+    c.innov.dir[0][2] = (tvid_real_t)1.0;
+    c.innov.dir[1][0] = (tvid_real_t)-1.0;
+    c.innov.bin_len = 20U;
+    c.innov.delay_bins = 3U;
+    c.innov.ref_warm = 100U;
+    c.innov.v_warm = 100U;
+    c.innov.threshold = (tvid_real_t)0.5;
+    c.innov.dwell = 5U;
+#endif
     arx_gen_t g;
     gen_init(&g, theta_vec, c.rls.nk, 5ULL);
     for (uint32_t k = 0U; k < RUN_N; k++)
@@ -1570,6 +1591,7 @@ static void test_run(void)
         memset(&want, 0x5A, sizeof want);
         memset(&got, 0x5A, sizeof got);
         long confirmed_now = 0;
+        long innov_now = 0;
         for (uint32_t k = 0U; k < RUN_N; k++)
         {
             tvid_pipeline_output_t o;
@@ -1577,7 +1599,17 @@ static void test_run(void)
                                             : tvid_pipeline_step(&a, e[k], u[k], &o);
             const tvid_pipeline_run_t v = run_view(&want, k);
             v.status[0] = (int8_t)s;
-            v.flags[0] = (uint8_t)((o.estimating ? TVID_RUN_ESTIMATING : 0U) | (o.converging ? TVID_RUN_CONVERGING : 0U));
+            v.flags[0] = (uint8_t)((o.estimating ? TVID_RUN_ESTIMATING : 0U) | (o.converging ? TVID_RUN_CONVERGING : 0U) |
+                                   (o.retrieved ? TVID_RUN_RETRIEVED : 0U));
+            v.innov_stat[0] = o.innov.stat;
+            v.innov_dir[0] = (uint8_t)o.innov.dir;
+            v.innov_flags[0] = (uint8_t)((o.innov.valid ? TVID_RUN_INNOV_VALID : 0U) | (o.innov.raw ? TVID_RUN_RAW : 0U) |
+                                         (o.innov.detected ? TVID_RUN_CONFIRMED : 0U) |
+                                         ((o.innov.detected && (o.innov.confirmation == o.k) && (s == TVID_OK))
+                                              ? TVID_RUN_CONFIRMED_NOW
+                                              : 0U));
+            v.verdict[0] = o.verdict.detected ? o.verdict.source : (uint8_t)TVID_RUN_NO_VERDICT;
+            innov_now += ((v.innov_flags[0] & TVID_RUN_CONFIRMED_NOW) != 0U) ? 1 : 0;
             for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
             {
                 v.theta[j] = o.theta[j];
@@ -1610,6 +1642,10 @@ static void test_run(void)
         CHECK(memcmp(&want, &got, sizeof want) == 0);
         CHECK(same_state(&a, &b));
         CHECK(confirmed_now > 0L); /* the detector flags were exercised */
+#if TVID_WITH_INNOV
+        CHECK(innov_now == 1L);    /* ... and the innovation detector's */
+        CHECK(want.verdict[RUN_N - 1U] != (uint8_t)TVID_RUN_NO_VERDICT);
+#endif
         CHECK_EQ_INT(want.status[700], TVID_ERR_NONFINITE);
         CHECK_EQ_INT(want.status[701], TVID_ERR_RANGE);
         CHECK_EQ_INT(want.status[1200], with_ft ? TVID_ERR_NONFINITE : TVID_OK);

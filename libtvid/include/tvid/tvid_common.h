@@ -16,18 +16,19 @@
  * | TVID_WITH_SCALE_FREE | 1       | 0, 1      | the scale-free detector kinds             |
  * | TVID_WITH_SIGMA      | 1       | 0, 1      | the pipeline's uncertainty (cfg.sigma)    |
  * | TVID_WITH_RLS_UD     | 1       | 0, 1      | the RLS's UD form (TVID_RLS_FORM_UD)      |
+ * | TVID_WITH_INNOV      | 1       | 0, 1      | the pipeline's innovation detector        |
  *
  * The capacities size the caller-owned instance structs; nothing is allocated
  * at run time. The library holds no global state and makes no OS calls.
  *
  * The TVID_WITH_ options trim an image, not the API (CMake: -DTVID_SCALE_FREE=OFF,
- * -DTVID_SIGMA=OFF, -DTVID_RLS_UD=OFF; the exported target carries the definition to
+ * -DTVID_SIGMA=OFF, -DTVID_RLS_UD=OFF, -DTVID_INNOV=OFF; the exported target carries the definition to
  * its users). At 0 the library's own entry points never reach that option's code, so
  * an application linked with --gc-sections carries none of it, and a configuration
  * that asks for it fails its check with TVID_ERR_ARGUMENT: a scale-free kind in
  * tvid_detect_config_check(), TVID_RLS_FORM_UD in tvid_rls_config_check(),
- * cfg.sigma.enabled in tvid_pipeline_init(). Types, sizes and the option's own
- * functions (tvid_sigma.h, tvid_rls_covariance()) are unchanged. What the bias-free image
+ * cfg.sigma.enabled or cfg.innov_enabled in tvid_pipeline_init(). Types, sizes and the option's own
+ * functions (tvid_sigma.h, tvid_innov.h, tvid_rls_covariance()) are unchanged. What the bias-free image
  * with the CAN codec and all three at 0 links on the Cortex-M4F, against its 12 KB target:
  * ASSURANCE.md, the cost table (written by make target-cost).
  */
@@ -63,6 +64,9 @@
 #ifndef TVID_WITH_RLS_UD
 #define TVID_WITH_RLS_UD 1
 #endif
+#ifndef TVID_WITH_INNOV
+#define TVID_WITH_INNOV 1
+#endif
 
 #if (TVID_REAL_FLOAT != 0) && (TVID_REAL_FLOAT != 1)
 #error "TVID_REAL_FLOAT must be 0 or 1"
@@ -77,8 +81,9 @@
 #error "TVID_DETECTORS_MAX must be within 1..8"
 #endif
 #if ((TVID_WITH_SCALE_FREE != 0) && (TVID_WITH_SCALE_FREE != 1)) || \
-    ((TVID_WITH_SIGMA != 0) && (TVID_WITH_SIGMA != 1)) || ((TVID_WITH_RLS_UD != 0) && (TVID_WITH_RLS_UD != 1))
-#error "TVID_WITH_SCALE_FREE, TVID_WITH_SIGMA and TVID_WITH_RLS_UD must be 0 or 1"
+    ((TVID_WITH_SIGMA != 0) && (TVID_WITH_SIGMA != 1)) || ((TVID_WITH_RLS_UD != 0) && (TVID_WITH_RLS_UD != 1)) || \
+    ((TVID_WITH_INNOV != 0) && (TVID_WITH_INNOV != 1))
+#error "TVID_WITH_SCALE_FREE, TVID_WITH_SIGMA, TVID_WITH_RLS_UD and TVID_WITH_INNOV must be 0 or 1"
 #endif
 
 #ifdef __cplusplus

@@ -150,6 +150,14 @@ tvid_status_t tvid_innov_init(tvid_innov_t *inn, const tvid_innov_config_t *cfg)
 void tvid_innov_reset(tvid_innov_t *inn);
 
 /**
+ * @brief After a gap in the input stream: empty the reference's delay line (tvid_rls_flush()),
+ * keep its theta, the ring, the scores and the detection. The next nk + 1 samples refill it
+ * and are not scored (their statistic is not valid), so no innovation mixes samples from
+ * both sides of the gap. Cost O(1). A null @p inn is ignored.
+ */
+void tvid_innov_flush(tvid_innov_t *inn);
+
+/**
  * @brief Take sample k: e(k) and u(k), as given to the pipeline's estimator.
  * @param out  optional (NULL: not written): this sample's output.
  * @return TVID_OK when accepted; TVID_ERR_NONFINITE or TVID_ERR_RANGE when the reference

@@ -59,6 +59,26 @@
  * the detectors step; with every det_gate 0 (default) the detections are those without
  * the uncertainty, bit for bit. Why and how much it buys: EXPERIMENT.md, "Gating on the
  * uncertainty".
+ *
+ * Innovation detector (cfg.innov_enabled, tvid_innov.h; off by default, and then every other
+ * output is bit-identical to a pipeline without it): every accepted sample also steps a
+ * tvid_innov_t with the same e and u (its reference needs cfg.innov.ref.input_limit no lower
+ * than cfg.rls.input_limit, so that it accepts every sample the estimator does), and output
+ * innov holds its result.
+ * It watches the ARX model's innovations, not a retrieved gain: it needs no retrieval.
+ * Built unless TVID_WITH_INNOV is 0: then tvid_pipeline_init() rejects cfg.innov_enabled.
+ *
+ * Retrieval every n-th sample (cfg.retrieve_every = n > 1; default 1, the paper's every sample):
+ * for a bank that watches no retrieved parameter (n_detectors 0, the innovation detector only),
+ * the retrieval runs only on the estimating samples whose index k is a multiple of n, for
+ * display and the bus; on the other estimating samples the output holds the last retrieval's
+ * params (output retrieved false says which). Needs n_detectors 0 and the uncertainty off (its
+ * noise estimate needs every sample's retrieval). Cost: one tvid_d2c() per n samples.
+ *
+ * Verdict (output verdict): the support computer's one answer, the first confirmation in the
+ * configured bank -- parameter detectors in index order, then the innovation detector -- at
+ * the first sample where any confirms; latched until reset. With the defaults it is the first
+ * of the two MA detectors' confirmations.
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H
@@ -66,6 +86,7 @@
 #include "tvid_common.h"
 #include "tvid_d2c.h"
 #include "tvid_detect.h"
+#include "tvid_innov.h"
 #include "tvid_iv.h"
 #include "tvid_rls.h"
 #include "tvid_sigma.h"
@@ -81,6 +102,20 @@ typedef enum
     TVID_ESTIMATOR_IV = 1   /**< closed-loop recursive IV (tvid_iv) on samples that come with ft,
                                  the RLS-ARX estimate wherever the IV has none (see below) */
 } tvid_estimator_t;
+
+/** tvid_verdict_t.source of a verdict given by the innovation detector (0 .. n_detectors - 1:
+ * parameter detector i). */
+#define TVID_VERDICT_INNOV TVID_DETECTORS_MAX
+
+/** The pipeline's verdict: the first confirmation in its bank (see the file comment). */
+typedef struct
+{
+    bool detected;         /**< an adaptation was confirmed (latched until reset) */
+    bool detected_now;     /**< ... at this sample */
+    uint8_t source;        /**< which stage: detector index, or TVID_VERDICT_INNOV (0 while not detected) */
+    uint32_t onset;        /**< that stage's onset (sample index) */
+    uint32_t confirmation; /**< sample index of the confirmation */
+} tvid_verdict_t;
 
 /** Pipeline settings. */
 typedef struct
@@ -100,6 +135,12 @@ typedef struct
     tvid_real_t det_gate[TVID_DETECTORS_MAX];        /**< gate of detector i (see the file comment):
                                                           0 (default) off; > 0 and finite needs
                                                           sigma.enabled */
+    bool innov_enabled;                              /**< step the innovation detector (false) */
+    tvid_innov_config_t innov;                       /**< its settings (default: tvid_innov_config_default(),
+                                                          with ref = rls and ref.lambda 0.9995; the
+                                                          directions are the caller's to set) */
+    uint32_t retrieve_every;                         /**< retrieval on every n-th estimating sample, >= 1
+                                                          (1; > 1 needs n_detectors 0, sigma off) */
 } tvid_pipeline_config_t;
 
 /**
@@ -127,6 +168,11 @@ typedef struct
     uint8_t sigma_valid;          /**< bit i: sigma[i] holds a value (tvid_sigma.h) */
     bool converging;              /**< cfg.sigma.enabled: a watched parameter is invalid, has no sigma
                                        or sigma above its level: not to be trusted yet; false with sigma off */
+    bool retrieved;               /**< params were retrieved at this sample (with retrieve_every 1: estimating);
+                                       false on a sample that holds the last retrieval's */
+    tvid_innov_output_t innov;    /**< cfg.innov_enabled: the innovation detector's result (a rejected
+                                       sample: not raw, the latched detection); all 0 when off */
+    tvid_verdict_t verdict;       /**< the pipeline's verdict after this sample */
 } tvid_pipeline_output_t;
 
 /** Pipeline instance; treat as opaque. */
@@ -144,6 +190,11 @@ typedef struct
                                                     slots not held are never read */
     uint32_t ft_held; /**< latest accepted samples, in a row, that carried ft (<= FT_LEN) */
     tvid_sigma_t sig; /**< noise variance and scratch of the uncertainty (cfg.sigma.enabled only) */
+    tvid_d2c_t held;  /**< the last retrieval (retrieve_every > 1 only) */
+    tvid_verdict_t verdict; /**< the verdict so far */
+#if TVID_WITH_INNOV
+    tvid_innov_t inn; /**< the innovation detector (cfg.innov_enabled only) */
+#endif
 } tvid_pipeline_t;
 
 
@@ -151,7 +202,8 @@ typedef struct
  * @brief Paper defaults: tvid_rls_config_default() (so the covariance form
  * TVID_RLS_FORM_DEFAULT: the paper's in double, the UD form in float, tvid_rls.h), t_s 0.01, detect_start 0,
  * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
- * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()), no gates. Cost O(1).
+ * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()), no gates; the
+ * innovation detector off (innov: tvid_innov_config_default()); retrieval every sample. Cost O(1).
  * Cannot fail.
  */
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
@@ -160,7 +212,9 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
  * @brief Validate @p cfg and initialise every stage.
  * @return TVID_OK or TVID_ERR_ARGUMENT (null pointer, t_s not > 0 or non-finite,
  *         n_detectors too large, unknown parameter, a det_gate negative, non-finite or
- *         > 0 without sigma.enabled, or any stage's own check);
+ *         > 0 without sigma.enabled, innov_enabled with innov.ref.input_limit below that of
+ *         rls (or without TVID_WITH_INNOV), retrieve_every 0, or > 1 with detectors or the
+ *         uncertainty, or any stage's own check);
  *         on failure @p pl is untouched.
  * Cost: O(TVID_NK_MAX). Memory: sizeof(tvid_pipeline_t), caller-owned; about
  * TVID_DETECTORS_MAX * TVID_MA_LEN_MAX reals, plus TVID_PIPELINE_FT_LEN reals for ft.
@@ -177,7 +231,8 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl);
  * refill it without updating theta, so no regressor mixes samples from both sides of
  * the gap; they are not estimating, so their parameters are invalid and the
  * detectors see them as missing. k keeps counting. The ft delay line is emptied too
- * (tvid_pipeline_ft_held() is 0). Cost O(1). A null @p pl is ignored.
+ * (tvid_pipeline_ft_held() is 0), and the innovation detector's reference (tvid_innov_flush()).
+ * Cost O(1). A null @p pl is ignored.
  */
 void tvid_pipeline_flush(tvid_pipeline_t *pl);
 
@@ -188,8 +243,8 @@ void tvid_pipeline_flush(tvid_pipeline_t *pl);
  *         TVID_ERR_RANGE when rejected: nothing advances (k included), out->params
  *         are invalid, the detections not raw (a latched confirmation is still
  *         reported), only the rejection counter moves; TVID_ERR_ARGUMENT for a null @p pl.
- * Cost: one tvid_rls_step, one tvid_d2c while estimating, n_detectors
- * tvid_detector_step. O(1), no allocation.
+ * Cost: one tvid_rls_step, one tvid_d2c while estimating (every retrieve_every-th), n_detectors
+ * tvid_detector_step, one tvid_innov_step when enabled. O(1), no allocation.
  */
 tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
                                  tvid_pipeline_output_t *out);
@@ -235,6 +290,7 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
  * @{ */
 #define TVID_RUN_ESTIMATING 0x01U  /**< the sample updated theta (output estimating) */
 #define TVID_RUN_CONVERGING 0x02U  /**< cfg.sigma.enabled: the output's converging flag */
+#define TVID_RUN_RETRIEVED 0x04U   /**< the output's retrieved flag */
 /** @} */
 
 /** @name tvid_pipeline_run() per-detector flags (tvid_pipeline_run_t.det_flags)
@@ -243,7 +299,12 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
 #define TVID_RUN_RAW 0x02U            /**< raw: the parameter is outside the band */
 #define TVID_RUN_CONFIRMED 0x04U      /**< confirmed (latched) */
 #define TVID_RUN_CONFIRMED_NOW 0x08U  /**< confirmed_now: confirmed at this sample */
+#define TVID_RUN_INNOV_VALID 0x01U    /**< innov_flags: the innovation statistic is valid (with _RAW,
+                                           _CONFIRMED, _CONFIRMED_NOW as above) */
 /** @} */
+
+/** tvid_pipeline_run_t.verdict of a sample without a verdict yet (else the verdict's source). */
+#define TVID_RUN_NO_VERDICT 0xFFU
 
 /** Columns of tvid_pipeline_run_t.params: the fields of tvid_d2c_t in their order. */
 #define TVID_RUN_PARAMS 8U
@@ -266,6 +327,10 @@ typedef struct
     tvid_real_t *det_centre;  /**< n x cfg.n_detectors: detection centre of detector j */
     uint8_t *det_flags;       /**< n x cfg.n_detectors: TVID_RUN_BAND_VALID | _RAW | _CONFIRMED |
                                    _CONFIRMED_NOW of detector j */
+    tvid_real_t *innov_stat;  /**< n: output innov.stat */
+    uint8_t *innov_dir;       /**< n: output innov.dir */
+    uint8_t *innov_flags;     /**< n: TVID_RUN_INNOV_VALID | _RAW | _CONFIRMED | _CONFIRMED_NOW */
+    uint8_t *verdict;         /**< n: the verdict's source, TVID_RUN_NO_VERDICT before it */
 } tvid_pipeline_run_t;
 
 /**
@@ -295,8 +360,9 @@ tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const
                                 const tvid_real_t *ft, size_t n, const tvid_pipeline_run_t *out);
 
 /**
- * @brief Invariant check of every stage (see tvid_rls_check()), of the
- * detectors' bookkeeping and of the ft held count (<= TVID_PIPELINE_FT_LEN).
+ * @brief Invariant check of every stage (see tvid_rls_check(), tvid_innov_check()), of the
+ * detectors' bookkeeping, of the ft held count (<= TVID_PIPELINE_FT_LEN) and of the verdict
+ * (its source a configured stage that has confirmed, at its confirmation).
  * @return TVID_OK or TVID_ERR_INVARIANT.
  * Cost: O(n_detectors * ma_len) (each MA ring is re-summed), about 3000 adds
  * with the defaults: call it from a background task, not every sample.
