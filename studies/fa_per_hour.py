@@ -36,7 +36,7 @@ import numpy as np
 from tvid.experiment.runner import (DEFAULT_DETECT_FROM, FIXED_CENTRE, Setting, _pool_context,
                                     detector_mask, identification_config, identify_runs, tica_centres)
 from tvid.experiment.tune import GATES, GRID
-from tvid.lib.pipeline import TraceDetector
+from tvid.lib.trace import TraceDetector
 from tvid.sim.cohort import Cohort
 from tvid.tables import text_table
 

@@ -415,7 +415,8 @@ def test_identify_settings_runs_the_tuned_bank_as_trace_detector(ti_run, tv_run,
     from dataclasses import replace
 
     from tvid.experiment.runner import Setting
-    from tvid.lib.pipeline import Detector, TraceDetector, gate_mask
+    from tvid.lib.pipeline import Detector
+    from tvid.lib.trace import TraceDetector, gate_mask
 
     dets = {("TICA", "Ke"): Detector("Ke", "TICA", 0.0175, 5.0, side="below"),
             ("TICA", "Kedot"): Detector("Kedot", "TICA", 0.02, 0.25, side="above"),

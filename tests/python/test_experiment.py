@@ -22,7 +22,8 @@ import tvid
 from tvid.cli import main
 from tvid.experiment import report, scoring, tune
 from tvid.experiment import runner as ex
-from tvid.lib.pipeline import Detector, TraceDetector
+from tvid.lib.pipeline import Detector
+from tvid.lib.trace import TraceDetector
 from tvid.sim import cohort as co
 
 M = scoring.M

@@ -8,6 +8,7 @@ import pytest
 from scipy.signal import lfilter
 
 from tvid import Config, Innovation, InnovationDetector, Pipeline, TvidError
+from tvid.lib.pipeline import PAPER_RLS
 from tvid.sim.plant import PilotParams, Scenario, simulate
 
 LEAD = (0.114, -0.130, 0.695, -0.698)   # the mean adaptation of a training cohort (studies/innovation_lead.py)
@@ -20,12 +21,12 @@ def run():
 
 def oracle(cfg: Innovation, e, u):
     """T(k) and valid(k) as tvid_innov.h defines them, computed without its loop."""
-    n, nk = e.size, cfg.nk
+    n, nk = e.size, PAPER_RLS["nk"]                        # alone, the reference is the paper's model
     slow = Pipeline(Config(lam=cfg.ref_lambda, rls_form="conventional")).run(e, u).theta
     phi = np.zeros((n, 4))
     phi[1:, 0], phi[2:, 1] = -u[:-1], -u[:-2]
     phi[nk:, 2], phi[nk + 1:, 3] = e[:-nk], e[:-nk - 1]
-    k0 = cfg.start_sample                                   # every sample estimates from here on
+    k0 = PAPER_RLS["start_sample"]                          # every sample estimates from here on
     snaps = np.arange(k0 + cfg.ref_warm + cfg.bin_len - 1, n, cfg.bin_len)   # after the step of k
     D = cfg.delay_bins
     k_s = snaps[D - 1] + 1                                  # scoring starts once the ring is full
@@ -58,7 +59,7 @@ def test_statistic_is_the_headers(run):
     np.testing.assert_allclose(got.stat[valid], want[valid], rtol=1e-9, atol=1e-12)
     assert (got.stat[~valid] == 0).all()
     first = int(np.argmax(valid))     # the header's formula for the first valid sample
-    assert first == cfg.start_sample + cfg.ref_warm + (2 * cfg.delay_bins - 1) * cfg.bin_len + cfg.v_warm
+    assert first == PAPER_RLS["start_sample"] + cfg.ref_warm + (2 * cfg.delay_bins - 1) * cfg.bin_len + cfg.v_warm
 
 
 def test_detects_the_tv12f_adaptation_after_the_change(run):
@@ -94,3 +95,59 @@ def test_bad_configurations_are_refused():
             InnovationDetector(Innovation(**bad))
     with pytest.raises(ValueError):
         InnovationDetector(Innovation(directions=(LEAD,))).run(np.zeros(3), np.zeros(4))
+
+
+# ---- in the pipeline (Config.innov): tvid_pipeline.h's innovation stage, verdict, sparse retrieval
+
+def test_the_pipeline_stage_is_the_detector_and_leaves_the_paper_alone(run):
+    cfg = Innovation(directions=(LEAD,))
+    e, u = run.e.copy(), run.u.copy()
+    e[4000] = np.nan                                          # a rejected row
+    for precision in ("double", "float"):
+        paper = Pipeline(Config(), precision).run(e, u)
+        with_innov = Pipeline(Config(innov=cfg), precision)
+        r = with_innov.run(e, u)
+        alone = InnovationDetector(cfg, precision).run(np.delete(e, 4000), np.delete(u, 4000))
+        np.testing.assert_array_equal(np.delete(r.innov_stat, 4000), np.where(alone.valid, alone.stat, np.nan))
+        np.testing.assert_array_equal(np.delete(r.innov_raw, 4000), alone.raw)
+        assert r.innov_detection.onset == alone.onset + (alone.onset >= 4000)   # input rows
+        for name in ("theta", "Ke", "Kedot", "zeta", "omega", "valid", "status"):
+            np.testing.assert_array_equal(getattr(r, name), getattr(paper, name), err_msg=name)
+        assert [d.confirmation for d in r.detections] == [d.confirmation for d in paper.detections]
+        assert with_innov.check() == 0
+
+
+def test_the_verdict_is_the_banks_first_confirmation(run):
+    cfg = Config(innov=Innovation(directions=(LEAD,)))
+    r = Pipeline(cfg).run(run.e, run.u)
+    stages = [(d.confirmation, i, d.detector.name) for i, d in enumerate(r.detections) if d.confirmed]
+    stages.append((r.innov_detection.confirmation, len(r.detections), "innov"))
+    want = min(stages)                                        # earliest; a tie goes to the lower stage
+    assert (r.verdict.confirmation, r.verdict.source) == (want[0], want[2])
+    # sample by sample, the same verdict appears at that row and stays
+    p = Pipeline(cfg)
+    steps = [p.step(e, u) for e, u in zip(run.e, run.u)]
+    first = next(i for i, s in enumerate(steps) if s.verdict is not None)
+    assert first == r.verdict.confirmation and steps[-1].verdict == r.verdict
+    assert all(s.verdict == r.verdict for s in steps[first:])
+    only_innov = Pipeline(Config(detectors=[], innov=Innovation(directions=(LEAD,)))).run(run.e, run.u)
+    assert only_innov.verdict == only_innov.innov_detection and only_innov.verdict.source == "innov"
+
+
+def test_a_sparse_retrieval_holds_the_last_between(run):
+    base = Config(detectors=[], innov=Innovation(directions=(LEAD,)))
+    every = Pipeline(base).run(run.e, run.u)
+    sparse = Pipeline(Config(detectors=[], innov=base.innov, retrieve_every=10)).run(run.e, run.u)
+    k = np.arange(run.e.size)
+    estimating = (every.status == 0) & every.retrieved
+    np.testing.assert_array_equal(sparse.retrieved, estimating & (k % 10 == 0))
+    np.testing.assert_array_equal(sparse.theta, every.theta)
+    np.testing.assert_array_equal(sparse.innov_stat, every.innov_stat)
+    held = np.maximum.accumulate(np.where(sparse.retrieved, k, 0))   # the last retrieved row
+    on = estimating & (k >= held.min())
+    np.testing.assert_array_equal(sparse.Ke[on], every.Ke[held[on]])
+    assert sparse.retrieved.sum() * 9 < every.retrieved.sum()
+    for bad in (Config(retrieve_every=10), Config(detectors=[], sigma=True, retrieve_every=10),
+                Config(retrieve_every=0)):
+        with pytest.raises(TvidError):
+            Pipeline(bad)

@@ -48,8 +48,8 @@ import numpy as np
 from tvid.experiment.executor import Executor, make_executor, pool_context
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
-from tvid.lib.pipeline import (PAPER_DETECTOR, Config, Detection, Detector, DetectorKind, Pipeline, TraceDetector,
-                               gate_mask)
+from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, DetectorKind, Pipeline
+from tvid.lib.trace import TraceDetector, gate_mask
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import SimResult, simulate, simulate_many
 

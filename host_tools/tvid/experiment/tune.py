@@ -52,7 +52,8 @@ from typing import Dict, List, Optional, Sequence, Tuple
 import numpy as np
 
 from tvid.sim.cohort import CONDITIONS
-from tvid.lib.pipeline import MA_LEN_MAX, Detector, DetectorKind, TraceDetector
+from tvid.lib.pipeline import MA_LEN_MAX, Detector, DetectorKind
+from tvid.lib.trace import TraceDetector
 from tvid.experiment.runner import (DETECTOR_KEYS, EXPECTED_SIDE, FIXED_CENTRE, ExperimentResult,
                                     RunRecord, Setting, run_detector, watch_mask)
 from tvid.experiment.scoring import M, tp_mask

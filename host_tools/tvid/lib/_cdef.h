@@ -140,91 +140,6 @@ bool tvid_sigma_gate_open(tvid_param_t param, tvid_real_t gate, const tvid_d2c_t
 uint8_t tvid_sigma_jacobian(const tvid_real_t theta[4], tvid_real_t t_s, const tvid_d2c_t *at,
                             tvid_real_t jac[4][4], tvid_real_t probe_theta[4], tvid_d2c_t *probe);
 
-typedef enum { TVID_ESTIMATOR_ARX, TVID_ESTIMATOR_IV, ... } tvid_estimator_t;
-typedef struct {
-    tvid_rls_config_t rls;
-    tvid_estimator_t estimator;
-    tvid_iv_config_t iv;
-    tvid_real_t t_s;
-    uint32_t detect_start;
-    uint32_t n_detectors;
-    tvid_param_t det_param[...];
-    tvid_detect_config_t det[...];
-    tvid_sigma_config_t sigma;
-    tvid_real_t det_gate[...];
-} tvid_pipeline_config_t;
-typedef struct {
-    tvid_pipeline_config_t cfg;
-    tvid_rls_t rls;
-    tvid_detector_t det[...];
-    uint32_t d2c_failures;
-    tvid_iv_t iv;
-    uint32_t ft_held;
-    tvid_sigma_t sig;
-    ...;
-} tvid_pipeline_t;
-typedef struct {
-    uint32_t k;
-    bool estimating;
-    tvid_real_t theta[4];
-    tvid_d2c_t params;
-    tvid_status_t d2c_status;
-    tvid_iv_event_t iv_event;
-    tvid_detection_t det[...];
-    tvid_real_t sigma[4];
-    uint8_t sigma_valid;
-    bool converging;
-} tvid_pipeline_output_t;
-void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
-tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
-void tvid_pipeline_reset(tvid_pipeline_t *pl);
-void tvid_pipeline_flush(tvid_pipeline_t *pl);
-tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
-                                 tvid_pipeline_output_t *out);
-tvid_status_t tvid_pipeline_step_ft(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
-                                    tvid_pipeline_output_t *out);
-uint32_t tvid_pipeline_ft_held(const tvid_pipeline_t *pl);
-tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_real_t *ft);
-#define TVID_PIPELINE_FT_LEN ...
-tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
-
-/* tvid_pipeline_run(): n samples in one call into caller-owned arrays (tvid_pipeline.h). */
-#define TVID_RUN_ESTIMATING ...
-#define TVID_RUN_CONVERGING ...
-#define TVID_RUN_BAND_VALID ...
-#define TVID_RUN_RAW ...
-#define TVID_RUN_CONFIRMED ...
-#define TVID_RUN_CONFIRMED_NOW ...
-#define TVID_RUN_PARAMS ...
-typedef struct {
-    int8_t *status;
-    uint8_t *flags;
-    tvid_real_t *theta;
-    tvid_real_t *params;
-    uint8_t *params_valid;
-    uint8_t *iv_event;
-    tvid_real_t *sigma;
-    uint8_t *sigma_valid;
-    tvid_real_t *det_centre;
-    uint8_t *det_flags;
-} tvid_pipeline_run_t;
-tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,
-                                const tvid_real_t *ft, size_t n, const tvid_pipeline_run_t *out);
-
-/* Binding-only helpers (tvid_py.h, tvid_py.c beside this file): a detector over a stored trace;
- * flags are the TVID_RUN_* detector bits. */
-int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
-                   double *centre, uint8_t *flags);
-size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n);
-/* The tuner's fast path: per sample the band flags, the spread s decided with (NaN: none), the
- * CUSUM sums after the step and their change-time estimates; outputs but flags may be NULL. */
-int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
-                         uint8_t *flags, double *scale, double *g_up, double *g_down,
-                         uint32_t *chg_up, uint32_t *chg_down);
-/* The gate rule (tvid_sigma_gate_open) over stored traces (sigma valid where not NaN). */
-void tvid_py_gate_mask(tvid_param_t param, double gate, const double *const value[4],
-                       const double *const sigma[4], size_t n, uint8_t *open);
-
 /* ---- tvid_innov.h: adaptation detection in a reference model's innovations ---- */
 #define TVID_INNOV_DIRS_MAX ...
 #define TVID_INNOV_DELAY_MAX ...
@@ -252,8 +167,116 @@ void tvid_innov_config_default(tvid_innov_config_t *cfg);
 tvid_status_t tvid_innov_config_check(const tvid_innov_config_t *cfg);
 tvid_status_t tvid_innov_init(tvid_innov_t *inn, const tvid_innov_config_t *cfg);
 void tvid_innov_reset(tvid_innov_t *inn);
+void tvid_innov_flush(tvid_innov_t *inn);
 tvid_status_t tvid_innov_step(tvid_innov_t *inn, tvid_real_t e, tvid_real_t u, tvid_innov_output_t *out);
 tvid_status_t tvid_innov_check(const tvid_innov_t *inn);
+
+typedef enum { TVID_ESTIMATOR_ARX, TVID_ESTIMATOR_IV, ... } tvid_estimator_t;
+typedef struct {
+    tvid_rls_config_t rls;
+    tvid_estimator_t estimator;
+    tvid_iv_config_t iv;
+    tvid_real_t t_s;
+    uint32_t detect_start;
+    uint32_t n_detectors;
+    tvid_param_t det_param[...];
+    tvid_detect_config_t det[...];
+    tvid_sigma_config_t sigma;
+    tvid_real_t det_gate[...];
+    bool innov_enabled;
+    tvid_innov_config_t innov;
+    uint32_t retrieve_every;
+} tvid_pipeline_config_t;
+#define TVID_VERDICT_INNOV ...
+typedef struct {
+    bool detected, detected_now;
+    uint8_t source;
+    uint32_t onset, confirmation;
+} tvid_verdict_t;
+typedef struct {
+    tvid_pipeline_config_t cfg;
+    tvid_rls_t rls;
+    tvid_detector_t det[...];
+    uint32_t d2c_failures;
+    tvid_iv_t iv;
+    uint32_t ft_held;
+    tvid_sigma_t sig;
+    tvid_verdict_t verdict;
+    tvid_innov_t inn;
+    ...;
+} tvid_pipeline_t;
+typedef struct {
+    uint32_t k;
+    bool estimating;
+    tvid_real_t theta[4];
+    tvid_d2c_t params;
+    tvid_status_t d2c_status;
+    tvid_iv_event_t iv_event;
+    tvid_detection_t det[...];
+    tvid_real_t sigma[4];
+    uint8_t sigma_valid;
+    bool converging;
+    bool retrieved;
+    tvid_innov_output_t innov;
+    tvid_verdict_t verdict;
+} tvid_pipeline_output_t;
+void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
+tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
+void tvid_pipeline_reset(tvid_pipeline_t *pl);
+void tvid_pipeline_flush(tvid_pipeline_t *pl);
+tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u,
+                                 tvid_pipeline_output_t *out);
+tvid_status_t tvid_pipeline_step_ft(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
+                                    tvid_pipeline_output_t *out);
+uint32_t tvid_pipeline_ft_held(const tvid_pipeline_t *pl);
+tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_real_t *ft);
+#define TVID_PIPELINE_FT_LEN ...
+tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl);
+
+/* tvid_pipeline_run(): n samples in one call into caller-owned arrays (tvid_pipeline.h). */
+#define TVID_RUN_ESTIMATING ...
+#define TVID_RUN_CONVERGING ...
+#define TVID_RUN_RETRIEVED ...
+#define TVID_RUN_INNOV_VALID ...
+#define TVID_RUN_NO_VERDICT ...
+#define TVID_RUN_BAND_VALID ...
+#define TVID_RUN_RAW ...
+#define TVID_RUN_CONFIRMED ...
+#define TVID_RUN_CONFIRMED_NOW ...
+#define TVID_RUN_PARAMS ...
+typedef struct {
+    int8_t *status;
+    uint8_t *flags;
+    tvid_real_t *theta;
+    tvid_real_t *params;
+    uint8_t *params_valid;
+    uint8_t *iv_event;
+    tvid_real_t *sigma;
+    uint8_t *sigma_valid;
+    tvid_real_t *det_centre;
+    uint8_t *det_flags;
+    tvid_real_t *innov_stat;
+    uint8_t *innov_dir;
+    uint8_t *innov_flags;
+    uint8_t *verdict;
+} tvid_pipeline_run_t;
+tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,
+                                const tvid_real_t *ft, size_t n, const tvid_pipeline_run_t *out);
+
+/* Binding-only helpers (tvid_py.h, tvid_py.c beside this file): a detector over a stored trace;
+ * flags are the TVID_RUN_* detector bits. */
+int tvid_py_detect(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                   double *centre, uint8_t *flags);
+size_t tvid_py_detect_first(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n);
+/* The tuner's fast path: per sample the band flags, the spread s decided with (NaN: none), the
+ * CUSUM sums after the step and their change-time estimates; outputs but flags may be NULL. */
+int tvid_py_detect_stats(tvid_detector_t *det, const double *p, const uint8_t *valid, size_t n,
+                         uint8_t *flags, double *scale, double *g_up, double *g_down,
+                         uint32_t *chg_up, uint32_t *chg_down);
+/* The gate rule (tvid_sigma_gate_open) over stored traces (sigma valid where not NaN). */
+void tvid_py_gate_mask(tvid_param_t param, double gate, const double *const value[4],
+                       const double *const sigma[4], size_t n, uint8_t *open);
+
 /* Binding-only (tvid_py.h): the detector over stored e, u; per sample T, the direction, the
  * step's status and the flags TVID_PY_INNOV_VALID, _RAW, _DETECTED. */
 #define TVID_PY_INNOV_VALID ...

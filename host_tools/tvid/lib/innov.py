@@ -39,7 +39,8 @@ DIRS_MAX = int(backend("double")[1].TVID_INNOV_DIRS_MAX)
 class Innovation:
     """tvid_innov_config_t. ``directions``: 1..TVID_INNOV_DIRS_MAX vectors in theta order
     (a1 a2 b0 b1), each finite and not zero. The reference RLS is the paper's with
-    ``ref_lambda`` (and the estimator's ``nk``, ``start_sample``)."""
+    ``ref_lambda``; its ``nk`` and ``start_sample`` are the estimator's: in a pipeline
+    (``Config.innov``) the pipeline's when None, alone the paper's."""
     directions: Tuple[Tuple[float, float, float, float], ...]
     bin_len: int = INNOV_DEFAULTS["bin_len"]
     delay_bins: int = INNOV_DEFAULTS["delay_bins"]
@@ -51,14 +52,20 @@ class Innovation:
     dwell: int = INNOV_DEFAULTS["dwell"]
     detect_start: int = INNOV_DEFAULTS["detect_start"]
     ref_lambda: float = INNOV_DEFAULTS["ref_lambda"]
-    nk: int = PAPER_RLS["nk"]
-    start_sample: int = PAPER_RLS["start_sample"]
+    nk: Optional[int] = None
+    start_sample: Optional[int] = None
 
     def c_config(self, precision: str = "double"):
         """As a ``tvid_innov_config_t *`` of the ``precision`` binding (not yet checked)."""
         ffi, lib = backend(precision)
         c = ffi.new("tvid_innov_config_t *")
         lib.tvid_innov_config_default(c)
+        self.fill(c, PAPER_RLS["nk"], PAPER_RLS["start_sample"])
+        return c
+
+    def fill(self, c, nk: int, start_sample: int) -> None:
+        """Write these settings into the C config ``c`` (defaults already in it); ``nk`` and
+        ``start_sample`` stand where this Innovation leaves them None."""
         dirs = [tuple(float(x) for x in d) for d in self.directions]
         if not 1 <= len(dirs) <= DIRS_MAX or any(len(d) != 4 for d in dirs):
             raise ValueError(f"directions: 1..{DIRS_MAX} vectors of 4 numbers, got {self.directions!r}")
@@ -73,8 +80,8 @@ class Innovation:
             setattr(c, n, v)
         c.lambda_s, c.lambda_v, c.threshold = self.lambda_s, self.lambda_v, self.threshold
         setattr(c.ref, "lambda", self.ref_lambda)
-        c.ref.nk, c.ref.start_sample = int(self.nk), int(self.start_sample)
-        return c
+        c.ref.nk = int(nk if self.nk is None else self.nk)
+        c.ref.start_sample = int(start_sample if self.start_sample is None else self.start_sample)
 
 
 @dataclass

@@ -23,12 +23,12 @@ from tvid.lib.kinds import DetectorKind
 
 PARAMS = ("Ke", "Kedot", "zeta", "omega")
 ESTIMATORS = {"arx": "TVID_ESTIMATOR_ARX", "iv": "TVID_ESTIMATOR_IV"}   # Config.estimator -> C
-_PARAM_ENUM = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
+PARAM_ENUMS = {"Ke": "TVID_PARAM_KE", "Kedot": "TVID_PARAM_KEDOT",
                "zeta": "TVID_PARAM_ZETA", "omega": "TVID_PARAM_OMEGA",
                # derived for the detectors: lead time constant TL = Kedot / Ke [s], valid where
                # the gains are and Ke > 0 (no uncertainty of its own)
                "TL": "TVID_PARAM_TL"}
-DETECT_PARAMS = tuple(_PARAM_ENUM)   # what a Detector may watch: PARAMS and TL
+DETECT_PARAMS = tuple(PARAM_ENUMS)   # what a Detector may watch: PARAMS and TL
 # tvid_rls.h: the paper's update of P, or Bierman's U D U' factors (positive definite by construction)
 _RLS_FORMS = {"conventional": "TVID_RLS_FORM_CONVENTIONAL", "ud": "TVID_RLS_FORM_UD"}
 RLS_FORMS = tuple(_RLS_FORMS)   # what Config.rls_form may name (None: libtvid's default)
@@ -45,7 +45,7 @@ def _count(value, what: str) -> int:
     return v
 
 
-def _fill_detect_config(lib, cdet, d: "Detector", T: float) -> None:
+def fill_detect_config(lib, cdet, d: "Detector", T: float) -> None:
     if d.method not in _METHODS or d.side not in _SIDES:
         raise ValueError(f"detector {d.name}: method must be one of {tuple(_METHODS)} and side one of "
                          f"{tuple(_SIDES)}, got {d.method!r}, {d.side!r}")
@@ -147,7 +147,7 @@ def _c_defaults():
     dl = c.det[last]
     det = {"delta": {names[c.det_param[i]]: float(c.det[i].delta) for i in range(c.n_detectors)},
            "dT": round(c.det[0].dwell * T, 9), "n_s": int(c.det[0].ma_len),
-           "param": _enum_name(lib, _PARAM_ENUM, c.det_param[last]), "method": DetectorKind(dl.kind).label,
+           "param": _enum_name(lib, PARAM_ENUMS, c.det_param[last]), "method": DetectorKind(dl.kind).label,
            "centre": float(dl.centre), "side": _enum_name(lib, _SIDES, dl.side), "h": float(dl.threshold),
            "gate": float(c.det_gate[last]),
            "params": tuple(names[c.det_param[i]] for i in range(c.n_detectors)),
@@ -263,6 +263,10 @@ class Config:
     sigma_level: object = PAPER_SIGMA["level"]
     sigma_watch: tuple = PAPER_SIGMA["watch"]
     detectors: List[Detector] = field(default_factory=_default_detectors)
+    # The innovation detector (tvid_innov.h; a tvid.Innovation, None: off), and the retrieval on
+    # every retrieve_every-th estimating sample only (> 1: no parameter detectors, no sigma).
+    innov: Optional[object] = None
+    retrieve_every: int = 1
 
     def with_detectors(self, *detectors: Detector) -> "Config":
         return replace(self, detectors=list(detectors))
@@ -293,7 +297,25 @@ class Detection:
         return None if self.confirmation is None else self.confirmation * self.T
 
 
-def _detection(cdet, d: Detector, centre, raw, T: float) -> Detection:
+@dataclass(frozen=True)
+class Verdict:
+    """A confirmation of the pipeline's bank: ``source`` the stage that gave it (a detector's
+    name, or "innov" for the innovation detector); rows and times as in :class:`Detection`."""
+    source: str
+    onset: int
+    confirmation: int
+    T: float
+
+    @property
+    def onset_time(self) -> float:
+        return self.onset * self.T
+
+    @property
+    def confirmation_time(self) -> float:
+        return self.confirmation * self.T
+
+
+def detection_of(cdet, d: Detector, centre, raw, T: float) -> Detection:
     if cdet.confirmed:
         return Detection(d, centre, raw, True, int(cdet.onset), int(cdet.confirmation), T)
     return Detection(d, centre, raw, False, None, None, T)
@@ -316,6 +338,11 @@ class RunResult:
     iv_event: np.ndarray       # "iv" estimator: tvid_iv_event_t per sample (1 = theta is the IV's); 0 with "arx"
     sigma: np.ndarray = None   # N x 4, sd of (Ke Kedot zeta omega), NaN where not computed (Config.sigma)
     converging: np.ndarray = None  # Config.sigma: not to be trusted yet (a watched sigma missing or above level)
+    retrieved: np.ndarray = None   # params retrieved at this sample (else held: Config.retrieve_every > 1)
+    innov_stat: np.ndarray = None  # Config.innov: the statistic T, NaN where not valid
+    innov_raw: np.ndarray = None   # Config.innov: T above the threshold
+    innov_detection: Optional[Verdict] = None  # Config.innov: its confirmation (source "innov")
+    verdict: Optional[Verdict] = None   # the bank's first confirmation, None while there is none
 
     def detection(self, name: str) -> Detection:
         for d in self.detections:
@@ -337,6 +364,10 @@ class Step:
     sigma: tuple = (float("nan"),) * 4   # Config.sigma: sd of Ke Kedot zeta omega, NaN where not computed
     converging: bool = False
     centre: tuple = ()                   # each detector's band centre at this sample, NaN where no band
+    retrieved: bool = False              # params retrieved at this sample (else held or invalid)
+    innov_stat: float = float("nan")     # Config.innov: T, NaN where not valid
+    innov_raw: bool = False
+    verdict: Optional[Verdict] = None    # the bank's first confirmation so far
 
 
 def _fill_sigma_config(lib, cs, c: "Config") -> None:
@@ -388,13 +419,18 @@ def c_config(config: "Config", precision: str = "double"):
         raise ValueError(f"at most {lib.TVID_DETECTORS_MAX} detectors, got {len(c.detectors)}")
     cfg.n_detectors = len(c.detectors)
     for i, d in enumerate(c.detectors):
-        if d.param not in _PARAM_ENUM:
+        if d.param not in PARAM_ENUMS:
             raise ValueError(f"detector {i}: unknown parameter {d.param!r}, expected one of {DETECT_PARAMS}")
-        cfg.det_param[i] = getattr(lib, _PARAM_ENUM[d.param])
-        _fill_detect_config(lib, cfg.det[i], d, c.T)
+        cfg.det_param[i] = getattr(lib, PARAM_ENUMS[d.param])
+        fill_detect_config(lib, cfg.det[i], d, c.T)
         if d.gate and not c.sigma:
             raise ValueError(f"detector {i} ({d.name}): gate {d.gate:g} needs Config(sigma=True)")
         cfg.det_gate[i] = d.gate
+    cfg.innov_enabled = c.innov is not None
+    if c.innov is not None:   # the reference's model, start and input limit: the estimator's
+        c.innov.fill(cfg.innov, cfg.rls.nk, cfg.rls.start_sample)
+        cfg.innov.ref.input_limit = cfg.rls.input_limit
+    cfg.retrieve_every = _count(c.retrieve_every, "retrieve_every")
     return cfg
 
 
@@ -434,12 +470,29 @@ class Pipeline:
         r = np.asarray(self._rejected, dtype=np.int64)
         return int(k + np.searchsorted(r - np.arange(r.size), k, side="right"))
 
-    def _detection(self, i: int, centre, raw) -> "Detection":
+    def detection_of(self, i: int, centre, raw) -> "Detection":
         cdet, d = self._pl.det[i], self._config.detectors[i]
         if cdet.confirmed:
             return Detection(d, centre, raw, True, self._row(int(cdet.onset)),
                              self._row(int(cdet.confirmation)), self._config.T)
         return Detection(d, centre, raw, False, None, None, self._config.T)
+
+    def _source(self, source: int) -> str:
+        return "innov" if source == self._lib.TVID_VERDICT_INNOV else self._config.detectors[source].name
+
+    def verdict(self) -> Optional[Verdict]:
+        """The bank's first confirmation so far (tvid_pipeline.h, the verdict), None before it."""
+        v = self._pl.verdict
+        if not v.detected:
+            return None
+        return Verdict(self._source(int(v.source)), self._row(int(v.onset)), self._row(int(v.confirmation)),
+                       self._config.T)
+
+    def _innov_detection(self) -> Optional[Verdict]:
+        io = self._pl.inn.out          # the innovation detector's latched state
+        if self._config.innov is None or not io.detected:
+            return None
+        return Verdict("innov", self._row(int(io.onset)), self._row(int(io.confirmation)), self._config.T)
 
     def _c_config(self):
         return c_config(self._config, self.precision)
@@ -465,10 +518,12 @@ class Pipeline:
                     tuple(bool(o.det[i].raw) for i in range(n)),
                     tuple(bool(o.det[i].confirmed) for i in range(n)),
                     tuple(float(o.sigma[i]) if o.sigma_valid & (1 << i) else float("nan") for i in range(4)),
-                    bool(o.converging), tuple(o.det[i].centre if o.det[i].band_valid else np.nan for i in range(n)))
+                    bool(o.converging), tuple(o.det[i].centre if o.det[i].band_valid else np.nan for i in range(n)),
+                    bool(o.retrieved), float(o.innov.stat) if o.innov.valid else float("nan"), bool(o.innov.raw),
+                    self.verdict())
 
     def detection(self, i: int) -> Detection:      # detector i so far, after step(): no per-sample arrays
-        return self._detection(range(int(self._pl.cfg.n_detectors))[i], np.empty(0), np.empty(0, dtype=bool))
+        return self.detection_of(range(int(self._pl.cfg.n_detectors))[i], np.empty(0), np.empty(0, dtype=bool))
 
     def run(self, e, u, ft=None) -> RunResult:
         """Process whole arrays e, u (one C call); the pipeline continues from its state.
@@ -498,7 +553,8 @@ class Pipeline:
                "params_valid": np.empty(n, dtype=np.uint8), "iv_event": np.empty(n, dtype=np.uint8),
                "sigma": np.empty((n, 4), dtype=real), "sigma_valid": np.empty(n, dtype=np.uint8),
                "det_centre": np.empty((n, max(nd, 1)), dtype=real),
-               "det_flags": np.empty((n, max(nd, 1)), dtype=np.uint8)}
+               "det_flags": np.empty((n, max(nd, 1)), dtype=np.uint8),
+               "innov_stat": np.empty(n, dtype=real), "innov_flags": np.empty(n, dtype=np.uint8)}
         c_out, ctype = ffi.new("tvid_pipeline_run_t *"), {np.dtype(np.int8): "int8_t[]", np.dtype(np.uint8): "uint8_t[]"}
         keep = [ffi.from_buffer(ctype.get(a.dtype, "tvid_real_t[]"), a) for a in out.values()]  # alive through the call
         for name, buf_ in zip(out, keep):
@@ -512,7 +568,7 @@ class Pipeline:
         params, valid = out["params"].astype(np.float64, copy=False), out["params_valid"]
         gains, nm = (valid & lib.TVID_D2C_VALID_GAINS) != 0, (valid & lib.TVID_D2C_VALID_NM) != 0
         centre = out["det_centre"].astype(np.float64, copy=False)
-        dets = [self._detection(i, np.where((flags[:, i] & lib.TVID_RUN_BAND_VALID) != 0, centre[:, i], np.nan),
+        dets = [self.detection_of(i, np.where((flags[:, i] & lib.TVID_RUN_BAND_VALID) != 0, centre[:, i], np.nan),
                                 (flags[:, i] & lib.TVID_RUN_RAW) != 0)
                 for i in range(nd)]
         t = (row0 + np.arange(n)) * self._config.T
@@ -520,7 +576,10 @@ class Pipeline:
         return RunResult(t, out["theta"].astype(np.float64, copy=False), params[:, :4], params[:, 4], params[:, 5],
                          params[:, 6], params[:, 7], gains, nm, status, dets, out["iv_event"],
                          np.where(sig_ok, out["sigma"].astype(np.float64, copy=False), np.nan),
-                         (out["flags"] & lib.TVID_RUN_CONVERGING) != 0)
+                         (out["flags"] & lib.TVID_RUN_CONVERGING) != 0, (out["flags"] & lib.TVID_RUN_RETRIEVED) != 0,
+                         np.where(out["innov_flags"] & lib.TVID_RUN_INNOV_VALID,
+                                  out["innov_stat"].astype(np.float64, copy=False), np.nan),
+                         (out["innov_flags"] & lib.TVID_RUN_RAW) != 0, self._innov_detection(), self.verdict())
 
     @property
     def rejected(self) -> int:
@@ -584,117 +643,3 @@ class Pipeline:
         """After a gap in the input: the next nk + 1 samples refill the delay line without an
         update (not estimating); theta, P and the detectors are kept."""
         self._lib.tvid_pipeline_flush(self._pl)
-
-
-def gate_mask(gate: float, param: str, values, sigmas, precision: str = "double") -> np.ndarray:
-    """The samples a detector on ``param`` with ``gate`` > 0 sees, by libtvid's own rule
-    (tvid_sigma_gate_open, the one the pipeline applies) in the pipeline's ``precision``: the
-    sigma of the parameter valid and at most ``gate`` times its magnitude (TL: Ke's and
-    Kedot's both). ``values`` and ``sigmas`` map the names ("Ke", "Kedot", ...) to per-sample
-    arrays (sigma NaN where not computed), as a :class:`RunResult` gives them. All True for
-    ``gate`` 0 (length of ``values[param]``, or of Ke's for TL)."""
-    if param not in _PARAM_ENUM:
-        raise ValueError(f"unknown parameter {param!r}, expected one of {DETECT_PARAMS}")
-    n = np.shape(values["Ke" if param == "TL" else param])[0]
-    ffi, lib = backend(precision)
-    arrays = []
-
-    def column(table, name):
-        if table.get(name) is None:
-            return ffi.NULL
-        a = np.ascontiguousarray(table[name], dtype=np.float64)
-        if a.shape != (n,):
-            raise ValueError(f"{name}: {a.shape[0] if a.ndim == 1 else a.shape} samples, expected {n}")
-        arrays.append(a)
-        return ffi.from_buffer("double[]", a)
-    out = np.empty(n, dtype=np.uint8)
-    lib.tvid_py_gate_mask(getattr(lib, _PARAM_ENUM[param]), float(gate), [column(values, p) for p in PARAMS],
-                          [column(sigmas, p) for p in PARAMS], n, ffi.from_buffer("uint8_t[]", out))
-    return out != 0
-
-
-@dataclass
-class DetectorStats:
-    """:meth:`TraceDetector.stats`: per sample, band_valid, the spread s the step decided with
-    (NaN where none; None unless asked), the CUSUM sums g+ and g- after the step and their
-    change-time estimates (uint32 sample indices; None unless asked)."""
-    band_valid: np.ndarray
-    scale: Optional[np.ndarray]
-    g_up: Optional[np.ndarray]
-    g_down: Optional[np.ndarray]
-    change_up: Optional[np.ndarray]
-    change_down: Optional[np.ndarray]
-
-
-class TraceDetector:
-    """One libtvid detector run on a stored parameter trace (re-tuning without re-identifying)."""
-
-    def __init__(self, detector: Detector, T: float = 0.01, precision: str = "double"):
-        self.detector, self.T, self.precision = detector, T, precision
-        self._ffi, self._lib = backend(precision)
-        cfg = self._ffi.new("tvid_detect_config_t *")
-        _fill_detect_config(self._lib, cfg, detector, T)
-        self._det = self._ffi.new("tvid_detector_t *")
-        s = self._lib.tvid_detector_init(self._det, cfg)
-        if s != 0:
-            raise TvidError(s, f"invalid detector {detector}", status_name(s, precision))
-
-    @staticmethod
-    def _inputs(p, valid):
-        p = np.ascontiguousarray(p, dtype=np.float64)
-        v = np.isfinite(p) if valid is None else (np.asarray(valid, dtype=bool) & np.isfinite(p))
-        v = np.ascontiguousarray(v, dtype=np.uint8)
-        if p.ndim != 1 or v.shape != p.shape:
-            raise ValueError("p and valid must be 1-D arrays of equal length")
-        return p, v
-
-    def run(self, p, valid=None) -> Detection:
-        """Feed the trace p (invalid where ``valid`` is False or p is NaN); continues from the state."""
-        p, v = self._inputs(p, valid)
-        centre = np.empty(p.size)
-        flags = np.empty(p.size, dtype=np.uint8)
-        ffi = self._ffi
-        self._lib.tvid_py_detect(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
-                                 p.size, ffi.from_buffer("double[]", centre), ffi.from_buffer("uint8_t[]", flags))
-        lib = self._lib
-        return _detection(self._det, self.detector, np.where(flags & lib.TVID_RUN_BAND_VALID, centre, np.nan),
-                          (flags & lib.TVID_RUN_RAW) != 0, self.T)
-
-    def first(self, p, valid=None) -> Detection:
-        """:meth:`run`'s outcome (confirmed, onset, confirmation) without its per-sample centre
-        and raw arrays (None), at less cost: the trace is fed only up to the first
-        confirmation, which the detector latches; its state is then that after the confirming
-        sample."""
-        p, v = self._inputs(p, valid)
-        self._lib.tvid_py_detect_first(self._det, self._ffi.from_buffer("double[]", p),
-                                       self._ffi.from_buffer("uint8_t[]", v), p.size)
-        return _detection(self._det, self.detector, None, None, self.T)
-
-    def stats(self, p, valid=None, scale: bool = False, cusum: bool = False) -> "DetectorStats":
-        """Feed the trace like :meth:`run` and return, per sample, the detector's own decision
-        statistics (for tvid tune's fast path, which then only compares them with thresholds):
-        band validity, with ``scale`` the spread s each step decided with (NaN: none), with
-        ``cusum`` the CUSUM sums after each step and their change-time estimates."""
-        p, v = self._inputs(p, valid)
-        n = p.size
-        ffi = self._ffi
-        flags = np.empty(n, dtype=np.uint8)
-        sc = np.empty(n) if scale else None
-        gu, gd = (np.empty(n), np.empty(n)) if cusum else (None, None)
-        cu, cd = (np.empty(n, dtype=np.uint32), np.empty(n, dtype=np.uint32)) if cusum else (None, None)
-        buf = lambda t, a: ffi.NULL if a is None else ffi.from_buffer(t, a)  # noqa: E731
-        self._lib.tvid_py_detect_stats(self._det, ffi.from_buffer("double[]", p), ffi.from_buffer("uint8_t[]", v),
-                                       n, ffi.from_buffer("uint8_t[]", flags), buf("double[]", sc),
-                                       buf("double[]", gu), buf("double[]", gd), buf("uint32_t[]", cu),
-                                       buf("uint32_t[]", cd))
-        return DetectorStats((flags & self._lib.TVID_RUN_BAND_VALID) != 0, sc, gu, gd, cu, cd)
-
-    def check(self) -> int:
-        return int(self._lib.tvid_detector_check(self._det))
-
-    def scale(self) -> Optional[float]:
-        """The window's current spread s (MA-SIGMA, CUSUM-SIGMA), None while the window is
-        not full or for a method without s."""
-        out = self._ffi.new("tvid_real_t *")
-        s = self._lib.tvid_detector_scale(self._det, out)
-        return float(out[0]) if s == 0 else None
