@@ -151,3 +151,40 @@ def test_a_sparse_retrieval_holds_the_last_between(run):
                 Config(retrieve_every=0)):
         with pytest.raises(TvidError):
             Pipeline(bad)
+
+
+def test_identify_runs_a_settings_files_innovation_detector_and_reports_the_verdict(run, tmp_path, capsys):
+    import json
+
+    from tvid.cli import main
+    from tvid.csvio import write_columns
+
+    rec = tmp_path / "run.csv"
+    write_columns(str(rec), {"t": run.t, "e": run.e, "u": run.u})
+    setting = {"name": "s", "detectors": [{"param": "Ke", "method": "MA", "delta": 0.06, "dT": 3.0, "n_s": 1500,
+                                           "side": "both"}],
+               "innov": {"directions": [list(LEAD)], "threshold": 6.0, "dwell": 40}}
+    (tmp_path / "s.json").write_text(json.dumps(setting))
+    est, summ = tmp_path / "est.csv", tmp_path / "sum.json"
+    assert main(["identify", "--in", str(rec), "--settings", str(tmp_path / "s.json"), "--out", str(est),
+                 "--summary-json", str(summ)]) == 0
+    printed = capsys.readouterr().out
+    want = Pipeline(Config(detectors=[tvid_detector("Ke", 0.06, 3.0)],
+                           innov=Innovation(directions=(LEAD,), threshold=6.0, dwell=40))).run(run.e, run.u)
+    s = json.loads(summ.read_text())
+    assert s["innov"]["confirmation_time"] == pytest.approx(want.innov_detection.confirmation_time, abs=1e-9)
+    assert s["verdict"]["source"] == want.verdict.source
+    assert f"verdict (first confirmation of the bank): {want.verdict.source} confirmed at" in printed
+    cols = np.genfromtxt(est, delimiter=",", names=True)     # estimates hold NaN where not valid
+    np.testing.assert_allclose(cols["innov_stat"], want.innov_stat, rtol=1e-15, equal_nan=True)
+    assert cols["verdict"].sum() == run.t.size - want.verdict.confirmation
+    for bad, why in (({"directions": [[0, 0, 0, 0]]}, "tvid_innov_config_check"), ({"directions": [list(LEAD)], "x": 1},
+                                                                              "unknown field")):
+        (tmp_path / "bad.json").write_text(json.dumps({**setting, "innov": bad}))
+        assert main(["identify", "--in", str(rec), "--settings", str(tmp_path / "bad.json"), "--out", str(est)]) == 2
+        assert why in capsys.readouterr().err
+
+
+def tvid_detector(param, delta, dT):
+    from tvid import Detector
+    return Detector(param=param, method="MA", delta=delta, dT=dT, n_s=1500, side="both")

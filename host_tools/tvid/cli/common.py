@@ -8,14 +8,14 @@ from __future__ import annotations
 import argparse
 import json
 from dataclasses import replace
-from typing import Dict, List, Sequence, Tuple
+from typing import Dict, List, Optional, Sequence, Tuple
 
 import numpy as np
 
 from tvid.experiment.executor import Executor, make_executor
 from tvid.csvio import SPACING_TOL, read_run_file
 from tvid.lib.pipeline import (DETECTORS_MAX, PAPER_DETECTOR, Config, Detector, DetectorKind, Pipeline,
-                                RunResult, TvidError)
+                                RunResult, TvidError, Verdict)
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
 DETECTED_PARAMS = ("Ke", "Kedot")   # the two detected parameters (paper §2.4)
@@ -221,11 +221,14 @@ def tica_centres(e: np.ndarray, u: np.ndarray, t: np.ndarray, config: Config,
     return out, res
 
 
-def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool = False) -> Dict[str, np.ndarray]:
+def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool = False,
+                     innov: bool = False) -> Dict[str, np.ndarray]:
     """Per-sample output columns of ``identify``: estimates, validity, with ``sigma`` the
-    standard deviations (NaN where not computed) and the converging flag, and each detector's
+    standard deviations (NaN where not computed) and the converging flag, each detector's
     band centre (NaN where the band is not valid), raw flag and confirmed flag
-    (1 from the confirmation sample on, as an online consumer would see it)."""
+    (1 from the confirmation sample on, as an online consumer would see it), with ``innov``
+    the innovation statistic (NaN where not valid), its raw and confirmed flags, and the
+    bank's verdict (confirmed flag of its first confirmation)."""
     cols: Dict[str, np.ndarray] = {"t": t}
     for i, n in enumerate(("a1", "a2", "b0", "b1")):
         cols[n] = res.theta[:, i]
@@ -239,12 +242,36 @@ def estimate_columns(t: np.ndarray, res: RunResult, T: float = 0.01, sigma: bool
         cols["converging"] = res.converging
     k = np.arange(t.size)
     k0 = int(round(res.t[0] / T))      # onset/confirmation are pipeline sample counts
+
+    def latched(v) -> np.ndarray:     # 1 from the confirmation sample on, as online
+        return (k + k0 >= v.confirmation) if v is not None and v.confirmation is not None else np.zeros(t.size, bool)
     for d in res.detections:
         n = d.detector.name
         cols[f"{n}_centre"] = d.centre
         cols[f"{n}_raw"] = d.raw
-        cols[f"{n}_confirmed"] = (k + k0 >= d.confirmation) if d.confirmed else np.zeros(t.size, bool)
+        cols[f"{n}_confirmed"] = latched(d)
+    if innov:
+        cols["innov_stat"] = res.innov_stat
+        cols["innov_raw"] = res.innov_raw
+        cols["innov_confirmed"] = latched(res.innov_detection)
+    cols["verdict"] = latched(res.verdict)
     return cols
+
+
+def verdict_rows(res: RunResult, config: Config, t0: float) -> dict:
+    """The innovation detector's result (None without one) and the bank's verdict, as dicts;
+    times on the input's time base (``t0`` = first sample)."""
+    def when(v):
+        return {"confirmed": v is not None,
+                "onset_time": None if v is None else t0 + v.onset_time,
+                "confirmation_time": None if v is None else t0 + v.confirmation_time}
+    innov = None
+    if config.innov is not None:
+        c = config.innov
+        innov = {"directions": [list(d) for d in c.directions], "threshold": c.threshold,
+                 "dwell": c.dwell, **when(res.innov_detection)}
+    return {"innov": innov, "verdict": {"source": None if res.verdict is None else res.verdict.source,
+                                        **when(res.verdict)}}
 
 
 def detector_rows(res: RunResult, t0: float) -> List[dict]:
@@ -327,6 +354,8 @@ def bank_config(args, setting) -> Config:
     else:
         dets = detectors_from_args(args, methods, centres)
     config = config_from_args(args, dets)
+    if setting is not None and setting.innov is not None:
+        config = replace(config, innov=setting.innov)
     if any(d.gate for d in dets) and not config.sigma:
         config = replace(config, sigma=True)    # a gated detector of the bank needs the uncertainty
     return config
@@ -334,10 +363,24 @@ def bank_config(args, setting) -> Config:
 
 def bank_configs(config: Config) -> List[Config]:
     """``config`` split into pipelines of at most libtvid's TVID_DETECTORS_MAX detectors each
-    (a tuned setting has 6): the same estimator configuration, the bank's detectors in order."""
+    (a tuned setting has 6): the same estimator configuration, the bank's detectors in order;
+    the innovation detector in the first."""
     n_max = DETECTORS_MAX
     chunks = [config.detectors[i:i + n_max] for i in range(0, len(config.detectors), n_max)] or [[]]
-    return [replace(config, detectors=ch) for ch in chunks]
+    return [replace(config, detectors=ch, innov=config.innov if i == 0 else None) for i, ch in enumerate(chunks)]
+
+
+def bank_verdict(res: RunResult, T: float) -> Optional[Verdict]:
+    """The verdict of a bank run as several pipelines: libtvid's rule (tvid_pipeline.h) over
+    them all, the first confirmation, detectors in bank order, then the innovation detector."""
+    stages = [(d.confirmation, i, d.detector.name, d.onset) for i, d in enumerate(res.detections) if d.confirmed]
+    if res.innov_detection is not None:
+        v = res.innov_detection
+        stages.append((v.confirmation, len(res.detections), v.source, v.onset))
+    if not stages:
+        return None
+    conf, _, source, onset = min(stages)
+    return Verdict(source, onset, conf, T)
 
 
 def run_bank(config: Config, precision: str, e: np.ndarray, u: np.ndarray, ft=None):
@@ -348,7 +391,10 @@ def run_bank(config: Config, precision: str, e: np.ndarray, u: np.ndarray, ft=No
     cfgs = bank_configs(config)
     pl = make_pipeline(cfgs[0], precision)
     res = pl.run(e, u, ft)
+    if len(cfgs) == 1:
+        return pl, res
     dets = list(res.detections)
     for c in cfgs[1:]:
         dets += make_pipeline(c, precision).run(e, u, ft).detections
-    return pl, replace(res, detections=dets)
+    whole = replace(res, detections=dets)
+    return pl, replace(whole, verdict=bank_verdict(whole, config.T))

@@ -8,7 +8,7 @@ from typing import Sequence
 import numpy as np
 
 from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args,
-                             bank_config, check_time_options, detector_rows, estimate_columns,
+                             bank_config, check_time_options, detector_rows, estimate_columns, verdict_rows,
                              need_ft, run_bank, setting_from_args, write_json,
                              write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
@@ -98,8 +98,8 @@ def run(args) -> int:
     pl, res = run_bank(config, args.precision, cols["e"], cols["u"], cols["ft"] if has_ft else None)
     t = cols["t"]
     if args.out is not None:
-        write_output(args.out, "estimates", lambda p: write_columns(p, estimate_columns(t, res, config.T,
-                                                                                             config.sigma)))
+        write_output(args.out, "estimates", lambda p: write_columns(p, estimate_columns(t, res, config.T, config.sigma,
+                                                                                             config.innov is not None)))
 
     n = t.size
     nv, nnm = int(res.valid.sum()), int(res.valid_nm.sum())
@@ -114,11 +114,20 @@ def run(args) -> int:
                    fmt(r["onset_time"]), fmt(r["confirmation_time"]),
                    "" if r["confirmed"] else "no confirmed detection"] for r in rows],
                  ["detector", "centre", "delta", "side", "onset [s]", "confirmed [s]", ""]))
+    bank = verdict_rows(res, config, float(t[0]))
+    if bank["innov"] is not None:
+        i = bank["innov"]
+        print(f"innovation detector ({len(i['directions'])} direction(s), threshold {i['threshold']:g}): " +
+              (f"onset {fmt(i['onset_time'])} s, confirmed {fmt(i['confirmation_time'])} s" if i["confirmed"]
+               else "no confirmed detection"))
+    v = bank["verdict"]
+    print(f"verdict (first confirmation of the bank): {v['source']} confirmed at {fmt(v['confirmation_time'])} s"
+          if v["confirmed"] else "verdict (first confirmation of the bank): no confirmed detection")
     if args.summary_json is not None:
         summary = {"input": os.fspath(args.inp), "samples": n, "T": args.T,
                    "precision": args.precision, "valid": nv, "valid_nm": nnm,
                    "rejected": pl.rejected, "ft": has_ft, "config": config_dict(config),
-                   "detectors": rows}
+                   "detectors": rows, **bank}
         write_output(args.summary_json, "summary", lambda p: write_json(p, summary))
     if args.plot is not None:
         from tvid.experiment.plots import plot_run

@@ -48,7 +48,9 @@ import numpy as np
 from tvid.experiment.executor import Executor, make_executor, pool_context
 from tvid.sim.cohort import CONDITIONS, Cohort, RunSpec
 from tvid.lib.pipeline import ESTIMATORS as LIB_ESTIMATORS
-from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, DetectorKind, Pipeline
+from tvid.lib.innov import DIRS_MAX as INNOV_DIRS_MAX
+from tvid.lib.innov import Innovation, InnovationDetector
+from tvid.lib.pipeline import PAPER_DETECTOR, Config, Detection, Detector, DetectorKind, Pipeline, TvidError
 from tvid.lib.trace import TraceDetector, gate_mask
 from tvid.experiment.scoring import Confusion, LagStats, Outcome, confusion, lag_stats, score_run
 from tvid.sim.plant import SimResult, simulate, simulate_many
@@ -92,9 +94,11 @@ CHUNK = 48                                           # at most this many runs si
 class Setting:
     """One detector per (method, parameter): the hyperparameters under test.
 
-    TICA centres are not part of a setting: they are participant data (reference runs)."""
+    TICA centres are not part of a setting: they are participant data (reference runs).
+    ``innov``: the innovation detector of the bank (tvid_innov.h), None without one."""
     name: str
     detectors: Dict[Tuple[str, str], Detector]
+    innov: Optional[Innovation] = None
 
     def detector(self, method: str, param: str, centre: float = 0.0) -> Detector:
         d = self.detectors[(method, param)]
@@ -104,9 +108,13 @@ class Setting:
         return [k for k in DETECTOR_KEYS if k in self.detectors]
 
     def to_json(self) -> dict:
-        return {"name": self.name,
-                "detectors": [{k: v for k, v in asdict(d).items() if k != "centre"}
-                              for _, d in sorted(self.detectors.items())]}
+        out = {"name": self.name,
+               "detectors": [{k: v for k, v in asdict(d).items() if k != "centre"}
+                             for _, d in sorted(self.detectors.items())]}
+        if self.innov is not None:   # the estimator's nk and start: the pipeline's (None)
+            out["innov"] = {k: (list(map(list, v)) if k == "directions" else v)
+                            for k, v in asdict(self.innov).items() if v is not None}
+        return out
 
     @classmethod
     def from_json(cls, obj: dict) -> "Setting":
@@ -114,7 +122,14 @@ class Setting:
         for d in obj["detectors"]:
             det = Detector(**{k: v for k, v in d.items() if k in Detector.__dataclass_fields__})
             dets[(det.method, det.param)] = det
-        return cls(obj.get("name", "loaded"), dets)
+        innov = obj.get("innov")
+        if innov is not None:
+            unknown = set(innov) - set(Innovation.__dataclass_fields__)
+            if unknown:
+                raise ValueError(f"innov: unknown field(s) {sorted(unknown)}")
+            innov = Innovation(**{**innov, "directions": tuple(tuple(float(x) for x in d)
+                                                               for d in innov["directions"])})
+        return cls(obj.get("name", "loaded"), dets, innov)
 
     def describe(self, method: str, param: str) -> str:
         d = self.detectors[(method, param)]
@@ -595,6 +610,14 @@ def load_setting(path: str, name: Optional[str] = None) -> Setting:
         # libtvid validates the hyperparameters (raises TvidError); a fixed centre is the
         # user's reference data, not part of the setting (TICA-REL refuses a zero one)
         TraceDetector(s.detector(m, p, 1.0))
+    if s.innov is not None:
+        try:
+            InnovationDetector(s.innov)                  # libtvid validates it
+        except TvidError:
+            raise ValueError(f"innov: libtvid refuses it (tvid_innov_config_check: 1..{INNOV_DIRS_MAX} "
+                             "directions, each finite and not zero; lambda_s, lambda_v in (0, 1); threshold "
+                             "> 0; bin_len, delay_bins, v_warm and dwell >= 1, delay_bins at most "
+                             "TVID_INNOV_DELAY_MAX)") from None
     if name:
         s.name = name
     if s.name == "default":
