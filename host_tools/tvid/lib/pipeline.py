@@ -552,7 +552,7 @@ class Pipeline:
                "theta": np.empty((n, 4), dtype=real), "params": np.empty((n, lib.TVID_RUN_PARAMS), dtype=real),
                "params_valid": np.empty(n, dtype=np.uint8), "iv_event": np.empty(n, dtype=np.uint8),
                "sigma": np.empty((n, 4), dtype=real), "sigma_valid": np.empty(n, dtype=np.uint8),
-               "det_centre": np.empty((n, max(nd, 1)), dtype=real),
+               "det_centre": np.zeros((n, max(nd, 1)), dtype=real),   # nd 0: a column C never writes
                "det_flags": np.empty((n, max(nd, 1)), dtype=np.uint8),
                "innov_stat": np.empty(n, dtype=real), "innov_flags": np.empty(n, dtype=np.uint8)}
         c_out, ctype = ffi.new("tvid_pipeline_run_t *"), {np.dtype(np.int8): "int8_t[]", np.dtype(np.uint8): "uint8_t[]"}
