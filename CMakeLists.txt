@@ -34,6 +34,7 @@ set(TVID_SOURCES
     libtvid/src/tvid_sigma.c
     libtvid/src/tvid_innov.c
     libtvid/src/tvid_pipeline.c
+    libtvid/src/tvid_pipeline_innov.c
     libtvid/src/tvid_pipeline_run.c)
 # The CAN codec and the bus node built on it are optional: OFF drops them from the library;
 # their headers stay installed, their functions are absent, their tests and tvid-fw not built.

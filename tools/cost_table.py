@@ -73,6 +73,17 @@ def rows(js: dict) -> list:
                     f"{js['instr_innov_step_bank']:.0f} with a bank of {js['config'].get('TVID_INNOV_DIRS_MAX', 4)}; "
                     f"measured stack {js['stack_measured']['innov_step']} B; `tvid_innov.c` {js['innov_text']} B "
                     "of text", f"{ti} (target)"))
+    if "instr_per_step_steady_innov" in js:
+        ti, top, sparse = js["target_innov"]["instr_per_step"], js["instr_innov_on_top"], js["instr_innov_sparse_on_top"]
+        out.append(("the pipeline step with the innovation detector as a stage (`cfg.innov_enabled`, one "
+                    "direction): beside the paper's bank; alone, with the retrieval every 10th sample "
+                    "(`cfg.retrieve_every`, no parameter detectors)",
+                    f"**{js['instr_per_step_steady_innov']:.0f}**, {top:.0f} on top of the paper's step "
+                    f"(target {ti}: {_met(top, ti)}); alone: **{js['instr_per_step_steady_innov_sparse']:.0f}**, "
+                    f"{sparse:.0f} on top ({_met(sparse, ti)}); measured stack "
+                    f"{js['stack_measured']['pipeline_step_innov']} B, "
+                    f"{js['stack_measured']['pipeline_step_innov_sparse']} B; `tvid_pipeline_innov.c` "
+                    f"{js['innov_stage_text']} B of text", f"{ti} on top (target)"))
     if js.get("instr_detector_scale_free"):
         out.append(("scale-free detectors, one `tvid_detector_step` each (Kedot trace, in the band)",
                     ", ".join(f"{k.upper()} {v:.0f}" for k, v in js["instr_detector_scale_free"].items()), ""))

@@ -296,10 +296,13 @@ def main(argv=None) -> int:
     lib_bss = sum(o["bss"] for o in objs.values())
     # The paper's estimation chain: without the codec, the node, the scale-free detector kinds and
     # the UD form of the RLS update (tvid_rls_ud: an option, like the scale-free kinds), the IV and
-    # the uncertainty (tvid_sigma, opt-in too), and the batch form for hosts (tvid_pipeline_run).
+    # the uncertainty (tvid_sigma, opt-in too), the batch form for hosts (tvid_pipeline_run), the
+    # innovation detector and the pipeline's stage of it with the verdict's reader (tvid_innov,
+    # tvid_pipeline_innov: an option; what an image of the paper's bank links of the stage is
+    # the lifecycle calls, measured in innov_stage_linked below).
     core_text = sum(o["text"] for n, o in objs.items()
                     if n not in ("tvid_can", "tvid_node", "tvid_detect_sf", "tvid_rls_ud", "tvid_iv", "tvid_sigma",
-                                 "tvid_pipeline_run", "tvid_innov"))
+                                 "tvid_pipeline_run", "tvid_innov", "tvid_pipeline_innov"))
     sigma_text = objs.get("tvid_sigma", {}).get("text", 0)
     run_text = objs.get("tvid_pipeline_run", {}).get("text", 0)
     iv_text = objs.get("tvid_iv", {}).get("text", 0)
@@ -374,7 +377,15 @@ def main(argv=None) -> int:
         res["instr_innov_step_bank"] = round(per_call("innov_step_bank"), 1)
         res["stack_measured"]["innov_step"] = cost["innov_step_bank"]["stack"]
         res["innov_text"] = objs.get("tvid_innov", {}).get("text", 0)
+        res["innov_stage_text"] = objs.get("tvid_pipeline_innov", {}).get("text", 0)
         res["target_innov"] = TARGET_INNOV
+    if "pipeline_step_innov" in cost:  # the same detector as a stage of the pipeline (tvid_pipeline.h)
+        res["instr_per_step_steady_innov"] = round(per_call("pipeline_step_innov"), 1)
+        res["instr_innov_on_top"] = round(res["instr_per_step_steady_innov"] - step, 1)
+        res["instr_per_step_steady_innov_sparse"] = round(per_call("pipeline_step_innov_sparse"), 1)
+        res["instr_innov_sparse_on_top"] = round(res["instr_per_step_steady_innov_sparse"] - step, 1)
+        res["stack_measured"]["pipeline_step_innov"] = cost["pipeline_step_innov"]["stack"]
+        res["stack_measured"]["pipeline_step_innov_sparse"] = cost["pipeline_step_innov_sparse"]["stack"]
     if "pipeline_step_sigma" in cost:  # the uncertainty (tvid_sigma), same samples
         res["instr_per_step_steady_sigma"] = round(per_call("pipeline_step_sigma"), 1)
         res["stack_measured"]["pipeline_step_sigma"] = cost["pipeline_step_sigma"]["stack"]
@@ -420,6 +431,15 @@ def main(argv=None) -> int:
               f"beside the pipeline (target {TARGET_INNOV['instr_per_step']}: {'met' if met else 'NOT met'}); "
               f"a bank of {config.get('TVID_INNOV_DIRS_MAX', 4)} directions {res['instr_innov_step_bank']:.0f}; "
               f"measured stack {res['stack_measured']['innov_step']}; text of tvid_innov {res['innov_text']} B")
+    if "instr_per_step_steady_innov" in res:
+        ti = TARGET_INNOV["instr_per_step"]
+        met = {k: "met" if res[k] <= ti else "NOT met" for k in ("instr_innov_on_top", "instr_innov_sparse_on_top")}
+        print(f"      as a stage of the pipeline: beside the paper's bank {res['instr_per_step_steady_innov']:.0f} "
+              f"({res['instr_innov_on_top']:.0f} on top of the paper's step: {met['instr_innov_on_top']}); alone, "
+              f"retrieval every 10th sample, {res['instr_per_step_steady_innov_sparse']:.0f} "
+              f"({res['instr_innov_sparse_on_top']:.0f} on top: {met['instr_innov_sparse_on_top']}); measured stack "
+              f"{res['stack_measured']['pipeline_step_innov']}, {res['stack_measured']['pipeline_step_innov_sparse']}; "
+              f"text of the stage (tvid_pipeline_innov) {res['innov_stage_text']} B")
     if res["instr_detector_scale_free"]:
         print("      scale-free detectors, one tvid_detector_step each (n_s 1500, Kedot trace, in the band): " +
               ", ".join(f"{k.upper()} {v:.0f}"

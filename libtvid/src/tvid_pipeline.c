@@ -2,6 +2,7 @@
 #include "tvid/tvid_pipeline.h"
 
 #include "tvid_math.h"
+#include "tvid_pipeline_innov.h"
 
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
 {
@@ -26,26 +27,19 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg)
         }
         tvid_sigma_config_default(&cfg->sigma);
         cfg->innov_enabled = false;
-        tvid_innov_config_default(&cfg->innov);
+#if TVID_WITH_INNOV
+        tvid_innov_config_default(&cfg->innov); /* not built: left as it is, never read */
+#endif
         cfg->retrieve_every = 1U;
     }
 }
 
-static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
-                                     TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
-
-/* What init and reset set alike, after the stages' own: counters, the held retrieval, the verdict. */
+/* What init and reset set alike, after the stages' own. */
 static void reset_stages(tvid_pipeline_t *pl)
 {
     pl->d2c_failures = 0U;
     pl->ft_held = 0U;
     tvid_sigma_reset(&pl->sig, &pl->rls);
-    pl->held = no_params;
-    pl->verdict.detected = false;
-    pl->verdict.detected_now = false;
-    pl->verdict.source = 0U;
-    pl->verdict.onset = 0U;
-    pl->verdict.confirmation = 0U;
 }
 
 static bool param_valid(tvid_param_t p)
@@ -70,12 +64,11 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
 #if !TVID_WITH_SIGMA
     ok = ok && !cfg->sigma.enabled; /* the uncertainty is not built (tvid_common.h) */
 #endif
-    /* The innovation detector steps on every sample the estimator accepts: an input limit no lower. */
-    ok = ok && (!cfg->innov_enabled || ((TVID_WITH_INNOV != 0) && (tvid_innov_config_check(&cfg->innov) == TVID_OK) &&
-                                        (cfg->innov.ref.input_limit >= cfg->rls.input_limit)));
-    /* A sparse retrieval leaves nothing for a parameter detector or the uncertainty to see. */
-    ok = ok && (cfg->retrieve_every >= 1U) &&
-         ((cfg->retrieve_every == 1U) || ((cfg->n_detectors == 0U) && !cfg->sigma.enabled));
+#if TVID_WITH_INNOV
+    ok = ok && tvid_pipeline_innov_config_ok(cfg);
+#else
+    ok = ok && !cfg->innov_enabled && (cfg->retrieve_every == 1U); /* the stage is not built */
+#endif
     for (uint32_t i = 0U; ok && (i < cfg->n_detectors); i++)
     {
         const tvid_real_t g = cfg->det_gate[i];
@@ -95,10 +88,7 @@ tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config
             (void)tvid_detector_init(&pl->det[i], &cfg->det[i]);
         }
 #if TVID_WITH_INNOV
-        if (cfg->innov_enabled)
-        {
-            (void)tvid_innov_init(&pl->inn, &cfg->innov);
-        }
+        tvid_pipeline_innov_init(pl);
 #endif
         reset_stages(pl);
         status = TVID_OK;
@@ -120,10 +110,7 @@ void tvid_pipeline_reset(tvid_pipeline_t *pl)
             tvid_detector_reset(&pl->det[i]);
         }
 #if TVID_WITH_INNOV
-        if (pl->cfg.innov_enabled)
-        {
-            tvid_innov_reset(&pl->inn);
-        }
+        tvid_pipeline_innov_reset(pl);
 #endif
         reset_stages(pl);
     }
@@ -139,10 +126,7 @@ void tvid_pipeline_flush(tvid_pipeline_t *pl)
             tvid_iv_flush(&pl->iv);
         }
 #if TVID_WITH_INNOV
-        if (pl->cfg.innov_enabled)
-        {
-            tvid_innov_flush(&pl->inn);
-        }
+        tvid_pipeline_innov_flush(pl);
 #endif
         pl->ft_held = 0U;
     }
@@ -251,74 +235,6 @@ static void detect(tvid_pipeline_t *pl, tvid_status_t status, uint32_t watching,
     }
 }
 
-/* The innovation detector at one sample, after the estimator's @p status: stepped on an
- * accepted sample (its reference accepts what the estimator accepts: same input limit); a
- * rejected sample reports its latched detection, not raw; all 0 when it is off. Field by
- * field: a struct assignment becomes a call to memcpy on the Cortex-M. */
-static void step_innov(tvid_pipeline_t *pl, tvid_status_t status, tvid_real_t e, tvid_real_t u,
-                       tvid_pipeline_output_t *o)
-{
-    tvid_innov_output_t *const io = &o->innov;
-    io->stat = TVID_R(0.0);
-    io->dir = 0U;
-    io->valid = false;
-    io->raw = false;
-    io->detected = false;
-    io->onset = 0U;
-    io->confirmation = 0U;
-#if TVID_WITH_INNOV
-    if (pl->cfg.innov_enabled)
-    {
-        if (status == TVID_OK)
-        {
-            (void)tvid_innov_step(&pl->inn, e, u, io);
-        }
-        else
-        {
-            io->detected = pl->inn.out.detected;
-            io->onset = pl->inn.out.onset;
-            io->confirmation = pl->inn.out.confirmation;
-        }
-    }
-#else
-    (void)pl;
-    (void)status;
-    (void)e;
-    (void)u;
-#endif
-}
-
-/* The verdict after one sample: the first stage of the bank to confirm, detectors in index
- * order, then the innovation detector; latched. */
-static void decide_verdict(tvid_pipeline_t *pl, tvid_status_t status, tvid_pipeline_output_t *o)
-{
-    tvid_verdict_t *const v = &pl->verdict;
-    v->detected_now = false;
-    for (uint32_t i = 0U; (status == TVID_OK) && !v->detected && (i < pl->cfg.n_detectors); i++)
-    {
-        if (o->det[i].confirmed_now)
-        {
-            v->detected = true;
-            v->detected_now = true;
-            v->source = (uint8_t)i;
-            v->onset = o->det[i].onset;
-            v->confirmation = o->det[i].confirmation;
-        }
-    }
-    if ((status == TVID_OK) && !v->detected && o->innov.detected && (o->innov.confirmation == o->k))
-    {
-        v->detected = true;
-        v->detected_now = true;
-        v->source = (uint8_t)TVID_VERDICT_INNOV;
-        v->onset = o->innov.onset;
-        v->confirmation = o->innov.confirmation;
-    }
-    o->verdict.detected = v->detected;
-    o->verdict.detected_now = v->detected_now;
-    o->verdict.source = v->source;
-    o->verdict.onset = v->onset;
-    o->verdict.confirmation = v->confirmation;
-}
 
 #if TVID_WITH_SIGMA
 /* The detectors' gates at one sample whose uncertainty is in @p o: bit i set for each detector
@@ -343,6 +259,8 @@ static uint32_t shut_gates(const tvid_pipeline_t *pl, const tvid_pipeline_output
 static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft, bool has_ft,
                                tvid_pipeline_output_t *o)
 {
+    static const tvid_d2c_t no_params = {TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0),
+                                         TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), TVID_R(0.0), 0U};
     const uint32_t k = pl->rls.k;
     const bool ft_ok = TVID_FABS(ft) <= pl->cfg.rls.input_limit; /* false for NaN, Inf too */
     tvid_status_t status = tvid_rls_step(&pl->rls, ft_ok ? e : (tvid_real_t)NAN, u);
@@ -350,6 +268,13 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     {
         pl->ft_line[pl->rls.e_head] = ft; /* the slot of e(k); 0 without ft */
         pl->ft_held = has_ft ? (pl->ft_held + ((pl->ft_held < TVID_PIPELINE_FT_LEN) ? 1U : 0U)) : 0U;
+#if TVID_WITH_INNOV
+        if (pl->cfg.innov_enabled)
+        {
+            /* it accepts what the estimator accepts (an input limit no lower) */
+            (void)tvid_innov_step(&pl->inn, e, u, NULL);
+        }
+#endif
     }
     else if ((status == TVID_ERR_NONFINITE) && tvid_finite(e) && tvid_finite(u) && tvid_finite(ft))
     {
@@ -378,7 +303,8 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
         o->theta[i] = theta[i];
     }
     o->d2c_status = TVID_OK;
-    o->retrieved = o->estimating && ((k % pl->cfg.retrieve_every) == 0U);
+    /* retrieve_every > 1: between two retrievals the params are not valid (a display holds) */
+    o->retrieved = o->estimating && ((k % pl->cfg.retrieve_every) == 0U); /* retrieve_every >= 1 */
     if (o->retrieved)
     {
         o->d2c_status = tvid_d2c(theta, pl->cfg.t_s, &o->params);
@@ -387,17 +313,9 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
             pl->d2c_failures++;
         }
     }
-    else if (o->estimating)
-    {
-        o->params = pl->held; /* retrieve_every > 1: the last retrieval, for display */
-    }
     else
     {
         o->params = no_params; /* theta0 or a frozen estimate is not an identification */
-    }
-    if (pl->cfg.retrieve_every > 1U)
-    {
-        pl->held = o->params;
     }
     /* bit i: detector i sees this sample's parameter (when valid); not before detect_start */
     uint32_t watching = (k >= pl->cfg.detect_start) ? UINT32_MAX : 0U;
@@ -411,8 +329,6 @@ static tvid_status_t step_core(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u
     }
 #endif
     detect(pl, status, watching, o);
-    step_innov(pl, status, e, u, o);
-    decide_verdict(pl, status, o);
     return status;
 }
 
@@ -458,30 +374,6 @@ tvid_status_t tvid_pipeline_ft(const tvid_pipeline_t *pl, uint32_t lag, tvid_rea
     return status;
 }
 
-/* A verdict names a configured stage that has confirmed, at that stage's confirmation. */
-static bool verdict_consistent(const tvid_pipeline_t *pl)
-{
-    const tvid_verdict_t *v = &pl->verdict;
-    bool ok = !v->detected;
-    if (v->detected && (v->source < pl->cfg.n_detectors))
-    {
-        const tvid_detector_t *d = &pl->det[v->source];
-        ok = d->confirmed && (d->confirmation == v->confirmation) && (d->onset == v->onset);
-    }
-#if TVID_WITH_INNOV
-    else if (v->detected && (v->source == (uint8_t)TVID_VERDICT_INNOV) && pl->cfg.innov_enabled)
-    {
-        const tvid_innov_output_t *io = &pl->inn.out;
-        ok = io->detected && (io->confirmation == v->confirmation) && (io->onset == v->onset);
-    }
-#endif
-    else
-    {
-        /* no verdict, or one from a stage that is not configured (ok stays false) */
-    }
-    return ok && (!v->detected || (v->confirmation < pl->rls.k));
-}
-
 tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl)
 {
     tvid_status_t status = TVID_ERR_ARGUMENT;
@@ -506,19 +398,11 @@ tvid_status_t tvid_pipeline_check(const tvid_pipeline_t *pl)
             }
         }
 #if TVID_WITH_INNOV
-        if ((status == TVID_OK) && pl->cfg.innov_enabled)
+        if (status == TVID_OK)
         {
-            status = tvid_innov_check(&pl->inn);
-            if ((status == TVID_OK) && (pl->inn.k != pl->rls.k)) /* in lock-step too */
-            {
-                status = TVID_ERR_INVARIANT;
-            }
+            status = tvid_pipeline_innov_check(pl);
         }
 #endif
-        if ((status == TVID_OK) && !verdict_consistent(pl))
-        {
-            status = TVID_ERR_INVARIANT;
-        }
     }
     return status;
 }

@@ -68,10 +68,22 @@ static void run_store_params(const tvid_d2c_t *p, size_t i, const tvid_pipeline_
     }
 }
 
-/* The innovation detector and the verdict of one sample into row i. */
-static void run_store_innov(const tvid_pipeline_output_t *o, size_t i, const tvid_pipeline_run_t *out)
+/* The innovation detector and the verdict after sample i (status @p s) into row i. */
+static void run_store_innov(const tvid_pipeline_t *pl, const tvid_pipeline_output_t *o, tvid_status_t s, size_t i,
+                            const tvid_pipeline_run_t *out)
 {
-    const tvid_innov_output_t *io = &o->innov;
+    tvid_innov_output_t inn = {(tvid_real_t)0.0, 0U, false, false, false, 0U, 0U};
+    tvid_verdict_t v;
+    (void)tvid_pipeline_innov(pl, &inn); /* without the detector: all 0 */
+    (void)tvid_pipeline_verdict(pl, &v);
+    if (s != TVID_OK)
+    {
+        inn.stat = (tvid_real_t)0.0; /* a rejected sample: nothing scored, the detection latched */
+        inn.dir = 0U;
+        inn.valid = false;
+        inn.raw = false;
+    }
+    const tvid_innov_output_t *io = &inn;
     if (out->innov_stat != NULL)
     {
         out->innov_stat[i] = io->stat;
@@ -88,13 +100,13 @@ static void run_store_innov(const tvid_pipeline_output_t *o, size_t i, const tvi
     }
     if (out->verdict != NULL)
     {
-        out->verdict[i] = o->verdict.detected ? o->verdict.source : (uint8_t)TVID_RUN_NO_VERDICT;
+        out->verdict[i] = v.detected ? v.source : (uint8_t)TVID_RUN_NO_VERDICT;
     }
 }
 
 /* One sample's output into row i of the non-null arrays of @p out (nd detectors a row). */
-static void run_store(const tvid_pipeline_output_t *o, tvid_status_t status, size_t i, uint32_t nd,
-                      const tvid_pipeline_run_t *out)
+static void run_store(const tvid_pipeline_t *pl, const tvid_pipeline_output_t *o, tvid_status_t status, size_t i,
+                      uint32_t nd, const tvid_pipeline_run_t *out)
 {
     if (out->status != NULL)
     {
@@ -119,7 +131,7 @@ static void run_store(const tvid_pipeline_output_t *o, tvid_status_t status, siz
     run_store_params(&o->params, i, out);
     run_store_sigma(o, i, out);
     run_store_det(o, i, nd, out);
-    run_store_innov(o, i, out);
+    run_store_innov(pl, o, status, i, out);
 }
 
 tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const tvid_real_t *u,
@@ -136,7 +148,7 @@ tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const
             /* the public steps: the loop of single steps, exactly */
             const tvid_status_t s = (ft != NULL) ? tvid_pipeline_step_ft(pl, e[i], u[i], ft[i], o)
                                                  : tvid_pipeline_step(pl, e[i], u[i], o);
-            run_store(o, s, i, nd, out);
+            run_store(pl, o, s, i, nd, out);
         }
         status = TVID_OK;
     }

@@ -318,7 +318,10 @@ static void measure_pipeline_with(const tvid_pipeline_config_t *cfg, const tvid_
             (void)tvid_pipeline_step(&pl, e, u, &o);
             t1 = tvid_target_ticks_now();
         }
-        account(&c, tvid_target_ticks_elapsed(t0, t1), o.estimating);
+        /* steady state: estimating, and with the innovation detector its statistic valid */
+        tvid_innov_output_t io = {(tvid_real_t)0.0F, 0U, true, false, false, 0U, 0U};
+        (void)tvid_pipeline_innov(&pl, &io); /* untouched without it */
+        account(&c, tvid_target_ticks_elapsed(t0, t1), o.estimating && io.valid);
     }
     report(name, &c, stack_depth(sp));
     if (tvid_pipeline_check(&pl) != TVID_OK)
@@ -343,6 +346,37 @@ static void measure_pipeline_sigma(void)
     tvid_pipeline_config_default(&cfg);
     cfg.sigma.enabled = true;
     measure_pipeline_with(&cfg, NULL, "pipeline_step_sigma");
+}
+
+/* The innovation detector's settings of measure_innov_with(): @p n_dirs directions, the
+ * warm-ups shortened so that the 20 s run scores. */
+static void innov_config(tvid_innov_config_t *ic, uint32_t n_dirs)
+{
+    tvid_innov_config_default(ic);
+    ic->ref_warm = 100U;
+    ic->v_warm = 200U;
+    ic->n_dirs = n_dirs;
+    for (uint32_t j = 0U; j < n_dirs; j++)
+    {
+        ic->dir[j][0] = (tvid_real_t)0.114F;
+        ic->dir[j][1] = (tvid_real_t)-0.130F;
+        ic->dir[j][2] = (tvid_real_t)(0.695F - (0.1F * (float)j));
+        ic->dir[j][3] = (tvid_real_t)-0.698F;
+    }
+}
+
+/* The pipeline with the innovation detector (one direction): the paper's bank beside it, and
+ * the innovation detector alone with the retrieval on every 10th sample (tvid_pipeline.h). */
+static void measure_pipeline_innov(void)
+{
+    tvid_pipeline_config_t cfg;
+    tvid_pipeline_config_default(&cfg);
+    cfg.innov_enabled = true;
+    innov_config(&cfg.innov, 1U);
+    measure_pipeline_with(&cfg, NULL, "pipeline_step_innov");
+    cfg.n_detectors = 0U;
+    cfg.retrieve_every = 10U;
+    measure_pipeline_with(&cfg, NULL, "pipeline_step_innov_sparse");
 }
 
 static void node_emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
@@ -492,17 +526,7 @@ static tvid_innov_t innov;
 static void measure_innov_with(uint32_t n_dirs, const char *name)
 {
     tvid_innov_config_t ic;
-    tvid_innov_config_default(&ic);
-    ic.ref_warm = 100U;
-    ic.v_warm = 200U;
-    ic.n_dirs = n_dirs;
-    for (uint32_t j = 0U; j < n_dirs; j++)
-    {
-        ic.dir[j][0] = (tvid_real_t)0.114F;
-        ic.dir[j][1] = (tvid_real_t)-0.130F;
-        ic.dir[j][2] = (tvid_real_t)(0.695F - (0.1F * (float)j));
-        ic.dir[j][3] = (tvid_real_t)-0.698F;
-    }
+    innov_config(&ic, n_dirs);
     if (tvid_innov_init(&innov, &ic) != TVID_OK)
     {
         status = 1;
@@ -539,6 +563,7 @@ int main(void)
     measure_iv();
     measure_innov_with(1U, "innov_step");
     measure_innov_with(TVID_INNOV_DIRS_MAX, "innov_step_bank");
+    measure_pipeline_innov();
     (void)printf("size tvid_innov_t %lu\n", (unsigned long)sizeof(tvid_innov_t));
     (void)printf("size tvid_iv_t %lu\n", (unsigned long)sizeof(tvid_iv_t));
     (void)printf("size tvid_real_t %lu\n", (unsigned long)sizeof(tvid_real_t));

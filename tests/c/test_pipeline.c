@@ -1601,14 +1601,22 @@ static void test_run(void)
             v.status[0] = (int8_t)s;
             v.flags[0] = (uint8_t)((o.estimating ? TVID_RUN_ESTIMATING : 0U) | (o.converging ? TVID_RUN_CONVERGING : 0U) |
                                    (o.retrieved ? TVID_RUN_RETRIEVED : 0U));
-            v.innov_stat[0] = o.innov.stat;
-            v.innov_dir[0] = (uint8_t)o.innov.dir;
-            v.innov_flags[0] = (uint8_t)((o.innov.valid ? TVID_RUN_INNOV_VALID : 0U) | (o.innov.raw ? TVID_RUN_RAW : 0U) |
-                                         (o.innov.detected ? TVID_RUN_CONFIRMED : 0U) |
-                                         ((o.innov.detected && (o.innov.confirmation == o.k) && (s == TVID_OK))
-                                              ? TVID_RUN_CONFIRMED_NOW
-                                              : 0U));
-            v.verdict[0] = o.verdict.detected ? o.verdict.source : (uint8_t)TVID_RUN_NO_VERDICT;
+            tvid_innov_output_t io;
+            memset(&io, 0, sizeof io);
+#if TVID_WITH_INNOV
+            CHECK_STATUS(tvid_pipeline_innov(&a, &io), TVID_OK);
+#else
+            CHECK_STATUS(tvid_pipeline_innov(&a, &io), TVID_ERR_ARGUMENT);
+#endif
+            const bool ok = s == TVID_OK; /* a rejected sample: nothing scored, the detection latched */
+            v.innov_stat[0] = ok ? io.stat : (tvid_real_t)0.0;
+            v.innov_dir[0] = ok ? (uint8_t)io.dir : 0U;
+            v.innov_flags[0] = (uint8_t)(((ok && io.valid) ? TVID_RUN_INNOV_VALID : 0U) |
+                                         ((ok && io.raw) ? TVID_RUN_RAW : 0U) | (io.detected ? TVID_RUN_CONFIRMED : 0U) |
+                                         ((ok && io.detected && (io.confirmation == o.k)) ? TVID_RUN_CONFIRMED_NOW : 0U));
+            tvid_verdict_t vd;
+            CHECK_STATUS(tvid_pipeline_verdict(&a, &vd), TVID_OK);
+            v.verdict[0] = vd.detected ? vd.source : (uint8_t)TVID_RUN_NO_VERDICT;
             innov_now += ((v.innov_flags[0] & TVID_RUN_CONFIRMED_NOW) != 0U) ? 1 : 0;
             for (uint32_t j = 0U; j < TVID_RLS_NPARAM; j++)
             {

@@ -150,15 +150,13 @@ static void test_innov_is_its_own_detector(void)
         else
         {
             rejected++;
-            want = inn.out;
-            want.raw = false; /* a rejected sample: not raw, the detection latched */
-            want.valid = false;
-            want.stat = (tvid_real_t)0.0;
-            want.dir = 0U;
+            want = inn.out; /* a rejected sample: the last accepted sample's output */
         }
-        differ += same_innov(&o.innov, &want) ? 0 : 1;
+        tvid_innov_output_t got;
+        CHECK_STATUS(tvid_pipeline_innov(&pl, &got), TVID_OK);
+        differ += same_innov(&got, &want) ? 0 : 1;
         differ += same_paper_output(&o, &o_paper, c.n_detectors) ? 0 : 1;
-        valid += o.innov.valid ? 1 : 0;
+        valid += got.valid ? 1 : 0;
         if ((k % 500U) == 0U)
         {
             CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
@@ -205,7 +203,11 @@ static void test_verdict(void)
             tvid_real_t u;
             pilot_next(&p, &e, &u);
             tvid_pipeline_output_t o;
+            tvid_innov_output_t io;
+            tvid_verdict_t v;
             CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
+            CHECK_STATUS(tvid_pipeline_innov(&pl, &io), TVID_OK);
+            CHECK_STATUS(tvid_pipeline_verdict(&pl, &v), TVID_OK);
             /* the test's own rule: the first confirmation, detectors first, then innov */
             for (uint32_t i = 0U; (first == UINT32_MAX) && (i < c.n_detectors); i++)
             {
@@ -216,21 +218,17 @@ static void test_verdict(void)
                     first_onset = o.det[i].onset;
                 }
             }
-            if ((first == UINT32_MAX) && o.innov.detected)
+            if ((first == UINT32_MAX) && io.detected)
             {
                 first = k;
                 first_source = (uint8_t)TVID_VERDICT_INNOV;
-                first_onset = o.innov.onset;
+                first_onset = io.onset;
             }
-            now += o.verdict.detected_now ? 1 : 0;
-            wrong += (o.verdict.detected != (first != UINT32_MAX)) ? 1 : 0;
-            wrong += (o.verdict.detected_now != (first == k)) ? 1 : 0;
-            if (o.verdict.detected)
+            now += (v.detected && (v.confirmation == o.k)) ? 1 : 0;
+            wrong += (v.detected != (first != UINT32_MAX)) ? 1 : 0;
+            if (v.detected)
             {
-                wrong += ((o.verdict.confirmation != first) || (o.verdict.source != first_source) ||
-                          (o.verdict.onset != first_onset))
-                             ? 1
-                             : 0;
+                wrong += ((v.confirmation != first) || (v.source != first_source) || (v.onset != first_onset)) ? 1 : 0;
             }
         }
         CHECK_EQ_INT(now, 1L);
@@ -244,14 +242,10 @@ static void test_verdict(void)
             CHECK(first < (CHANGE_K + 1500U));
         }
     }
-    /* a verdict the bank cannot have given fails the invariant check */
-    pl.verdict.confirmation++;
-    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_ERR_INVARIANT);
-    pl.verdict.confirmation--;
-    pl.verdict.source = 0U; /* no detector is configured */
-    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_ERR_INVARIANT);
-    tvid_pipeline_reset(&pl);
-    CHECK(!pl.verdict.detected);
+    tvid_pipeline_reset(&pl); /* the verdict goes with the stages' detections */
+    tvid_verdict_t v;
+    CHECK_STATUS(tvid_pipeline_verdict(&pl, &v), TVID_OK);
+    CHECK(!v.detected && (v.source == 0U) && (v.confirmation == 0U));
     CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
 }
 
@@ -266,8 +260,8 @@ static void test_sparse_retrieval(void)
     CHECK_STATUS(tvid_pipeline_init(&sparse, &c), TVID_OK);
     pilot_t p;
     pilot_init(&p, 5ULL);
-    tvid_d2c_t last;
-    memset(&last, 0, sizeof last);
+    tvid_d2c_t none;
+    memset(&none, 0, sizeof none);
     long wrong = 0;
     long retrieved = 0;
     for (uint32_t k = 0U; k < 3000U; k++)
@@ -280,20 +274,16 @@ static void test_sparse_retrieval(void)
         CHECK_STATUS(tvid_pipeline_step(&every, e, u, &a), TVID_OK);
         CHECK_STATUS(tvid_pipeline_step(&sparse, e, u, &b), TVID_OK);
         wrong += (memcmp(a.theta, b.theta, sizeof a.theta) == 0) ? 0 : 1;
-        wrong += same_innov(&a.innov, &b.innov) ? 0 : 1;
+        tvid_innov_output_t ia;
+        tvid_innov_output_t ib;
+        CHECK_STATUS(tvid_pipeline_innov(&every, &ia), TVID_OK);
+        CHECK_STATUS(tvid_pipeline_innov(&sparse, &ib), TVID_OK);
+        wrong += same_innov(&ia, &ib) ? 0 : 1;
         wrong += (a.retrieved == a.estimating) ? 0 : 1;
         wrong += (b.retrieved == (b.estimating && ((k % 10U) == 0U))) ? 0 : 1;
-        if (b.retrieved)
-        {
-            retrieved++;
-            last = a.params;
-        }
-        if (!b.estimating)
-        {
-            memset(&last, 0, sizeof last);
-        }
-        /* retrieved: the full retrieval's; between: the last one held */
-        wrong += (memcmp(&b.params, b.retrieved ? &a.params : &last, sizeof last) == 0) ? 0 : 1;
+        retrieved += b.retrieved ? 1 : 0;
+        /* retrieved: the full retrieval's; between: not valid */
+        wrong += (memcmp(&b.params, b.retrieved ? &a.params : &none, sizeof none) == 0) ? 0 : 1;
     }
     CHECK_EQ_INT(wrong, 0L);
     CHECK(retrieved > 250L);
@@ -316,6 +306,9 @@ static void test_validation(void)
     bad.n_detectors = 0U;
     bad.sigma.enabled = true; /* the uncertainty needs every retrieval */
     CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
+    bad.sigma.enabled = false;
+    bad.innov_enabled = false; /* a sparse retrieval is for the innovation detector's bank */
+    CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
     bad = c;
     bad.innov.ref.input_limit = c.rls.input_limit * (tvid_real_t)0.5; /* would reject what rls takes */
     CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_ERR_ARGUMENT);
@@ -326,6 +319,13 @@ static void test_validation(void)
     CHECK(memcmp(&pl, &before, sizeof pl) == 0); /* every failure left it untouched */
     bad.innov_enabled = false;                   /* ... and an unused innov is not checked */
     CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_OK);
+    tvid_innov_output_t io;
+    tvid_verdict_t v;
+    CHECK_STATUS(tvid_pipeline_innov(&pl, &io), TVID_ERR_ARGUMENT); /* no innovation detector */
+    CHECK_STATUS(tvid_pipeline_innov(NULL, &io), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_verdict(&pl, NULL), TVID_ERR_ARGUMENT);
+    CHECK_STATUS(tvid_pipeline_verdict(&pl, &v), TVID_OK);
+    CHECK(!v.detected);
     bad = c;
     bad.innov.ref.input_limit = c.rls.input_limit * (tvid_real_t)2.0; /* higher: fine */
     CHECK_STATUS(tvid_pipeline_init(&pl, &bad), TVID_OK);
@@ -349,7 +349,8 @@ static void test_not_built(void)
         pilot_next(&p, &e, &u);
         tvid_pipeline_output_t o;
         CHECK_STATUS(tvid_pipeline_step(&pl, e, u, &o), TVID_OK);
-        wrong += (o.innov.valid || o.innov.detected || (o.innov.stat > (tvid_real_t)0.0)) ? 1 : 0;
+        tvid_innov_output_t io;
+        wrong += (tvid_pipeline_innov(&pl, &io) == TVID_ERR_ARGUMENT) ? 0 : 1; /* not built */
         wrong += (o.retrieved == o.estimating) ? 0 : 1;
     }
     CHECK_EQ_INT(wrong, 0L);

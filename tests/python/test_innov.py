@@ -134,7 +134,7 @@ def test_the_verdict_is_the_banks_first_confirmation(run):
     assert only_innov.verdict == only_innov.innov_detection and only_innov.verdict.source == "innov"
 
 
-def test_a_sparse_retrieval_holds_the_last_between(run):
+def test_a_sparse_retrieval_is_the_full_one_on_its_samples(run):
     base = Config(detectors=[], innov=Innovation(directions=(LEAD,)))
     every = Pipeline(base).run(run.e, run.u)
     sparse = Pipeline(Config(detectors=[], innov=base.innov, retrieve_every=10)).run(run.e, run.u)
@@ -143,12 +143,12 @@ def test_a_sparse_retrieval_holds_the_last_between(run):
     np.testing.assert_array_equal(sparse.retrieved, estimating & (k % 10 == 0))
     np.testing.assert_array_equal(sparse.theta, every.theta)
     np.testing.assert_array_equal(sparse.innov_stat, every.innov_stat)
-    held = np.maximum.accumulate(np.where(sparse.retrieved, k, 0))   # the last retrieved row
-    on = estimating & (k >= held.min())
-    np.testing.assert_array_equal(sparse.Ke[on], every.Ke[held[on]])
+    on = sparse.retrieved
+    np.testing.assert_array_equal(sparse.Ke[on], every.Ke[on])
+    assert not sparse.valid[~on].any() and (sparse.Ke[~on] == 0).all()    # between: no estimate
     assert sparse.retrieved.sum() * 9 < every.retrieved.sum()
     for bad in (Config(retrieve_every=10), Config(detectors=[], sigma=True, retrieve_every=10),
-                Config(retrieve_every=0)):
+                Config(detectors=[], retrieve_every=10), Config(retrieve_every=0)):
         with pytest.raises(TvidError):
             Pipeline(bad)
 

@@ -189,7 +189,7 @@ typedef struct {
 } tvid_pipeline_config_t;
 #define TVID_VERDICT_INNOV ...
 typedef struct {
-    bool detected, detected_now;
+    bool detected;
     uint8_t source;
     uint32_t onset, confirmation;
 } tvid_verdict_t;
@@ -201,8 +201,6 @@ typedef struct {
     tvid_iv_t iv;
     uint32_t ft_held;
     tvid_sigma_t sig;
-    tvid_verdict_t verdict;
-    tvid_innov_t inn;
     ...;
 } tvid_pipeline_t;
 typedef struct {
@@ -217,9 +215,9 @@ typedef struct {
     uint8_t sigma_valid;
     bool converging;
     bool retrieved;
-    tvid_innov_output_t innov;
-    tvid_verdict_t verdict;
 } tvid_pipeline_output_t;
+tvid_status_t tvid_pipeline_verdict(const tvid_pipeline_t *pl, tvid_verdict_t *v);
+tvid_status_t tvid_pipeline_innov(const tvid_pipeline_t *pl, tvid_innov_output_t *out);
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
 tvid_status_t tvid_pipeline_init(tvid_pipeline_t *pl, const tvid_pipeline_config_t *cfg);
 void tvid_pipeline_reset(tvid_pipeline_t *pl);

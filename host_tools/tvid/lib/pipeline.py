@@ -482,15 +482,30 @@ class Pipeline:
 
     def verdict(self) -> Optional[Verdict]:
         """The bank's first confirmation so far (tvid_pipeline.h, the verdict), None before it."""
-        v = self._pl.verdict
+        v = self._ffi.new("tvid_verdict_t *")
+        self._lib.tvid_pipeline_verdict(self._pl, v)
         if not v.detected:
             return None
         return Verdict(self._source(int(v.source)), self._row(int(v.onset)), self._row(int(v.confirmation)),
                        self._config.T)
 
+    def _innov_output(self):
+        """The innovation detector's output at the last accepted sample (None without one)."""
+        if self._config.innov is None:
+            return None
+        io = self._ffi.new("tvid_innov_output_t *")
+        self._lib.tvid_pipeline_innov(self._pl, io)
+        return io
+
+    def _innov_now(self, status: int) -> tuple:
+        """(T, raw) of the innovation detector at the sample just stepped: (NaN, False) where not
+        valid, on a rejected sample and without one."""
+        io = self._innov_output() if status >= 0 else None
+        return (float(io.stat), bool(io.raw)) if io is not None and io.valid else (float("nan"), False)
+
     def _innov_detection(self) -> Optional[Verdict]:
-        io = self._pl.inn.out          # the innovation detector's latched state
-        if self._config.innov is None or not io.detected:
+        io = self._innov_output()
+        if io is None or not io.detected:
             return None
         return Verdict("innov", self._row(int(io.onset)), self._row(int(io.confirmation)), self._config.T)
 
@@ -519,8 +534,7 @@ class Pipeline:
                     tuple(bool(o.det[i].confirmed) for i in range(n)),
                     tuple(float(o.sigma[i]) if o.sigma_valid & (1 << i) else float("nan") for i in range(4)),
                     bool(o.converging), tuple(o.det[i].centre if o.det[i].band_valid else np.nan for i in range(n)),
-                    bool(o.retrieved), float(o.innov.stat) if o.innov.valid else float("nan"), bool(o.innov.raw),
-                    self.verdict())
+                    bool(o.retrieved), *self._innov_now(s), self.verdict())
 
     def detection(self, i: int) -> Detection:      # detector i so far, after step(): no per-sample arrays
         return self.detection_of(range(int(self._pl.cfg.n_detectors))[i], np.empty(0), np.empty(0, dtype=bool))

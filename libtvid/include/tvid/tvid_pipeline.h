@@ -63,22 +63,24 @@
  * Innovation detector (cfg.innov_enabled, tvid_innov.h; off by default, and then every other
  * output is bit-identical to a pipeline without it): every accepted sample also steps a
  * tvid_innov_t with the same e and u (its reference needs cfg.innov.ref.input_limit no lower
- * than cfg.rls.input_limit, so that it accepts every sample the estimator does), and output
- * innov holds its result.
+ * than cfg.rls.input_limit, so that it accepts every sample the estimator does);
+ * tvid_pipeline_innov() reads its output.
  * It watches the ARX model's innovations, not a retrieved gain: it needs no retrieval.
  * Built unless TVID_WITH_INNOV is 0: then tvid_pipeline_init() rejects cfg.innov_enabled.
  *
  * Retrieval every n-th sample (cfg.retrieve_every = n > 1; default 1, the paper's every sample):
- * for a bank that watches no retrieved parameter (n_detectors 0, the innovation detector only),
- * the retrieval runs only on the estimating samples whose index k is a multiple of n, for
- * display and the bus; on the other estimating samples the output holds the last retrieval's
- * params (output retrieved false says which). Needs n_detectors 0 and the uncertainty off (its
- * noise estimate needs every sample's retrieval). Cost: one tvid_d2c() per n samples.
+ * for a bank that watches no retrieved parameter (the innovation detector, n_detectors 0), the
+ * retrieval runs only on the estimating samples whose index k is a multiple of n, for display
+ * and the bus; on the other samples the params are not valid and output retrieved is false (a
+ * display holds the last retrieved). Needs innov_enabled, n_detectors 0 and the uncertainty
+ * off (its noise estimate needs every sample's retrieval). Cost: one tvid_d2c() per n samples.
  *
- * Verdict (output verdict): the support computer's one answer, the first confirmation in the
- * configured bank -- parameter detectors in index order, then the innovation detector -- at
- * the first sample where any confirms; latched until reset. With the defaults it is the first
- * of the two MA detectors' confirmations.
+ * Verdict (tvid_pipeline_verdict()): the support computer's one answer, the first confirmation
+ * in the configured bank -- parameter detectors in index order, then the innovation detector --
+ * at the first sample where any confirms; latched until reset. With the defaults it is the
+ * first of the two MA detectors' confirmations. It is derived from the stages' latched
+ * confirmations when asked for, and the innovation detector's output read the same way: the
+ * step writes neither, so the paper's step pays nothing for them.
  */
 #ifndef TVID_PIPELINE_H
 #define TVID_PIPELINE_H
@@ -111,10 +113,9 @@ typedef enum
 typedef struct
 {
     bool detected;         /**< an adaptation was confirmed (latched until reset) */
-    bool detected_now;     /**< ... at this sample */
     uint8_t source;        /**< which stage: detector index, or TVID_VERDICT_INNOV (0 while not detected) */
     uint32_t onset;        /**< that stage's onset (sample index) */
-    uint32_t confirmation; /**< sample index of the confirmation */
+    uint32_t confirmation; /**< sample index of the confirmation (= the step output's k: confirmed now) */
 } tvid_verdict_t;
 
 /** Pipeline settings. */
@@ -140,7 +141,8 @@ typedef struct
                                                           with ref = rls and ref.lambda 0.9995; the
                                                           directions are the caller's to set) */
     uint32_t retrieve_every;                         /**< retrieval on every n-th estimating sample, >= 1
-                                                          (1; > 1 needs n_detectors 0, sigma off) */
+                                                          (1; > 1 needs innov_enabled, n_detectors 0,
+                                                          sigma off) */
 } tvid_pipeline_config_t;
 
 /**
@@ -168,11 +170,7 @@ typedef struct
     uint8_t sigma_valid;          /**< bit i: sigma[i] holds a value (tvid_sigma.h) */
     bool converging;              /**< cfg.sigma.enabled: a watched parameter is invalid, has no sigma
                                        or sigma above its level: not to be trusted yet; false with sigma off */
-    bool retrieved;               /**< params were retrieved at this sample (with retrieve_every 1: estimating);
-                                       false on a sample that holds the last retrieval's */
-    tvid_innov_output_t innov;    /**< cfg.innov_enabled: the innovation detector's result (a rejected
-                                       sample: not raw, the latched detection); all 0 when off */
-    tvid_verdict_t verdict;       /**< the pipeline's verdict after this sample */
+    bool retrieved;               /**< params were retrieved at this sample (with retrieve_every 1: estimating) */
 } tvid_pipeline_output_t;
 
 /** Pipeline instance; treat as opaque. */
@@ -190,8 +188,6 @@ typedef struct
                                                     slots not held are never read */
     uint32_t ft_held; /**< latest accepted samples, in a row, that carried ft (<= FT_LEN) */
     tvid_sigma_t sig; /**< noise variance and scratch of the uncertainty (cfg.sigma.enabled only) */
-    tvid_d2c_t held;  /**< the last retrieval (retrieve_every > 1 only) */
-    tvid_verdict_t verdict; /**< the verdict so far */
 #if TVID_WITH_INNOV
     tvid_innov_t inn; /**< the innovation detector (cfg.innov_enabled only) */
 #endif
@@ -203,7 +199,8 @@ typedef struct
  * TVID_RLS_FORM_DEFAULT: the paper's in double, the UD form in float, tvid_rls.h), t_s 0.01, detect_start 0,
  * two MA detectors (n_s 1500, dT 300 samples, two-sided): Ke (delta 0.06) and
  * Kedot (delta 0.02); the uncertainty off (tvid_sigma_config_default()), no gates; the
- * innovation detector off (innov: tvid_innov_config_default()); retrieval every sample. Cost O(1).
+ * innovation detector off (innov: tvid_innov_config_default(); left as it is when TVID_WITH_INNOV
+ * is 0); retrieval every sample. Cost O(1).
  * Cannot fail.
  */
 void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
@@ -213,8 +210,8 @@ void tvid_pipeline_config_default(tvid_pipeline_config_t *cfg);
  * @return TVID_OK or TVID_ERR_ARGUMENT (null pointer, t_s not > 0 or non-finite,
  *         n_detectors too large, unknown parameter, a det_gate negative, non-finite or
  *         > 0 without sigma.enabled, innov_enabled with innov.ref.input_limit below that of
- *         rls (or without TVID_WITH_INNOV), retrieve_every 0, or > 1 with detectors or the
- *         uncertainty, or any stage's own check);
+ *         rls (or without TVID_WITH_INNOV), retrieve_every 0, or > 1 without innov_enabled or
+ *         with detectors or the uncertainty, or any stage's own check);
  *         on failure @p pl is untouched.
  * Cost: O(TVID_NK_MAX). Memory: sizeof(tvid_pipeline_t), caller-owned; about
  * TVID_DETECTORS_MAX * TVID_MA_LEN_MAX reals, plus TVID_PIPELINE_FT_LEN reals for ft.
@@ -269,6 +266,20 @@ tvid_status_t tvid_pipeline_step(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t
  */
 tvid_status_t tvid_pipeline_step_ft(tvid_pipeline_t *pl, tvid_real_t e, tvid_real_t u, tvid_real_t ft,
                                     tvid_pipeline_output_t *out);
+
+/**
+ * @brief The bank's verdict so far (see the file comment): *@p v written (not detected: all 0).
+ * @return TVID_OK, or TVID_ERR_ARGUMENT for a null pointer. Cost O(n_detectors).
+ */
+tvid_status_t tvid_pipeline_verdict(const tvid_pipeline_t *pl, tvid_verdict_t *v);
+
+/**
+ * @brief The innovation detector's output at the last accepted sample (tvid_innov_step()'s;
+ * all 0 before the first): *@p out written.
+ * @return TVID_OK, or TVID_ERR_ARGUMENT for a null pointer or a pipeline without the
+ * innovation detector (cfg.innov_enabled false). Cost O(1).
+ */
+tvid_status_t tvid_pipeline_innov(const tvid_pipeline_t *pl, tvid_innov_output_t *out);
 
 /**
  * @brief How many of the latest accepted samples have their ft held: 0 after init,
@@ -327,10 +338,12 @@ typedef struct
     tvid_real_t *det_centre;  /**< n x cfg.n_detectors: detection centre of detector j */
     uint8_t *det_flags;       /**< n x cfg.n_detectors: TVID_RUN_BAND_VALID | _RAW | _CONFIRMED |
                                    _CONFIRMED_NOW of detector j */
-    tvid_real_t *innov_stat;  /**< n: output innov.stat */
-    uint8_t *innov_dir;       /**< n: output innov.dir */
-    uint8_t *innov_flags;     /**< n: TVID_RUN_INNOV_VALID | _RAW | _CONFIRMED | _CONFIRMED_NOW */
-    uint8_t *verdict;         /**< n: the verdict's source, TVID_RUN_NO_VERDICT before it */
+    tvid_real_t *innov_stat;  /**< n: tvid_pipeline_innov()'s stat after the sample (0 without it) */
+    uint8_t *innov_dir;       /**< n: ... its dir */
+    uint8_t *innov_flags;     /**< n: TVID_RUN_INNOV_VALID | _RAW | _CONFIRMED | _CONFIRMED_NOW of it (a
+                                   rejected sample: 0 but _CONFIRMED) */
+    uint8_t *verdict;         /**< n: tvid_pipeline_verdict()'s source after the sample, TVID_RUN_NO_VERDICT
+                                   before it */
 } tvid_pipeline_run_t;
 
 /**
@@ -361,8 +374,7 @@ tvid_status_t tvid_pipeline_run(tvid_pipeline_t *pl, const tvid_real_t *e, const
 
 /**
  * @brief Invariant check of every stage (see tvid_rls_check(), tvid_innov_check()), of the
- * detectors' bookkeeping, of the ft held count (<= TVID_PIPELINE_FT_LEN) and of the verdict
- * (its source a configured stage that has confirmed, at its confirmation).
+ * detectors' bookkeeping and of the ft held count (<= TVID_PIPELINE_FT_LEN).
  * @return TVID_OK or TVID_ERR_INVARIANT.
  * Cost: O(n_detectors * ma_len) (each MA ring is re-summed), about 3000 adds
  * with the defaults: call it from a background task, not every sample.
