@@ -86,6 +86,25 @@ static void fuzz_pipeline_config(fuzz_in_t *in, tvid_pipeline_config_t *cfg)
     {
         cfg->det_gate[i] = (tvid_real_t)gates[(est >> 3) & 3U];
     }
+    /* bit 5: the innovation detector (tvid_innov.h), its reference the estimator's settings, one
+     * direction (bit 6: a bank of two), warm-ups short enough for an input to reach the score;
+     * bit 7: with no parameter detector and no uncertainty, the retrieval every 3rd sample */
+    cfg->innov_enabled = ((est >> 5) & 1U) != 0U;
+    cfg->innov.ref = cfg->rls;
+    cfg->innov.n_dirs = 1U + ((est >> 6) & 1U);
+    cfg->innov.dir[0][2] = (tvid_real_t)1.0;
+    cfg->innov.dir[0][3] = (tvid_real_t)-1.0;
+    cfg->innov.dir[1][0] = (tvid_real_t)0.5;
+    cfg->innov.bin_len = 5U;
+    cfg->innov.delay_bins = 3U;
+    cfg->innov.ref_warm = 10U;
+    cfg->innov.v_warm = 10U;
+    cfg->innov.threshold = (tvid_real_t)2.0;
+    cfg->innov.dwell = 3U;
+    if (cfg->innov_enabled && (((est >> 7) & 1U) != 0U) && (cfg->n_detectors == 0U) && !cfg->sigma.enabled)
+    {
+        cfg->retrieve_every = 3U;
+    }
 }
 
 #endif /* TVID_FUZZ_PIPELINE_CONFIG_H */

@@ -6,7 +6,7 @@
  * then chunks until the input ends, each: one byte h (bits 0-5: the chunk's sample count
  * 0..63; bit 6: the samples carry ft; bit 7: an argument-failure probe first), with bit 7 one
  * byte choosing the failure (null pipeline, null out, null e, null u, an n whose rows overflow
- * size_t); two bytes m whose bits 0-9 leave the output arrays out (NULL) one by one; then the
+ * size_t); two bytes m whose bits 0-13 leave the output arrays out (NULL) one by one; then the
  * samples, (e, u[, ft]) drawn by fuzz_real() (any bit pattern, NaN, Inf, any decade).
  * Checked:
  *  - a failure probe returns TVID_ERR_ARGUMENT and changes nothing: the whole instance and
@@ -39,6 +39,10 @@ typedef struct
     uint8_t sigma_valid[CHUNK_MAX];
     tvid_real_t det_centre[CHUNK_MAX * TVID_DETECTORS_MAX];
     uint8_t det_flags[CHUNK_MAX * TVID_DETECTORS_MAX];
+    tvid_real_t innov_stat[CHUNK_MAX];
+    uint8_t innov_dir[CHUNK_MAX];
+    uint8_t innov_flags[CHUNK_MAX];
+    uint8_t verdict[CHUNK_MAX];
 } rows_t;
 
 static tvid_pipeline_t pl;
@@ -62,7 +66,41 @@ static tvid_pipeline_run_t view(rows_t *r, uint32_t mask)
     v.sigma_valid = ((mask & 0x080U) != 0U) ? NULL : r->sigma_valid;
     v.det_centre = ((mask & 0x100U) != 0U) ? NULL : r->det_centre;
     v.det_flags = ((mask & 0x200U) != 0U) ? NULL : r->det_flags;
+    v.innov_stat = ((mask & 0x400U) != 0U) ? NULL : r->innov_stat;
+    v.innov_dir = ((mask & 0x800U) != 0U) ? NULL : r->innov_dir;
+    v.innov_flags = ((mask & 0x1000U) != 0U) ? NULL : r->innov_flags;
+    v.verdict = ((mask & 0x2000U) != 0U) ? NULL : r->verdict;
     return v;
+}
+
+/* The innovation detector's and the verdict's rows after the step of @p p that returned @p s. */
+static void expect_innov(const tvid_pipeline_t *p, const tvid_pipeline_output_t *o, tvid_status_t s, size_t i,
+                         const tvid_pipeline_run_t *v)
+{
+    tvid_innov_output_t io;
+    memset(&io, 0, sizeof io);
+    tvid_verdict_t vd;
+    (void)tvid_pipeline_innov(p, &io);
+    FUZZ_ASSERT(tvid_pipeline_verdict(p, &vd) == TVID_OK);
+    const bool ok = s == TVID_OK; /* a rejected sample: nothing scored, the detection latched */
+    if (v->innov_stat != NULL)
+    {
+        v->innov_stat[i] = ok ? io.stat : (tvid_real_t)0;
+    }
+    if (v->innov_dir != NULL)
+    {
+        v->innov_dir[i] = ok ? (uint8_t)io.dir : 0U;
+    }
+    if (v->innov_flags != NULL)
+    {
+        v->innov_flags[i] = (uint8_t)(((ok && io.valid) ? TVID_RUN_INNOV_VALID : 0U) | ((ok && io.raw) ? TVID_RUN_RAW : 0U) |
+                                      (io.detected ? TVID_RUN_CONFIRMED : 0U) |
+                                      ((ok && io.detected && (io.confirmation == o->k)) ? TVID_RUN_CONFIRMED_NOW : 0U));
+    }
+    if (v->verdict != NULL)
+    {
+        v->verdict[i] = vd.detected ? vd.source : (uint8_t)TVID_RUN_NO_VERDICT;
+    }
 }
 
 /* What the run should have written for one step's output @p o, row i, into the given arrays. */
@@ -74,7 +112,8 @@ static void expect(const tvid_pipeline_output_t *o, tvid_status_t s, size_t i, u
     }
     if (v->flags != NULL)
     {
-        v->flags[i] = (uint8_t)((o->estimating ? TVID_RUN_ESTIMATING : 0U) | (o->converging ? TVID_RUN_CONVERGING : 0U));
+        v->flags[i] = (uint8_t)((o->estimating ? TVID_RUN_ESTIMATING : 0U) | (o->converging ? TVID_RUN_CONVERGING : 0U) |
+                                (o->retrieved ? TVID_RUN_RETRIEVED : 0U));
     }
     if (v->theta != NULL)
     {
@@ -172,7 +211,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         {
             probe = (uint8_t)(1U + (fuzz_u8(&in) % 5U));
         }
-        const uint32_t mask = ((uint32_t)fuzz_u8(&in) | ((uint32_t)fuzz_u8(&in) << 8)) & 0x3FFU;
+        const uint32_t mask = ((uint32_t)fuzz_u8(&in) | ((uint32_t)fuzz_u8(&in) << 8)) & 0x3FFFU;
         for (size_t i = 0U; i < n; i++)
         {
             e[i] = fuzz_real(&in);
@@ -217,6 +256,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
             const tvid_status_t s = with_ft ? tvid_pipeline_step_ft(&twin, e[i], u[i], ft[i], &o)
                                             : tvid_pipeline_step(&twin, e[i], u[i], &o);
             expect(&o, s, i, nd, &w);
+            expect_innov(&twin, &o, s, i, &w);
         }
         FUZZ_ASSERT(tvid_pipeline_run(&pl, e, u, with_ft ? ft : NULL, n, &v) == TVID_OK);
         FUZZ_ASSERT(memcmp(&want, &got, sizeof got) == 0); /* given rows equal, nothing else written */
