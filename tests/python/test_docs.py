@@ -20,7 +20,9 @@ TUNE_TABLES = ("condition", "Method", "target", "lags: condition",
                "tuned on stationary s1", "reference runs (tuned on stationary s1)",
                "method (tuned on mixed s1)", "tuned on mixed s1",
                "reference runs (tuned on mixed s1)", "LOMO fold (mixed)",
-               "pairing: estimator", "best pairing: tuned on")
+               "pairing: estimator", "best pairing: tuned on",
+               "innovation detector: condition (learned on s1, judged on human-like s3)",
+               "innovation detector: condition (learned on s1, judged on mixed s3)")
 SELECTIONS = SELECTED_TABLES
 N_KINDS = len(DETECTOR_KEYS)      # every kind on Ke and Kedot, three on TL
 

@@ -15,11 +15,12 @@ from tvid.experiment.generalise import (best_header, best_rows, generalisation, 
                                         reference_rows)
 from tvid.experiment.report import check_targets, write_report
 from tvid.experiment.executor import make_executor
-from tvid.experiment.runner import ESTIMATORS, default_setting, run_experiments
+from tvid.experiment.innov import describe, false_alarm_line, innovation_header, innovation_rows, judge, learn
+from tvid.experiment.runner import DEFAULT_DETECT_FROM, ESTIMATORS, default_setting, run_experiments
 from tvid.experiment.tune import LAG_CONSTRAINTS, fast_path_agrees, tune_setting
 from tvid.experiment.tune_report import (COMBINED_HEADER, combined_rows, sync_document, tune_json,
                                          tune_markdown)
-from tvid.tables import text_table
+from tvid.tables import md_table, text_table
 
 CORR_COHORTS = ("high-drift", "high-drift-corr0.5", "high-drift-corr0")
 
@@ -53,6 +54,8 @@ def _cmd_tune(args) -> int:
         exp.evaluate(tres.setting)
     agree = fast_path_agrees(tres, train)
     n_sim = sum(x.n_runs for d in first.values() for x in d.values())
+    innov = _innovation(args, train, detect_from)
+    tres.setting.innov = innov[0].config      # tuned.json's bank gets it
 
     print(f"tuned on cohort seed {args.train_seed} ({tres.n_runs} runs), tested on seed "
           f"{args.test_seed}: {tres.n_candidates} candidates searched in {tres.seconds:.2f} s; "
@@ -75,6 +78,12 @@ def _cmd_tune(args) -> int:
         print(text_table(matrix_rows(g), matrix_header(g), right_from=4))
         print(f"\nfalse alarms on the no-change reference runs (default/tuned), tuned on {g.cohort}{g.tag}:")
         print(text_table(reference_rows(g), reference_header(g), right_from=1))
+    print(f"\ninnovation detector (tvid_innov.h), learned on {args.cohort} seed {args.train_seed} "
+          f"({describe(innov[0].config)}), judged on the test seed of each cohort:")
+    for res in innov:
+        name = res.cohort_name
+        print(text_table(innovation_rows(res), innovation_header(res, name), right_from=1))
+        print(false_alarm_line(res))
     print("\nestimator x detector on the held-out sets (worst and mean over sets and conditions):")
     print(text_table(pairing_rows(gens), pairing_header(gens), right_from=4))
     print(text_table(best_rows(gens), best_header(gens), right_from=4))
@@ -94,7 +103,8 @@ def _cmd_tune(args) -> int:
     p_json = os.path.join(args.out_dir, "tuned.json")
     try:
         with open(p_json, "w", encoding="utf-8") as fh:
-            json.dump(tune_json(tres, train, test, gens), fh, indent=1, default=float)
+            json.dump({**tune_json(tres, train, test, gens), "innovation": [innov_json(r) for r in innov]}, fh,
+                      indent=1, default=float)
             fh.write("\n")
         files = [p_json]
         if not args.no_reports:
@@ -108,7 +118,7 @@ def _cmd_tune(args) -> int:
         wall = time.perf_counter() - t0
         p_md = os.path.join(args.out_dir, "tune.md")
         with open(p_md, "w", encoding="utf-8") as fh:
-            fh.write(tune_markdown(tres, train, test, cmd, wall, agree, gens))
+            fh.write(tune_markdown(tres, train, test, cmd, wall, agree, gens) + innov_markdown(innov, args))
         files.insert(0, p_md)
         if args.update_doc:
             with open(args.update_doc, "r", encoding="utf-8") as fh:
@@ -125,6 +135,37 @@ def _cmd_tune(args) -> int:
           f"{tres.n_candidates} candidates, "
           f"{time.perf_counter() - t0:.1f} s wall time")
     return 0
+
+def _innovation_cohorts(args) -> list:
+    """Where the innovation detector is judged: the training spec, the generalisation spec and
+    the human-like one, each at the test seed (its participants never trained on)."""
+    return list(dict.fromkeys([args.cohort] + [c for c in (args.gen_cohort, "human-like") if c != "none"]))
+
+
+def _innovation(args, train, detect_from) -> list:
+    """The innovation detector learned on the training cohort and judged on each of
+    :func:`_innovation_cohorts` at the test seed (a few seconds: its C loop over e and u)."""
+    at = DEFAULT_DETECT_FROM if detect_from is None else detect_from
+    cfg = learn(train.cohort, at)
+    return [judge(cfg, args.train_seed, cohort_from_args(_with_cohort(args, c), args.test_seed), at)
+            for c in _innovation_cohorts(args)]
+
+
+def innov_json(res) -> dict:
+    return {"cohort": res.cohort_name, "train_seed": res.train_seed, "test_seed": res.test_seed,
+            "conditions": {c: dict(zip(("TP", "FP", "FN", "median_lag", "median_button_lag"), v))
+                           for c, v in res.conditions.items()},
+            "false_alarms": res.false_alarms, "hours": res.hours}
+
+
+def innov_markdown(innov: list, args) -> str:
+    out = [f"\n## The innovation detector\n\nLearned on {args.cohort} seed {args.train_seed} "
+           f"({describe(innov[0].config)}); judged on the test seed of each cohort.\n"]
+    for res in innov:
+        out += [md_table(innovation_rows(res), innovation_header(res, res.cohort_name), align="l" + "r" * 5),
+                "", false_alarm_line(res) + ".", ""]
+    return "\n".join(out)
+
 
 def _sweep(args, ex, detect_from, extra):
     """The identified cohorts (every run on ``ex``) and each estimator x training cohort's tuned
