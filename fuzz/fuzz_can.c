@@ -3,7 +3,7 @@
  * fuzz_can.c - the CAN frame decoders on arbitrary frames.
  *
  * Input: identifier (with any flag bits), length byte, 8 data bytes, the identifier base and
- * the expected node-id (each either the default or arbitrary). All three decoders and the
+ * the expected node-id (each either the default or arbitrary). All four decoders and the
  * classifier run on every frame. Their statuses must equal those of a reference decoder
  * written here from tvid_can.h alone (the documented order: identifier, remote frame,
  * length, data type, service code, node-id, payload). Outputs are written on success only.
@@ -19,9 +19,9 @@
 /* Which message an identifier is, per the header's table; -1 when none. */
 static int ref_msg(uint32_t id_base, uint32_t id)
 {
-    static const int offsets[13] = {0, 1, 2, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19};
+    static const int offsets[15] = {0, 1, 2, 10, 11, 12, 13, 14, 15, 16, 17, 18, 19, 20, 21};
     const uint32_t plain = id & ~TVID_CAN_FLAG_RTR;
-    for (int i = 0; i < 13; i++)
+    for (int i = 0; i < 15; i++)
     {
         if (plain == id_base + (uint32_t)offsets[i])
         {
@@ -33,10 +33,21 @@ static int ref_msg(uint32_t id_base, uint32_t id)
 
 static bool ref_float_kind(int m)
 {
-    return (m >= 0) && ((m <= 13) || (m >= 16)); /* 14, 15: the UCHAR4 messages */
+    return (m >= 0) && ((m <= 13) || ((m >= 16) && (m <= 20))); /* 14, 15, 21: the UCHAR4 messages */
 }
 
-/* The documented precedence for one decoder: kind is "float", 14 or 15. */
+/* The verdict payload's rules, from the list in tvid_can.h's tvid_can_verdict_t. */
+static bool ref_verdict_ok(const uint8_t p[4])
+{
+    const uint8_t in = p[0], dir = p[1], src = p[2], fl = p[3];
+    const bool valid = (in & 1U) != 0U, raw = (in & 2U) != 0U, conf = (in & 4U) != 0U, now = (in & 8U) != 0U;
+    const bool det = (fl & 1U) != 0U, vnow = (fl & 2U) != 0U;
+    return (in <= 15U) && (!raw || valid) && (!now || (conf && raw)) && (dir <= 7U) && (valid || (dir == 0U)) &&
+           ((src <= 7U) || (src == 128U) || (src == 255U)) && ((src == 255U) == !det) && ((src != 128U) || conf) &&
+           (fl <= 7U) && (!vnow || det);
+}
+
+/* The documented precedence for one decoder: kind is "float" (-1), 14, 15 or 21. */
 static tvid_can_status_t ref_decode(const tvid_can_frame_t *f, uint32_t id_base, uint8_t node, int kind)
 {
     if ((id_base + TVID_CAN_ID_SPAN) > TVID_CAN_SFF_MAX)
@@ -79,6 +90,10 @@ static tvid_can_status_t ref_decode(const tvid_can_frame_t *f, uint32_t id_base,
     {
         return TVID_CAN_OK; /* every bit defined (bit 7 of byte 7: Converging) */
     }
+    if (kind == TVID_CAN_MSG_VERDICT)
+    {
+        return ref_verdict_ok(&f->data[4]) ? TVID_CAN_OK : TVID_CAN_ERR_VALUE;
+    }
     return (f->data[4] >= TVID_CAN_STATE_COUNT) ? TVID_CAN_ERR_VALUE : TVID_CAN_OK;
 }
 
@@ -99,7 +114,7 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     tvid_can_frame_t f;
     const uint32_t raw_id = fuzz_u32(&in);
     /* Mostly identifiers near ours, so the deeper checks are reached. */
-    f.id = ((sel & 4U) != 0U) ? raw_id : ((id_base + (raw_id & 15U)) | (raw_id & 0xC0000000U & ((sel & 8U) ? ~0U : 0U)));
+    f.id = ((sel & 4U) != 0U) ? raw_id : ((id_base + (raw_id & 31U)) | (raw_id & 0xC0000000U & ((sel & 8U) ? ~0U : 0U)));
     f.len = ((sel & 16U) != 0U) ? fuzz_u8(&in) : (uint8_t)TVID_CAN_DLC;
     for (int i = 0; i < 8; i++)
     {
@@ -181,6 +196,31 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
     else
     {
         FUZZ_ASSERT(code == SENTINEL && h.state == SENTINEL);
+    }
+    tvid_can_verdict_t v;
+    memset(&v, SENTINEL, sizeof v);
+    code = SENTINEL;
+    s = tvid_can_decode_verdict(&f, id_base, node, &code, &v);
+    FUZZ_ASSERT(s == ref_decode(&f, id_base, node, TVID_CAN_MSG_VERDICT));
+    if (s == TVID_CAN_OK)
+    {
+        accepted++;
+        FUZZ_ASSERT(code == f.data[3] && v.innov == f.data[4] && v.direction == f.data[5] &&
+                    v.source == f.data[6] && v.flags == f.data[7]);
+        tvid_can_frame_t g;
+        FUZZ_ASSERT(tvid_can_encode_verdict(&g, id_base, node, code, &v) == TVID_CAN_OK);
+        same_bytes(&f, &g);
+    }
+    else
+    {
+        FUZZ_ASSERT(code == SENTINEL && v.innov == SENTINEL && v.flags == SENTINEL);
+        /* the encoder refuses exactly the payloads the decoder refuses */
+        const tvid_can_verdict_t w = {f.data[4], f.data[5], f.data[6], f.data[7]};
+        tvid_can_frame_t g;
+        if (tvid_can_base_check(id_base) == TVID_CAN_OK)
+        {
+            FUZZ_ASSERT((tvid_can_encode_verdict(&g, id_base, node, 0U, &w) == TVID_CAN_OK) == ref_verdict_ok(&f.data[4]));
+        }
     }
     FUZZ_ASSERT(accepted <= 1);
     /* The decoders never write the frame. */

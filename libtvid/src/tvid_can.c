@@ -79,10 +79,12 @@ bool tvid_can_msg_is_float(tvid_can_msg_t msg)
     case TVID_CAN_MSG_SIGMA_KEDOT:
     case TVID_CAN_MSG_SIGMA_ZETA:
     case TVID_CAN_MSG_SIGMA_OMEGA:
+    case TVID_CAN_MSG_INNOV:
         is_float = true;
         break;
     case TVID_CAN_MSG_DETECTION:
     case TVID_CAN_MSG_HEALTH:
+    case TVID_CAN_MSG_VERDICT:
     default:
         is_float = false;
         break;
@@ -142,6 +144,12 @@ tvid_can_status_t tvid_can_classify(uint32_t id_base, uint32_t id, tvid_can_msg_
                 break;
             case 19U:
                 *msg = TVID_CAN_MSG_SIGMA_OMEGA;
+                break;
+            case 20U:
+                *msg = TVID_CAN_MSG_INNOV;
+                break;
+            case 21U:
+                *msg = TVID_CAN_MSG_VERDICT;
                 break;
             default:
                 status = TVID_CAN_ERR_ID; /* 3..9: unassigned offsets */
@@ -369,6 +377,83 @@ tvid_can_status_t tvid_can_decode_health(const tvid_can_frame_t *f, uint32_t id_
             h->rejected = f->data[5];
             h->lost = f->data[6];
             h->duplicate = f->data[7];
+        }
+    }
+    return status;
+}
+
+/* The innovation byte's rules: defined bits only, RAW needs VALID, CONFIRMED_NOW needs
+ * CONFIRMED and RAW; the direction in range, 0 without a valid statistic. */
+static bool innov_ok(uint8_t innov, uint8_t direction)
+{
+    const bool valid = (innov & TVID_CAN_INNOV_VALID) != 0U;
+    const bool raw = (innov & TVID_CAN_INNOV_RAW) != 0U;
+    const bool confirmed = (innov & TVID_CAN_INNOV_CONFIRMED) != 0U;
+    const bool now = (innov & TVID_CAN_INNOV_CONFIRMED_NOW) != 0U;
+    return ((innov & (uint8_t)~TVID_CAN_INNOV_DEFINED) == 0U) && (!raw || valid) && (!now || (confirmed && raw)) &&
+           (direction < TVID_CAN_INNOV_DIRS) && (valid || (direction == 0U));
+}
+
+/* The source and flag bytes' rules: a defined source, NONE exactly without a verdict, INNOV
+ * only with the innovation detector's confirmation; defined flags only, NOW needs DETECTED. */
+static bool verdict_ok(uint8_t innov, uint8_t source, uint8_t flags)
+{
+    const bool detected = (flags & TVID_CAN_VERDICT_DETECTED) != 0U;
+    const bool now = (flags & TVID_CAN_VERDICT_NOW) != 0U;
+    const bool defined = (source < TVID_CAN_SOURCE_DETECTORS) || (source == TVID_CAN_SOURCE_INNOV) ||
+                         (source == TVID_CAN_SOURCE_NONE);
+    return defined && ((source == TVID_CAN_SOURCE_NONE) == !detected) &&
+           ((source != TVID_CAN_SOURCE_INNOV) || ((innov & TVID_CAN_INNOV_CONFIRMED) != 0U)) &&
+           ((flags & (uint8_t)~TVID_CAN_VERDICT_DEFINED) == 0U) && (!now || detected);
+}
+
+static bool verdict_payload_ok(const tvid_can_verdict_t *v)
+{
+    return innov_ok(v->innov, v->direction) && verdict_ok(v->innov, v->source, v->flags);
+}
+
+tvid_can_status_t tvid_can_encode_verdict(tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
+                                          uint8_t code, const tvid_can_verdict_t *v)
+{
+    tvid_can_status_t status = TVID_CAN_ERR_ARGUMENT;
+    if ((f != NULL) && (v != NULL) && (tvid_can_base_check(id_base) == TVID_CAN_OK))
+    {
+        status = TVID_CAN_ERR_VALUE;
+        if (verdict_payload_ok(v))
+        {
+            put_header(f, id_base, TVID_CAN_MSG_VERDICT, node_id, (uint8_t)TVID_CAN_TYPE_UCHAR4, code);
+            f->data[4] = v->innov;
+            f->data[5] = v->direction;
+            f->data[6] = v->source;
+            f->data[7] = v->flags;
+            status = TVID_CAN_OK;
+        }
+    }
+    return status;
+}
+
+tvid_can_status_t tvid_can_decode_verdict(const tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
+                                          uint8_t *code, tvid_can_verdict_t *v)
+{
+    tvid_can_status_t status = TVID_CAN_ERR_ARGUMENT;
+    if ((f != NULL) && (code != NULL) && (v != NULL))
+    {
+        status = check_kind(f, id_base, node_id, TVID_CAN_MSG_VERDICT, (uint8_t)TVID_CAN_TYPE_UCHAR4);
+        if (status == TVID_CAN_OK)
+        {
+            const tvid_can_verdict_t got = {f->data[4], f->data[5], f->data[6], f->data[7]};
+            if (verdict_payload_ok(&got))
+            {
+                *code = f->data[3];
+                v->innov = got.innov; /* field by field: no memcpy call on the Cortex-M */
+                v->direction = got.direction;
+                v->source = got.source;
+                v->flags = got.flags;
+            }
+            else
+            {
+                status = TVID_CAN_ERR_VALUE;
+            }
         }
     }
     return status;

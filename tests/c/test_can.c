@@ -42,8 +42,9 @@ static void test_ids_and_base(void)
 {
     CHECK_CAN(tvid_can_base_check(0U), TVID_CAN_OK);
     CHECK_CAN(tvid_can_base_check(200U), TVID_CAN_OK);
-    CHECK_CAN(tvid_can_base_check(0x7FFU - 19U), TVID_CAN_OK); /* the sigma frames end at base + 19 */
-    CHECK_CAN(tvid_can_base_check(0x7FFU - 18U), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_base_check(0x7FFU - 21U), TVID_CAN_OK); /* the innovation frames end at base + 21 */
+    CHECK_CAN(tvid_can_base_check(0x7FFU - 20U), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_base_check(0x7FFU - 19U), TVID_CAN_ERR_ARGUMENT); /* accepted before them */
     CHECK_CAN(tvid_can_base_check(0xFFFFFFFFU), TVID_CAN_ERR_ARGUMENT);
 
     /* The DBC's identifiers at the default base. */
@@ -58,14 +59,16 @@ static void test_ids_and_base(void)
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_HEALTH), 215);
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_SIGMA_KE), 216);
     CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_SIGMA_OMEGA), 219);
+    CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_INNOV), 220);
+    CHECK_EQ_INT(tvid_can_id(BASE, TVID_CAN_MSG_VERDICT), 221);
 
-    /* the FLOAT messages first (11 of them), then the two UCHAR4 ones */
-    static const tvid_can_msg_t all[13] = {TVID_CAN_MSG_E,          TVID_CAN_MSG_U,           TVID_CAN_MSG_FT,
+    /* the FLOAT messages first (12 of them), then the three UCHAR4 ones */
+    static const tvid_can_msg_t all[15] = {TVID_CAN_MSG_E,          TVID_CAN_MSG_U,           TVID_CAN_MSG_FT,
                                            TVID_CAN_MSG_KE,         TVID_CAN_MSG_KEDOT,       TVID_CAN_MSG_ZETA,
                                            TVID_CAN_MSG_OMEGA,      TVID_CAN_MSG_SIGMA_KE,    TVID_CAN_MSG_SIGMA_KEDOT,
-                                           TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA, TVID_CAN_MSG_DETECTION,
-                                           TVID_CAN_MSG_HEALTH};
-    static const uint32_t bases[4] = {0U, 200U, 1000U, 0x7FFU - 19U};
+                                           TVID_CAN_MSG_SIGMA_ZETA, TVID_CAN_MSG_SIGMA_OMEGA, TVID_CAN_MSG_INNOV,
+                                           TVID_CAN_MSG_DETECTION,  TVID_CAN_MSG_HEALTH,      TVID_CAN_MSG_VERDICT};
+    static const uint32_t bases[4] = {0U, 200U, 1000U, 0x7FFU - 21U};
     for (uint32_t b = 0U; b < 4U; b++)
     {
         uint32_t ours = 0U;
@@ -88,13 +91,13 @@ static void test_ids_and_base(void)
             }
             CHECK_CAN(tvid_can_classify(bases[b], id | TVID_CAN_FLAG_EXT, &m), TVID_CAN_ERR_ID);
         }
-        CHECK_EQ_INT(ours, 13U);
-        for (uint32_t i = 0U; i < 13U; i++)
+        CHECK_EQ_INT(ours, 15U);
+        for (uint32_t i = 0U; i < 15U; i++)
         {
             tvid_can_msg_t m = TVID_CAN_MSG_E;
             CHECK_CAN(tvid_can_classify(bases[b], tvid_can_id(bases[b], all[i]), &m), TVID_CAN_OK);
             CHECK_EQ_INT(m, all[i]);
-            CHECK(tvid_can_msg_is_float(all[i]) == (i < 11U));
+            CHECK(tvid_can_msg_is_float(all[i]) == (i < 12U));
         }
     }
     tvid_can_msg_t m = TVID_CAN_MSG_E;
@@ -253,7 +256,7 @@ static void test_float_rejections(void)
     CHECK_CAN(tvid_can_decode_float(&f, BASE, PLANT, &m, &c, &v), TVID_CAN_OK);
 
     /* identifiers: unassigned offsets, outside the window, extended, non-FLOAT messages */
-    static const uint32_t not_float[] = {199U, 203U, 205U, 209U, 214U, 215U, 220U, 0U, 0x7FFU,
+    static const uint32_t not_float[] = {199U, 203U, 205U, 209U, 214U, 215U, 221U, 222U, 0U, 0x7FFU,
                                          200U | TVID_CAN_FLAG_EXT};
     for (size_t i = 0U; i < (sizeof not_float / sizeof not_float[0]); i++)
     {
@@ -433,6 +436,166 @@ static void test_health(void)
     CHECK_CAN(tvid_can_decode_health(&f, BASE, ASC, &code, NULL), TVID_CAN_ERR_ARGUMENT);
 }
 
+/* The verdict frame's rules (tvid_can_verdict_t), checked by brute force: every value of each
+ * byte against a rule written here independently, with the other bytes at a valid baseline;
+ * the encoder and the decoder agree on every one, and a refused frame leaves the outputs alone. */
+static bool verdict_rule(const tvid_can_verdict_t *v)
+{
+    const unsigned in = v->innov;
+    const unsigned fl = v->flags;
+    bool ok = (in < 16U) && (fl < 8U) && (v->direction < 8U);
+    ok = ok && (((in & 2U) == 0U) || ((in & 1U) != 0U));        /* raw -> valid */
+    ok = ok && (((in & 8U) == 0U) || ((in & 6U) == 6U));        /* now -> confirmed, raw */
+    ok = ok && (((in & 1U) != 0U) || (v->direction == 0U));     /* no T -> direction 0 */
+    ok = ok && ((v->source < 8U) || (v->source == 128U) || (v->source == 255U));
+    ok = ok && ((v->source == 255U) == ((fl & 1U) == 0U));      /* none <-> no verdict */
+    ok = ok && ((v->source != 128U) || ((in & 4U) != 0U));      /* innov -> its confirmation */
+    ok = ok && (((fl & 2U) == 0U) || ((fl & 1U) != 0U));        /* now -> detected */
+    return ok;
+}
+
+static void verdict_both_ways(const tvid_can_verdict_t *in, uint8_t code)
+{
+    const bool ok = verdict_rule(in);
+    tvid_can_frame_t f;
+    (void)memset(&f, 0xA5, sizeof f);
+    const tvid_can_frame_t before = f;
+    CHECK_CAN(tvid_can_encode_verdict(&f, BASE, ASC, code, in), ok ? TVID_CAN_OK : TVID_CAN_ERR_VALUE);
+    if (ok)
+    {
+        const uint8_t want[8] = {ASC, 16U, 0U, code, in->innov, in->direction, in->source, in->flags};
+        CHECK_EQ_INT(f.id, 221U);
+        CHECK_EQ_INT(f.len, 8U);
+        CHECK_BYTES_EQ(f.data, want, 8U);
+    }
+    else
+    {
+        CHECK_BYTES_EQ(&f, &before, sizeof f); /* untouched */
+    }
+    const uint8_t raw[8] = {ASC, 16U, 0U, code, in->innov, in->direction, in->source, in->flags};
+    const tvid_can_frame_t g = frame_of(221U, 8U, raw);
+    tvid_can_verdict_t out = {0x11U, 0x22U, 0x33U, 0x44U};
+    uint8_t c = 0x55U;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &c, &out), ok ? TVID_CAN_OK : TVID_CAN_ERR_VALUE);
+    if (ok)
+    {
+        CHECK_BYTES_EQ(&out, in, sizeof out);
+        CHECK_EQ_INT(c, code);
+    }
+    else
+    {
+        const tvid_can_verdict_t untouched = {0x11U, 0x22U, 0x33U, 0x44U};
+        CHECK_BYTES_EQ(&out, &untouched, sizeof out);
+        CHECK_EQ_INT(c, 0x55U);
+    }
+}
+
+static void test_verdict(void)
+{
+    /* a baseline per case: no verdict yet; an innovation verdict confirmed now */
+    static const tvid_can_verdict_t base[3] = {
+        {0U, 0U, (uint8_t)TVID_CAN_SOURCE_NONE, 0U},
+        {0x0FU, 3U, (uint8_t)TVID_CAN_SOURCE_INNOV, 0x07U},
+        {0x01U, 1U, 2U, 0x01U}};
+    uint32_t accepted = 0U;
+    uint32_t refused = 0U;
+    for (uint32_t b = 0U; b < 3U; b++)
+    {
+        CHECK(verdict_rule(&base[b]));
+        for (uint32_t byte = 0U; byte < 4U; byte++)
+        {
+            for (uint32_t x = 0U; x < 256U; x++)
+            {
+                tvid_can_verdict_t v = base[b];
+                uint8_t *fields[4] = {&v.innov, &v.direction, &v.source, &v.flags};
+                *fields[byte] = (uint8_t)x;
+                verdict_both_ways(&v, (uint8_t)((x + byte) & 0xFFU));
+                if (verdict_rule(&v))
+                {
+                    accepted++;
+                }
+                else
+                {
+                    refused++;
+                }
+            }
+        }
+    }
+    CHECK(accepted > 30U);
+    CHECK(refused > 2000U);
+    /* every combination of the defined bits of bytes 4 and 7 with each kind of source */
+    static const uint8_t sources[5] = {0U, 7U, 8U, (uint8_t)TVID_CAN_SOURCE_INNOV, (uint8_t)TVID_CAN_SOURCE_NONE};
+    for (uint32_t in = 0U; in < 16U; in++)
+    {
+        for (uint32_t fl = 0U; fl < 8U; fl++)
+        {
+            for (uint32_t s = 0U; s < 5U; s++)
+            {
+                const tvid_can_verdict_t v = {(uint8_t)in, 0U, sources[s], (uint8_t)fl};
+                verdict_both_ways(&v, 9U);
+            }
+        }
+    }
+    /* the constants are the DBC's bit positions and codes */
+    CHECK_EQ_INT(TVID_CAN_INNOV_VALID | TVID_CAN_INNOV_RAW | TVID_CAN_INNOV_CONFIRMED | TVID_CAN_INNOV_CONFIRMED_NOW,
+                 TVID_CAN_INNOV_DEFINED);
+    CHECK_EQ_INT(TVID_CAN_VERDICT_DETECTED | TVID_CAN_VERDICT_NOW | TVID_CAN_VERDICT_RETRIEVED,
+                 TVID_CAN_VERDICT_DEFINED);
+    /* header rejections, in the documented order */
+    tvid_can_frame_t f;
+    tvid_can_verdict_t v;
+    uint8_t code = 0U;
+    CHECK_CAN(tvid_can_encode_verdict(&f, BASE, ASC, 77U, &base[1]), TVID_CAN_OK);
+    CHECK_CAN(tvid_can_decode_verdict(&f, BASE, ASC, &code, &v), TVID_CAN_OK);
+    tvid_can_frame_t g = f;
+    g.id = 214U;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_ID);
+    g.id = 220U;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_ID);
+    g = f;
+    g.id |= TVID_CAN_FLAG_RTR;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_RTR);
+    g = f;
+    g.id |= TVID_CAN_FLAG_EXT;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_ID);
+    g = f;
+    g.len = 7U;
+    g.data[7] = 0xFFU; /* the length is checked before the payload */
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_LENGTH);
+    g = f;
+    g.data[1] = 2U;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_DATA_TYPE);
+    g = f;
+    g.data[2] = 3U;
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_SERVICE);
+    CHECK_CAN(tvid_can_decode_verdict(&f, BASE, PLANT, &code, &v), TVID_CAN_ERR_NODE);
+    g = f;
+    g.data[0] = PLANT;
+    g.data[7] = 0xF0U; /* the node-id is checked before the payload */
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_NODE);
+    /* the verdict frame is no FLOAT message nor a detection frame; the statistic is a FLOAT one */
+    tvid_can_msg_t m = TVID_CAN_MSG_E;
+    float x = 0.0F;
+    tvid_can_detection_t d;
+    CHECK_CAN(tvid_can_decode_float(&f, BASE, ASC, &m, &code, &x), TVID_CAN_ERR_ID);
+    CHECK_CAN(tvid_can_decode_detection(&f, BASE, ASC, &code, &d), TVID_CAN_ERR_ID);
+    CHECK_CAN(tvid_can_encode_float(&g, BASE, TVID_CAN_MSG_VERDICT, ASC, 0U, 1.0F), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_encode_float(&g, BASE, TVID_CAN_MSG_INNOV, ASC, 5U, 6.5F), TVID_CAN_OK);
+    CHECK_EQ_INT(g.id, 220U);
+    CHECK_CAN(tvid_can_decode_float(&g, BASE, ASC, &m, &code, &x), TVID_CAN_OK);
+    CHECK_EQ_INT(m, TVID_CAN_MSG_INNOV);
+    CHECK(tt_bits_of_f32(x) == tt_bits_of_f32(6.5F));
+    CHECK_CAN(tvid_can_decode_verdict(&g, BASE, ASC, &code, &v), TVID_CAN_ERR_ID);
+    /* arguments */
+    CHECK_CAN(tvid_can_encode_verdict(NULL, BASE, ASC, 0U, &base[0]), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_encode_verdict(&f, BASE, ASC, 0U, NULL), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_encode_verdict(&f, 0x7FFU - 20U, ASC, 0U, &base[0]), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_decode_verdict(NULL, BASE, ASC, &code, &v), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_decode_verdict(&f, BASE, ASC, NULL, &v), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_decode_verdict(&f, BASE, ASC, &code, NULL), TVID_CAN_ERR_ARGUMENT);
+    CHECK_CAN(tvid_can_decode_verdict(&f, 0x7FFU, ASC, &code, &v), TVID_CAN_ERR_ARGUMENT);
+}
+
 static void test_status_names(void)
 {
     static const tvid_can_status_t all[] = {
@@ -465,6 +628,7 @@ int main(void)
     TT_RUN(test_float_rejections);
     TT_RUN(test_detection);
     TT_RUN(test_health);
+    TT_RUN(test_verdict);
     TT_RUN(test_status_names);
     TT_MAIN_END();
 }

@@ -3,9 +3,10 @@
 
 Both directions for every message: C encode -> cantools decode and cantools encode -> C decode,
 bit-exact, over every boundary of the payloads (float extremes and subnormals, signed zeros,
-message codes 0/255, every bit of the detection bytes, health counters 0/255 and every state),
-and every rejection (non-finite values, wrong length, data type, service code, node-id, remote
-frames, foreign identifiers, undefined health states) with its own status code. Runs on the double and
+message codes 0/255, every bit of the detection bytes, health counters 0/255 and every state,
+every signal value of the verdict frame), and every rejection (non-finite values, wrong length,
+data type, service code, node-id, remote frames, foreign identifiers, undefined health states,
+verdict payloads that break its rules) with its own status code. Runs on the double and
 the float build of the binding (the codec is the same C in both).
 """
 import math
@@ -33,7 +34,12 @@ FLOAT_MSGS = {  # DBC message -> (C enum name, payload signal, transmitter node)
     "AscSigmaKedot": ("TVID_CAN_MSG_SIGMA_KEDOT", "sigma_Kedot", ASC),
     "AscSigmaZetaNm": ("TVID_CAN_MSG_SIGMA_ZETA", "sigma_zeta_nm", ASC),
     "AscSigmaOmegaNm": ("TVID_CAN_MSG_SIGMA_OMEGA", "sigma_omega_nm", ASC),
+    "AscInnovation": ("TVID_CAN_MSG_INNOV", "innov_stat", ASC),
 }
+UCHAR4_MSGS = {"AscDetection": "TVID_CAN_MSG_DETECTION", "AscHealth": "TVID_CAN_MSG_HEALTH",
+               "AscVerdict": "TVID_CAN_MSG_VERDICT"}
+VERDICT_INNOV = ["InnovValid", "InnovRaw", "InnovConfirmed", "InnovConfirmedNow"]   # byte 4, bits 0..3
+VERDICT_FLAGS = ["VerdictDetected", "VerdictNow", "Retrieved"]                      # byte 7, bits 0..2
 DET_BYTES = [("Det{}Raw", "raw"), ("Det{}Confirmed", "confirmed"), ("Det{}BandValid", "band_valid")]
 DET_FLAGS = ["CtValid", "GainsValid", "NmValid", "Estimating", "Stale", "Bridged", "InputRejected",
              "Converging"]
@@ -110,9 +116,8 @@ def header(node, dtype, code):
 def test_dbc_loads_and_matches_the_c_constants(db, codec):
     ffi, lib = codec
     names = {m.name for m in db.messages}
-    assert names == set(FLOAT_MSGS) | {"AscDetection", "AscHealth"}
-    enum = {**{k: v[0] for k, v in FLOAT_MSGS.items()},
-            "AscDetection": "TVID_CAN_MSG_DETECTION", "AscHealth": "TVID_CAN_MSG_HEALTH"}
+    assert names == set(FLOAT_MSGS) | set(UCHAR4_MSGS)
+    enum = {**{k: v[0] for k, v in FLOAT_MSGS.items()}, **UCHAR4_MSGS}
     for m in db.messages:
         assert m.length == lib.TVID_CAN_DLC == 8
         assert not m.is_extended_frame
@@ -212,7 +217,7 @@ def test_float_header_rejections(db, codec):
             assert s == (lib.TVID_CAN_OK if v == ok else err), (field, v)
     assert c_decode_float(ffi, lib, c_frame(ffi, 200 | lib.TVID_CAN_FLAG_RTR, good), PLANT)[0] == \
         lib.TVID_CAN_ERR_RTR
-    for frame_id in (199, 203, 209, 214, 215, 220, 200 | lib.TVID_CAN_FLAG_EXT):  # 202 is PlantFt
+    for frame_id in (199, 203, 209, 214, 215, 221, 222, 200 | lib.TVID_CAN_FLAG_EXT):  # 202 is PlantFt
         assert c_decode_float(ffi, lib, c_frame(ffi, frame_id, good), PLANT)[0] == lib.TVID_CAN_ERR_ID
     # the node-id asked for is the transmitter's: an output frame decodes with the ASC's id only
     ke = db.get_message_by_name("AscKe").encode({**header(ASC, 2, 0), "Ke": 0.09})
@@ -327,9 +332,9 @@ def test_uchar4_header_rejections(db, codec):
 
 def test_id_base_shift(codec):
     ffi, lib = codec
-    assert lib.TVID_CAN_ID_SPAN == 19                  # the sigma frames end at base + 19
-    assert lib.tvid_can_base_check(2028) == lib.TVID_CAN_OK
-    assert lib.tvid_can_base_check(2029) == lib.TVID_CAN_ERR_ARGUMENT
+    assert lib.TVID_CAN_ID_SPAN == 21                  # the innovation frames end at base + 21
+    assert lib.tvid_can_base_check(2026) == lib.TVID_CAN_OK
+    assert lib.tvid_can_base_check(2027) == lib.TVID_CAN_ERR_ARGUMENT
     f = ffi.new("tvid_can_frame_t *")
     assert lib.tvid_can_encode_float(f, 1000, lib.TVID_CAN_MSG_U, PLANT, 0, 1.0) == lib.TVID_CAN_OK
     assert f.id == 1001
@@ -337,7 +342,102 @@ def test_id_base_shift(codec):
     assert lib.tvid_can_classify(1000, 1015, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_HEALTH
     assert lib.tvid_can_classify(1000, 215, msg) == lib.TVID_CAN_ERR_ID
     assert lib.tvid_can_classify(1000, 1019, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_SIGMA_OMEGA
-    assert lib.tvid_can_classify(1000, 1020, msg) == lib.TVID_CAN_ERR_ID
+    assert lib.tvid_can_classify(1000, 1020, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_INNOV
+    assert lib.tvid_can_classify(1000, 1021, msg) == lib.TVID_CAN_OK and msg[0] == lib.TVID_CAN_MSG_VERDICT
+    assert lib.tvid_can_classify(1000, 1022, msg) == lib.TVID_CAN_ERR_ID
+
+
+def verdict_signals(db, **values):
+    m = db.get_message_by_name("AscVerdict")
+    sig = {s.name: 0 for s in m.signals}
+    sig.update(header(ASC, 16, 0))
+    sig["VerdictSource"] = 255
+    sig.update(values)
+    return m, sig
+
+
+def verdict_rule(sig) -> bool:
+    """The rules of tvid_can_verdict_t (tvid_can.h), on cantools' signal values."""
+    valid, raw, conf, now = (sig[n] for n in VERDICT_INNOV)
+    det, vnow = sig["VerdictDetected"], sig["VerdictNow"]
+    src = sig["VerdictSource"]
+    return ((not raw or valid) and (not now or (conf and raw)) and sig["InnovDirection"] <= 7
+            and (valid or sig["InnovDirection"] == 0) and (src <= 7 or src in (128, 255))
+            and ((src == 255) == (not det)) and (src != 128 or conf) and (not vnow or det))
+
+
+def test_verdict_dbc_layout_and_value_table(db, codec):
+    ffi, lib = codec
+    m = db.get_message_by_name("AscVerdict")
+    bit = {s.name: s.start for s in m.signals if s.length == 1}
+    macros = ["VALID", "RAW", "CONFIRMED", "CONFIRMED_NOW"]
+    for i, (name, macro) in enumerate(zip(VERDICT_INNOV, macros)):
+        assert bit[name] == 32 + i and getattr(lib, "TVID_CAN_INNOV_" + macro) == 1 << i
+    for i, (name, macro) in enumerate(zip(VERDICT_FLAGS, ["DETECTED", "NOW", "RETRIEVED"])):
+        assert bit[name] == 56 + i and getattr(lib, "TVID_CAN_VERDICT_" + macro) == 1 << i
+    assert lib.TVID_CAN_INNOV_DEFINED == 0x0F and lib.TVID_CAN_VERDICT_DEFINED == 0x07
+    sig = {s.name: s for s in m.signals}
+    assert (sig["InnovDirection"].start, sig["InnovDirection"].length) == (47, 8)
+    assert (sig["VerdictSource"].start, sig["VerdictSource"].length) == (55, 8)
+    choices = {int(k): str(v) for k, v in sig["VerdictSource"].choices.items()}
+    assert choices == {**{i: f"Detector{i}" for i in range(lib.TVID_CAN_SOURCE_DETECTORS)},
+                       lib.TVID_CAN_SOURCE_INNOV: "Innovation", lib.TVID_CAN_SOURCE_NONE: "None"}
+    assert sig["InnovDirection"].maximum == lib.TVID_CAN_INNOV_DIRS - 1
+    # every signal of both new messages is documented (CM_)
+    for name in ("AscInnovation", "AscVerdict"):
+        msg = db.get_message_by_name(name)
+        assert msg.comment and all(s.comment for s in msg.signals), name
+
+
+def test_verdict_both_ways(db, codec):
+    """Every combination of the flag bits with each kind of source and some directions: cantools
+    encode -> C decode and C encode -> cantools decode agree bit for bit where the rules hold;
+    both C directions refuse (TVID_CAN_ERR_VALUE) exactly where they do not."""
+    ffi, lib = codec
+    n_ok = n_bad = 0
+    for inn in range(16):
+        for fl in range(8):
+            for src in (0, 3, 7, 8, 127, 128, 129, 254, 255):
+                for direction in (0, 1, 7, 8):
+                    code = CODES[(inn + fl + src) % len(CODES)]
+                    values = {**{n: (inn >> i) & 1 for i, n in enumerate(VERDICT_INNOV)},
+                              **{n: (fl >> i) & 1 for i, n in enumerate(VERDICT_FLAGS)},
+                              "InnovDirection": direction, "VerdictSource": src, "MessageCode": code}
+                    m, sig = verdict_signals(db, **values)
+                    ok = verdict_rule(sig)
+                    data = m.encode(sig, strict=False)
+                    assert data[4:] == bytes([inn, direction, src, fl])
+                    out, c = ffi.new("tvid_can_verdict_t *"), ffi.new("uint8_t *")
+                    s = lib.tvid_can_decode_verdict(c_frame(ffi, 221, data), BASE, ASC, c, out)
+                    v = ffi.new("tvid_can_verdict_t *", {"innov": inn, "direction": direction, "source": src,
+                                                         "flags": fl})
+                    f = ffi.new("tvid_can_frame_t *")
+                    se = lib.tvid_can_encode_verdict(f, BASE, ASC, code, v)
+                    if ok:
+                        n_ok += 1
+                        assert s == lib.TVID_CAN_OK and se == lib.TVID_CAN_OK, status_name(ffi, lib, s)
+                        assert (out.innov, out.direction, out.source, out.flags, c[0]) == (inn, direction, src, fl, code)
+                        got = m.decode(frame_bytes(f), decode_choices=False)
+                        assert got == sig and f.id == 221
+                    else:
+                        n_bad += 1
+                        assert s == lib.TVID_CAN_ERR_VALUE and se == lib.TVID_CAN_ERR_VALUE, (inn, fl, src, direction)
+    assert n_ok > 100 and n_bad > 1000
+    # the reserved bits of bytes 4 and 7, one at a time over a valid frame: refused
+    m, sig = verdict_signals(db)
+    good = bytearray(m.encode(sig))
+    out, c = ffi.new("tvid_can_verdict_t *"), ffi.new("uint8_t *")
+    assert lib.tvid_can_decode_verdict(c_frame(ffi, 221, good), BASE, ASC, c, out) == lib.TVID_CAN_OK
+    for byte, bits in ((4, range(4, 8)), (7, range(3, 8))):
+        for b in bits:
+            d = bytearray(good)
+            d[byte] |= 1 << b
+            assert lib.tvid_can_decode_verdict(c_frame(ffi, 221, d), BASE, ASC, c, out) == lib.TVID_CAN_ERR_VALUE
+    # the source's value table decodes to its names
+    m, sig = verdict_signals(db, InnovValid=1, InnovRaw=1, InnovConfirmed=1, InnovConfirmedNow=1,
+                             VerdictDetected=1, VerdictNow=1, VerdictSource=128)
+    assert str(m.decode(m.encode(sig))["VerdictSource"]) == "Innovation"
+    assert str(m.decode(m.encode(verdict_signals(db)[1]))["VerdictSource"]) == "None"
 
 
 def test_status_names_distinct(codec):

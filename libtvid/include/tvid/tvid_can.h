@@ -34,16 +34,25 @@
  * | 17     | sigma Kedot   | support  | FLOAT     | sd of Kedot [stick s/deg], opt. |
  * | 18     | sigma zeta_nm | support  | FLOAT     | sd of zeta_nm [-], optional     |
  * | 19     | sigma omega_nm| support  | FLOAT     | sd of omega_nm [rad/s], optional|
+ * | 20     | innovation    | support  | FLOAT     | statistic T [-], optional       |
+ * | 21     | verdict       | support  | UCHAR4    | tvid_can_verdict_t, optional    |
  *
  * The sigma frames (tvid_sigma.h) are sent only by a node whose pipeline has the
  * uncertainty enabled; each is one FLOAT like the parameter it qualifies, so a
  * receiver decodes them with the same call and cantools with the same DBC rules
  * (four float32 frames rather than packed half floats: CANaerospace has no
  * half-float type, and the general message format leaves 4 payload bytes).
+ * The innovation and verdict frames (tvid_innov.h, tvid_pipeline.h's verdict) are sent only
+ * by a node whose pipeline has the innovation detector enabled: the statistic T as one FLOAT,
+ * then one UCHAR4 with the detector's flags, the direction that gave T, the verdict's source
+ * and the verdict's flags (tvid_can_verdict_t). Unlike the detection frame, whose every bit
+ * is defined, the verdict frame has reserved bits and cross-field rules (a raw detection
+ * needs a valid statistic, a source needs a verdict, ...): the encoder and the decoder both
+ * check them, so a frame that breaks one never reaches the bus nor a receiver's state.
  * Decoders validate in a fixed order and report the first failure: identifier
  * (not one of ours, or not of the kind asked for; extended identifiers are never
  * ours), remote frame, length, data type, service code, node-id, then the payload
- * (non-finite float or unknown state). Encoders refuse what a
+ * (non-finite float, unknown state, an undefined or inconsistent verdict). Encoders refuse what a
  * decoder would reject, so no conforming node puts an invalid frame on the bus.
  * Floats are packed through memcpy into a uint32_t (no type punning through
  * pointers or unions); float must be IEEE-754 binary32, which tvid_can.c
@@ -68,9 +77,10 @@ extern "C" {
 #define TVID_CAN_DLC 8U
 /** Default identifier base (CANaerospace user-defined high-priority range 200..299). */
 #define TVID_CAN_ID_BASE_DEFAULT 200U
-/** Largest offset of a message from the base: id_base + 19 must be an 11-bit identifier
- * (15 before the sigma frames: bases 2029..2032 are no longer accepted). */
-#define TVID_CAN_ID_SPAN 19U
+/** Largest offset of a message from the base: id_base + 21 must be an 11-bit identifier
+ * (15 before the sigma frames, 19 before the innovation frames: bases 2027..2032 are no
+ * longer accepted, whether or not a node sends the optional frames). */
+#define TVID_CAN_ID_SPAN 21U
 /** Largest 11-bit identifier. */
 #define TVID_CAN_SFF_MAX 0x7FFU
 /** Flag bits in tvid_can_frame_t.id, the values SocketCAN uses (CAN_EFF_FLAG, CAN_RTR_FLAG). */
@@ -98,6 +108,30 @@ extern "C" {
                                                (tvid_pipeline_output_t.converging; 0 with the
                                                uncertainty off). Was reserved (always 0). */
 
+/** Bits of tvid_can_verdict_t.innov (byte 4 of the verdict frame): the innovation detector's
+ * output (tvid_innov_output_t) at this sample. */
+#define TVID_CAN_INNOV_VALID 0x01U         /**< T is defined (the statistic frame holds it) */
+#define TVID_CAN_INNOV_RAW 0x02U           /**< T above the threshold; needs VALID */
+#define TVID_CAN_INNOV_CONFIRMED 0x04U     /**< a confirmed detection exists (latched) */
+#define TVID_CAN_INNOV_CONFIRMED_NOW 0x08U /**< confirmed at this sample; needs CONFIRMED and RAW */
+#define TVID_CAN_INNOV_DEFINED 0x0FU       /**< every defined bit; bits 4..7 are reserved (0) */
+/** Directions the verdict frame's byte 5 can name: 0 .. TVID_CAN_INNOV_DIRS - 1. */
+#define TVID_CAN_INNOV_DIRS 8U
+
+/** tvid_can_verdict_t.source (byte 6): parameter detector i is i (0 .. TVID_CAN_SOURCE_DETECTORS
+ * - 1, bit i of the detection frame); the innovation detector and "no verdict yet" are fixed
+ * codes, independent of the transmitter's capacities (TVID_DETECTORS_MAX). Others are undefined. */
+#define TVID_CAN_SOURCE_DETECTORS 8U
+#define TVID_CAN_SOURCE_INNOV 0x80U
+#define TVID_CAN_SOURCE_NONE 0xFFU
+
+/** Bits of tvid_can_verdict_t.flags (byte 7). */
+#define TVID_CAN_VERDICT_DETECTED 0x01U  /**< the bank has a verdict (latched) */
+#define TVID_CAN_VERDICT_NOW 0x02U       /**< ... reached at this sample; needs DETECTED */
+#define TVID_CAN_VERDICT_RETRIEVED 0x04U /**< the parameters were retrieved at this sample
+                                              (tvid_pipeline_output_t.retrieved) */
+#define TVID_CAN_VERDICT_DEFINED 0x07U   /**< every defined bit; bits 3..7 are reserved (0) */
+
 /** Codec status: 0 is success, every failure is negative and distinct. */
 typedef enum
 {
@@ -110,7 +144,8 @@ typedef enum
     TVID_CAN_ERR_DATA_TYPE = -35, /**< byte 1 is not the data type of that message */
     TVID_CAN_ERR_SERVICE = -36,   /**< byte 2 is not 0 (normal operation data) */
     TVID_CAN_ERR_NODE = -37,      /**< byte 0 is not the expected transmitter's node-id */
-    TVID_CAN_ERR_VALUE = -38      /**< an undefined health state */
+    TVID_CAN_ERR_VALUE = -38      /**< an undefined health state, or a verdict payload that breaks
+                                       a rule of tvid_can_verdict_t */
 } tvid_can_status_t;
 
 /** Messages of the protocol; the value is the identifier offset from id_base. */
@@ -128,7 +163,9 @@ typedef enum
     TVID_CAN_MSG_SIGMA_KE = 16,    /**< sd of Ke (with the uncertainty enabled) */
     TVID_CAN_MSG_SIGMA_KEDOT = 17,
     TVID_CAN_MSG_SIGMA_ZETA = 18,
-    TVID_CAN_MSG_SIGMA_OMEGA = 19
+    TVID_CAN_MSG_SIGMA_OMEGA = 19,
+    TVID_CAN_MSG_INNOV = 20,   /**< innovation statistic T (with the innovation detector enabled) */
+    TVID_CAN_MSG_VERDICT = 21  /**< innovation flags and the verdict (tvid_can_verdict_t) */
 } tvid_can_msg_t;
 
 /** Estimator state carried by the health frame (byte 4). */
@@ -173,6 +210,24 @@ typedef struct
 } tvid_can_health_t;
 
 /**
+ * Payload of the verdict frame. The rules the codec enforces (TVID_CAN_ERR_VALUE otherwise):
+ * - innov has only TVID_CAN_INNOV_DEFINED bits; RAW needs VALID; CONFIRMED_NOW needs
+ *   CONFIRMED and RAW (the confirming sample is a raw one);
+ * - direction < TVID_CAN_INNOV_DIRS, and 0 without VALID;
+ * - source is a detector index (< TVID_CAN_SOURCE_DETECTORS), TVID_CAN_SOURCE_INNOV or
+ *   TVID_CAN_SOURCE_NONE; NONE exactly when flags has no DETECTED; INNOV needs innov CONFIRMED
+ *   (both are latched: the innovation detector's confirmation stays with its verdict);
+ * - flags has only TVID_CAN_VERDICT_DEFINED bits; NOW needs DETECTED.
+ */
+typedef struct
+{
+    uint8_t innov;     /**< byte 4: TVID_CAN_INNOV_* */
+    uint8_t direction; /**< byte 5: the direction that gave T (tvid_innov_output_t.dir) */
+    uint8_t source;    /**< byte 6: which stage gave the verdict (TVID_CAN_SOURCE_*) */
+    uint8_t flags;     /**< byte 7: TVID_CAN_VERDICT_* */
+} tvid_can_verdict_t;
+
+/**
  * @brief Short human-readable name of a codec status ("ok", "wrong length", ...).
  * Never returns NULL; unknown codes give "unknown status". Cost O(1).
  */
@@ -199,7 +254,8 @@ uint32_t tvid_can_id(uint32_t id_base, tvid_can_msg_t msg);
 tvid_can_status_t tvid_can_classify(uint32_t id_base, uint32_t id, tvid_can_msg_t *msg);
 
 /**
- * @brief true when @p msg carries a FLOAT payload (e, u, ft, Ke, Kedot, zeta_nm, omega_nm and their sigmas).
+ * @brief true when @p msg carries a FLOAT payload (e, u, ft, Ke, Kedot, zeta_nm, omega_nm, their
+ * sigmas, the innovation statistic).
  * Cost O(1).
  */
 bool tvid_can_msg_is_float(tvid_can_msg_t msg);
@@ -214,7 +270,8 @@ void tvid_can_put_f32(uint8_t dst[4], float v);
 float tvid_can_get_f32(const uint8_t src[4]);
 
 /**
- * @brief Encode a FLOAT message (e, u, ft, Ke, Kedot, zeta_nm, omega_nm, their sigmas).
+ * @brief Encode a FLOAT message (e, u, ft, Ke, Kedot, zeta_nm, omega_nm, their sigmas, the
+ * innovation statistic).
  * @param f        written in full on success (id without flags, len 8); untouched on failure.
  * @param node_id  the transmitter's node-id, byte 0.
  * @param code     message code, byte 3.
@@ -226,7 +283,7 @@ tvid_can_status_t tvid_can_encode_float(tvid_can_frame_t *f, uint32_t id_base, t
                                         uint8_t node_id, uint8_t code, float value);
 
 /**
- * @brief Decode and validate a FLOAT message of any of the eleven kinds.
+ * @brief Decode and validate a FLOAT message of any of the twelve kinds.
  * @param node_id  the node-id the transmitter must have.
  * @param msg      which of the FLOAT messages it is; written on success only.
  * @param code     message code (byte 3); written on success only.
@@ -270,6 +327,23 @@ tvid_can_status_t tvid_can_encode_health(tvid_can_frame_t *f, uint32_t id_base, 
  */
 tvid_can_status_t tvid_can_decode_health(const tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
                                          uint8_t *code, tvid_can_health_t *h);
+
+/**
+ * @brief Encode the verdict frame (UCHAR4).
+ * @return TVID_CAN_OK; TVID_CAN_ERR_ARGUMENT (null pointer, bad id_base); TVID_CAN_ERR_VALUE
+ *         for a payload that breaks a rule of tvid_can_verdict_t. @p f untouched on failure.
+ *         Cost O(1).
+ */
+tvid_can_status_t tvid_can_encode_verdict(tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
+                                          uint8_t code, const tvid_can_verdict_t *v);
+
+/**
+ * @brief Decode and validate the verdict frame. Failures as tvid_can_decode_detection(), then
+ * TVID_CAN_ERR_VALUE for a payload that breaks a rule of tvid_can_verdict_t. @p code and @p v
+ * are written on success only. Cost O(1).
+ */
+tvid_can_status_t tvid_can_decode_verdict(const tvid_can_frame_t *f, uint32_t id_base, uint8_t node_id,
+                                          uint8_t *code, tvid_can_verdict_t *v);
 
 /**
  * @brief Difference a - b of two rolling 8-bit values, as the unsigned count
