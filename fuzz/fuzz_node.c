@@ -76,7 +76,9 @@ static void emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
     FUZZ_ASSERT(ctx == &sink);
     sink.calls++;
     const bool sig = node.cfg.pipeline.sigma.enabled;
-    FUZZ_ASSERT((n == (sig ? TVID_NODE_BURST_SIGMA_LEN : TVID_NODE_BURST_LEN)) || (n == 1U));
+    const bool inn = node.cfg.pipeline.innov_enabled;
+    FUZZ_ASSERT((n == tvid_node_burst_len(&node.cfg)) || (n == 1U));
+    FUZZ_ASSERT(tvid_node_burst_len(&node.cfg) == (TVID_NODE_BURST_LEN + (sig ? 4U : 0U) + (inn ? 2U : 0U)));
     if (n == 1U)
     {
         check_health(&frames[0], 0U, false);
@@ -98,13 +100,28 @@ static void emit(void *ctx, const tvid_can_frame_t *frames, size_t n)
         }
         FUZZ_ASSERT(code == code0);
     }
-    tvid_can_detection_t d;
+    uint32_t n_before = n_float;
     uint8_t code = 0U;
-    FUZZ_ASSERT(tvid_can_decode_detection(&frames[n_float], sink.id_base, sink.node_id, &code, &d) == TVID_CAN_OK);
+    if (inn) /* the innovation statistic (>= 0) and a verdict frame the decoder accepts */
+    {
+        tvid_can_msg_t m = TVID_CAN_MSG_E;
+        float v = -1.0F;
+        tvid_can_verdict_t vd;
+        FUZZ_ASSERT(tvid_can_decode_float(&frames[n_float], sink.id_base, sink.node_id, &m, &code, &v) == TVID_CAN_OK);
+        FUZZ_ASSERT(m == TVID_CAN_MSG_INNOV && code == code0 && v >= 0.0F);
+        FUZZ_ASSERT(tvid_can_decode_verdict(&frames[n_float + 1U], sink.id_base, sink.node_id, &code, &vd) == TVID_CAN_OK);
+        FUZZ_ASSERT(code == code0);
+        FUZZ_ASSERT((vd.source == TVID_CAN_SOURCE_NONE) || (vd.source == TVID_CAN_SOURCE_INNOV) ||
+                    (vd.source < node.cfg.pipeline.n_detectors));
+        FUZZ_ASSERT(vd.direction < node.cfg.pipeline.innov.n_dirs);
+        n_before += 2U;
+    }
+    tvid_can_detection_t d;
+    FUZZ_ASSERT(tvid_can_decode_detection(&frames[n_before], sink.id_base, sink.node_id, &code, &d) == TVID_CAN_OK);
     FUZZ_ASSERT(code == code0);
     FUZZ_ASSERT((d.raw >> node.cfg.pipeline.n_detectors) == 0U);
     FUZZ_ASSERT(sig || ((d.flags & TVID_CAN_DET_CONVERGING) == 0U));
-    check_health(&frames[n_float + 1U], code0, true);
+    check_health(&frames[n_before + 1U], code0, true);
 }
 
 static uint64_t buckets(const tvid_node_counters_t *c)
@@ -195,7 +212,7 @@ static void read_config(fuzz_in_t *in, tvid_node_config_t *cfg)
     const uint8_t sel = fuzz_u8(in);
     if ((sel & 1U) != 0U)
     {
-        cfg->id_base = (uint32_t)fuzz_u8(in) * 8U; /* 0..2040: some beyond 2028 (init refuses) */
+        cfg->id_base = (uint32_t)fuzz_u8(in) * 8U; /* 0..2040: some beyond 2026 (init refuses) */
     }
     if ((sel & 2U) != 0U)
     {
@@ -209,6 +226,21 @@ static void read_config(fuzz_in_t *in, tvid_node_config_t *cfg)
     cfg->pipeline.rls.start_sample = fuzz_u8(in);
     cfg->pipeline.sigma.enabled = (cfg->pipeline.rls.start_sample & 1U) != 0U; /* no byte of its own */
     cfg->pipeline.n_detectors = (uint32_t)((sel >> 3) % 3U);
+    /* the innovation detector, quickly warmed up so that short inputs reach its statistic: no
+     * byte of its own either (the existing corpus keeps its meaning) */
+    cfg->pipeline.innov_enabled = (TVID_WITH_INNOV != 0) && ((cfg->pipeline.rls.start_sample & 2U) != 0U);
+    cfg->pipeline.innov.ref.nk = cfg->pipeline.rls.nk;
+    cfg->pipeline.innov.ref.start_sample = cfg->pipeline.rls.start_sample;
+    cfg->pipeline.innov.n_dirs = 2U;
+    cfg->pipeline.innov.dir[0][2] = (tvid_real_t)1.0;
+    cfg->pipeline.innov.dir[0][3] = (tvid_real_t)-1.0;
+    cfg->pipeline.innov.dir[1][0] = (tvid_real_t)1.0;
+    cfg->pipeline.innov.bin_len = 4U;
+    cfg->pipeline.innov.delay_bins = 2U;
+    cfg->pipeline.innov.ref_warm = 20U;
+    cfg->pipeline.innov.v_warm = 8U;
+    cfg->pipeline.innov.threshold = (tvid_real_t)1.0;
+    cfg->pipeline.innov.dwell = 3U;
     for (uint32_t i = 0U; i < cfg->pipeline.n_detectors; i++)
     {
         const uint8_t d = fuzz_u8(in);

@@ -15,6 +15,15 @@
 #define SLOT_FT 0x10U   /* ft stored (cfg.ft) */
 #define HALF 128U /* codes less than HALF ahead of expect are the future */
 
+/* The verdict frame names at most TVID_CAN_INNOV_DIRS directions and TVID_CAN_SOURCE_DETECTORS
+ * detectors (the detection frame's bits): the capacities must fit. */
+#if TVID_INNOV_DIRS_MAX > TVID_CAN_INNOV_DIRS
+#error "tvid_node: TVID_INNOV_DIRS_MAX exceeds the directions the verdict frame can name"
+#endif
+#if (TVID_DETECTORS_MAX > TVID_CAN_SOURCE_DETECTORS) || (TVID_VERDICT_INNOV > 0x7F)
+#error "tvid_node: TVID_DETECTORS_MAX exceeds the detectors the bus frames can name"
+#endif
+
 void tvid_node_config_default(tvid_node_config_t *cfg)
 {
     if (cfg != NULL)
@@ -28,6 +37,17 @@ void tvid_node_config_default(tvid_node_config_t *cfg)
         cfg->gap_timeout_us = 1000000U;
         tvid_pipeline_config_default(&cfg->pipeline);
     }
+}
+
+size_t tvid_node_burst_len(const tvid_node_config_t *cfg)
+{
+    size_t n = 0U;
+    if (cfg != NULL)
+    {
+        n = (size_t)TVID_NODE_BURST_LEN + (cfg->pipeline.sigma.enabled ? 4U : 0U) +
+            (cfg->pipeline.innov_enabled ? 2U : 0U);
+    }
+    return n;
 }
 
 tvid_status_t tvid_node_init(tvid_node_t *node, const tvid_node_config_t *cfg, tvid_node_emit_fn emit, void *emit_ctx)
@@ -150,6 +170,40 @@ static void guard(tvid_node_t *node)
     }
 }
 
+/* The verdict frame's payload of one sample: the innovation detector's flags and direction, the
+ * pipeline's verdict with its source in the protocol's codes, the retrieved flag. */
+static void verdict_payload(const tvid_pipeline_output_t *out, tvid_can_verdict_t *v)
+{
+    const tvid_innov_output_t *io = &out->innov;
+    const bool now = io->detected && io->raw && (io->confirmation == out->k);
+    uint8_t source = (uint8_t)TVID_CAN_SOURCE_NONE;
+    if (out->verdict.detected)
+    {
+        source = (out->verdict.source == (uint8_t)TVID_VERDICT_INNOV) ? (uint8_t)TVID_CAN_SOURCE_INNOV
+                                                                        : out->verdict.source;
+    }
+    v->innov = (uint8_t)(io->valid ? TVID_CAN_INNOV_VALID : 0U);
+    v->innov |= (uint8_t)(io->raw ? TVID_CAN_INNOV_RAW : 0U);
+    v->innov |= (uint8_t)(io->detected ? TVID_CAN_INNOV_CONFIRMED : 0U);
+    v->innov |= (uint8_t)(now ? TVID_CAN_INNOV_CONFIRMED_NOW : 0U);
+    v->direction = io->valid ? (uint8_t)io->dir : 0U;
+    v->source = source;
+    v->flags = (uint8_t)(out->verdict.detected ? TVID_CAN_VERDICT_DETECTED : 0U);
+    v->flags |= (uint8_t)(out->verdict.detected_now ? TVID_CAN_VERDICT_NOW : 0U);
+    v->flags |= (uint8_t)(out->retrieved ? TVID_CAN_VERDICT_RETRIEVED : 0U);
+}
+
+/* The innovation frames at burst[0..1]: the statistic T and the verdict. */
+static void encode_innov(const tvid_node_t *node, uint8_t code, const tvid_pipeline_output_t *out,
+                         tvid_can_frame_t burst[2])
+{
+    tvid_can_verdict_t v;
+    verdict_payload(out, &v);
+    (void)tvid_can_encode_float(&burst[0], node->cfg.id_base, TVID_CAN_MSG_INNOV, node->cfg.node_id, code,
+                                to_wire(out->innov.stat));
+    (void)tvid_can_encode_verdict(&burst[1], node->cfg.id_base, node->cfg.node_id, code, &v);
+}
+
 static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_output_t *out, bool accepted,
                        bool bridged)
 {
@@ -161,8 +215,10 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
     tvid_can_frame_t *const burst = node->burst; /* in the instance, not on the stack */
     tvid_can_detection_t det = {0U, 0U, 0U, 0U};
     const bool stale = node->refill > 0U;
-    /* the sigma frames, when sent, sit before detection and health: health still ends a burst */
+    /* the sigma and innovation frames, when sent, sit before detection and health: health
+     * still ends a burst */
     const uint32_t n_float = node->cfg.pipeline.sigma.enabled ? 8U : 4U;
+    const uint32_t n_before = n_float + (node->cfg.pipeline.innov_enabled ? 2U : 0U);
 
     for (uint32_t i = 0U; i < 4U; i++)
     {
@@ -173,6 +229,10 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
     {
         (void)tvid_can_encode_float(&burst[i], node->cfg.id_base, floats[i], node->cfg.node_id, code,
                                     to_wire(out->sigma[i - 4U]));
+    }
+    if (node->cfg.pipeline.innov_enabled)
+    {
+        encode_innov(node, code, out, &burst[n_float]);
     }
     for (uint32_t i = 0U; i < node->cfg.pipeline.n_detectors; i++)
     {
@@ -189,7 +249,7 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
     det.flags |= (uint8_t)(bridged ? TVID_CAN_DET_BRIDGED : 0U);
     det.flags |= (uint8_t)(accepted ? 0U : TVID_CAN_DET_INPUT_REJECTED);
     det.flags |= (uint8_t)(out->converging ? TVID_CAN_DET_CONVERGING : 0U);
-    (void)tvid_can_encode_detection(&burst[n_float], node->cfg.id_base, node->cfg.node_id, code, &det);
+    (void)tvid_can_encode_detection(&burst[n_before], node->cfg.id_base, node->cfg.node_id, code, &det);
 
     if (stale)
     {
@@ -208,9 +268,9 @@ static void emit_burst(tvid_node_t *node, uint8_t code, const tvid_pipeline_outp
         node->last_state = (uint8_t)TVID_CAN_STATE_WAITING;
     }
     node->last_code = code;
-    encode_health(node, &burst[n_float + 1U]);
+    encode_health(node, &burst[n_before + 1U]);
     node->cnt.bursts++;
-    node->emit(node->emit_ctx, burst, (size_t)n_float + 2U);
+    node->emit(node->emit_ctx, burst, (size_t)n_before + 2U);
 }
 
 /* ---- samples ----------------------------------------------------------- */

@@ -14,7 +14,7 @@
 
 #include "tvid/tvid_node.h"
 
-#define MAX_FRAMES 40000U
+#define MAX_FRAMES 50000U
 #define BASE TVID_CAN_ID_BASE_DEFAULT
 #define PLANT ((uint8_t)TVID_CAN_NODE_PLANT_DEFAULT)
 #define NODE ((uint8_t)TVID_CAN_NODE_ASC_DEFAULT)
@@ -37,7 +37,8 @@ static void capture(void *ctx, const tvid_can_frame_t *frames, size_t n)
 {
     capture_t *c = ctx;
     c->calls++;
-    if ((n == TVID_NODE_BURST_LEN) || (n == TVID_NODE_BURST_SIGMA_LEN))
+    if ((n == TVID_NODE_BURST_LEN) || (n == TVID_NODE_BURST_SIGMA_LEN) || (n == TVID_NODE_BURST_INNOV_LEN) ||
+        (n == TVID_NODE_BURST_MAX))
     {
         c->bursts++;
     }
@@ -152,13 +153,15 @@ static void oracle_flush(void)
     ora.refill = ora.pl.cfg.rls.nk + 2U;
 }
 
-/* Check the burst starting at cap.f[at] against oracle output @p o; @return the flags byte. */
-static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t *o, tvid_status_t st)
+/* Check the burst starting at cap.f[at], its detection frame at cap.f[det_at] (health right
+ * after), against oracle output @p o; @return the flags byte. */
+static uint8_t check_burst_at(size_t at, size_t det_at, uint8_t code, const tvid_pipeline_output_t *o,
+                              tvid_status_t st)
 {
     const tvid_real_t vals[4] = {o->params.ke, o->params.kedot, o->params.zeta, o->params.omega};
     uint8_t flags = 0U;
-    CHECK_MSG(cap.n >= (at + TVID_NODE_BURST_LEN), "burst at %zu missing (have %zu frames)", at, cap.n);
-    if (cap.n < (at + TVID_NODE_BURST_LEN))
+    CHECK_MSG(cap.n >= (det_at + 2U), "burst at %zu missing (have %zu frames)", at, cap.n);
+    if (cap.n < (det_at + 2U))
     {
         return 0U;
     }
@@ -175,7 +178,7 @@ static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t
     }
     tvid_can_detection_t d;
     uint8_t c = 0U;
-    CHECK_EQ_INT(tvid_can_decode_detection(&cap.f[at + 4U], BASE, NODE, &c, &d), TVID_CAN_OK);
+    CHECK_EQ_INT(tvid_can_decode_detection(&cap.f[det_at], BASE, NODE, &c, &d), TVID_CAN_OK);
     CHECK_EQ_INT(c, code);
     for (uint32_t i = 0U; i < ora.pl.cfg.n_detectors; i++)
     {
@@ -188,10 +191,10 @@ static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_ESTIMATING) != 0U, o->estimating);
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_INPUT_REJECTED) != 0U, st != TVID_OK);
     CHECK_EQ_INT((d.flags & TVID_CAN_DET_STALE) != 0U, ora.refill > 0U);
-    CHECK_EQ_INT(d.flags & TVID_CAN_DET_CONVERGING, 0); /* the uncertainty is off */
+    CHECK_EQ_INT((d.flags & TVID_CAN_DET_CONVERGING) != 0U, o->converging); /* 0 with the uncertainty off */
     flags = d.flags;
     tvid_can_health_t h;
-    CHECK_EQ_INT(tvid_can_decode_health(&cap.f[at + 5U], BASE, NODE, &c, &h), TVID_CAN_OK);
+    CHECK_EQ_INT(tvid_can_decode_health(&cap.f[det_at + 1U], BASE, NODE, &c, &h), TVID_CAN_OK);
     CHECK_EQ_INT(c, code);
     const uint8_t want_state = (ora.refill > 0U)  ? (uint8_t)TVID_CAN_STATE_STALE
                                : (st != TVID_OK) ? (uint8_t)TVID_CAN_STATE_INPUT_REJECTED
@@ -203,6 +206,11 @@ static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t
     CHECK_EQ_INT(h.lost, k->lost & 0xFFU);
     CHECK_EQ_INT(h.duplicate, (k->duplicate + k->late) & 0xFFU);
     return flags;
+}
+
+static uint8_t check_burst(size_t at, uint8_t code, const tvid_pipeline_output_t *o, tvid_status_t st)
+{
+    return check_burst_at(at, at + 4U, code, o, st);
 }
 
 /* Feed sample k in order (e then u) and check its burst against the oracle. @return flags. */
@@ -1113,6 +1121,186 @@ static void test_sigma_burst(void)
     /* without the uncertainty the burst stays six frames and Converging 0 (test_equivalence_in_order) */
 }
 
+/* ---- the innovation detector on the bus --------------------------------------------- */
+
+/* The innovation detector on the test's pilot (nk 28), warmed up quickly: valid from about
+ * sample 830, a low threshold so that it raises and confirms within NS samples. */
+static tvid_node_config_t innov_config(void)
+{
+    tvid_node_config_t c = defaults();
+    c.pipeline.innov_enabled = true;
+    c.pipeline.innov.n_dirs = 2U;
+    c.pipeline.innov.dir[0][2] = (tvid_real_t)1.0;
+    c.pipeline.innov.dir[0][3] = (tvid_real_t)-1.0;
+    c.pipeline.innov.dir[1][0] = (tvid_real_t)1.0;
+    c.pipeline.innov.bin_len = 10U;
+    c.pipeline.innov.delay_bins = 2U;
+    c.pipeline.innov.ref_warm = 300U;
+    c.pipeline.innov.v_warm = 200U;
+    c.pipeline.innov.lambda_v = (tvid_real_t)0.999;
+    c.pipeline.innov.threshold = (tvid_real_t)2.0;
+    c.pipeline.innov.dwell = 5U;
+    return c;
+}
+
+typedef struct
+{
+    uint32_t valid;       /* samples with InnovValid */
+    uint32_t raw;         /* ... InnovRaw */
+    uint32_t dir1;        /* ... T from the second direction */
+    uint32_t innov_now;   /* ... InnovConfirmedNow */
+    uint32_t verdict_now; /* ... VerdictNow */
+    uint32_t retrieved;   /* ... Retrieved */
+    uint8_t source;       /* the last verdict source seen */
+} innov_seen_t;
+
+/* The verdict frame the test expects from oracle output @p o, written from the protocol's
+ * definitions (tvid_can.h), not from the node's code. */
+static tvid_can_verdict_t want_verdict(const tvid_pipeline_output_t *o)
+{
+    tvid_can_verdict_t v = {0U, 0U, 0xFFU, 0U};
+    if (o->innov.valid)
+    {
+        v.innov = 0x01U;
+        v.direction = (uint8_t)o->innov.dir;
+    }
+    v.innov = (uint8_t)(v.innov | (o->innov.raw ? 0x02U : 0U) | (o->innov.detected ? 0x04U : 0U));
+    if (o->innov.detected && o->innov.raw && (o->innov.confirmation == o->k))
+    {
+        v.innov = (uint8_t)(v.innov | 0x08U);
+    }
+    if (o->verdict.detected)
+    {
+        v.source = (o->verdict.source == (uint8_t)TVID_VERDICT_INNOV) ? 0x80U : o->verdict.source;
+        v.flags = (uint8_t)(0x01U | (o->verdict.detected_now ? 0x02U : 0U));
+    }
+    v.flags = (uint8_t)(v.flags | (o->retrieved ? 0x04U : 0U));
+    return v;
+}
+
+/* Feed the test's pilot to a node configured with @p c and check every burst, frame by frame,
+ * against the oracle pipeline: the parameters (and sigmas), then T and the verdict frame, then
+ * detection and health. */
+static innov_seen_t run_innov(const tvid_node_config_t *c, size_t burst_len)
+{
+    innov_seen_t seen;
+    (void)memset(&seen, 0, sizeof seen);
+    start(c);
+    oracle_init(c);
+    CHECK_EQ_INT(tvid_node_burst_len(c), burst_len);
+    const uint32_t n_float = c->pipeline.sigma.enabled ? 8U : 4U;
+    long bad = 0;
+    for (uint32_t k = 0U; k < NS; k++)
+    {
+        const size_t at = cap.n;
+        const uint8_t code = (uint8_t)(k & 0xFFU);
+        rx_e(code, in_e[k], (uint64_t)k * T_US);
+        rx_u(code, in_u[k], (uint64_t)k * T_US);
+        CHECK_EQ_INT(cap.n, at + burst_len);
+        tvid_pipeline_output_t o;
+        const tvid_status_t st = oracle_step(in_e[k], in_u[k], &o);
+        (void)check_burst_at(at, at + n_float + 2U, code, &o, st);
+        for (uint32_t i = 4U; i < n_float; i++)
+        {
+            tvid_can_msg_t m = TVID_CAN_MSG_E;
+            uint8_t cd = 0U;
+            float v = 0.0F;
+            bad += ((tvid_can_decode_float(&cap.f[at + i], BASE, NODE, &m, &cd, &v) != TVID_CAN_OK) ||
+                    (m != (tvid_can_msg_t)(TVID_CAN_MSG_SIGMA_KE + (int)(i - 4U))) ||
+                    (tt_bits_of_f32(v) != tt_bits_of_f32((float)o.sigma[i - 4U])))
+                       ? 1
+                       : 0;
+        }
+        tvid_can_msg_t m = TVID_CAN_MSG_E;
+        uint8_t cd = 0U;
+        float t = -1.0F;
+        CHECK_EQ_INT(tvid_can_decode_float(&cap.f[at + n_float], BASE, NODE, &m, &cd, &t), TVID_CAN_OK);
+        CHECK_EQ_INT(m, TVID_CAN_MSG_INNOV);
+        CHECK_EQ_INT(cd, code);
+        bad += (tt_bits_of_f32(t) != tt_bits_of_f32((float)o.innov.stat)) ? 1 : 0;
+        bad += (!o.innov.valid && (tt_bits_of_f32(t) != 0U)) ? 1 : 0; /* 0 where not valid */
+        tvid_can_verdict_t v;
+        CHECK_EQ_INT(tvid_can_decode_verdict(&cap.f[at + n_float + 1U], BASE, NODE, &cd, &v), TVID_CAN_OK);
+        CHECK_EQ_INT(cd, code);
+        const tvid_can_verdict_t want = want_verdict(&o);
+        bad += (memcmp(&v, &want, sizeof v) != 0) ? 1 : 0;
+        seen.valid += ((v.innov & TVID_CAN_INNOV_VALID) != 0U) ? 1U : 0U;
+        seen.raw += ((v.innov & TVID_CAN_INNOV_RAW) != 0U) ? 1U : 0U;
+        seen.dir1 += (v.direction == 1U) ? 1U : 0U;
+        seen.innov_now += ((v.innov & TVID_CAN_INNOV_CONFIRMED_NOW) != 0U) ? 1U : 0U;
+        seen.verdict_now += ((v.flags & TVID_CAN_VERDICT_NOW) != 0U) ? 1U : 0U;
+        seen.retrieved += ((v.flags & TVID_CAN_VERDICT_RETRIEVED) != 0U) ? 1U : 0U;
+        seen.source = v.source;
+    }
+    CHECK_EQ_INT(bad, 0);
+    CHECK_EQ_INT(cap.bursts, NS);
+    CHECK_EQ_INT(cap.singles, 0U);
+    return seen;
+}
+
+/* The innovation detector enabled: eight frames a burst (Ke .. omega, T, verdict, detection,
+ * health), T the float32 of the pipeline's statistic, the flags, direction and verdict its own;
+ * the detector warms up, raises, confirms once, and gives the verdict (the MA detectors do not
+ * confirm on this stationary pilot). */
+static void test_innov_burst(void)
+{
+    const tvid_node_config_t c = innov_config();
+    const innov_seen_t s = run_innov(&c, TVID_NODE_BURST_INNOV_LEN);
+    CHECK_MSG((s.valid > 2500U) && (s.valid < NS - 700U), "valid %u", (unsigned)s.valid);
+    CHECK_MSG(s.raw > 20U, "raw %u", (unsigned)s.raw);
+    CHECK_MSG(s.dir1 > 0U, "direction 1 never gave T");
+    CHECK_EQ_INT(s.innov_now, 1U);
+    CHECK_EQ_INT(s.verdict_now, 1U);
+    CHECK_EQ_INT(s.source, TVID_CAN_SOURCE_INNOV);
+    CHECK_EQ_INT(s.retrieved, NS - c.pipeline.rls.start_sample); /* every estimating sample */
+    /* the ids: 210..213, 220, 221, 214, 215 */
+    static const uint32_t ids[8] = {210U, 211U, 212U, 213U, 220U, 221U, 214U, 215U};
+    for (uint32_t i = 0U; i < 8U; i++)
+    {
+        CHECK_EQ_INT(cap.f[cap.n - 8U + i].id, ids[i]);
+    }
+}
+
+/* Both the uncertainty and the innovation detector: twelve frames a burst, the sigmas before T. */
+static void test_innov_sigma_burst(void)
+{
+    tvid_node_config_t c = innov_config();
+    c.pipeline.sigma.enabled = true;
+    const innov_seen_t s = run_innov(&c, TVID_NODE_BURST_MAX);
+    CHECK_EQ_INT(s.innov_now, 1U);
+    CHECK_EQ_INT(s.verdict_now, 1U);
+    CHECK_EQ_INT(tvid_node_burst_len(&c), 12U);
+    CHECK_EQ_INT(tvid_node_burst_len(NULL), 0U);
+    c.pipeline.innov_enabled = false;
+    CHECK_EQ_INT(tvid_node_burst_len(&c), TVID_NODE_BURST_SIGMA_LEN);
+    c.pipeline.sigma.enabled = false;
+    CHECK_EQ_INT(tvid_node_burst_len(&c), TVID_NODE_BURST_LEN);
+}
+
+/* The innovation detector alone (no parameter detectors) with the retrieval on every 7th
+ * estimating sample: Retrieved marks exactly those, the held parameters are the oracle's; a
+ * detector in the bank that confirms first gives the verdict instead. */
+static void test_innov_sparse_retrieval(void)
+{
+    tvid_node_config_t c = innov_config();
+    c.pipeline.n_detectors = 0U;
+    c.pipeline.retrieve_every = 7U;
+    innov_seen_t s = run_innov(&c, TVID_NODE_BURST_INNOV_LEN);
+    const uint32_t est = NS - c.pipeline.rls.start_sample;
+    CHECK_MSG((s.retrieved >= (est / 7U)) && (s.retrieved <= (est / 7U) + 1U), "retrieved %u", (unsigned)s.retrieved);
+    CHECK_EQ_INT(s.source, TVID_CAN_SOURCE_INNOV);
+    /* a hair-trigger MA detector on Kedot confirms long before the innovation detector is valid */
+    c = innov_config();
+    c.pipeline.n_detectors = 2U;
+    c.pipeline.det[1].delta = (tvid_real_t)1e-6;
+    c.pipeline.det[1].dwell = 2U;
+    c.pipeline.det[1].ma_len = 10U;
+    s = run_innov(&c, TVID_NODE_BURST_INNOV_LEN);
+    CHECK_EQ_INT(s.source, 1U);
+    CHECK_EQ_INT(s.verdict_now, 1U);
+    CHECK_EQ_INT(s.innov_now, 1U); /* it still confirms, and says so; the verdict stays the first */
+}
+
 int main(void)
 {
     make_inputs();
@@ -1135,5 +1323,8 @@ int main(void)
     TT_RUN(test_ft_pairing);
     TT_RUN(test_ft_loss_and_bridge);
     TT_RUN(test_sigma_burst);
+    TT_RUN(test_innov_burst);
+    TT_RUN(test_innov_sigma_burst);
+    TT_RUN(test_innov_sparse_retrieval);
     TT_MAIN_END();
 }

@@ -21,8 +21,9 @@
  * - runs tvid_pipeline_step() (tvid_pipeline_step_ft() with cfg.ft) on the
  *   received float32 values converted to tvid_real_t and encodes one burst of TVID_NODE_BURST_LEN frames (Ke,
  *   Kedot, zeta_nm, omega_nm, detection, health; tvid_can.h; with the pipeline's uncertainty
- *   enabled also the four sigma frames, before detection, and the Converging flag) per processed
- *   sample, plus an extra health frame whenever a carried counter has advanced
+ *   enabled also the four sigma frames, before detection, and the Converging flag; with its
+ *   innovation detector enabled also the innovation statistic and the verdict frame, after the
+ *   sigmas and before detection: tvid_node_burst_len() frames) per processed sample, plus an extra health frame whenever a carried counter has advanced
  *   by TVID_NODE_HEALTH_GUARD since the last one.
  *
  * With no loss the pipeline sees exactly the received samples: the outputs are
@@ -56,6 +57,12 @@ extern "C" {
 /** Frames in one output burst with the uncertainty enabled (cfg.pipeline.sigma.enabled): Ke,
  * Kedot, zeta_nm, omega_nm, their four sigmas, detection, health. */
 #define TVID_NODE_BURST_SIGMA_LEN 10U
+/** Frames in one output burst with the innovation detector enabled (cfg.pipeline.innov_enabled)
+ * and the uncertainty off: Ke, Kedot, zeta_nm, omega_nm, innovation, verdict, detection, health. */
+#define TVID_NODE_BURST_INNOV_LEN 8U
+/** Frames in the longest burst, both enabled: the four parameters, their four sigmas,
+ * innovation, verdict, detection, health (the instance's burst buffer). */
+#define TVID_NODE_BURST_MAX 12U
 /** Largest reorder window and hold limit accepted by tvid_node_init(). */
 #define TVID_NODE_REORDER_MAX 16U
 #define TVID_NODE_HOLD_MAX 100U
@@ -67,7 +74,7 @@ extern "C" {
 /** Application settings. tvid_node_config_default() gives the protocol defaults. */
 typedef struct
 {
-    uint32_t id_base;     /**< identifier base (200); id_base + TVID_CAN_ID_SPAN (19) <= 0x7FF */
+    uint32_t id_base;     /**< identifier base (200); id_base + TVID_CAN_ID_SPAN (21) <= 0x7FF */
     uint8_t plant_node;   /**< node-id e/u frames must carry (10) */
     uint8_t node_id;      /**< node-id of our output frames (20) */
     uint32_t reorder;     /**< reorder window R in samples, 0..TVID_NODE_REORDER_MAX (0) */
@@ -105,15 +112,17 @@ typedef struct
 /**
  * Output sink: called with one burst per processed sample -- TVID_NODE_BURST_LEN frames, ids
  * ascending; with cfg.pipeline.sigma.enabled TVID_NODE_BURST_SIGMA_LEN frames: the four
- * parameters, their four sigmas (ids base + 16..19), detection, health, so that health ends
- * every burst -- or with a single health frame from the counter guard.
+ * parameters, their four sigmas (ids base + 16..19), detection, health; with
+ * cfg.pipeline.innov_enabled two more before detection: the innovation statistic (base + 20) and
+ * the verdict (base + 21); so health ends every burst, of tvid_node_burst_len() frames -- or with
+ * a single health frame from the counter guard.
  * The frames are valid only during the call.
  */
 typedef void (*tvid_node_emit_fn)(void *ctx, const tvid_can_frame_t *frames, size_t n);
 
 /** Node instance; treat as opaque. Caller-owned (static storage: it is large). Memory:
  * sizeof(tvid_node_t) = a tvid_pipeline_t (mostly its TVID_DETECTORS_MAX x TVID_MA_LEN_MAX
- * reals of MA windows) + 3 x 256 floats and 256 bytes of slots + TVID_NODE_BURST_SIGMA_LEN
+ * reals of MA windows) + 3 x 256 floats and 256 bytes of slots + TVID_NODE_BURST_MAX
  * frames + a tvid_pipeline_output_t + counters; the float build's size on the Cortex-M4F:
  * ASSURANCE.md, the cost table. */
 typedef struct
@@ -144,7 +153,7 @@ typedef struct
     /* Scratch of the sample being processed, kept here rather than on the stack (it keeps the
      * deepest call chain of tvid_node_rx() within the library's 512 B stack budget). */
     tvid_pipeline_output_t out;                  /**< pipeline output of that sample */
-    tvid_can_frame_t burst[TVID_NODE_BURST_SIGMA_LEN]; /**< the frames given to emit */
+    tvid_can_frame_t burst[TVID_NODE_BURST_MAX]; /**< the frames given to emit */
     /* Last: the pipeline (its MA windows) is far larger than the 4 kB reach of the Cortex-M's
      * load/store offsets, and what followed it would sit beyond (every access to the slots an
      * address computation). */
@@ -154,6 +163,13 @@ typedef struct
 /** @brief Fill @p cfg with the defaults listed in tvid_node_config_t (the unused detector
  * fields zeroed). A null @p cfg is ignored. Cannot fail. Cost O(TVID_DETECTORS_MAX). */
 void tvid_node_config_default(tvid_node_config_t *cfg);
+
+/**
+ * @brief Frames in one output burst of a node configured with @p cfg: TVID_NODE_BURST_LEN, plus
+ * 4 with cfg->pipeline.sigma.enabled, plus 2 with cfg->pipeline.innov_enabled (at most
+ * TVID_NODE_BURST_MAX); 0 for a null @p cfg. The configuration is not validated. Cost O(1).
+ */
+size_t tvid_node_burst_len(const tvid_node_config_t *cfg);
 
 /**
  * @brief Validate @p cfg and start the application.
