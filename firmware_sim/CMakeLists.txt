@@ -1,9 +1,9 @@
 # SPDX-License-Identifier: MIT
 # tvid-fw: the adaptive support computer as a Linux process (docs/DESIGN.md §2, §5).
 # The application is libtvid's bus node (tvid/tvid_node.h, no OS calls); port_*.c are the buses;
-# main.c the CLI.
+# main.c the CLI (fw_args.c its number parsers, fw_innov.c the innovation detector's options).
 
-add_executable(tvid-fw main.c port_pipe.c port_socketcan.c)
+add_executable(tvid-fw main.c fw_args.c fw_innov.c port_pipe.c port_socketcan.c)
 target_link_libraries(tvid-fw PRIVATE tvid::tvid)
 find_library(TVID_FW_LIBM m)
 if(TVID_FW_LIBM)

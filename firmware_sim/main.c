@@ -9,6 +9,8 @@
 #include <string.h>
 #include <unistd.h>
 
+#include "fw_args.h"
+#include "fw_innov.h"
 #include "port.h"
 #include "tvid/tvid_node.h"
 
@@ -19,21 +21,23 @@ static void on_signal(int sig)
     stop_signal = sig;
 }
 
-static const char usage_text[] =
+/* --help, up to the innovation detector's options */
+static const char usage_head[] =
     "usage: tvid-fw [--bus pipe|IFNAME] [options]\n"
     "\n"
     "The libtvid adaptive support computer: receives e/u frames (protocol/tvid.dbc),\n"
     "runs the identification pipeline and sends one burst of 6 output frames\n"
-    "(Ke, Kedot, zeta_nm, omega_nm, detection, health) per sample; 10 with --sigma\n"
-    "(their standard deviations, ids N+16..N+19, before detection and health).\n"
+    "(Ke, Kedot, zeta_nm, omega_nm, detection, health) per sample; 4 more with --sigma\n"
+    "(their standard deviations, ids N+16..N+19), 2 more with --innov-dir (the\n"
+    "innovation statistic N+20 and the verdict N+21), all before detection and health.\n"
     "\n"
     "bus:\n"
     "  --bus pipe            candump -L lines on stdin, outputs as candump -L lines on\n"
     "                        stdout (default; replay a log with: tvid-fw < log)\n"
     "  --bus IFNAME          SocketCAN raw socket on IFNAME (e.g. vcan0)\n"
     "protocol:\n"
-    "  --id-base N           identifier base, 0..2028 (default 200: e N, u N+1, outputs\n"
-    "                        N+10..N+15, sigmas N+16..N+19)\n"
+    "  --id-base N           identifier base, 0..2026 (default 200: e N, u N+1, outputs\n"
+    "                        N+10..N+15, sigmas N+16..N+19, innovation N+20, N+21)\n"
     "  --node-id N           our CANaerospace node-id (default 20)\n"
     "  --plant-node N        node-id e/u frames must carry (default 10)\n"
     "  --ft                  expect the forcing function (PlantFt, id N+2) too: a sample\n"
@@ -75,6 +79,10 @@ static const char usage_text[] =
     "                        estimates whose sd exceeds X times the parameter\n"
     "                        (tvid_pipeline.h det_gate); implies --sigma\n"
     "  --det none            an empty bank (parameters only, no detection)\n"
+    ;
+
+/* after fw_innov_usage_text (fw_innov.c): the rest of --help */
+static const char usage_tail[] =
     "  -q, --quiet           no start-up line on stderr\n"
     "  -h, --help            this text\n"
     "\n"
@@ -83,52 +91,6 @@ static const char usage_text[] =
     "before them count as lost); the exact\n"
     "counters are printed on stderr as one line 'tvid-fw: counters key=value ...'.\n"
     "Exit status: 0 clean stop, 1 run-time error, 2 usage error.\n";
-
-static int usage_error(const char *fmt, const char *arg)
-{
-    (void)fprintf(stderr, "tvid-fw: error: ");
-    (void)fprintf(stderr, fmt, arg);
-    (void)fprintf(stderr, "\nTry 'tvid-fw --help'.\n");
-    return 2;
-}
-
-static int parse_u32(const char *s, unsigned long max, uint32_t *out)
-{
-    char *end = NULL;
-    errno = 0;
-    const unsigned long v = strtoul(s, &end, 0);
-    if ((errno != 0) || (end == s) || (*end != '\0') || (v > max) || (s[0] == '-'))
-    {
-        return -1;
-    }
-    *out = (uint32_t)v;
-    return 0;
-}
-
-static int parse_real(const char *s, double *out)
-{
-    char *end = NULL;
-    errno = 0;
-    const double v = strtod(s, &end);
-    if ((errno != 0) || (end == s) || (*end != '\0') || !isfinite(v))
-    {
-        return -1;
-    }
-    *out = v;
-    return 0;
-}
-
-/* Seconds -> samples as tvid.Config.samples(): round half to even (Python's round). */
-static int seconds_to_samples(double seconds, double t_s, uint32_t *out)
-{
-    const double n = rint(seconds / t_s);
-    if (!(n >= 0.0) || (n > 4294967295.0))
-    {
-        return -1;
-    }
-    *out = (uint32_t)n;
-    return 0;
-}
 
 typedef struct
 {
@@ -264,12 +226,12 @@ static det_parse_t parse_det(const char *spec, det_spec_t *d, char bad[DET_SPEC_
         }
         else if (strcmp(key, "n_s") == 0)
         {
-            if (parse_u32(val, 0xFFFFFFFFUL, &d->cfg.ma_len) != 0)
+            if (fw_parse_u32(val, 0xFFFFFFFFUL, &d->cfg.ma_len) != 0)
             {
                 return DET_BAD_SPEC;
             }
         }
-        else if (parse_real(val, &v) != 0)
+        else if (fw_parse_real(val, &v) != 0)
         {
             return DET_BAD_SPEC;
         }
@@ -307,11 +269,11 @@ static int det_parse_error(det_parse_t rc, const char *spec, const char *bad)
 {
     if (rc == DET_BAD_PARAM)
     {
-        return usage_error("--det: unknown PARAM '%s' (Ke|Kedot|zeta|omega|TL)", bad);
+        return fw_usage_error("--det: unknown PARAM '%s' (Ke|Kedot|zeta|omega|TL)", bad);
     }
     if (rc != DET_BAD_METHOD)
     {
-        return usage_error("--det: bad SPEC '%s' (see --help)", spec);
+        return fw_usage_error("--det: bad SPEC '%s' (see --help)", spec);
     }
     char names[DET_SPEC_MAX] = ""; /* "MA|TICA|...": the names fill a fifth of it */
     size_t n = 0U;
@@ -327,7 +289,7 @@ static int det_parse_error(det_parse_t rc, const char *spec, const char *bad)
     }
     char msg[2U * DET_SPEC_MAX];
     (void)snprintf(msg, sizeof msg, "--det: unknown METHOD '%s' (%s)", bad, names);
-    return usage_error("%s", msg);
+    return fw_usage_error("%s", msg);
 }
 
 /* Why tvid_detect_config_check (tvid_detect.h) refuses a detector. */
@@ -355,7 +317,7 @@ static int parse_theta0(const char *s, tvid_real_t theta0[TVID_RLS_NPARAM])
     (void)strcpy(buf, s);
     for (char *tok = strtok_r(buf, ",", &save); tok != NULL; tok = strtok_r(NULL, ",", &save))
     {
-        if ((n >= TVID_RLS_NPARAM) || (parse_real(tok, &v[n]) != 0))
+        if ((n >= TVID_RLS_NPARAM) || (fw_parse_real(tok, &v[n]) != 0))
         {
             return -1;
         }
@@ -462,6 +424,7 @@ int main(int argc, char **argv)
         {"ft", no_argument, NULL, OPT_FT},
         {"sigma", no_argument, NULL, OPT_SIGMA},
         {"sigma-level", required_argument, NULL, OPT_SIGMA_LEVEL},
+        FW_INNOV_LONG_OPTIONS,
         {"quiet", no_argument, NULL, 'q'},
         {"help", no_argument, NULL, 'h'},
         {NULL, 0, NULL, 0}};
@@ -481,6 +444,8 @@ int main(int argc, char **argv)
     uint32_t u32 = 0U;
     double v = 0.0;
     int opt;
+    fw_innov_t innov;
+    fw_innov_init(&innov);
 
     tvid_node_config_default(&cfg);
     /* The options given in seconds start from libtvid's defaults, never a second copy of them. */
@@ -490,6 +455,15 @@ int main(int argc, char **argv)
     p0 = (double)cfg.pipeline.rls.p0;
     while ((opt = getopt_long(argc, argv, "qh", opts, NULL)) != -1)
     {
+        if (fw_innov_is_option(opt))
+        {
+            const int rc = fw_innov_option(&innov, opt, optarg);
+            if (rc != 0)
+            {
+                return rc;
+            }
+            continue;
+        }
         switch (opt)
         {
         case OPT_BUS:
@@ -502,9 +476,9 @@ int main(int argc, char **argv)
             cfg.pipeline.sigma.enabled = true;
             break;
         case OPT_SIGMA_LEVEL:
-            if ((parse_real(optarg, &v) != 0) || !(v > 0.0) || (v > 1e30))
+            if ((fw_parse_real(optarg, &v) != 0) || !(v > 0.0) || (v > 1e30))
             {
-                return usage_error("--sigma-level: need a number > 0, got '%s'", optarg);
+                return fw_usage_error("--sigma-level: need a number > 0, got '%s'", optarg);
             }
             cfg.pipeline.sigma.enabled = true;
             for (uint32_t i = 0U; i < TVID_PARAM_COUNT; i++)
@@ -513,17 +487,17 @@ int main(int argc, char **argv)
             }
             break;
         case OPT_ID_BASE:
-            if ((parse_u32(optarg, 0x7FFUL, &u32) != 0) || (tvid_can_base_check(u32) != TVID_CAN_OK))
+            if ((fw_parse_u32(optarg, 0x7FFUL, &u32) != 0) || (tvid_can_base_check(u32) != TVID_CAN_OK))
             {
-                return usage_error("--id-base: need 0..2028 (base + 19 must be an 11-bit identifier), got '%s'", optarg);
+                return fw_usage_error("--id-base: need 0..2026 (base + 21 must be an 11-bit identifier), got '%s'", optarg);
             }
             cfg.id_base = u32;
             break;
         case OPT_NODE_ID:
         case OPT_PLANT_NODE:
-            if (parse_u32(optarg, 255UL, &u32) != 0)
+            if (fw_parse_u32(optarg, 255UL, &u32) != 0)
             {
-                return usage_error("node-id: need 0..255, got '%s'", optarg);
+                return fw_usage_error("node-id: need 0..255, got '%s'", optarg);
             }
             if (opt == OPT_NODE_ID)
             {
@@ -535,65 +509,65 @@ int main(int argc, char **argv)
             }
             break;
         case OPT_REORDER:
-            if (parse_u32(optarg, TVID_NODE_REORDER_MAX, &cfg.reorder) != 0)
+            if (fw_parse_u32(optarg, TVID_NODE_REORDER_MAX, &cfg.reorder) != 0)
             {
-                return usage_error("--reorder: need 0..16, got '%s'", optarg);
+                return fw_usage_error("--reorder: need 0..16, got '%s'", optarg);
             }
             break;
         case OPT_MAX_HOLD:
-            if (parse_u32(optarg, TVID_NODE_HOLD_MAX, &cfg.max_hold) != 0)
+            if (fw_parse_u32(optarg, TVID_NODE_HOLD_MAX, &cfg.max_hold) != 0)
             {
-                return usage_error("--max-hold: need 0..100, got '%s'", optarg);
+                return fw_usage_error("--max-hold: need 0..100, got '%s'", optarg);
             }
             break;
         case OPT_GAP_TIMEOUT:
-            if ((parse_real(optarg, &v) != 0) || (v < 0.0) || (v > 1e6))
+            if ((fw_parse_real(optarg, &v) != 0) || (v < 0.0) || (v > 1e6))
             {
-                return usage_error("--gap-timeout: need seconds >= 0, got '%s'", optarg);
+                return fw_usage_error("--gap-timeout: need seconds >= 0, got '%s'", optarg);
             }
             cfg.gap_timeout_us = (uint64_t)llround(v * 1e6);
             break;
         case OPT_LAMBDA:
-            if (parse_real(optarg, &v) != 0)
+            if (fw_parse_real(optarg, &v) != 0)
             {
-                return usage_error("--lambda: not a number: '%s'", optarg);
+                return fw_usage_error("--lambda: not a number: '%s'", optarg);
             }
             cfg.pipeline.rls.lambda = (tvid_real_t)v;
             break;
         case OPT_P0:
-            if (parse_real(optarg, &p0) != 0)
+            if (fw_parse_real(optarg, &p0) != 0)
             {
-                return usage_error("--p0: not a number: '%s'", optarg);
+                return fw_usage_error("--p0: not a number: '%s'", optarg);
             }
             break;
         case OPT_TRACE_MAX:
-            if (parse_real(optarg, &trace_max) != 0)
+            if (fw_parse_real(optarg, &trace_max) != 0)
             {
-                return usage_error("--trace-max: not a number: '%s'", optarg);
+                return fw_usage_error("--trace-max: not a number: '%s'", optarg);
             }
             break;
         case OPT_NK:
-            if (parse_u32(optarg, 0xFFFFFFFFUL, &cfg.pipeline.rls.nk) != 0)
+            if (fw_parse_u32(optarg, 0xFFFFFFFFUL, &cfg.pipeline.rls.nk) != 0)
             {
-                return usage_error("--nk: not a count: '%s'", optarg);
+                return fw_usage_error("--nk: not a count: '%s'", optarg);
             }
             break;
         case OPT_T_START:
-            if (parse_real(optarg, &t_start) != 0)
+            if (fw_parse_real(optarg, &t_start) != 0)
             {
-                return usage_error("--t-start: not a number: '%s'", optarg);
+                return fw_usage_error("--t-start: not a number: '%s'", optarg);
             }
             break;
         case OPT_T_S:
-            if ((parse_real(optarg, &t_s) != 0) || !(t_s > 0.0))
+            if ((fw_parse_real(optarg, &t_s) != 0) || !(t_s > 0.0))
             {
-                return usage_error("--t-s: need seconds > 0, got '%s'", optarg);
+                return fw_usage_error("--t-s: need seconds > 0, got '%s'", optarg);
             }
             break;
         case OPT_INPUT_LIMIT:
-            if (parse_real(optarg, &v) != 0)
+            if (fw_parse_real(optarg, &v) != 0)
             {
-                return usage_error("--input-limit: not a number: '%s'", optarg);
+                return fw_usage_error("--input-limit: not a number: '%s'", optarg);
             }
             cfg.pipeline.rls.input_limit = (tvid_real_t)v;
             break;
@@ -607,19 +581,19 @@ int main(int argc, char **argv)
 #if TVID_WITH_RLS_UD
                 cfg.pipeline.rls.form = TVID_RLS_FORM_UD;
 #else
-                return usage_error("--rls-form '%s': this libtvid is built without the UD form (TVID_RLS_UD=OFF)",
+                return fw_usage_error("--rls-form '%s': this libtvid is built without the UD form (TVID_RLS_UD=OFF)",
                                    optarg);
 #endif
             }
             else
             {
-                return usage_error("--rls-form: need conventional or ud, got '%s'", optarg);
+                return fw_usage_error("--rls-form: need conventional or ud, got '%s'", optarg);
             }
             break;
         case OPT_DETECT_FROM:
-            if (parse_real(optarg, &detect_from) != 0)
+            if (fw_parse_real(optarg, &detect_from) != 0)
             {
-                return usage_error("--detect-from: not a number: '%s'", optarg);
+                return fw_usage_error("--detect-from: not a number: '%s'", optarg);
             }
             break;
         case OPT_DET:
@@ -630,7 +604,7 @@ int main(int argc, char **argv)
             }
             if (n_det >= (uint32_t)TVID_DETECTORS_MAX)
             {
-                return usage_error("--det: too many detectors (TVID_DETECTORS_MAX), at '%s'", optarg);
+                return fw_usage_error("--det: too many detectors (TVID_DETECTORS_MAX), at '%s'", optarg);
             }
             det_rc = parse_det(optarg, &dets[n_det], bad);
             if (det_rc != DET_OK)
@@ -642,14 +616,16 @@ int main(int argc, char **argv)
         case OPT_THETA0:
             if (parse_theta0(optarg, cfg.pipeline.rls.theta0) != 0)
             {
-                return usage_error("--theta0: need four numbers A1,A2,B0,B1, got '%s'", optarg);
+                return fw_usage_error("--theta0: need four numbers A1,A2,B0,B1, got '%s'", optarg);
             }
             break;
         case 'q':
             quiet = true;
             break;
         case 'h':
-            (void)fputs(usage_text, stdout);
+            (void)fputs(usage_head, stdout);
+            (void)fputs(fw_innov_usage_text, stdout);
+            (void)fputs(usage_tail, stdout);
             return 0;
         default:
             (void)fprintf(stderr, "Try 'tvid-fw --help'.\n");
@@ -658,7 +634,7 @@ int main(int argc, char **argv)
     }
     if (optind < argc)
     {
-        return usage_error("unexpected argument '%s'", argv[optind]);
+        return fw_usage_error("unexpected argument '%s'", argv[optind]);
     }
 
     /* Seconds -> samples exactly as tvid.Config does. */
@@ -666,10 +642,10 @@ int main(int argc, char **argv)
     cfg.pipeline.rls.p0 = (tvid_real_t)p0;
     cfg.pipeline.rls.trace_max =
         (trace_max < 0.0) ? tvid_rls_trace_max_default(cfg.pipeline.rls.p0) : (tvid_real_t)trace_max;
-    if ((seconds_to_samples(t_start, t_s, &cfg.pipeline.rls.start_sample) != 0) ||
-        (seconds_to_samples(detect_from, t_s, &cfg.pipeline.detect_start) != 0))
+    if ((fw_seconds_to_samples(t_start, t_s, &cfg.pipeline.rls.start_sample) != 0) ||
+        (fw_seconds_to_samples(detect_from, t_s, &cfg.pipeline.detect_start) != 0))
     {
-        return usage_error("%s", "--t-start / --detect-from: need seconds >= 0");
+        return fw_usage_error("%s", "--t-start / --detect-from: need seconds >= 0");
     }
     if (det_given)
     {
@@ -683,27 +659,33 @@ int main(int argc, char **argv)
             {
                 cfg.pipeline.sigma.enabled = true; /* a gate needs the uncertainty */
             }
-            if (seconds_to_samples(dets[i].dT, t_s, &cfg.pipeline.det[i].dwell) != 0)
+            if (fw_seconds_to_samples(dets[i].dT, t_s, &cfg.pipeline.det[i].dwell) != 0)
             {
-                return usage_error("%s", "--det: dT must be >= 0");
+                return fw_usage_error("%s", "--det: dT must be >= 0");
             }
             if (!(dets[i].gate >= 0.0))
             {
-                return usage_error("--det '%s': gate must be >= 0 (0: off)", dets[i].spec);
+                return fw_usage_error("--det '%s': gate must be >= 0 (0: off)", dets[i].spec);
             }
             /* The check tvid_pipeline_init applies to each detector: tvid.Pipeline refuses the same. */
             if (tvid_detect_config_check(&cfg.pipeline.det[i]) != TVID_OK)
             {
-                return usage_error(DET_REFUSED, dets[i].spec);
+                return fw_usage_error(DET_REFUSED, dets[i].spec);
             }
         }
+    }
+
+    const int innov_rc = fw_innov_apply(&innov, &cfg.pipeline);
+    if (innov_rc != 0)
+    {
+        return innov_rc;
     }
 
     port_t port;
     sink_t sink = {&port, false};
     if (tvid_node_init(&node, &cfg, emit, &sink) != TVID_OK)
     {
-        return usage_error("%s", "invalid configuration (tvid_pipeline_init refused it)");
+        return fw_usage_error("%s", "invalid configuration (tvid_pipeline_init refused it)");
     }
     const bool pipe_bus = strcmp(bus, "pipe") == 0;
     if (pipe_bus)
@@ -739,6 +721,20 @@ int main(int argc, char **argv)
                       (unsigned)cfg.reorder, (unsigned)cfg.max_hold);
         (void)fprintf(stderr, "tvid-fw: %s libtvid, %s covariance update\n", TVID_REAL_FLOAT ? "float" : "double",
                       (cfg.pipeline.rls.form == TVID_RLS_FORM_UD) ? "UD" : "conventional");
+        if (cfg.pipeline.innov_enabled)
+        {
+            (void)fprintf(stderr,
+                          "tvid-fw: innovation detector on, %u direction(s), threshold %g, dwell %u samples: "
+                          "T 0x%03X, verdict 0x%03X\n",
+                          (unsigned)cfg.pipeline.innov.n_dirs, (double)cfg.pipeline.innov.threshold,
+                          (unsigned)cfg.pipeline.innov.dwell, (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_INNOV),
+                          (unsigned)tvid_can_id(cfg.id_base, TVID_CAN_MSG_VERDICT));
+        }
+        if (cfg.pipeline.retrieve_every > 1U)
+        {
+            (void)fprintf(stderr, "tvid-fw: retrieval on every %u-th estimating sample (held between)\n",
+                          (unsigned)cfg.pipeline.retrieve_every);
+        }
         if (cfg.ft)
         {
             (void)fprintf(stderr, "tvid-fw: expecting ft (0x%03X): a sample is e, u and ft\n",

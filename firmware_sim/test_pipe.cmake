@@ -60,10 +60,56 @@ if(LOG2LONG)
     endif()
 endif()
 
+# The innovation detector (--innov-dir): 8 frames a burst, AscInnovation (0DC) and AscVerdict (0DD)
+# after omega_nm and before detection; the first sample's verdict frame: nothing valid, no
+# verdict (source 0xFF), not retrieved (not estimating). The default burst stays 6 (above).
+execute_process(COMMAND ${FW} --bus pipe --innov-dir 0,0,1,-1 --innov-dir 1,0,0,0 --innov-threshold 4
+                        --innov-dwell 0.25 --innov-bin 0.5 --innov-ref-start 1 --retrieve-every 1
+                INPUT_FILE ${DATA}/small.log OUTPUT_FILE ${OUT}/innov.out ERROR_FILE ${OUT}/innov.err
+                RESULT_VARIABLE rc TIMEOUT 20)
+file(STRINGS ${OUT}/innov.out innov_lines)
+list(LENGTH innov_lines n)
+file(READ ${OUT}/innov.err err)
+string(FIND "${err}" "innovation detector on, 2 direction(s), threshold 4, dwell 25 samples" at)
+if(NOT rc EQUAL 0 OR NOT n EQUAL 32 OR at LESS 0)
+    message(FATAL_ERROR "--innov-dir: rc ${rc}, ${n} lines (want 32):\n${err}")
+endif()
+list(GET innov_lines 4 t_of_0)
+list(GET innov_lines 5 v_of_0)
+list(GET innov_lines 7 h_of_0)
+if(NOT t_of_0 STREQUAL "(1700000000.000000) vcan0 0DC#1402000000000000" OR
+   NOT v_of_0 STREQUAL "(1700000000.000000) vcan0 0DD#141000000000FF00" OR
+   NOT h_of_0 MATCHES "0D7#")
+    message(FATAL_ERROR "innovation frames of sample 0: ${t_of_0} / ${v_of_0} / ${h_of_0}")
+endif()
+# Its options refuse bad values, naming the option (exit 2).
+foreach(case "--innov-threshold;3|--innov-threshold needs the innovation detector"
+             "--innov-dir;0,0,0,0|--innov-dir: need four numbers"
+             "--innov-dir;1,2,3|--innov-dir: need four numbers"
+             "--innov-dir;1,0,0,0;--innov-dwell;0.001|--innov-dwell: the duration rounds to no sample"
+             "--innov-dir;1,0,0,0;--innov-lambda-v;1|--innov-lambda-v: need 0 < X < 1"
+             "--innov-dir;1,0,0,0;--innov-delay-bins;0|--innov-delay-bins: need a whole number 1..32"
+             "--innov-dir;1,0,0,0;--innov-threshold;0|--innov-threshold: need a number > 0"
+             "--retrieve-every;4|--retrieve-every: more than 1 needs an empty parameter bank"
+             "--retrieve-every;0|--retrieve-every: need a whole number"
+             "--id-base;2027|--id-base: need 0..2026")
+    string(FIND "${case}" "|" bar)
+    string(SUBSTRING "${case}" 0 ${bar} args)
+    math(EXPR bar "${bar} + 1")
+    string(SUBSTRING "${case}" ${bar} -1 want)
+    execute_process(COMMAND ${FW} ${args} INPUT_FILE ${DATA}/small.log OUTPUT_QUIET
+                    ERROR_VARIABLE err RESULT_VARIABLE rc TIMEOUT 20)
+    string(FIND "${err}" "tvid-fw: error: ${want}" at)
+    if(NOT rc EQUAL 2 OR at LESS 0)
+        message(FATAL_ERROR "tvid-fw ${args}: exit ${rc} (want 2), stderr lacks '${want}':\n${err}")
+    endif()
+endforeach()
+
 # The command line: --help succeeds, a bad flag or value is a usage error (2).
 execute_process(COMMAND ${FW} --help OUTPUT_VARIABLE help RESULT_VARIABLE rc)
 string(FIND "${help}" "--bus pipe" at)
-if(NOT rc EQUAL 0 OR at LESS 0)
+string(FIND "${help}" "--innov-dir A1,A2,B0,B1" at2)
+if(NOT rc EQUAL 0 OR at LESS 0 OR at2 LESS 0)
     message(FATAL_ERROR "tvid-fw --help: rc ${rc}\n${help}")
 endif()
 foreach(bad "--no-such-flag" "--id-base;2033" "--det;Kedot,XX" "--max-hold;101" "--nk;0")

@@ -2,7 +2,8 @@
 # firmware_sim tests, included from tests/c/CMakeLists.txt (the node itself, tvid_node.c, is
 # tested by tests/c/test_node.c as part of libtvid):
 # - fw_port: the pipe port's candump parser and bad-line count (tests/c/test_port.c);
-# - fw_pipe: tvid-fw --bus pipe on a small candump log, output lines checked;
+# - fw_pipe: tvid-fw --bus pipe on a small candump log, output lines checked (the default, the
+#   innovation detector's burst), its usage errors;
 # - fw_signal: lock-step burst on an open stdin, clean stop on SIGTERM / SIGINT.
 set(TVID_FW_DIR ${PROJECT_SOURCE_DIR}/firmware_sim)
 

@@ -33,7 +33,7 @@ import can
 from tvid.bus.protocol import REPO_ROOT
 from tvid.lib.pipeline import Config
 
-__all__ = ["Firmware", "FirmwareExited", "find_firmware", "fw_args_from_config", "parse_counters",
+__all__ = ["Firmware", "FirmwareExited", "find_firmware", "fw_args_from_config", "innov_args", "parse_counters",
            "READY_RE", "COUNTERS_RE"]
 
 READY_RE = re.compile(r"^tvid-fw: bus ")
@@ -78,7 +78,9 @@ def find_firmware(path: Optional[os.PathLike] = None) -> Path:
 def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
                         gap_timeout: float = 1.0, quiet: bool = False, ft: bool = False) -> List[str]:
     """tvid-fw options that configure it exactly like ``config`` (``repr`` keeps every double);
-    ``ft``: ``--ft`` (expect PlantFt); ``config.sigma``: ``--sigma-level`` (the sigma frames)."""
+    ``ft``: ``--ft`` (expect PlantFt); ``config.sigma``: ``--sigma-level`` (the sigma frames);
+    ``config.innov``: ``--innov-*`` (the innovation and verdict frames, :func:`innov_args`);
+    ``config.retrieve_every``: ``--retrieve-every``; an empty bank: ``--det none``."""
     c = config
     args = ["--lambda", repr(float(c.lam)), "--p0", repr(float(c.p0)), "--nk", str(int(c.nk)),
             "--t-start", repr(float(c.t_start)), "--t-s", repr(float(c.T)),
@@ -97,17 +99,46 @@ def fw_args_from_config(config: Config, *, reorder: int = 0, max_hold: int = 2,
         args += ["--det", f"{d.param},{d.method},delta={delta},dT={dT},n_s={int(d.n_s)},"
                           f"centre={centre},side={d.side},h={h}" + (f",gate={gate}" if d.gate else "")]
     if not c.detectors:
-        raise ValueError("tvid-fw needs at least one detector (its default bank is MA Ke, MA Kedot)")
+        args += ["--det", "none"]       # the first --det replaces tvid-fw's default bank
     if c.sigma:
         d = Config()
         if isinstance(c.sigma_level, dict) or tuple(c.sigma_watch) != tuple(d.sigma_watch):
             raise ValueError("tvid-fw has one --sigma-level for all four parameters and watches "
                              f"{', '.join(d.sigma_watch)}: set Config.sigma_level to one number")
         args += ["--sigma-level", repr(float(c.sigma_level))]   # implies --sigma
+    if c.innov is not None:
+        args += innov_args(c.innov, c.T)
+    if int(c.retrieve_every) != 1:
+        args += ["--retrieve-every", str(int(c.retrieve_every))]
     if ft:
         args.append("--ft")
     if quiet:
         args.append("--quiet")
+    return args
+
+
+def innov_args(innov, T: float) -> List[str]:
+    """The ``--innov-*`` options of a :class:`tvid.Innovation` (its every field, so tvid-fw's
+    defaults do not matter). Its sample counts go as seconds ``N * T``, which tvid-fw rounds back
+    to exactly N (``rint(N * T / T)``); its reference's nk and start only when set (None: the
+    estimator's, in tvid-fw as in tvid.Config)."""
+    from tvid.lib.innov import DIRS_MAX
+    dirs = [tuple(float(x) for x in d) for d in innov.directions]
+    if not 1 <= len(dirs) <= DIRS_MAX or any(len(d) != 4 for d in dirs):
+        raise ValueError(f"Innovation.directions: 1..{DIRS_MAX} vectors of 4 numbers, got {innov.directions!r}")
+    sec = lambda n: repr(float(int(n)) * float(T))      # noqa: E731
+    args: List[str] = []
+    for d in dirs:
+        args += ["--innov-dir", ",".join(repr(x) for x in d)]
+    args += ["--innov-threshold", repr(float(innov.threshold)), "--innov-dwell", sec(innov.dwell),
+             "--innov-bin", sec(innov.bin_len), "--innov-delay-bins", str(int(innov.delay_bins)),
+             "--innov-ref-warm", sec(innov.ref_warm), "--innov-v-warm", sec(innov.v_warm),
+             "--innov-lambda-s", repr(float(innov.lambda_s)), "--innov-lambda-v", repr(float(innov.lambda_v)),
+             "--innov-detect-from", sec(innov.detect_start), "--innov-ref-lambda", repr(float(innov.ref_lambda))]
+    if innov.nk is not None:
+        args += ["--innov-ref-nk", str(int(innov.nk))]
+    if innov.start_sample is not None:
+        args += ["--innov-ref-start", sec(innov.start_sample)]
     return args
 
 
