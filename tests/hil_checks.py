@@ -25,7 +25,8 @@ def check_common(h: hil.HilRun) -> None:
     assert last is not None, f"tvid-fw printed no counters: {st.stderr[-3:]}"
     assert last["bad_lines"] == 0 and last["tx_errors"] == 0
     lib = backend("double")[1]
-    per_burst = lib.TVID_NODE_BURST_SIGMA_LEN if h.config.sigma else lib.TVID_NODE_BURST_LEN
+    per_burst = ((lib.TVID_NODE_BURST_SIGMA_LEN if h.config.sigma else lib.TVID_NODE_BURST_LEN)
+                 + (lib.TVID_NODE_BURST_INNOV_LEN - lib.TVID_NODE_BURST_LEN if h.config.innov is not None else 0))
     assert last["tx_frames"] == per_burst * last["bursts"] + last["health_extra"]
     if h.bus != "pipe":
         assert last["foreign"] == 0

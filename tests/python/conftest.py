@@ -44,6 +44,7 @@ SLOW = {
     "test_hil_faults.py": "*",
     "test_lab_browser.py": "*",         # one full 87 s run in chromium
     "test_hil_pipe.py": {"test_bench_prints_latency_and_throughput"},
+    "test_hil_innov.py": {"test_cli_hil_reports_the_innovation_and_monitor_shows_it"},   # 5.6 s
 }
 
 

@@ -24,7 +24,8 @@ What a run does
        unwrapped) with the node's;
     5. on a fault-free stream also compares the firmware's Ke, Kedot, zeta_nm, omega_nm
        bit for bit with ``np.float32`` of the offline ``tvid.Pipeline`` run on
-       ``np.float32(e).astype(np.float64)`` (and the detection flags with its detections);
+       ``np.float32(e).astype(np.float64)`` (and the detection flags with its detections; with
+       ``Config.innov`` the innovation statistic, its flags and direction and the verdict);
     6. decodes the outputs (fast path, cross-checked with cantools through the DBC), scores the
        detections like the offline path (TP when M < t_d < 60 s) and prints the same summary.
 
@@ -42,7 +43,7 @@ import numpy as np
 
 from tvid.bus.firmware import fw_args_from_config
 from tvid.bus.links import open_link
-from tvid.bus.offline import compare_offline, offline_reference
+from tvid.bus.offline import compare_offline, innov_rows, offline_reference
 from tvid.bus.outputs import Decoded, decode_outputs
 from tvid.bus.protocol import Protocol
 from tvid.bus.runner import StreamResult, run_stream
@@ -123,5 +124,9 @@ def run(bus: str = "pipe", *, condition: str = "TV12F", run_in: float = 0.0, see
     offline = None
     if not faults:
         res, conf = offline_reference(e32, u32, config, ft32)
-        offline = compare_offline(dec, res, conf)
+        rows = None
+        if config.innov is not None:
+            e, u = (np.float32(x).astype(np.float64) for x in (e32, u32))
+            rows = innov_rows(e, u, config, None if ft32 is None else np.float32(ft32).astype(np.float64))
+        offline = compare_offline(dec, res, conf, rows)
     return HilRun(st, dec, offline, sim_run, config, bus, mode, list(faults), log_path, e32, u32, ft32)

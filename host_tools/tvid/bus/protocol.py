@@ -13,7 +13,9 @@ cantools' own encoder/decoder by the tests.
     out = proto.decode_output(msg.arbitration_id, msg.data)   # Output or None
 
 Outputs of one processed sample (a burst, all with the sample's message code): ``AscKe``,
-``AscKedot``, ``AscZetaNm``, ``AscOmegaNm`` (FLOAT), ``AscDetection`` and ``AscHealth`` (UCHAR4).
+``AscKedot``, ``AscZetaNm``, ``AscOmegaNm`` (FLOAT), [the four ``AscSigma*`` of ``tvid-fw --sigma``],
+[``AscInnovation`` (FLOAT, the statistic T) and ``AscVerdict`` (UCHAR4) of ``tvid-fw --innov-dir``],
+``AscDetection`` and ``AscHealth`` (UCHAR4).
 """
 from __future__ import annotations
 
@@ -26,6 +28,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 __all__ = ["REPO_ROOT", "DBC_PATH", "DATA_FLOAT", "DATA_UCHAR4", "FLOAT_OUTPUTS", "OUTPUT_MESSAGES", "SIGMA_OUTPUTS",
+           "INNOV_OUTPUTS", "SOURCE_INNOV", "SOURCE_NONE",
            "Output", "Protocol", "HealthCounts", "HEALTH_COUNTERS", "find_dbc", "load_dbc", "float_bits",
            "to_wire_bits"]
 
@@ -40,6 +43,11 @@ OUTPUT_MESSAGES = ("AscKe", "AscKedot", "AscZetaNm", "AscOmegaNm", "AscDetection
 # the optional sigma frames (tvid-fw --sigma), sent after AscOmegaNm, before AscDetection
 SIGMA_OUTPUTS = {"AscSigmaKe": "sigma_Ke", "AscSigmaKedot": "sigma_Kedot", "AscSigmaZetaNm": "sigma_zeta",
                  "AscSigmaOmegaNm": "sigma_omega"}
+# the optional innovation frames (tvid-fw --innov-dir), sent after the parameters (and sigmas),
+# before AscDetection: the statistic T (FLOAT) and the verdict frame (UCHAR4)
+INNOV_OUTPUTS = {"AscInnovation": "innov_stat", "AscVerdict": "verdict"}
+# AscVerdict's VerdictSource codes beside the detector indices 0..7 (the DBC's value table)
+SOURCE_INNOV, SOURCE_NONE = 0x80, 0xFF
 # the three rolling 8-bit counters of AscHealth (bytes 5, 6, 7), as the host names them
 HEALTH_COUNTERS = ("rejected", "lost", "duplicates")
 
@@ -69,7 +77,8 @@ def float_bits(x) -> np.ndarray:
 @dataclass(frozen=True)
 class Output:
     """One decoded output frame. ``value`` is the float (FLOAT frames) or None; ``bits`` the
-    raw 32-bit payload; ``kind`` the host name: Ke, Kedot, zeta, omega, detection, health."""
+    raw 32-bit payload; ``kind`` the host name: Ke, Kedot, zeta, omega, detection, health (and
+    sigma_Ke .. sigma_omega, innov_stat, verdict of the optional frames)."""
     kind: str
     node: int
     dtype: int
@@ -92,7 +101,7 @@ class Protocol:
         self.dbc_path = find_dbc(dbc)
         msgs = {m.name: m for m in self.db.messages}
         missing = [n for n in (E_MESSAGE, U_MESSAGE, FT_MESSAGE) + OUTPUT_MESSAGES + tuple(SIGMA_OUTPUTS)
-                   if n not in msgs]
+                   + tuple(INNOV_OUTPUTS) if n not in msgs]
         if missing:
             raise ValueError(f"{self.dbc_path}: messages missing: {', '.join(missing)}")
         self.base_dbc = min(m.frame_id for m in self.db.messages)
@@ -106,6 +115,9 @@ class Protocol:
         self.kinds: Dict[int, str] = {self.ids[n]: FLOAT_OUTPUTS.get(n, n[3:].lower())
                                       for n in OUTPUT_MESSAGES}
         self.kinds.update({self.ids[n]: k for n, k in SIGMA_OUTPUTS.items()})
+        self.kinds.update({self.ids[n]: k for n, k in INNOV_OUTPUTS.items()})
+        # every output identifier, the optional ones too (what a monitor's kernel filter passes)
+        self.all_output_ids = tuple(sorted(self.kinds))
         nodes = {n.name: n for n in self.db.nodes}
 
         def node_id(name: str, default: int) -> int:
@@ -123,6 +135,9 @@ class Protocol:
         state = msgs["AscHealth"].get_signal_by_name("State")
         # the estimator states by value, from the DBC's value table (VAL_ 215 State ...)
         self.health_states: Dict[int, str] = {int(v): str(name) for v, name in (state.choices or {}).items()}
+        source = msgs["AscVerdict"].get_signal_by_name("VerdictSource")
+        # the verdict's sources by code (VAL_ 221 VerdictSource ...: Detector0.., Innovation, None)
+        self.verdict_sources: Dict[int, str] = {int(v): str(name) for v, name in (source.choices or {}).items()}
 
     # --- inputs ----------------------------------------------------------------------------
 
@@ -176,17 +191,39 @@ class Protocol:
         return {"state": (bits >> 24) & 0xFF, "rejected": (bits >> 16) & 0xFF,
                 "lost": (bits >> 8) & 0xFF, "duplicates": bits & 0xFF}
 
+    @staticmethod
+    def verdict_fields(bits: int) -> dict:
+        """Fields of an AscVerdict payload (bytes 4..7 as one big-endian uint32): the innovation
+        detector's bits (byte 4), the direction that gave T (5), the verdict's source (6) and its
+        flags (7), each bit by name."""
+        b4, b5, b6, b7 = (bits >> 24) & 0xFF, (bits >> 16) & 0xFF, (bits >> 8) & 0xFF, bits & 0xFF
+        return {"innov": b4, "innov_valid": b4 & 1, "innov_raw": (b4 >> 1) & 1, "innov_confirmed": (b4 >> 2) & 1,
+                "innov_confirmed_now": (b4 >> 3) & 1, "direction": b5, "source": b6, "flags": b7,
+                "detected": b7 & 1, "detected_now": (b7 >> 1) & 1, "retrieved": (b7 >> 2) & 1}
+
+    def source_name(self, source: Optional[int], detectors=()) -> str:
+        """The verdict's source by name: a detector's (``detectors``: their names in bank order),
+        else the DBC's value table ("Detector1", "Innovation", "None"); "-" for None."""
+        if source is None:
+            return "-"
+        s = int(source)
+        if s < len(detectors):
+            return str(detectors[s])
+        return self.verdict_sources.get(s, str(s))
+
     def state_name(self, state: Optional[int]) -> str:
         """The DBC's name of a health state value ("-" for None, the number if unnamed)."""
         if state is None:
             return "-"
         return self.health_states.get(int(state), str(state))
 
-    def bus_load(self, bitrate: float = 1e6, rate_hz: float = 100.0, ft: bool = False) -> float:
+    def bus_load(self, bitrate: float = 1e6, rate_hz: float = 100.0, ft: bool = False, sigma: bool = False,
+                 innov: bool = False) -> float:
         """Worst-case fraction of ``bitrate`` used by the 8 frames of one sample at ``rate_hz``
-        (9 with ``ft``: PlantFt too; classic CAN, 11-bit id, 8 bytes: 111 bits + worst-case
-        stuffing = 135 bits/frame)."""
-        n = (3 if ft else 2) + len(OUTPUT_MESSAGES)
+        (one more with ``ft``: PlantFt; 4 more with ``sigma``, 2 more with ``innov``; classic
+        CAN, 11-bit id, 8 bytes: 111 bits + worst-case stuffing = 135 bits/frame)."""
+        n = ((3 if ft else 2) + len(OUTPUT_MESSAGES) + (len(SIGMA_OUTPUTS) if sigma else 0)
+             + (len(INNOV_OUTPUTS) if innov else 0))
         return n * 135.0 * rate_hz / bitrate
 
 

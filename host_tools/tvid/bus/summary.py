@@ -8,7 +8,7 @@ from typing import Dict, Optional, Tuple
 import numpy as np
 
 from tvid.bus.hil import HilRun
-from tvid.bus.protocol import SIGMA_OUTPUTS, Protocol
+from tvid.bus.protocol import SIGMA_OUTPUTS, SOURCE_INNOV, Protocol
 from tvid.bus.runner import counters_add
 from tvid.experiment.scoring import TP_LIMIT, classify, window_time
 from tvid.lib.node import COUNTER_NAMES
@@ -20,6 +20,44 @@ def _percentiles(x: np.ndarray) -> Optional[Tuple[float, float, float]]:
     if x.size == 0:
         return None
     return float(np.percentile(x, 50)), float(np.percentile(x, 99)), float(x.max())
+
+
+def _innovation(h: HilRun, p, tc: float, tb: float) -> Optional[Dict[str, object]]:
+    """The innovation detector's and the verdict's lines (Config.innov: AscInnovation and
+    AscVerdict on the bus), scored like the detectors; None without it."""
+    cfg, dec, sc = h.config, h.decoded, h.sim.scenario
+    if cfg.innov is None:
+        return None
+    T = cfg.T
+    stat = dec.innov_stat
+    ok = np.isfinite(stat)
+    on, cf = dec.innov_detection()
+    on_t, cf_t = (None if x is None else x * T for x in (on, cf))
+    score = classify(window_time(cf_t, sc.run_in), m=tc - sc.run_in)
+    top = int(np.nanargmax(np.where(ok, stat, -np.inf))) if ok.any() else None
+    p(f"\ninnovation detector (tvid-fw --innov-dir, {len(cfg.innov.directions)} direction(s), threshold "
+      f"{cfg.innov.threshold:g}, dwell {cfg.innov.dwell} samples): T valid on {int(ok.sum())} of {dec.n} samples"
+      + (f", max {stat[top]:.3g} at t = {top * T:.2f} s" if top is not None else "")
+      + f", above the threshold on {int(dec.innov_raw.sum())}")
+    p(f"  onset {fmt(on_t)} s, confirmed {fmt(cf_t)} s (conf.-change "
+      f"{fmt(None if cf_t is None else cf_t - tc, '+.2f')}, conf.-button {fmt(None if cf_t is None else cf_t - tb, '+.2f')}), "
+      f"score {score}")
+    src, vc = dec.verdict()
+    names = [d.name for d in cfg.detectors]
+    vname = None if src is None else ("innov" if src == SOURCE_INNOV else Protocol().source_name(src, names))
+    vt = None if vc is None else vc * T
+    vscore = classify(window_time(vt, sc.run_in), m=tc - sc.run_in)
+    p(f"verdict (the bank's first confirmation, AscVerdict): {vname or 'none'}"
+      + (f" at t = {vt:.2f} s (conf.-change {vt - tc:+.2f} s), score {vscore}" if vt is not None else ""))
+    held = int((dec.have & ~dec.retrieved & dec.gains_valid).sum())
+    if cfg.retrieve_every != 1:
+        p(f"retrieval on every {cfg.retrieve_every}-th estimating sample: {int(dec.retrieved.sum())} retrieved, "
+          f"{held} held")
+    return {"innovation": {"valid": int(ok.sum()), "raw": int(dec.innov_raw.sum()), "onset_time": on_t,
+                           "confirmation_time": cf_t, "score": score,
+                           "max_stat": None if top is None else float(stat[top])},
+            "verdict": {"source": vname, "confirmation_time": vt, "score": vscore},
+            "retrieved": int(dec.retrieved.sum())}
 
 
 def summary(h: HilRun, out=None) -> Dict[str, object]:
@@ -70,6 +108,7 @@ def summary(h: HilRun, out=None) -> Dict[str, object]:
     p(f"\ndetectors (firmware bank); TP when {tc:.2f} < t_d < {t_hi:.2f} s, t_d = confirmation")
     p(text_table(drows, ["detector", "centre", "onset [s]", "confirmed [s]", "onset-change",
                      "conf.-change", "conf.-button", "score"]))
+    innov = _innovation(h, p, tc, tb)
     bad = st.mismatches()
     p(f"\ntvid_node on the host (the firmware's C): {len(st.expected)} output frames predicted, "
       f"{len(st.rx)} received, "
@@ -103,6 +142,8 @@ def summary(h: HilRun, out=None) -> Dict[str, object]:
           f"{o['confirmed']}/{o['band_valid']}"
           + (f", sigma {'/'.join(str(o[k]) for k in SIGMA_OUTPUTS.values())}, converging "
              f"{o['converging']}" if "converging" in o else "")
+          + (f", innovation T/flags/direction {o['innov_stat']}/{o['innov_flags']}/{o['innov_direction']}, "
+             f"verdict source/flags {o['verdict_source']}/{o['verdict_flags']}" if "innov_stat" in o else "")
           + f" bit-identical -> {'IDENTICAL' if o['identical'] else 'DIFFERENT'}")
     if h.config.sigma:
         conv = np.flatnonzero(h.decoded.converging)
@@ -121,5 +162,5 @@ def summary(h: HilRun, out=None) -> Dict[str, object]:
             "node_counters": st.node_counters, "fw_counters": st.fw_counters, "health_counts": hc,
             "offline": h.offline, "wall_s": st.wall, "lifetimes": st.lifetimes,
             "latency_ms": None if pc is None else dict(zip(("p50", "p99", "max"), pc)),
-            "log": h.log_path}
+            "log": h.log_path, **(innov or {})}
 

@@ -7,6 +7,8 @@ import errno
 import json
 import sys
 
+import numpy as np
+
 from tvid.bus.hil import run
 from tvid.bus.stream import FAULTS, parse_fault
 from tvid.bus.summary import summary
@@ -46,6 +48,31 @@ def _picked(args, setting):
     return [names[n] for n in dict.fromkeys(args.pick)]
 
 
+def _innov_config(args, T: float):
+    """``--innov-dir`` (repeatable) and its settings as a tvid.Innovation, None without it."""
+    from tvid.lib.innov import DIRS_MAX, INNOV_DEFAULTS, Innovation
+    if not args.innov_dir:
+        if args.innov_threshold is not None or args.innov_dwell is not None:
+            raise CliError("--innov-threshold / --innov-dwell need the innovation detector: give --innov-dir")
+        return None
+    if len(args.innov_dir) > DIRS_MAX:
+        raise CliError(f"--innov-dir: at most {DIRS_MAX} directions, got {len(args.innov_dir)}")
+    dirs = []
+    for spec in args.innov_dir:
+        try:
+            d = tuple(float(x) for x in spec.split(","))
+        except ValueError:
+            d = ()
+        if len(d) != 4 or not all(np.isfinite(d)) or not any(d):
+            raise CliError(f"--innov-dir: need four numbers A1,A2,B0,B1, finite and not all 0, got {spec!r}")
+        dirs.append(d)
+    dwell = INNOV_DEFAULTS["dwell"] if args.innov_dwell is None else int(round(args.innov_dwell / T))
+    threshold = INNOV_DEFAULTS["threshold"] if args.innov_threshold is None else args.innov_threshold
+    if dwell < 1 or not threshold > 0:
+        raise CliError("--innov-dwell must be at least one sample and --innov-threshold > 0")
+    return Innovation(directions=tuple(dirs), threshold=threshold, dwell=dwell)
+
+
 def _hil_config(args) -> Config:
     centres = {}
     if args.centre_ke is not None:
@@ -68,9 +95,13 @@ def _hil_config(args) -> Config:
                        "fixed centres; TL's is their ratio)")
     dets = (detectors_from_args(args, methods, centres) if setting is None else
             [setting.detector(m, p, centres.get(p, 0.0) if DetectorKind.from_method(m).fixed_centre else 0.0) for m, p in keys])
+    if args.retrieve_every < 1:
+        raise CliError(f"--retrieve-every: need a whole number >= 1, got {args.retrieve_every}")
+    if args.retrieve_every > 1:
+        dets = []                       # a sparse retrieval serves no parameter detector
     return Config(lam=args.lam, p0=args.p0, nk=args.nk, t_start=args.t_start, T=args.T,
                   trace_max=args.trace_max, input_limit=args.input_limit, detect_from=args.detect_from,
-                  detectors=dets,
+                  detectors=dets, innov=_innov_config(args, args.T), retrieve_every=args.retrieve_every,
                   sigma=args.sigma or args.sigma_level is not None or any(d.gate for d in dets),
                   **({} if args.sigma_level is None else {"sigma_level": args.sigma_level}))
 
@@ -178,6 +209,19 @@ def add_parser(subparsers) -> None:
                          "frames per burst) and the Converging flag; compared with the offline run too")
     eg.add_argument("--sigma-level", type=float, default=None, metavar="X",
                     help="converging while a watched sd exceeds X |p| (default: libtvid's 0.2); implies --sigma")
+    ig = h.add_argument_group("innovation detector (libtvid tvid_innov.h; tvid-fw --innov-*)")
+    ig.add_argument("--innov-dir", action="append", default=[], metavar="A1,A2,B0,B1",
+                    help="a direction of theta (a1 a2 b0 b1) the score test looks along; repeatable; "
+                         "switches the detector on: the firmware then sends AscInnovation (the "
+                         "statistic T) and AscVerdict (its flags and the bank's verdict), compared "
+                         "with the offline pipeline too")
+    ig.add_argument("--innov-threshold", type=float, metavar="X",
+                    help="threshold on T, in units of its own sd (default: libtvid's 6)")
+    ig.add_argument("--innov-dwell", type=float, metavar="S",
+                    help="T above the threshold this long confirms (default: libtvid's 50 samples)")
+    ig.add_argument("--retrieve-every", type=int, default=1, metavar="N",
+                    help="tvid-fw --retrieve-every: Ke .. omega_nm retrieved on every N-th estimating "
+                         "sample only; N > 1 leaves the parameter detectors out (default: %(default)s)")
     tg = h.add_argument_group("detection method")
     tg.add_argument("--method", nargs="+", choices=("MA", "TICA"), default=None,
                     help="detector bank of the firmware (default: MA, as tvid-fw's default)")

@@ -14,7 +14,7 @@ def _monitor_source(args):
     if args.replay:
         return can.LogReader(args.replay), None
     proto = Protocol(id_base=args.id_base)
-    flt = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in proto.output_ids]
+    flt = [{"can_id": i, "can_mask": 0x7FF, "extended": False} for i in proto.all_output_ids]
     bus = can.Bus(interface="socketcan", channel=args.bus, can_filters=flt)
     return None, bus
 
@@ -45,6 +45,13 @@ def _cmd_monitor(args) -> int:
                if fl else "raw - confirmed -")
         st = proto.state_name(health.state)
         rate = state["bursts"] / max(time.monotonic() - t_start, 1e-9)
+        v = last.get("verdict")
+        if v is not None:          # tvid-fw --innov-dir: T, its bits (Valid Raw Confirmed), the verdict
+            vf = Protocol.verdict_fields(v)
+            t = f"T {last['innov_stat']:.3g}" if vf["innov_valid"] and "innov_stat" in last else "T -"
+            bits = "".join(c if vf[k] else "-" for c, k in (("V", "innov_valid"), ("R", "innov_raw"),
+                                                           ("C", "innov_confirmed")))
+            det += f"  {t} {bits} verdict {proto.source_name(vf['source'])}"
         return (f"code {last.get('code', '-'):>3}  {vals}  {det}  {st}  rejected {hc['rejected']} lost "
                 f"{hc['lost']} dup {hc['duplicates']}  {state['bursts']} bursts ({rate:.0f}/s)")
 
@@ -71,8 +78,8 @@ def _cmd_monitor(args) -> int:
             last["code"] = o.code
             if o.value is not None:
                 last[o.kind] = o.value
-            elif o.kind == "detection":
-                last["detection"] = o.bits
+            elif o.kind in ("detection", "verdict"):
+                last[o.kind] = o.bits
             elif o.kind == "health":
                 state["bursts"] += 1
                 health.update(o.bits)
@@ -103,7 +110,10 @@ def add_parser(subparsers) -> None:
                               description="Decode the firmware's output frames on a SocketCAN bus "
                                           "(or in a recorded candump log) and show Ke, Kedot, "
                                           "zeta_nm, omega_nm, the detection bits, the estimator "
-                                          "state and the health counters as they change.")
+                                          "state and the health counters as they change; with the "
+                                          "innovation detector (tvid-fw --innov-dir) also its "
+                                          "statistic T, its valid/raw/confirmed bits (VRC) and the "
+                                          "verdict's source.")
     m.add_argument("--bus", default="vcan0", metavar="IFNAME", help="SocketCAN interface (default: %(default)s)")
     m.add_argument("--replay", metavar="LOG", help="read a recorded log instead of a bus (any python-can log format)")
     m.add_argument("--id-base", type=int, default=200, help="identifier base of the firmware (default: %(default)s)")
