@@ -400,9 +400,9 @@ static bool verdict_ok(uint8_t innov, uint8_t source, uint8_t flags)
 {
     const bool detected = (flags & TVID_CAN_VERDICT_DETECTED) != 0U;
     const bool now = (flags & TVID_CAN_VERDICT_NOW) != 0U;
-    const bool defined = (source < TVID_CAN_SOURCE_DETECTORS) || (source == TVID_CAN_SOURCE_INNOV) ||
-                         (source == TVID_CAN_SOURCE_NONE);
-    return defined && ((source == TVID_CAN_SOURCE_NONE) == !detected) &&
+    const bool none = source == TVID_CAN_SOURCE_NONE;
+    const bool defined = (source < TVID_CAN_SOURCE_DETECTORS) || (source == TVID_CAN_SOURCE_INNOV) || none;
+    return defined && ((none && !detected) || (!none && detected)) &&
            ((source != TVID_CAN_SOURCE_INNOV) || ((innov & TVID_CAN_INNOV_CONFIRMED) != 0U)) &&
            ((flags & (uint8_t)~TVID_CAN_VERDICT_DEFINED) == 0U) && (!now || detected);
 }
