@@ -275,14 +275,14 @@ int fw_innov_apply(const fw_innov_t *o, tvid_pipeline_config_t *p)
     {
         rc = fw_usage_error("%s needs the innovation detector: give its directions with --innov-dir", o->first_other);
     }
+    else if ((o->n_dirs > 0U) && (TVID_WITH_INNOV == 0))
+    {
+        rc = fw_usage_error("%s", "--innov-dir: this libtvid is built without the innovation detector (TVID_INNOV=OFF)");
+    }
     else if (o->n_dirs > 0U)
     {
-#if TVID_WITH_INNOV
         p->innov_enabled = true;
         rc = apply_detector(o, p, &p->innov);
-#else
-        rc = fw_usage_error("%s", "--innov-dir: this libtvid is built without the innovation detector (TVID_INNOV=OFF)");
-#endif
     }
     else
     {

@@ -6,7 +6,7 @@
 # --reorder 2 checks the end of input (tvid_node_finish). When can-utils is
 # installed, its log2long must read the output back (an independent parser).
 # Usage: cmake -DFW=<tvid-fw> -DDATA=<testdata dir> -DOUT=<scratch dir> [-DSCALE_FREE=ON|OFF]
-#        -P test_pipe.cmake  (SCALE_FREE: the build's TVID_SCALE_FREE, default ON)
+#        [-DINNOV=ON|OFF] -P test_pipe.cmake  (the build's TVID_SCALE_FREE, TVID_INNOV; default ON)
 file(MAKE_DIRECTORY ${OUT})
 
 execute_process(COMMAND ${FW} --bus pipe
@@ -70,6 +70,12 @@ execute_process(COMMAND ${FW} --bus pipe --innov-dir 0,0,1,-1 --innov-dir 1,0,0,
 file(STRINGS ${OUT}/innov.out innov_lines)
 list(LENGTH innov_lines n)
 file(READ ${OUT}/innov.err err)
+if(DEFINED INNOV AND NOT INNOV)   # a build without the detector refuses the option, naming why
+    string(FIND "${err}" "built without the innovation detector (TVID_INNOV=OFF)" at)
+    if(NOT rc EQUAL 2 OR at LESS 0)
+        message(FATAL_ERROR "--innov-dir without TVID_INNOV: rc ${rc} (want 2):\n${err}")
+    endif()
+else()
 string(FIND "${err}" "innovation detector on, 2 direction(s), threshold 4, dwell 25 samples" at)
 if(NOT rc EQUAL 0 OR NOT n EQUAL 32 OR at LESS 0)
     message(FATAL_ERROR "--innov-dir: rc ${rc}, ${n} lines (want 32):\n${err}")
@@ -104,6 +110,7 @@ foreach(case "--innov-threshold;3|--innov-threshold needs the innovation detecto
         message(FATAL_ERROR "tvid-fw ${args}: exit ${rc} (want 2), stderr lacks '${want}':\n${err}")
     endif()
 endforeach()
+endif()
 
 # The command line: --help succeeds, a bad flag or value is a usage error (2).
 execute_process(COMMAND ${FW} --help OUTPUT_VARIABLE help RESULT_VARIABLE rc)

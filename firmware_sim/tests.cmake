@@ -22,6 +22,7 @@ set_tests_properties(fw_port PROPERTIES TIMEOUT 60 LABELS "firmware")
 add_test(NAME fw_pipe
          COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:tvid-fw> -DDATA=${TVID_FW_DIR}/testdata
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/fw_pipe -DSCALE_FREE=${TVID_SCALE_FREE}
+                 -DINNOV=${TVID_INNOV}
                  -P ${TVID_FW_DIR}/test_pipe.cmake)
 set_tests_properties(fw_pipe PROPERTIES TIMEOUT 60 LABELS "firmware")
 
