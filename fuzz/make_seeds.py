@@ -10,7 +10,8 @@ Seeds follow each harness's input format (see the comments at the top of fuzz_*.
   detector  every kind and side on a Kedot-like trace with a step, with invalid samples
   d2c       the d2c test vectors of the target run (docs/DESIGN.md vector, every domain failure)
   innov     the innovation detector with short bins on the recorded run, one direction and a bank
-  can       one valid frame of each of the 8 messages, and one per decoder rejection
+  can       one valid frame of each kind of message (the innovation and verdict frames too),
+            and one per decoder rejection
   node      frame sequences for the bus node: in order, a reorder tail at the end of input,
             loss runs (bridged, gap), every rejection and foreign frames, timeout and
             past-code resyncs, R = 16 with finish() in between, the health guard, an id base
@@ -80,6 +81,9 @@ def node_seeds():
 
     out = {}
     out["node/in-order"] = config() + b"".join(sample(k, k % 3 == 1) for k in range(600))
+    # an odd start's bit 1 switches the innovation detector on (fuzz_node.c), bit 0 the sigmas
+    out["node/innov"] = config(start=22) + b"".join(sample(k) for k in range(600))
+    out["node/innov-sigma"] = config(start=23) + b"".join(sample(k) for k in range(600))
     seq = b"".join(sample(k) for k in range(60))
     seq += fr(E, 60, 5) + sample(61) + sample(62)          # 60 incomplete, 61 and 62 wait (R = 3)
     out["node/reorder-tail"] = config(reorder=3) + seq      # the end of input resolves them
@@ -196,6 +200,11 @@ def main() -> int:
     files["can/wrong-node"] = frame(15, 16, bytes([1, 0, 0, 0]), node=99)
     files["can/reserved-bit"] = frame(14, 16, bytes([0, 0, 0, 0x80]))
     files["can/bad-state"] = frame(15, 16, bytes([9, 0, 0, 0]))
+    files["can/float-20"] = frame(20, 2, f32(6.5))                        # AscInnovation
+    files["can/verdict"] = frame(21, 16, bytes([0x0F, 1, 0x80, 0x07]))   # confirmed now, innov verdict
+    files["can/verdict-none"] = frame(21, 16, bytes([0x01, 0, 0xFF, 0x04]))
+    files["can/verdict-raw-invalid"] = frame(21, 16, bytes([0x02, 0, 0xFF, 0]))   # a rule broken
+    files["can/verdict-reserved"] = frame(21, 16, bytes([0x10, 0, 0xFF, 0]))
     files.update(node_seeds())
     for name, data in files.items():
         p = corpus / name
