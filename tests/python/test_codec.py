@@ -509,3 +509,38 @@ def test_candump_lines_round_trip():
         m = parse_line(line.rstrip("\n").encode())
         assert (m.arbitration_id, bytes(m.data), m.is_extended_id) == (ident, data, ext)
         assert line.startswith("(1700000000.123456) vcan0 ") and m.timestamp == 1700000000.123456
+
+
+def test_verdict_fields_and_source_names_match_cantools(db):
+    """tvid.bus.protocol's fast path for AscVerdict (and its AscInnovation kind) against cantools'
+    decoding of the DBC; the source names from the DBC's value table; the ids a monitor passes;
+    the bus load with the optional frames."""
+    from tvid.bus.protocol import SOURCE_INNOV, SOURCE_NONE, Protocol
+    proto = Protocol()
+    m = db.get_message_by_name("AscVerdict")
+    rng = random.Random(11)
+    for _ in range(200):
+        sig = {**header(ASC, 16, rng.randint(0, 255)), "InnovDirection": rng.randint(0, 7),
+               "VerdictSource": rng.choice([0, 5, 7, 128, 255])}
+        sig.update({n: rng.randint(0, 1) for n in VERDICT_INNOV + VERDICT_FLAGS})
+        data = m.encode(sig, strict=False)
+        f = Protocol.verdict_fields(int.from_bytes(data[4:], "big"))
+        names = dict(zip(VERDICT_INNOV + VERDICT_FLAGS, ("innov_valid", "innov_raw", "innov_confirmed",
+                                                          "innov_confirmed_now", "detected", "detected_now",
+                                                          "retrieved")))
+        assert all(f[k] == sig[n] for n, k in names.items())
+        assert (f["direction"], f["source"]) == (sig["InnovDirection"], sig["VerdictSource"])
+        o = proto.decode_output(221, data)
+        assert o.kind == "verdict" and o.value is None and o.code == sig["MessageCode"]
+    t = db.get_message_by_name("AscInnovation").encode({**header(ASC, 2, 4), "innov_stat": 7.25})
+    o = proto.decode_output(220, t)
+    assert (o.kind, o.value, o.code) == ("innov_stat", 7.25, 4)
+    assert (SOURCE_INNOV, SOURCE_NONE) == (128, 255)
+    assert proto.source_name(SOURCE_INNOV) == "Innovation" and proto.source_name(SOURCE_NONE) == "None"
+    assert proto.source_name(1, ["MA-Ke", "MA-Kedot"]) == "MA-Kedot" and proto.source_name(3) == "Detector3"
+    assert proto.source_name(None) == "-"
+    assert set(proto.all_output_ids) == set(range(210, 222)) and set(proto.output_ids) == set(range(210, 216))
+    per = 135 * 100 / 1e6
+    assert proto.bus_load() == pytest.approx(8 * per)
+    assert proto.bus_load(innov=True) == pytest.approx(10 * per)
+    assert proto.bus_load(ft=True, sigma=True, innov=True) == pytest.approx(15 * per)
