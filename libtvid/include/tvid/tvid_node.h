@@ -23,8 +23,9 @@
  *   Kedot, zeta_nm, omega_nm, detection, health; tvid_can.h; with the pipeline's uncertainty
  *   enabled also the four sigma frames, before detection, and the Converging flag; with its
  *   innovation detector enabled also the innovation statistic and the verdict frame, after the
- *   sigmas and before detection: tvid_node_burst_len() frames) per processed sample, plus an extra health frame whenever a carried counter has advanced
- *   by TVID_NODE_HEALTH_GUARD since the last one.
+ *   sigmas and before detection: tvid_node_burst_len() frames) per processed sample, plus an
+ *   extra health frame whenever a carried counter has advanced by TVID_NODE_HEALTH_GUARD since
+ *   the last one.
  *
  * With no loss the pipeline sees exactly the received samples: the outputs are
  * bit-identical to tvid_pipeline_step() on the same inputs. With cfg.ft false
