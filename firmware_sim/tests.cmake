@@ -2,7 +2,8 @@
 # firmware_sim tests, included from tests/c/CMakeLists.txt (the node itself, tvid_node.c, is
 # tested by tests/c/test_node.c as part of libtvid):
 # - fw_port: the pipe port's candump parser and bad-line count (tests/c/test_port.c);
-# - fw_pipe: tvid-fw --bus pipe on a small candump log, output lines checked;
+# - fw_pipe: tvid-fw --bus pipe on a small candump log, output lines checked (the default, the
+#   innovation detector's burst), its usage errors;
 # - fw_signal: lock-step burst on an open stdin, clean stop on SIGTERM / SIGINT.
 set(TVID_FW_DIR ${PROJECT_SOURCE_DIR}/firmware_sim)
 
@@ -21,6 +22,7 @@ set_tests_properties(fw_port PROPERTIES TIMEOUT 60 LABELS "firmware")
 add_test(NAME fw_pipe
          COMMAND ${CMAKE_COMMAND} -DFW=$<TARGET_FILE:tvid-fw> -DDATA=${TVID_FW_DIR}/testdata
                  -DOUT=${CMAKE_CURRENT_BINARY_DIR}/fw_pipe -DSCALE_FREE=${TVID_SCALE_FREE}
+                 -DINNOV=${TVID_INNOV}
                  -P ${TVID_FW_DIR}/test_pipe.cmake)
 set_tests_properties(fw_pipe PROPERTIES TIMEOUT 60 LABELS "firmware")
 
