@@ -230,12 +230,40 @@ static void check_sigma(const tvid_pipeline_output_t *o, bool enabled)
     FUZZ_ASSERT(!enabled || o->estimating || o->converging);
 }
 
-static void check_params(const tvid_pipeline_output_t *o)
+/* The verdict names a configured stage that has confirmed, no later than this sample; the
+ * innovation detector's output is readable exactly when it is configured. */
+static void check_verdict(const tvid_pipeline_output_t *o, const tvid_pipeline_config_t *cfg)
+{
+    tvid_verdict_t v;
+    tvid_innov_output_t io;
+    FUZZ_ASSERT(tvid_pipeline_verdict(&pl, &v) == TVID_OK);
+    const tvid_status_t si = tvid_pipeline_innov(&pl, &io);
+    FUZZ_ASSERT((si == TVID_OK) == cfg->innov_enabled);
+    if (v.detected)
+    {
+        FUZZ_ASSERT(v.confirmation <= o->k);
+        FUZZ_ASSERT((v.source < cfg->n_detectors) || ((v.source == (uint8_t)TVID_VERDICT_INNOV) && cfg->innov_enabled));
+        FUZZ_ASSERT((v.source == (uint8_t)TVID_VERDICT_INNOV)
+                        ? (io.detected && (io.confirmation == v.confirmation))
+                        : (pl.det[v.source].confirmed && (pl.det[v.source].confirmation == v.confirmation)));
+    }
+    else
+    {
+        for (uint32_t j = 0U; j < cfg->n_detectors; j++)
+        {
+            FUZZ_ASSERT(!pl.det[j].confirmed);
+        }
+        FUZZ_ASSERT(!cfg->innov_enabled || !io.detected);
+    }
+}
+
+static void check_params(const tvid_pipeline_output_t *o, uint32_t retrieve_every)
 {
     const tvid_d2c_t *d = &o->params;
     FUZZ_ASSERT(isfinite(d->a1c) && isfinite(d->a2c) && isfinite(d->b0c) && isfinite(d->b1c));
     FUZZ_ASSERT(isfinite(d->ke) && isfinite(d->kedot) && isfinite(d->zeta) && isfinite(d->omega));
-    if (!o->estimating)
+    FUZZ_ASSERT(o->retrieved == (o->estimating && ((o->k % retrieve_every) == 0U)));
+    if (!o->retrieved) /* not estimating, or between two sparse retrievals */
     {
         FUZZ_ASSERT(d->valid == 0U && o->d2c_status == TVID_OK && all_zero(d));
         return;
@@ -345,7 +373,8 @@ int LLVMFuzzerTestOneInput(const uint8_t *data, size_t size)
         {
             FUZZ_ASSERT(isfinite(o.theta[i]));
         }
-        check_params(&o);
+        check_params(&o, cfg.retrieve_every);
+        check_verdict(&o, &cfg);
         check_sigma(&o, cfg.sigma.enabled);
         for (uint32_t j = 0U; j < (uint32_t)TVID_DETECTORS_MAX; j++)
         {
