@@ -242,6 +242,15 @@ static void test_verdict(void)
             CHECK(first < (CHANGE_K + 1500U));
         }
     }
+    /* the invariant check sees the innovation detector: its own invariants, its lock-step */
+    pl.inn.k++;
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_ERR_INVARIANT);
+    pl.inn.k--;
+    const tvid_real_t decay = pl.inn.decay;
+    pl.inn.decay = (tvid_real_t)2.0;
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_ERR_INVARIANT);
+    pl.inn.decay = decay;
+    CHECK_STATUS(tvid_pipeline_check(&pl), TVID_OK);
     tvid_pipeline_reset(&pl); /* the verdict goes with the stages' detections */
     tvid_verdict_t v;
     CHECK_STATUS(tvid_pipeline_verdict(&pl, &v), TVID_OK);
