@@ -17,13 +17,14 @@ KEY = "test-key"
 
 
 class LabServer:
-    def __init__(self, out_dir, plan=None, config=None, rest=0.0):
+    def __init__(self, out_dir, plan=None, config=None, rest=0.0, make_bank=None):
+        """``make_bank``: each run's estimator (default: in-process pipelines of ``config``)."""
         self.config = config or Config()
         cfgs = bank_configs(self.config)
         self.logs = []
         self.session = LabSession(plan or session_plan(1, ["TI"], 0, 1), str(out_dir),
-                                  lambda: [make_pipeline(c, "double") for c in cfgs], {"test": True},
-                                  rest=rest, log=self.logs.append)
+                                  make_bank or (lambda: [make_pipeline(c, "double") for c in cfgs]),
+                                  {"test": True}, rest=rest, log=self.logs.append)
         self.server, sock = make_server(build_app(self.session, KEY), "127.0.0.1", 0)
         self.port = sock.getsockname()[1]
         self.thread = threading.Thread(target=lambda: asyncio.run(self.server.serve(sockets=[sock])),

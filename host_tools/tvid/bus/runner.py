@@ -23,7 +23,7 @@ from tvid.bus.stream import Fault, TxFrame
 from tvid.lib.node import Node
 from tvid.lib.pipeline import Config
 
-__all__ = ["StreamResult", "run_stream", "counters_add", "T_DEFAULT"]
+__all__ = ["StreamResult", "StreamRunner", "run_stream", "counters_add", "T_DEFAULT"]
 
 T_DEFAULT = 0.01
 
@@ -326,3 +326,8 @@ def run_stream(link: Link, proto: Protocol, slots: List[List[TxFrame]], *, confi
     config = config if config is not None else Config()
     return _Runner(link, proto, slots, config, reorder, max_hold, gap_timeout, mode, window, events, log,
                    T, timeout, progress, ft).run(close)
+
+
+# The runner fed one slot at a time as the samples are made (tvid.bus.live.LiveStream): the
+# same state and steps as run_stream's.
+StreamRunner = _Runner

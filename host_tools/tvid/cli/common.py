@@ -6,6 +6,7 @@ imports another's."""
 from __future__ import annotations
 
 import argparse
+import errno
 import json
 from dataclasses import replace
 from typing import Dict, List, Sequence, Tuple
@@ -194,6 +195,15 @@ def make_pipeline(config: Config, precision: str) -> Pipeline:
         bad = _culprits(config, precision)
         hint = f" (rejected: {'; '.join(bad)})" if bad else ""
         raise CliError(f"invalid hyperparameters: {exc}{hint}") from None
+
+
+def bus_error_hint(exc: BaseException, bus: str) -> str:
+    """What to do about a bus that cannot be opened (no SocketCAN in the kernel, no interface)."""
+    if getattr(exc, "errno", None) == errno.EAFNOSUPPORT:
+        return " (this kernel has no SocketCAN: use --bus pipe, or tests/hil/run_hil.py's VM; see HIL.md)"
+    if getattr(exc, "errno", None) == errno.ENODEV:
+        return f" (no interface {bus}: modprobe vcan; ip link add dev {bus} type vcan; ip link set up {bus})"
+    return ""
 
 
 def check_time_options(args) -> None:

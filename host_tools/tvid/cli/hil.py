@@ -3,14 +3,14 @@
 from __future__ import annotations
 
 import argparse
-import errno
 import json
 import sys
 
 from tvid.bus.hil import run
 from tvid.bus.stream import FAULTS, parse_fault
 from tvid.bus.summary import summary
-from tvid.cli.common import DETECTED_PARAMS, CliError, add_detector_args, detectors_from_args, setting_from_args
+from tvid.cli.common import (DETECTED_PARAMS, CliError, add_detector_args, bus_error_hint, detectors_from_args,
+                             setting_from_args)
 from tvid.lib.pipeline import DETECTORS_MAX, Config, DetectorKind
 from tvid.sim.plant import Scenario
 
@@ -96,12 +96,7 @@ def _cmd_hil(args) -> int:
     except FileNotFoundError as exc:
         raise CliError(str(exc)) from None
     except (RuntimeError, OSError) as exc:
-        hint = ""
-        if getattr(exc, "errno", None) == errno.EAFNOSUPPORT:
-            hint = " (this kernel has no SocketCAN: use --bus pipe, or tests/hil/run_hil.py's VM; see HIL.md)"
-        elif getattr(exc, "errno", None) == errno.ENODEV:
-            hint = f" (no interface {args.bus}: modprobe vcan; ip link add dev {args.bus} type vcan; ip link set up {args.bus})"
-        raise CliError(f"hil run over {args.bus} failed: {exc}{hint}") from None
+        raise CliError(f"hil run over {args.bus} failed: {exc}{bus_error_hint(exc, args.bus)}") from None
     finally:
         done()
     info = summary(h)

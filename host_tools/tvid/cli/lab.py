@@ -7,7 +7,7 @@ import secrets
 from datetime import datetime, timezone
 
 from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args, bank_config,
-                             bank_configs, check_time_options, make_pipeline, setting_from_args)
+                             bank_configs, bus_error_hint, check_time_options, make_pipeline, setting_from_args)
 from tvid.lab.protocol import LAB_CONDITIONS, RUN_INS, session_plan
 
 
@@ -28,6 +28,9 @@ def add_parser(sub) -> None:
                     "press, device, timing; incomplete runs marked), readable by tvid identify and "
                     "scored by tvid score. The clock's jitter, late and missed samples, the page's "
                     "frame times and input-to-display delay are printed after each run. "
+                    "With --bus pipe|IFNAME every sample goes through the firmware simulator "
+                    "tvid-fw instead, exactly as tvid hil runs it, and the estimates and detections "
+                    "shown and recorded are those of its published frames. "
                     "--bench S times the server's loop without a browser instead.")
     g = p.add_argument_group("server")
     g.add_argument("--host", default="127.0.0.1",
@@ -36,6 +39,24 @@ def add_parser(sub) -> None:
     g.add_argument("--port", type=int, default=8022, help="TCP port (default: %(default)s)")
     g.add_argument("--experimenter-key", metavar="KEY",
                    help="the session key of the experimenter's page and socket (default: a random one, printed)")
+    g.add_argument("--realtime", action="store_true",
+                   help="real-time scheduling for the sample clock: SCHED_FIFO, memory locked "
+                        "(mlockall), optionally pinned to --cpu; each step that is not permitted "
+                        "is skipped and said so in one line (needs root or CAP_SYS_NICE)")
+    g.add_argument("--rt-priority", type=int, default=None, metavar="P",
+                   help="with --realtime: the SCHED_FIFO priority, 1-99 (default: 50)")
+    g.add_argument("--cpu", type=int, nargs="+", metavar="N",
+                   help="with --realtime: run on these CPUs only (sched_setaffinity)")
+    b = p.add_argument_group("the firmware in the loop")
+    b.add_argument("--bus", metavar="pipe|IFNAME",
+                   help="send every sample to tvid-fw and show and record the estimates of its "
+                        "frames: pipe (tvid-fw --bus pipe, python-can interface tvid-pipe) or a "
+                        "SocketCAN interface such as vcan0, as tvid hil --bus (one firmware per run; "
+                        "e, u, ft as float32 frames; at most the firmware's bank of detectors; "
+                        "each run's frames both ways recorded as LABEL.candump). Default: libtvid "
+                        "in this process")
+    b.add_argument("--fw", metavar="PATH", help="tvid-fw binary (default: as tvid hil finds it: $TVID_FW, "
+                   "$TVID_BUILD_DIR/firmware_sim/tvid-fw, build/firmware_sim/tvid-fw, PATH)")
     s = p.add_argument_group("session protocol")
     s.add_argument("--out-dir", metavar="DIR",
                    help="where the runs are recorded (default: out/lab/<UTC date-time>)")
@@ -77,18 +98,64 @@ def _bench_browser(args) -> int:
     return EXIT_OK
 
 
+def _firmware_bank(args, config, cfgs):
+    """The factory of tvid-fw banks of ``--bus``, its configuration checked now (not at the
+    first run): the firmware's build, bank size and options, its binary, the interface."""
+    from tvid.bus.firmware import find_firmware, fw_args_from_config
+    from tvid.lab.estimators import FirmwareBank
+    from tvid.lib.pipeline import DETECTORS_MAX
+
+    if args.precision != "double":
+        raise CliError("--bus: tvid-fw runs libtvid's double build; --precision float is in-process only")
+    if len(cfgs) > 1:
+        raise CliError(f"--bus: the firmware's bank holds at most {DETECTORS_MAX} detectors, "
+                       f"the options give {len(config.detectors)}")
+    try:
+        fw_args_from_config(config, ft=True)
+        fw = str(find_firmware(args.fw))
+    except (ValueError, FileNotFoundError) as exc:
+        raise CliError(f"--bus: {exc}") from None
+    if args.bus != "pipe":                      # SocketCAN: the interface must exist now
+        import socket
+        try:
+            with socket.socket(socket.AF_CAN, socket.SOCK_RAW, socket.CAN_RAW) as sk:
+                sk.bind((args.bus,))
+        except (OSError, AttributeError) as exc:
+            raise CliError(f"--bus {args.bus}: cannot open the interface: {exc}"
+                           f"{bus_error_hint(exc, args.bus)}") from None
+    return lambda: FirmwareBank(args.bus, cfgs[0], fw)
+
+
+def _realtime(args) -> list:
+    """--realtime: enter it and say in one line what was granted; [] without it."""
+    if not args.realtime:
+        if args.cpu or args.rt_priority is not None:
+            raise CliError("--cpu and --rt-priority go with --realtime")
+        return []
+    from tvid.lab.realtime import DEFAULT_PRIORITY, enter_realtime
+    try:
+        _, notes = enter_realtime(DEFAULT_PRIORITY if args.rt_priority is None else args.rt_priority, args.cpu)
+    except ValueError as exc:
+        raise CliError(f"--rt-priority: {exc}") from None
+    print(f"tvid lab: real-time: {'; '.join(notes)}", flush=True)
+    return notes
+
+
 def run(args) -> int:
     check_time_options(args)
     config = bank_config(args, setting_from_args(args))
     cfgs = bank_configs(config)
     for c in cfgs:
         make_pipeline(c, args.precision)          # an invalid configuration is reported now
-    make = lambda: [make_pipeline(c, args.precision) for c in cfgs]  # noqa: E731
+    if args.bus is not None:
+        make = _firmware_bank(args, config, cfgs)
+    else:
+        make = lambda: [make_pipeline(c, args.precision) for c in cfgs]  # noqa: E731
     if args.bench is not None:
         from tvid.lab.bench import bench
         if not args.bench > 0:
             raise CliError(f"--bench needs a positive duration, got {args.bench:g}")
-        bench(args.bench, make, config.T)
+        bench(args.bench, make, config.T, _realtime(args))
         return EXIT_OK
     if args.bench_browser is not None:
         return _bench_browser(args)
@@ -106,10 +173,12 @@ def run(args) -> int:
     except ImportError as exc:
         raise CliError(f"tvid lab needs the lab extra (pip install 'tvid[lab]'): {exc}") from None
     out = args.out_dir or os.path.join("out", "lab", datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
-    info = {"precision": args.precision, "sigma": config.sigma, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
+    info = {"estimates": "in-process" if args.bus is None else f"tvid-fw over {args.bus}", "bus": args.bus,
+            "precision": args.precision, "sigma": config.sigma, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
             "detect_from": config.detect_from, "settings": args.settings,
             "detectors": [{"name": d.name, "delta": d.delta, "dT": d.dT, "n_s": d.n_s, "side": d.side,
                            "centre": d.centre, "h": d.h, "gate": d.gate} for d in config.detectors]}
+    _realtime(args)
     session = LabSession(plan, out, make, info, T=config.T, rest=args.rest, log=lambda m: print(m, flush=True))
     key = args.experimenter_key or secrets.token_urlsafe(12)
     try:

@@ -1,12 +1,12 @@
 # SPDX-License-Identifier: MIT
-"""One lab run, sample by sample: the vehicle, the stick as last received, the live libtvid
-pipeline bank, and everything recorded (the run's truth and the live estimates).
+"""One lab run, sample by sample: the vehicle, the stick as last received, the live estimator
+bank, and everything recorded (the run's truth and the live estimates).
 
-The server's clock calls :meth:`LiveRun.sample` once per sample; the pipelines are the
-configuration ``tvid identify`` builds from the same options (a bank larger than libtvid's
-TVID_DETECTORS_MAX runs as several pipelines of one estimator configuration, as identify's
-``run_bank``), stepped with ``(e, u, ft)`` of each sample, so that identifying the recorded
-run offline gives the same estimates bit for bit.
+The server's clock calls :meth:`LiveRun.sample` once per sample. The estimates come from the
+run's bank (:mod:`tvid.lab.estimators`): by default the pipelines ``tvid identify`` builds from
+the same options, stepped with ``(e, u, ft)`` of each sample, so that identifying the recorded
+run offline gives the same estimates bit for bit; with ``tvid lab --bus`` the firmware's
+published frames, filled in as they come back (:meth:`LiveRun.put`).
 """
 from __future__ import annotations
 
@@ -17,9 +17,9 @@ from typing import Callable, Dict, List, Optional, Sequence
 import numpy as np
 
 from tvid.lab.clock import LATE_S, lateness_stats, quantiles_ms
+from tvid.lab.estimators import InProcessBank
 from tvid.lab.protocol import RunPlan
 from tvid.lab.vehicle import Vehicle
-from tvid.lib.pipeline import Pipeline
 
 __all__ = ["LiveRun", "STICK_GAIN"]
 
@@ -27,19 +27,20 @@ STICK_GAIN = 0.4    # u [stick units] at full deflection: Kc = 90 then gives 36 
 
 
 class LiveRun:
-    """The state of one run; ``pipelines`` is the live bank (fresh, one estimator configuration)."""
+    """The state of one run; ``bank`` is its live estimator (:mod:`tvid.lab.estimators`, fresh
+    for the run), or a list of pipelines (one estimator configuration) run in this process."""
 
-    def __init__(self, plan: RunPlan, pipelines: Sequence[Pipeline], T: float = 0.01):
-        if not pipelines:
-            raise ValueError("a run needs at least one pipeline")
+    def __init__(self, plan: RunPlan, bank, T: float = 0.01):
+        if isinstance(bank, (list, tuple)):
+            bank = InProcessBank(bank)
         self.plan, self.T = plan, float(T)
         self.vehicle = Vehicle(plan.condition, plan.run_in, T)
-        self.pipelines = list(pipelines)
-        self.detectors = [d for pl in self.pipelines for d in pl.config.detectors]
+        self.bank = bank
+        self.detectors = list(bank.detectors)
         n, nd = self.vehicle.n, len(self.detectors)
         self.cols = {c: np.full(n, np.nan) for c in ("t", "ft", "e", "u", "y", "kc", "wc", "Ke_live",
                                                     "Kedot_live", "lateness")}
-        self.sigma = bool(self.pipelines[0].config.sigma)     # the uncertainty of Ke, Kedot is computed
+        self.sigma = bool(bank.sigma)     # the uncertainty of Ke, Kedot is computed
         if self.sigma:
             self.cols.update({c: np.full(n, np.nan) for c in ("sigma_Ke_live", "sigma_Kedot_live")})
         self.converging = np.zeros(n, dtype=bool)
@@ -53,8 +54,10 @@ class LiveRun:
         self.frames: List[float] = []
         self.delays: List[float] = []
         self.k = 0
+        self.known = 0                  # samples whose estimates are in (the firmware's come back later)
         self.started_wall = time.time()
         self.end_reason: Optional[str] = None
+        self.notes: List[str] = []      # what went wrong beside the samples (the bus's end)
 
     @property
     def n(self) -> int:
@@ -86,32 +89,25 @@ class LiveRun:
         u = self.x * STICK_GAIN
         c["t"][k], c["ft"][k], c["e"][k], c["u"][k], c["y"][k] = v.t[k], ft, e, u, v.y
         c["kc"][k], c["wc"][k], c["lateness"][k] = v.kc[k], v.wc[k], lateness
-        j = 0
-        for i, pl in enumerate(self.pipelines):
-            s = pl.step(e, u, ft)
-            if i == 0:                      # the estimator is the same in every pipeline
-                c["Ke_live"][k], c["Kedot_live"][k] = s.params.Ke, s.params.Kedot
-                self.valid[k] = s.params.gains_valid
-                if self.sigma:
-                    c["sigma_Ke_live"][k], c["sigma_Kedot_live"][k] = s.sigma[0], s.sigma[1]
-                    self.converging[k] = s.converging
-            m = len(s.raw)
-            self.raw[k, j:j + m], self.confirmed[k, j:j + m], self.centre[k, j:j + m] = s.raw, s.confirmed, s.centre
-            j += m
+        self.bank.step(self, k, e, u, ft)
         v.advance(u)
         self.k = k + 1
         return {"type": "state", "k": self.k, "e": v.error() if not v.done else e, "seq": self.seq}
 
+    def put(self, k: int, ke: float, kedot: float, valid: bool, sigma_ke: float, sigma_kedot: float,
+            converging: bool, raw: Sequence[bool], confirmed: Sequence[bool], centre: Sequence[float]) -> None:
+        """The live estimates of sample ``k`` (from the bank, when they are known)."""
+        c = self.cols
+        c["Ke_live"][k], c["Kedot_live"][k], self.valid[k] = ke, kedot, valid
+        if self.sigma:
+            c["sigma_Ke_live"][k], c["sigma_Kedot_live"][k], self.converging[k] = sigma_ke, sigma_kedot, converging
+        self.raw[k], self.confirmed[k], self.centre[k] = raw, confirmed, centre
+        self.known = max(self.known, k + 1)
+
     # --- the run's results -----------------------------------------------------------------
     def detections(self) -> List[dict]:
         """Each detector's live result: onset and confirmation times [s, recording time]."""
-        out = []
-        for pl in self.pipelines:
-            for i, d in enumerate(pl.config.detectors):
-                det = pl.detection(i)
-                out.append({"name": d.name, "confirmed": det.confirmed, "onset_time": det.onset_time,
-                            "confirmation_time": det.confirmation_time})
-        return out
+        return self.bank.detections()
 
     def timing_stats(self) -> dict:
         n = self.k
@@ -131,8 +127,8 @@ class LiveRun:
                 f"page frames {q(s['frame_ms'])}; input-to-display {q(s['input_to_display_ms'])}")
 
     def live_view(self) -> dict:
-        """What the experimenter's page shows of the latest sample."""
-        k = max(self.k - 1, 0)
+        """What the experimenter's page shows of the latest sample with estimates."""
+        k = max(self.known - 1, 0)
         c = self.cols
         f = lambda x: None if not math.isfinite(x) else float(x)  # noqa: E731
         return {"type": "live", "k": self.k, "n": self.n, "t": float(k * self.T),

@@ -10,7 +10,13 @@ simulated run:
 - ``LABEL.mat``: the same vectors, and the run's facts as MATLAB variables (condition,
   t_change, t_press, run_in, device, complete, timing figures);
 - ``LABEL.json``: the run's facts in full: plan, condition, true change time, presses, input
-  device, complete or why not, timing statistics, the live detections, the configuration.
+  device, complete or why not, timing statistics, the live detections, the configuration, where
+  the estimates came from (in-process, or tvid-fw over the bus with the run's checks);
+- ``LABEL.candump`` (``tvid lab --bus`` only): every frame both ways, candump ``-L`` lines, as
+  ``tvid hil --log`` writes them.
+
+A save that fails part-way (a full disk) removes what it wrote, so a folder holds whole runs
+only; the caller keeps the run and may write it again.
 
 A run cut short (the participant's page closed, an abort, the server stopped) is written with
 the samples it has and ``complete: false``; ``tvid score`` leaves such runs out and says so.
@@ -28,7 +34,7 @@ import numpy as np
 from tvid.csvio import write_columns
 from tvid.lab.liverun import STICK_GAIN, LiveRun
 
-__all__ = ["write_run", "read_meta", "list_runs", "RunRecordError", "CSV_COLUMNS"]
+__all__ = ["write_run", "record_paths", "read_meta", "list_runs", "RunRecordError", "CSV_COLUMNS"]
 
 CSV_COLUMNS = ("t", "ft", "e", "u", "y", "kc", "wc", "press", "Ke_live", "Kedot_live", "valid_live",
                "lateness")
@@ -65,7 +71,7 @@ def _meta(run: LiveRun, config: dict, session: dict) -> dict:
             "samples": run.k, "samples_planned": run.n,
             "started_utc": datetime.fromtimestamp(run.started_wall, timezone.utc).isoformat(),
             "timing": run.timing_stats(), "live_detections": run.detections(),
-            "config": config, "session": session}
+            "estimates": run.bank.info(), "notes": list(run.notes), "config": config, "session": session}
 
 
 def _mat_facts(meta: dict) -> dict:
@@ -82,17 +88,36 @@ def _mat_facts(meta: dict) -> dict:
     return out
 
 
+def record_paths(folder: str, run: LiveRun) -> List[str]:
+    """The files :func:`write_run` writes for ``run``: CSV, MAT, [candump,] JSON (the JSON last)."""
+    base = os.path.join(folder, run.plan.label)
+    bus = [base + ".candump"] if run.bank.log_text else []
+    return [base + ".csv", base + ".mat", *bus, base + ".json"]
+
+
 def write_run(folder: str, run: LiveRun, config: dict, session: Optional[dict] = None) -> List[str]:
-    """Write ``run`` as LABEL.csv, LABEL.mat and LABEL.json into ``folder`` (the JSON last: its
-    presence says the run is on disk in full). Returns the paths; raises OSError (disk full, no
-    permission) for the caller to report."""
+    """Write ``run`` as LABEL.csv, LABEL.mat (LABEL.candump) and LABEL.json into ``folder`` (the
+    JSON last: its presence says the run is on disk in full). Returns the paths; raises OSError
+    (disk full, no permission) for the caller to report, having removed what it wrote."""
+    paths = record_paths(folder, run)
+    try:
+        _write(folder, run, config, session or {}, paths)
+    except OSError:
+        for p in paths + [paths[-1] + ".part"]:
+            try:
+                os.remove(p)
+            except OSError:
+                pass
+        raise
+    return paths
+
+
+def _write(folder: str, run: LiveRun, config: dict, session: dict, paths: List[str]) -> None:
     import scipy.io
 
     os.makedirs(folder, exist_ok=True)
-    base = os.path.join(folder, run.plan.label)
     cols = _columns(run)
-    meta = _meta(run, config, session or {})
-    paths = [base + ".csv", base + ".mat", base + ".json"]
+    meta = _meta(run, config, session)
     if run.k >= 1:
         write_columns(paths[0], cols)
     else:                                      # nothing sampled: a header, so the file says so
@@ -100,12 +125,14 @@ def write_run(folder: str, run: LiveRun, config: dict, session: Optional[dict] =
             fh.write(",".join(CSV_COLUMNS) + "\n")
     scipy.io.savemat(paths[1], {**{k: np.asarray(v, dtype=np.float64).reshape(-1, 1) for k, v in cols.items()},
                                 **_mat_facts(meta)}, do_compression=True)
-    tmp = paths[2] + ".part"
+    if len(paths) == 4:
+        with open(paths[2], "w", encoding="ascii") as fh:
+            fh.write(run.bank.log_text)
+    tmp = paths[-1] + ".part"
     with open(tmp, "w", encoding="utf-8") as fh:
         json.dump(meta, fh, indent=1, allow_nan=False)
         fh.write("\n")
-    os.replace(tmp, paths[2])
-    return paths
+    os.replace(tmp, paths[-1])
 
 
 def read_meta(path: str) -> dict:

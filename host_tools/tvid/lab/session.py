@@ -24,7 +24,6 @@ from tvid.lab.liverun import LiveRun
 from tvid.lab.messages import MessageError, parse_experimenter, parse_participant
 from tvid.lab.protocol import RunPlan
 from tvid.lab.record import write_run
-from tvid.lib.pipeline import Pipeline
 
 __all__ = ["Client", "LabSession", "LIVE_EVERY"]
 
@@ -57,16 +56,19 @@ class Client:
 
 
 class LabSession:
-    """A session of ``plan``, runs recorded into ``out_dir``, each with fresh pipelines from
-    ``make_pipelines`` (the bank of the command's options; ``config_info`` describes it)."""
+    """A session of ``plan``, runs recorded into ``out_dir``, each with a fresh estimator bank
+    from ``make_bank`` (:mod:`tvid.lab.estimators`, or a list of pipelines: the bank of the
+    command's options; ``config_info`` describes it). ``clock``: makes each run's sample clock
+    (default :class:`SampleClock` of period T)."""
 
-    def __init__(self, plan: Sequence[RunPlan], out_dir: str, make_pipelines: Callable[[], List[Pipeline]],
+    def __init__(self, plan: Sequence[RunPlan], out_dir: str, make_bank: Callable[[], object],
                  config_info: dict, T: float = 0.01, rest: float = 0.0, log: Callable[[str], None] = print,
-                 now: Callable[[], float] = time.monotonic):
+                 now: Callable[[], float] = time.monotonic, clock: Optional[Callable[[], SampleClock]] = None):
         if not plan:
             raise ValueError("the session has no runs")
         self.plan, self.out_dir, self.T, self.rest = list(plan), out_dir, float(T), float(rest)
-        self.make_pipelines, self.config_info, self.log, self.now = make_pipelines, config_info, log, now
+        self.make_bank, self.config_info, self.log, self.now = make_bank, config_info, log, now
+        self.make_clock = clock or (lambda: SampleClock(self.T))
         self.participant: Optional[Client] = None
         self.experimenters: List[Client] = []
         self.refused = collections.Counter()    # refused messages and clients, by reason
@@ -194,7 +196,7 @@ class LabSession:
         if self.participant is None:
             return "no participant page is connected"
         plan = self.plan[self.next_index]
-        run = LiveRun(plan, self.make_pipelines(), self.T)
+        run = LiveRun(plan, self.make_bank(), self.T)
         run.device = dict(self.device)
         self.current = run
         self.task = asyncio.get_running_loop().create_task(self._fly(run))
@@ -210,8 +212,14 @@ class LabSession:
         return None
 
     async def _fly(self, run: LiveRun) -> None:
-        clock = SampleClock(self.T)
+        clock = self.make_clock()
         try:
+            try:
+                await run.bank.start()          # tvid-fw: spawned, off the clock
+            except Exception as exc:            # no firmware binary, no SocketCAN: say so, go on
+                run.end_reason = f"{run.bank.source} could not start: {exc}"
+                self.log(f"{run.plan.label}: {run.end_reason}")
+                return
             async for k in clock.ticks(run.n):
                 if run.end_reason is not None:
                     break
@@ -224,6 +232,12 @@ class LabSession:
             await self._finish(run)
 
     async def _finish(self, run: LiveRun) -> None:
+        try:
+            await run.bank.finish(run)          # tvid-fw: the rest of its frames, the checks
+        except Exception as exc:                # the firmware died: the run keeps what came
+            run.bank.close()
+            run.notes.append(f"{run.bank.source}: the end of the stream failed: {exc}")
+            self.log(f"{run.plan.label}: {run.notes[-1]}")
         self.log(run.summary_line())
         try:
             paths = await asyncio.to_thread(write_run, self.out_dir, run, self.config_info,
@@ -235,7 +249,7 @@ class LabSession:
         complete = run.k == run.n and run.end_reason is None
         self.finished.append({"label": run.plan.label, "condition": run.plan.condition,
                               "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete, "end_reason": run.end_reason,
-                              "samples": run.k, "files": saved, "error": err, "timing": run.timing_stats(),
+                              "samples": run.k, "files": saved, "error": err, "timing": run.timing_stats(), "estimates": run.bank.info(),
                               "detections": run.detections(), "t_press": run.presses[:1]})
         self.current = None
         self.next_index += 1
