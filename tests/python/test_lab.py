@@ -271,7 +271,9 @@ def test_unwritable_folder_is_reported_and_the_session_goes_on(tmp_path):
         lab.stop()
     err = st["finished"][0]["error"]
     assert err.startswith("cannot write run001_TI into ") and st["finished"][0]["files"] == []
-    assert err in lab.logs and st["phase"] == "ready" and st["next"]["index"] == 2
+    assert err in lab.logs and st["phase"] == "ready"
+    assert st["next"]["label"] == "run001_TI_again1", "the aborted run is flown again next"
+    assert st["finished"][0]["saved"] is False and st["unsaved"] == ["run001_TI"]
 
 
 # --- the clock's figures ----------------------------------------------------------------------------

@@ -2,10 +2,11 @@
 """A lab session's plan, as the paper's protocol: training runs first, then every condition
 ``runs_per_condition`` times in an order drawn from ``seed`` (run-ins balanced over the
 paper's 5/10/15 s within each condition), a rest between runs. The same seed gives the same
-plan, so a session can be announced, repeated or resumed."""
+plan, so a session can be announced, repeated or resumed. A run that ends incomplete is flown
+again next (:meth:`RunPlan.again`: the same condition and run-in, its own label)."""
 from __future__ import annotations
 
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, replace
 from typing import List, Sequence
 
 import numpy as np
@@ -20,15 +21,22 @@ LAB_CONDITIONS = ("TI", "TV12F", "TV12S")
 
 @dataclass(frozen=True)
 class RunPlan:
-    """One run of the session; ``index`` counts from 1 in the order flown."""
+    """One run of the session; ``index`` counts from 1 in the order planned; ``attempt`` counts
+    the times it was flown again after ending incomplete."""
     index: int
     condition: str
     run_in: float
     training: bool
+    attempt: int = 0
 
     @property
     def label(self) -> str:
-        return f"run{self.index:03d}_{'training_' if self.training else ''}{self.condition}"
+        again = f"_again{self.attempt}" if self.attempt else ""
+        return f"run{self.index:03d}_{'training_' if self.training else ''}{self.condition}{again}"
+
+    def again(self) -> "RunPlan":
+        """This run once more (it ended incomplete): same condition and run-in, the next attempt."""
+        return replace(self, attempt=self.attempt + 1)
 
     def as_dict(self) -> dict:
         return {**asdict(self), "label": self.label}

@@ -7,7 +7,10 @@ experimenter pages. Only an experimenter starts or aborts a run; the participant
 carries input (:mod:`tvid.lab.messages`), and every message that is refused is counted by reason
 and answered with the reason. A run ends when its last sample is taken, or early when the
 participant's page goes away, an experimenter aborts or the server stops: then it is recorded
-as it stands, marked incomplete. Sending never holds up the clock: each client has a short
+as it stands, marked incomplete, and the same run (condition, run-in) is flown again next
+(except when the server stops). A run that cannot be written (a full disk, no permission) is
+kept in memory, marked not saved, and written again after every later run and at shutdown;
+the session goes on either way. Sending never holds up the clock: each client has a short
 queue, and a client that falls behind loses its oldest display updates (counted), never a
 recorded sample.
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 import asyncio
 import collections
 import json
+import os
 import time
 from typing import Callable, Dict, List, Optional, Sequence
 
@@ -23,7 +27,7 @@ from tvid.lab.clock import SampleClock
 from tvid.lab.liverun import LiveRun
 from tvid.lab.messages import MessageError, parse_experimenter, parse_participant
 from tvid.lab.protocol import RunPlan
-from tvid.lab.record import write_run
+from tvid.lab.record import record_paths, write_run
 
 __all__ = ["Client", "LabSession", "LIVE_EVERY"]
 
@@ -69,6 +73,7 @@ class LabSession:
         self.plan, self.out_dir, self.T, self.rest = list(plan), out_dir, float(T), float(rest)
         self.make_bank, self.config_info, self.log, self.now = make_bank, config_info, log, now
         self.make_clock = clock or (lambda: SampleClock(self.T))
+        self.unsaved: List[LiveRun] = []        # runs not written yet (kept in memory, retried)
         self.participant: Optional[Client] = None
         self.experimenters: List[Client] = []
         self.refused = collections.Counter()    # refused messages and clients, by reason
@@ -97,7 +102,8 @@ class LabSession:
                 "participant": self.participant is not None, "refused": dict(self.refused),
                 "detectors": [] if self.current is None else
                 [{"name": d.name, "param": d.param, "delta": d.delta} for d in self.current.detectors],
-                "finished": self.finished, "config": self.config_info}
+                "finished": self.finished, "unsaved": [r.plan.label for r in self.unsaved],
+                "config": self.config_info}
 
     def _broadcast(self, msg: dict) -> None:
         for c in self.experimenters:
@@ -239,17 +245,25 @@ class LabSession:
             run.notes.append(f"{run.bank.source}: the end of the stream failed: {exc}")
             self.log(f"{run.plan.label}: {run.notes[-1]}")
         self.log(run.summary_line())
-        try:
-            paths = await asyncio.to_thread(write_run, self.out_dir, run, self.config_info,
-                                            {"runs": len(self.plan)})
-            saved, err = paths, None
-        except OSError as exc:              # a full disk, no permission: say so, keep the session
-            saved, err = [], f"cannot write {run.plan.label} into {self.out_dir}: {exc.strerror or exc}"
-            self.log(err)
+        err = await self._save(run)
+        for old in list(self.unsaved):          # written late: once space is freed
+            if old is not run and await self._save(old) is None:
+                self.log(f"{old.plan.label}: written now into {self.out_dir}")
+                for f in self.finished:
+                    if f["label"] == old.plan.label:
+                        f.update(saved=True, error=None, files=self._paths(old))
         complete = run.k == run.n and run.end_reason is None
+        again = None
+        if not complete and run.end_reason != "server stopped":
+            again = run.plan.again()            # the next run is this one once more
+            self.plan.insert(self.next_index + 1, again)
+            self.log(f"{run.plan.label} is incomplete: {again.label} ({again.condition}, run-in "
+                     f"{again.run_in:g} s) is next")
         self.finished.append({"label": run.plan.label, "condition": run.plan.condition,
-                              "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete, "end_reason": run.end_reason,
-                              "samples": run.k, "files": saved, "error": err, "timing": run.timing_stats(), "estimates": run.bank.info(),
+                              "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete,
+                              "end_reason": run.end_reason, "again": None if again is None else again.label,
+                              "samples": run.k, "saved": err is None, "files": self._paths(run) if err is None else [],
+                              "error": err, "timing": run.timing_stats(), "estimates": run.bank.info(),
                               "detections": run.detections(), "t_press": run.presses[:1]})
         self.current = None
         self.next_index += 1
@@ -257,8 +271,31 @@ class LabSession:
         self._broadcast({"type": "finished", **self.finished[-1]})
         self._changed()
 
+    def _paths(self, run: LiveRun) -> List[str]:
+        return [p for p in record_paths(self.out_dir, run) if os.path.exists(p)]
+
+    async def _save(self, run: LiveRun) -> Optional[str]:
+        """Write ``run``; None when it is on disk, else why not (it is then kept in memory)."""
+        try:
+            await asyncio.to_thread(write_run, self.out_dir, run, self.config_info, {"runs": len(self.plan)})
+        except OSError as exc:              # a full disk, no permission: say so, keep the session
+            if run not in self.unsaved:
+                self.unsaved.append(run)
+            err = (f"cannot write {run.plan.label} into {self.out_dir}: {exc.strerror or exc}; not saved, "
+                   f"kept in memory and written again after the next run and at shutdown")
+            self.log(err)
+            return err
+        if run in self.unsaved:
+            self.unsaved.remove(run)
+        return None
+
     async def close(self) -> None:
         """The server stops: a run in flight ends here and is recorded as incomplete."""
         if self.current is not None and self.task is not None:
             self.current.end_reason = "server stopped"
             await self.task
+        for run in list(self.unsaved):          # a last try; what stays unwritten is said
+            if await self._save(run) is None:
+                self.log(f"{run.plan.label}: written now into {self.out_dir}")
+        for run in self.unsaved:
+            self.log(f"{run.plan.label}: NOT SAVED (the disk refused it to the end)")

@@ -1,7 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The experimenter's page: the session's protocol and progress, and the live identification of
 // the run in flight (Ke, Kedot, each detector's band and its detections, the true change time,
-// the participant's press). It sends only start and abort, over its own key-guarded socket.
+// the participant's press), where the estimates come from (in-process or tvid-fw over the bus),
+// runs flown again after an incomplete attempt and runs not saved. It sends only start and
+// abort, over its own key-guarded socket.
 "use strict";
 (function () {
   const key = new URLSearchParams(location.search).get("key") || "";
@@ -16,18 +18,23 @@
   function renderStatus() {
     const s = status;
     $("phase").textContent = `phase: ${s.phase}` + (s.phase === "rest" ? ` (${fmt(s.rest_left, 0)} s)` : "") +
-      ` · participant page ${s.participant ? "connected" : "not connected"}`;
+      ` · participant page ${s.participant ? "connected" : "not connected"}` +
+      ` · estimates: ${(s.config && s.config.estimates) || "in-process"}` +
+      (s.unsaved && s.unsaved.length ? ` · NOT SAVED yet: ${s.unsaved.join(", ")}` : "");
     const n = s.next;
     $("next").textContent = s.current ? `flying ${s.current.label} (${s.current.condition}, run-in ${s.current.run_in} s, ` +
       `change at ${fmt(s.t_change)} s)` : n ? `next: ${n.label} — ${n.condition}, run-in ${n.run_in} s` +
-      (n.training ? " (training)" : "") + ` · ${s.finished.length} of ${s.runs} runs done` : "session complete";
+      (n.training ? " (training)" : "") + (n.attempt ? ` — the same run again: the last attempt was incomplete` : "") +
+      ` · ${s.finished.length} of ${s.runs} runs done` : "session complete";
     const body = $("runs").tBodies[0];
     body.innerHTML = "";
     for (const f of s.finished) {
       const tr = body.insertRow();
       const det = f.detections.filter((d) => d.confirmed).map((d) => `${d.name} ${fmt(d.confirmation_time)}`).join(", ") || "none";
       const t = f.timing;
-      const cells = [f.label, f.condition + (f.training ? " (training)" : ""), f.run_in, f.complete ? "complete" : `incomplete: ${f.end_reason}`,
+      const state = (f.complete ? "complete" : `incomplete: ${f.end_reason}` + (f.again ? ` → again as ${f.again}` : "")) +
+        (f.saved ? "" : " · NOT SAVED (kept in memory)");
+      const cells = [f.label, f.condition + (f.training ? " (training)" : ""), f.run_in, state,
         f.t_press.length ? fmt(f.t_press[0]) : "none", det, fmt(t.jitter_ms.p99), `${t.late} / ${t.missed}`,
         fmt(t.input_to_display_ms.p50, 1)];
       for (const c of cells) tr.insertCell().textContent = c;
