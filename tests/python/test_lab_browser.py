@@ -102,3 +102,68 @@ def test_synthetic_pilot_flies_tv12f_through_the_page(tmp_path, capsys):
     with capsys.disabled():
         print("\n" + next(line for line in lab.logs if "clock jitter" in line))
         print(f"live detections: {live}")
+
+
+# The gamepad: navigator.getGamepads stubbed in the page before its scripts run, so the page's
+# own Gamepad API path (polled every frame) turns the pad's axis into stick messages and
+# button A into a press; what the server received is checked, then what it recorded.
+PAD_STUB = """
+window.__pad = {id: "tvid test pad (STANDARD GAMEPAD)", index: 0, connected: true, mapping: "standard",
+                timestamp: 0, axes: [0, 0, 0, 0],
+                buttons: Array.from({length: 16}, () => ({pressed: false, touched: false, value: 0}))};
+Object.defineProperty(Navigator.prototype, "getGamepads",
+                      {configurable: true, value: function () { return [window.__pad, null, null, null]; }});
+"""
+
+
+def _until(cond, what, timeout=30.0):
+    """Poll ``cond`` (the server's state, read in this process); a backstop, not a verdict."""
+    deadline = time.monotonic() + timeout
+    while not cond():
+        assert time.monotonic() < deadline, f"timed out waiting for {what}"
+        time.sleep(0.02)
+
+
+def test_gamepad_axis_and_button_reach_the_server_through_the_page(tmp_path):
+    exe = _chromium()
+    from playwright.sync_api import sync_playwright
+    from websockets.sync.client import connect
+
+    from lab_server import KEY, LabServer
+    from tvid.lab.liverun import STICK_GAIN
+
+    lab = LabServer(tmp_path, plan=[RunPlan(1, "TI", 5.0, False)])
+    try:
+        with sync_playwright() as pw, connect(lab.url(f"/ws/experimenter?key={KEY}", ws=True)) as exp:
+            browser = pw.chromium.launch(executable_path=exe, headless=True)
+            page = browser.new_context(viewport={"width": 900, "height": 700}).new_page()
+            page.add_init_script(PAD_STUB)
+            page.goto(lab.url("/"))
+            lab.wait(lambda s: s["participant"], what="the participant's page to connect")
+            exp.send('{"type": "start"}')
+            lab.wait(lambda s: s["phase"] == "running", what="the run to start")
+            run = lab.session.current
+            set_axis = "v => { window.__pad.axes[1] = v; window.__pad.timestamp += 1; }"
+            page.evaluate(set_axis, -0.5)           # forward is negative on axis 1: stick +0.5
+            _until(lambda: run.x == 0.5, "the pad's axis to reach the server as the stick")
+            assert run.device == {"kind": "gamepad", "id": "tvid test pad (STANDARD GAMEPAD)"}
+            page.evaluate(set_axis, 0.75)           # back: stick -0.75
+            _until(lambda: run.x == -0.75, "the second axis value")
+            assert run.presses == []
+            page.evaluate("() => { window.__pad.buttons[0].pressed = true; window.__pad.buttons[0].value = 1; }")
+            _until(lambda: len(run.presses) == 1, "button A to reach the server as a press")
+            page.evaluate("() => { window.__pad.buttons[0].pressed = false; window.__pad.buttons[0].value = 0; }")
+            page.evaluate("() => { window.__pad.buttons[0].pressed = true; }")
+            _until(lambda: len(run.presses) == 2, "a second press after the button was released")
+            time.sleep(0.2)
+            exp.send('{"type": "abort"}')
+            st = lab.wait(lambda s: s["finished"], what="the run to be recorded")
+            browser.close()
+    finally:
+        lab.stop()
+    meta = read_meta(str(tmp_path / "run001_TI.json"))
+    assert meta["device"] == {"kind": "gamepad", "id": "tvid test pad (STANDARD GAMEPAD)"}
+    assert len(meta["presses"]) == 2 and st["finished"][0]["t_press"] == meta["presses"][:1]
+    u = read_run_file(tmp_path / "run001_TI.csv", ("t", "u"))["u"]
+    assert set(np.unique(u)) <= {0.0, 0.5 * STICK_GAIN, -0.75 * STICK_GAIN}
+    assert np.count_nonzero(u == 0.5 * STICK_GAIN) > 0 and u[-1] == -0.75 * STICK_GAIN
