@@ -338,3 +338,23 @@ def test_live_sigma_is_what_identify_sigma_computes(tmp_path):
     assert np.array_equal(off["sigma_Kedot"], rec["sigma_Kedot_live"], equal_nan=True)
     assert np.array_equal(off["converging"], rec["converging_live"]) and 0 < rec["converging_live"].sum() < run.n
     assert run.live_view()["converging"] is False
+
+
+def test_live_iv_is_what_identify_estimator_iv_computes_and_score_takes_it(tmp_path, capsys):
+    """tvid lab --estimator iv: the live IV estimates (ft stepped in with every sample) are
+    identify --estimator iv's on the recording, bit for bit, and not the ARX's; tvid score
+    --estimator iv scores the folder with them."""
+    from dataclasses import replace
+    run = fly(RunPlan(1, "TV12F", 5.0, False), replace(Config(), estimator="iv"))
+    write_run(str(tmp_path), run, {})
+    csv = tmp_path / "run001_TV12F.csv"
+    for est, extra in (("iv.csv", ["--estimator", "iv"]), ("arx.csv", [])):
+        assert main(["identify", "--in", str(csv), "--out", str(tmp_path / est), *extra]) == 0
+    iv, arx = (read_run_file(tmp_path / f, ("Ke", "Kedot", "valid")) for f in ("iv.csv", "arx.csv"))
+    rec = read_run_file(csv, ("Ke_live", "Kedot_live", "valid_live"))
+    assert np.array_equal(iv["Ke"], rec["Ke_live"]) and np.array_equal(iv["Kedot"], rec["Kedot_live"])
+    assert np.array_equal(iv["valid"], rec["valid_live"]) and iv["valid"].mean() > 0.5
+    assert not np.array_equal(arx["Ke"], rec["Ke_live"]), "the IV's estimates are its own"
+    capsys.readouterr()
+    assert main(["score", str(tmp_path), "--estimator", "iv"]) == 0
+    assert "1 run(s) scored" in capsys.readouterr().out

@@ -147,6 +147,8 @@ def test_lab_bus_refusals_are_clear(tmp_path, capsys, fw):
     assert "double build" in capsys.readouterr().err
     assert main(["lab", "--bench", "1", "--bus", "pipe", "--fw", str(tmp_path / "no-such-fw")]) == 2
     assert "tvid-fw not found" in capsys.readouterr().err
+    assert main(["lab", "--bench", "1", "--bus", "pipe", "--estimator", "iv"]) == 2
+    assert "ARX estimator only" in capsys.readouterr().err
     assert main(["lab", "--bench", "1", "--cpu", "0"]) == 2
     assert "--cpu and --rt-priority go with --realtime" in capsys.readouterr().err
 

@@ -15,8 +15,8 @@ import numpy as np
 
 from tvid.experiment.executor import Executor, make_executor
 from tvid.csvio import SPACING_TOL, read_run_file
-from tvid.lib.pipeline import (DETECTORS_MAX, PAPER_DETECTOR, Config, Detector, DetectorKind, Pipeline,
-                                RunResult, TvidError)
+from tvid.lib.pipeline import (DETECTORS_MAX, ESTIMATORS, PAPER_DETECTOR, Config, Detector, DetectorKind,
+                                Pipeline, RunResult, TvidError)
 
 EXIT_OK, EXIT_FAIL, EXIT_INPUT = 0, 1, 2
 DETECTED_PARAMS = ("Ke", "Kedot")   # the two detected parameters (paper §2.4)
@@ -80,6 +80,24 @@ def add_rls_args(p: argparse.ArgumentParser) -> None:
                    help="largest accepted |e|, |u|; larger samples are rejected (default: %(default)g)")
     g.add_argument("--T", dest="T", type=float, default=d.T, metavar="S",
                    help="sample time [s]; the t column must be on this grid (default: %(default)s)")
+
+
+def add_estimator_args(p: argparse.ArgumentParser) -> None:
+    """--estimator and the IV's tracking options, as tvid identify offers them (for the commands
+    that identify recorded or live runs the way identify does: tvid lab, tvid score)."""
+    g = p.add_argument_group("estimator")
+    g.add_argument("--estimator", choices=tuple(ESTIMATORS), default="arx",
+                   help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
+                        "estimator, bias-free under remnant (uses the forcing function ft; "
+                        "docs/ESTIMATORS.md) (default: %(default)s)")
+    g.add_argument("--iv-boost", type=float, default=0.0, metavar="LAMBDA",
+                   help="with --estimator iv: forget b0, b1 with LAMBDA while the identified vehicle "
+                        "changes and --iv-boost-samples after (as tvid identify; default: %(default)s, off)")
+    g.add_argument("--iv-boost-samples", type=int, default=300, metavar="N",
+                   help="samples the boost lasts after the vehicle's change (default: %(default)s)")
+    g.add_argument("--iv-hold", action="store_true",
+                   help="with --estimator iv: where an update leaves an implausible theta, output "
+                        "the last plausible IV estimate")
 
 
 def add_detector_args(p: argparse.ArgumentParser) -> None:

@@ -6,8 +6,8 @@ import os
 import secrets
 from datetime import datetime, timezone
 
-from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args, bank_config,
-                             bank_configs, bus_error_hint, check_time_options, make_pipeline, setting_from_args)
+from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_estimator_args, add_rls_args,
+                             bank_config, bank_configs, bus_error_hint, check_time_options, make_pipeline, setting_from_args)
 from tvid.lab.protocol import LAB_CONDITIONS, RUN_INS, session_plan
 
 
@@ -75,9 +75,10 @@ def add_parser(sub) -> None:
     s.add_argument("--bench-browser", metavar="CHROMIUM",
                    help="no session: fly one TV12F run with the simulator's pilot in this headless "
                         "chromium (e.g. /usr/bin/chromium; needs playwright) against a tvid lab "
-                        "server process (identify's default configuration), and print its timing, "
-                        "page included")
+                        "server process (identify's default configuration; --realtime, --cpu, "
+                        "--bus, --fw passed on to it), and print its timing, page included")
     add_rls_args(p)
+    add_estimator_args(p)
     p.add_argument("--sigma", action="store_true",
                    help="also compute the first-order sigma of Ke and Kedot and the converging flag "
                         "live (as tvid identify --sigma): shown on the experimenter's page and "
@@ -88,9 +89,12 @@ def add_parser(sub) -> None:
 
 
 def _bench_browser(args) -> int:
+    server = (["--realtime"] if args.realtime else []) + (["--cpu", *map(str, args.cpu)] if args.cpu else []) + \
+        (["--rt-priority", str(args.rt_priority)] if args.rt_priority is not None else []) + \
+        (["--bus", args.bus] if args.bus else []) + (["--fw", args.fw] if args.fw else [])
     try:
         from tvid.lab.browserbench import browser_bench
-        browser_bench(args.bench_browser)
+        browser_bench(args.bench_browser, server_args=server)
     except ImportError as exc:
         raise CliError(f"--bench-browser needs playwright (pip install 'tvid[test]'): {exc}") from None
     except RuntimeError as exc:
@@ -107,6 +111,8 @@ def _firmware_bank(args, config, cfgs):
 
     if args.precision != "double":
         raise CliError("--bus: tvid-fw runs libtvid's double build; --precision float is in-process only")
+    if config.estimator != "arx":
+        raise CliError(f"--bus: tvid-fw runs the ARX estimator only; --estimator {config.estimator} is in-process only")
     if len(cfgs) > 1:
         raise CliError(f"--bus: the firmware's bank holds at most {DETECTORS_MAX} detectors, "
                        f"the options give {len(config.detectors)}")
@@ -174,7 +180,8 @@ def run(args) -> int:
         raise CliError(f"tvid lab needs the lab extra (pip install 'tvid[lab]'): {exc}") from None
     out = args.out_dir or os.path.join("out", "lab", datetime.now(timezone.utc).strftime("%Y%m%dT%H%M%SZ"))
     info = {"estimates": "in-process" if args.bus is None else f"tvid-fw over {args.bus}", "bus": args.bus,
-            "precision": args.precision, "sigma": config.sigma, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
+            "precision": args.precision, "estimator": config.estimator, "iv_boost": config.iv_boost,
+            "iv_boost_samples": config.iv_boost_samples, "iv_hold": config.iv_hold, "sigma": config.sigma, "lambda": config.lam, "nk": config.nk, "t_start": config.t_start,
             "detect_from": config.detect_from, "settings": args.settings,
             "detectors": [{"name": d.name, "delta": d.delta, "dT": d.dT, "n_s": d.n_s, "side": d.side,
                            "centre": d.centre, "h": d.h, "gate": d.gate} for d in config.detectors]}

@@ -2,8 +2,8 @@
 """``tvid score RUNS/``: recorded lab runs scored into the Table-1 matrix with lags."""
 from __future__ import annotations
 
-from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args, bank_config,
-                             check_time_options, config_from_args, run_bank, setting_from_args)
+from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_estimator_args, add_rls_args,
+                             bank_config, check_time_options, config_from_args, run_bank, setting_from_args)
 from tvid.lab.record import RunRecordError
 from tvid.lab.score import folder_centres, score_folder
 from tvid.lib.pipeline import DetectorKind
@@ -26,6 +26,7 @@ def add_parser(sub) -> None:
     p.add_argument("--on", choices=("confirmation", "onset"), default="confirmation",
                    help="score the confirmation or the onset time (default: %(default)s)")
     add_rls_args(p)
+    add_estimator_args(p)
     add_detector_args(p)
     add_bank_args(p)
     p.set_defaults(func=run)

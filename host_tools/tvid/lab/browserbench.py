@@ -4,7 +4,9 @@ server in its own process (so the browser's driver shares no interpreter with it
 one TV12F run; headless chromium (Playwright, the given executable) opens both pages, the
 simulator's pilot (static/pilot.js) flies the participant's page through its input events, the
 experimenter's page starts the run. Prints the server's timing line of the run: clock jitter,
-late and missed samples, the page's frame times and input-to-display delay."""
+late and missed samples, the page's frame times and input-to-display delay. ``server_args``
+go to the server (``--realtime``, ``--bus pipe``: the server is scheduled or fed as asked; the
+browser is not)."""
 from __future__ import annotations
 
 import json
@@ -51,7 +53,7 @@ def _wait(port: int, cond, timeout: float, what: str) -> dict:
         time.sleep(0.1)
 
 
-def browser_bench(chromium: str, run_in: float = 5.0) -> dict:
+def browser_bench(chromium: str, run_in: float = 5.0, server_args=()) -> dict:
     """Fly one TV12F run in ``chromium`` against a fresh ``tvid lab`` process; returns its record."""
     from playwright.sync_api import sync_playwright
 
@@ -60,7 +62,8 @@ def browser_bench(chromium: str, run_in: float = 5.0) -> dict:
     port = _free_port()
     out = tempfile.mkdtemp(prefix="tvid-lab-bench-")
     cmd = [sys.executable, "-c", _MAIN, "lab", "--port", str(port), "--experimenter-key", _KEY, "--out-dir", out,
-           "--conditions", "TV12F", "--runs-per-condition", "1", "--training", "0", "--rest", "0"]
+           "--conditions", "TV12F", "--runs-per-condition", "1", "--training", "0", "--rest", "0",
+           *server_args]
     proc = subprocess.Popen(cmd, stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True)
     try:
         _wait(port, lambda s: True, 60, "the lab server to start")
@@ -86,7 +89,8 @@ def browser_bench(chromium: str, run_in: float = 5.0) -> dict:
             proc.kill()
             text, _ = proc.communicate()
     line = next((ln for ln in text.splitlines() if "clock jitter" in ln), None)
+    rt = next((ln for ln in text.splitlines() if ln.startswith("tvid lab: real-time:")), None)
     la = os.getloadavg()
-    print(f"{line}\n(chromium headless {chromium}; load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}, "
+    print(f"{rt + chr(10) if rt else ''}{line}\n(chromium headless {chromium}; load average {la[0]:.2f} {la[1]:.2f} {la[2]:.2f}, "
           f"{os.cpu_count()} CPUs; record in {out})")
     return st["finished"][0]
