@@ -1,9 +1,9 @@
 // SPDX-License-Identifier: MIT
 // The experimenter's page: the session's protocol and progress, and the live identification of
-// the run in flight (Ke, Kedot, each detector's band and its detections, the true change time,
-// the participant's press), where the estimates come from (in-process or tvid-fw over the bus),
-// runs flown again after an incomplete attempt and runs not saved. It sends only start and
-// abort, over its own key-guarded socket.
+// the run in flight (Ke, Kedot with their one-sigma band under --sigma, each detector's band and
+// its detections, the true change time, the participant's press), where the estimates come from
+// (in-process or tvid-fw over the bus), runs flown again after an incomplete attempt and runs
+// not saved. It sends only start and abort, over its own key-guarded socket.
 "use strict";
 (function () {
   const key = new URLSearchParams(location.search).get("key") || "";
@@ -63,6 +63,11 @@
       g.fillStyle = "#c00";
       for (const p of trace) if (p.raw[i]) g.fillRect(tx(p.t), h - 12, 2, 4);
       if (confirmedAt[i] !== undefined) { g.fillRect(tx(confirmedAt[i]), 0, 2, h); g.fillText(d.name, tx(confirmedAt[i]) + 3, 24 + 12 * i); }
+    }
+    const sk = "sigma_" + param;                       // with --sigma: the estimate +- one sigma
+    g.fillStyle = "rgba(0,0,0,0.12)";
+    for (const p of trace) if (p.valid && p[param] !== null && p[sk] !== null && p[sk] !== undefined) {
+      g.fillRect(tx(p.t), ty(p[param] + p[sk]), 2, ty(p[param] - p[sk]) - ty(p[param] + p[sk]));
     }
     g.strokeStyle = "#000"; g.beginPath();
     let first = true;
