@@ -92,6 +92,9 @@ def test_bus_run_is_recorded_with_the_firmwares_checks(bus_run):
     assert est["samples_sent"] == meta["samples"] == est["bursts"] >= SAMPLES
     assert est["fw_counters"]["samples"] == meta["samples"] and est["fw_counters"]["lost"] == 0
     assert live["valid"] and live["Ke"] > 0, "the experimenter's page gets the firmware's estimates"
+    # as they come: the pipe is read every sample, not when its buffer fills (about 230
+    # samples of bursts); 50 samples of margin for a loaded machine
+    assert live["t"] >= (live["k"] - 50) * 0.01, live
 
 
 def test_bus_run_estimates_are_the_offline_pipeline_on_the_wires_float32(bus_run):

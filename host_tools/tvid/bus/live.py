@@ -54,6 +54,10 @@ class LiveStream:
                                16, (), self._log, config.T, timeout, None, ft=True)
         self._seen = 0
         self.result: Optional[StreamResult] = None
+        # The pipe's recv(0) hands out only lines already read (it returns before reading when
+        # no time is left), so what the firmware wrote since is read first, without waiting
+        # (PipeBus.poll); SocketCAN's recv(0) reads the socket itself.
+        self._read_pipe = getattr(getattr(self.link, "bus", None), "poll", None)
 
     @property
     def sent(self) -> int:
@@ -78,6 +82,8 @@ class LiveStream:
     def poll(self) -> List[RxFrame]:
         """The frames received since the last call, without waiting."""
         r = self._runner
+        if self._read_pipe is not None and not r.dead:
+            self._read_pipe()
         while not r.dead:
             f = r.recv(0.0)
             if f is None:

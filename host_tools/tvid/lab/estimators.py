@@ -121,15 +121,17 @@ class FirmwareBank:
         """Decode ``frames`` (whole bursts) and write every sample they answer into ``run``."""
         from tvid.bus.outputs import decode_outputs
         dec = decode_outputs(self.stream.proto, frames, n)
-        nd = len(self.detectors)
-        nan = math.nan
-        sig = self.sigma
-        for s in np.flatnonzero(dec.have):
-            raw, conf = int(dec.raw[s]), int(dec.confirmed[s])
-            run.put(int(s), float(dec.value("Ke")[s]), float(dec.value("Kedot")[s]), bool(dec.gains_valid[s]),
-                    float(dec.value("sigma_Ke")[s]) if sig else nan,
-                    float(dec.value("sigma_Kedot")[s]) if sig else nan, bool(dec.converging[s]),
-                    [bool((raw >> i) & 1) for i in range(nd)], [bool((conf >> i) & 1) for i in range(nd)],
+        idx = np.flatnonzero(dec.have)
+        nd, nan = len(self.detectors), math.nan
+        # only the answered samples' values (the bursts' float32 bit patterns), not whole arrays
+        f = {k: dec.bits[k][idx].view(np.float32).astype(np.float64).tolist()
+             for k in ("Ke", "Kedot") + (("sigma_Ke", "sigma_Kedot") if self.sigma else ())}
+        valid, conv = dec.gains_valid[idx].tolist(), dec.converging[idx].tolist()
+        raw, conf = dec.raw[idx].tolist(), dec.confirmed[idx].tolist()
+        for j, s in enumerate(idx.tolist()):
+            run.put(s, f["Ke"][j], f["Kedot"][j], valid[j], f["sigma_Ke"][j] if self.sigma else nan,
+                    f["sigma_Kedot"][j] if self.sigma else nan, conv[j],
+                    [bool((raw[j] >> i) & 1) for i in range(nd)], [bool((conf[j] >> i) & 1) for i in range(nd)],
                     [nan] * nd)
         return dec
 
