@@ -181,3 +181,17 @@ def test_bench_over_the_pipe_with_realtime_is_accepted_and_counts(fw):
     words = r.stdout.split()
     missed, late = int(words[words.index("MISSED") + 1]), int(words[words.index("LATE") + 1])
     assert missed >= 25 and late >= missed, r.stdout
+
+
+def test_collector_is_paused_only_inside_and_only_when_asked():
+    import gc
+
+    from tvid.lab.realtime import collector_paused
+    assert gc.isenabled()
+    with collector_paused(False):
+        assert gc.isenabled()
+    with pytest.raises(RuntimeError):
+        with collector_paused(True):
+            assert not gc.isenabled()
+            raise RuntimeError("a run that fails still gives the collector back")
+    assert gc.isenabled()

@@ -41,8 +41,9 @@ def add_parser(sub) -> None:
                    help="the session key of the experimenter's page and socket (default: a random one, printed)")
     g.add_argument("--realtime", action="store_true",
                    help="real-time scheduling for the sample clock: SCHED_FIFO, memory locked "
-                        "(mlockall), optionally pinned to --cpu; each step that is not permitted "
-                        "is skipped and said so in one line (needs root or CAP_SYS_NICE)")
+                        "(mlockall), optionally pinned to --cpu, the cyclic garbage collector "
+                        "paused while a run flies; each step that is not permitted is skipped and "
+                        "said so in one line (needs root or CAP_SYS_NICE)")
     g.add_argument("--rt-priority", type=int, default=None, metavar="P",
                    help="with --realtime: the SCHED_FIFO priority, 1-99 (default: 50)")
     g.add_argument("--cpu", type=int, nargs="+", metavar="N",
@@ -161,7 +162,9 @@ def run(args) -> int:
         from tvid.lab.bench import bench
         if not args.bench > 0:
             raise CliError(f"--bench needs a positive duration, got {args.bench:g}")
-        bench(args.bench, make, config.T, _realtime(args))
+        notes = _realtime(args)
+        bench(args.bench, make, config.T, notes + (["cyclic GC paused in runs"] if args.realtime else []),
+              pause_gc=args.realtime)
         return EXIT_OK
     if args.bench_browser is not None:
         return _bench_browser(args)
@@ -186,7 +189,8 @@ def run(args) -> int:
             "detectors": [{"name": d.name, "delta": d.delta, "dT": d.dT, "n_s": d.n_s, "side": d.side,
                            "centre": d.centre, "h": d.h, "gate": d.gate} for d in config.detectors]}
     _realtime(args)
-    session = LabSession(plan, out, make, info, T=config.T, rest=args.rest, log=lambda m: print(m, flush=True))
+    session = LabSession(plan, out, make, info, T=config.T, rest=args.rest, log=lambda m: print(m, flush=True),
+                         pause_gc=args.realtime)
     key = args.experimenter_key or secrets.token_urlsafe(12)
     try:
         server, sock = make_server(build_app(session, key), args.host, args.port)

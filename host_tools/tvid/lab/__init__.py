@@ -12,7 +12,10 @@ One job per module:
   statistics;
 - :mod:`~tvid.lab.messages`: what the participant's and the experimenter's sockets may send,
   checked;
-- :mod:`~tvid.lab.liverun`: one run sample by sample (vehicle, live pipeline, recording);
+- :mod:`~tvid.lab.estimators`: where a run's live estimates come from (libtvid in this process,
+  or ``tvid-fw`` over the bus with ``--bus``, :mod:`tvid.bus.live`);
+- :mod:`~tvid.lab.liverun`: one run sample by sample (vehicle, live estimator, recording);
+- :mod:`~tvid.lab.realtime`: ``--realtime``, the scheduling of the clock's thread;
 - :mod:`~tvid.lab.record`: a run written in the project's run format (CSV, MAT, JSON) and read back;
 - :mod:`~tvid.lab.score`: a folder of recorded runs scored with the experiment's rule;
 - :mod:`~tvid.lab.session`: the session's state (protocol, current run, clients);

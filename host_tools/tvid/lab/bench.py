@@ -21,11 +21,13 @@ from tvid.lab.clock import SampleClock, lateness_stats, quantiles_ms
 from tvid.lab.liverun import STICK_GAIN, LiveRun
 from tvid.lab.pilot import SyntheticPilot
 from tvid.lab.protocol import RunPlan
+from tvid.lab.realtime import collector_paused
 
 __all__ = ["bench"]
 
 
-async def _fly(seconds: float, make_bank: Callable[[], object], T: float, work: List[float]) -> List[float]:
+async def _fly(seconds: float, make_bank: Callable[[], object], T: float, work: List[float],
+               pause_gc: bool = False) -> List[float]:
     lateness: List[float] = []
     end = time.perf_counter() + seconds
     i = 0
@@ -35,22 +37,24 @@ async def _fly(seconds: float, make_bank: Callable[[], object], T: float, work: 
         await run.bank.start()
         pilot = SyntheticPilot("TV12F", run.vehicle.t_change, T)
         clock = SampleClock(T)
-        async for k in clock.ticks(run.n):
-            x = max(-1.0, min(1.0, pilot.step(run.vehicle.error()) / STICK_GAIN))
-            run.stick(x, k, 0.0)
-            t0 = time.perf_counter()
-            json.dumps(run.sample(clock.lateness[k]))
-            work.append(time.perf_counter() - t0)
-            if time.perf_counter() >= end:
-                break
+        with collector_paused(pause_gc):
+            async for k in clock.ticks(run.n):
+                x = max(-1.0, min(1.0, pilot.step(run.vehicle.error()) / STICK_GAIN))
+                run.stick(x, k, 0.0)
+                t0 = time.perf_counter()
+                json.dumps(run.sample(clock.lateness[k]))
+                work.append(time.perf_counter() - t0)
+                if time.perf_counter() >= end:
+                    break
         await run.bank.finish(run)
         lateness += clock.lateness
     return lateness
 
 
-def bench(seconds: float, make_bank: Callable[[], object], T: float = 0.01, scheduling: Sequence[str] = ()) -> dict:
+def bench(seconds: float, make_bank: Callable[[], object], T: float = 0.01, scheduling: Sequence[str] = (),
+          pause_gc: bool = False) -> dict:
     work: List[float] = []
-    lat = asyncio.run(_fly(seconds, make_bank, T, work))
+    lat = asyncio.run(_fly(seconds, make_bank, T, work, pause_gc))
     w = quantiles_ms(work)
     st = lateness_stats(lat, T)
     la = os.getloadavg()

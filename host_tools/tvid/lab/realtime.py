@@ -13,7 +13,10 @@ refusal does not cost the others:
 - ``mlockall(MCL_CURRENT | MCL_FUTURE)``: no page fault on the clock's path waits for the disk;
 - optionally the CPUs it may run on (``sched_setaffinity``);
 - ``gc.freeze()``: the objects of start-up are left out of later collections, which keeps the
-  collector's pauses short.
+  collector's pauses short; and while a run flies the cyclic collector is paused altogether
+  (:func:`collector_paused`, collected between runs): a full collection over a run's objects
+  takes tens of ms (measured 37-57 ms with ``--bus``, whose stream keeps every frame), a CPU
+  stall no scheduling can hide. Reference counting still frees everything acyclic.
 
 Without the privilege (root, CAP_SYS_NICE or an RLIMIT_RTPRIO) the step is skipped and said so
 in one line; nothing else changes. The kernel's RT throttling (``sched_rt_runtime_us``) stays
@@ -21,13 +24,14 @@ as the system has it. The clock still counts every late and missed sample (:mod:
 """
 from __future__ import annotations
 
+import contextlib
 import ctypes
 import ctypes.util
 import gc
 import os
-from typing import List, Optional, Sequence, Tuple
+from typing import Iterator, List, Optional, Sequence, Tuple
 
-__all__ = ["enter_realtime", "DEFAULT_PRIORITY"]
+__all__ = ["enter_realtime", "collector_paused", "DEFAULT_PRIORITY"]
 
 DEFAULT_PRIORITY = 50       # above the kernel's threaded IRQs' default (50 is theirs too), below watchdogs (99)
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
@@ -75,3 +79,18 @@ def enter_realtime(priority: int = DEFAULT_PRIORITY, cpus: Optional[Sequence[int
             notes.append(f"CPU affinity {list(cpus)} refused ({exc.strerror or exc})")
     gc.freeze()
     return fifo, notes
+
+
+@contextlib.contextmanager
+def collector_paused(pause: bool = True) -> Iterator[None]:
+    """No cyclic garbage collection inside (``pause`` False: nothing changes); a collection
+    after, so the cycles of a run go with it."""
+    was = gc.isenabled()
+    if pause and was:
+        gc.disable()
+    try:
+        yield
+    finally:
+        if pause and was:
+            gc.enable()
+            gc.collect()

@@ -27,6 +27,7 @@ from tvid.lab.clock import SampleClock
 from tvid.lab.liverun import LiveRun
 from tvid.lab.messages import MessageError, parse_experimenter, parse_participant
 from tvid.lab.protocol import RunPlan
+from tvid.lab.realtime import collector_paused
 from tvid.lab.record import record_paths, write_run
 
 __all__ = ["Client", "LabSession", "LIVE_EVERY"]
@@ -63,16 +64,19 @@ class LabSession:
     """A session of ``plan``, runs recorded into ``out_dir``, each with a fresh estimator bank
     from ``make_bank`` (:mod:`tvid.lab.estimators`, or a list of pipelines: the bank of the
     command's options; ``config_info`` describes it). ``clock``: makes each run's sample clock
-    (default :class:`SampleClock` of period T)."""
+    (default :class:`SampleClock` of period T); ``pause_gc``: no cyclic garbage collection while
+    a run flies (``--realtime``, :func:`tvid.lab.realtime.collector_paused`)."""
 
     def __init__(self, plan: Sequence[RunPlan], out_dir: str, make_bank: Callable[[], object],
                  config_info: dict, T: float = 0.01, rest: float = 0.0, log: Callable[[str], None] = print,
-                 now: Callable[[], float] = time.monotonic, clock: Optional[Callable[[], SampleClock]] = None):
+                 now: Callable[[], float] = time.monotonic, clock: Optional[Callable[[], SampleClock]] = None,
+                 pause_gc: bool = False):
         if not plan:
             raise ValueError("the session has no runs")
         self.plan, self.out_dir, self.T, self.rest = list(plan), out_dir, float(T), float(rest)
         self.make_bank, self.config_info, self.log, self.now = make_bank, config_info, log, now
         self.make_clock = clock or (lambda: SampleClock(self.T))
+        self.pause_gc = bool(pause_gc)
         self.unsaved: List[LiveRun] = []        # runs not written yet (kept in memory, retried)
         self.participant: Optional[Client] = None
         self.experimenters: List[Client] = []
@@ -226,14 +230,15 @@ class LabSession:
                 run.end_reason = f"{run.bank.source} could not start: {exc}"
                 self.log(f"{run.plan.label}: {run.end_reason}")
                 return
-            async for k in clock.ticks(run.n):
-                if run.end_reason is not None:
-                    break
-                state = run.sample(clock.lateness[k])
-                if self.participant is not None:
-                    self.participant.post(state)
-                if run.k % LIVE_EVERY == 0 or run.done:
-                    self._broadcast(run.live_view())
+            with collector_paused(self.pause_gc):
+                async for k in clock.ticks(run.n):
+                    if run.end_reason is not None:
+                        break
+                    state = run.sample(clock.lateness[k])
+                    if self.participant is not None:
+                        self.participant.post(state)
+                    if run.k % LIVE_EVERY == 0 or run.done:
+                        self._broadcast(run.live_view())
         finally:
             await self._finish(run)
 
