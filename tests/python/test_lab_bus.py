@@ -195,3 +195,34 @@ def test_collector_is_paused_only_inside_and_only_when_asked():
             assert not gc.isenabled()
             raise RuntimeError("a run that fails still gives the collector back")
     assert gc.isenabled()
+
+
+def test_firmware_bank_with_sigma_records_the_firmwares_sigma_frames(fw):
+    """--bus --sigma: tvid-fw publishes the sd of Ke and Kedot and the Converging bit; the run
+    records them bit for bit as the offline pipeline's on the float32 inputs (the server's
+    per-sample path, no clock: the pilot answers each sample at once)."""
+    import asyncio
+    from dataclasses import replace
+
+    from tvid.lab.liverun import LiveRun
+    from tvid.lab.protocol import RunPlan
+    config = replace(Config(), sigma=True)
+    bank = FirmwareBank("pipe", config, fw)
+    asyncio.run(bank.start())
+    run = LiveRun(RunPlan(1, "TV12S", 5.0, False), bank)
+    pilot = SyntheticPilot("TV12S", run.vehicle.t_change)
+    while run.k < 1500:
+        run.stick(max(-1.0, min(1.0, pilot.step(run.vehicle.error()) / STICK_GAIN)), run.k, 0.0)
+        run.sample(0.0)
+    run.end_reason = "stopped by the test"
+    asyncio.run(bank.finish(run))
+    info = bank.info()
+    assert info["frames_as_node"] and info["counters_match"] and info["bursts"] == 1500, info
+    c = run.cols
+    res, _ = offline_reference(np.float32(c["e"][:1500]), np.float32(c["u"][:1500]), config,
+                               np.float32(c["ft"][:1500]))
+    for j, name in enumerate(("sigma_Ke_live", "sigma_Kedot_live")):
+        assert np.array_equal(np.float32(c[name][:1500]).view(np.uint32), to_wire_bits(res.sigma[:, j])), name
+    assert np.array_equal(run.converging[:1500], res.converging) and 0 < res.converging.sum() < 1500
+    assert np.isfinite(c["sigma_Ke_live"][:1500]).all() and (c["sigma_Ke_live"][:1500] > 0).any()
+    assert run.live_view()["sigma_Ke"] is not None
