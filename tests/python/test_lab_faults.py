@@ -100,3 +100,19 @@ def test_a_run_still_unsaved_at_shutdown_is_said(tmp_path, monkeypatch):
     assert "run001_TV12S: NOT SAVED (the disk refused it to the end)" in lab.logs
     assert list(tmp_path.iterdir()) == []
 
+
+
+def test_a_run_cut_short_by_the_server_stopping_says_so_and_is_not_flown_again(tmp_path):
+    lab = LabServer(tmp_path, plan=session_plan(1, ["TV12F"], 0, 1))
+    with connect(lab.url(f"/ws/experimenter?key={KEY}", ws=True)) as exp, \
+            connect(lab.url("/ws/participant", ws=True)) as part:
+        recv_type(part, "config")
+        recv_type(exp, "status")
+        exp.send('{"type": "start"}')
+        lab.wait(lambda s: s["phase"] == "running", what="the run to start")
+        recv_type(part, "state")
+        lab.stop()
+    meta = read_meta(str(tmp_path / "run001_TV12F.json"))
+    assert not meta["complete"] and meta["end_reason"] == "server stopped"
+    assert [p.label for p in lab.session.plan] == ["run001_TV12F"], "nothing is re-queued on the way down"
+    assert not any("is next" in line for line in lab.logs)

@@ -33,20 +33,24 @@ from starlette.websockets import WebSocket, WebSocketDisconnect
 from tvid.lab.messages import MAX_BYTES
 from tvid.lab.session import Client, LabSession
 
-__all__ = ["build_app", "serve", "STATIC", "CLOSE_REFUSED", "CLOSE_KEY"]
+__all__ = ["build_app", "serve", "STATIC", "CLOSE_REFUSED", "CLOSE_KEY", "CLOSE_SERVER_STOPPING"]
 
 STATIC = os.path.join(os.path.dirname(os.path.abspath(__file__)), "static")
 CLOSE_REFUSED = 4409        # WebSocket close codes (4000-4999: the application's own)
 CLOSE_KEY = 4403
+CLOSE_SERVER_STOPPING = 1012    # RFC 6455 "service restart": what uvicorn sends when it stops
 
 
-async def _serve_socket(ws: WebSocket, client: Client, on_text) -> None:
-    """Pump ``client``'s queue out and feed what arrives to ``on_text`` until the page goes."""
+async def _serve_socket(ws: WebSocket, client: Client, on_text) -> Optional[int]:
+    """Pump ``client``'s queue out and feed what arrives to ``on_text`` until the page goes;
+    the close code (None when the socket failed)."""
     pump = asyncio.get_running_loop().create_task(client.pump())
+    code = None
     try:
         while True:
             msg = await ws.receive()
             if msg["type"] == "websocket.disconnect":
+                code = msg.get("code")
                 break
             text = msg.get("text")
             on_text(text if text is not None else (msg.get("bytes") or b""))
@@ -57,6 +61,7 @@ async def _serve_socket(ws: WebSocket, client: Client, on_text) -> None:
         pump.cancel()
         with contextlib.suppress(asyncio.CancelledError, Exception):
             await pump
+    return code
 
 
 def build_app(session: LabSession, key: str) -> Starlette:
@@ -85,10 +90,12 @@ def build_app(session: LabSession, key: str) -> Starlette:
             await ws.send_json({"type": "refused", "message": refused})
             await ws.close(CLOSE_REFUSED, refused[:120])
             return
+        code = None
         try:
-            await _serve_socket(ws, client, lambda raw: session.participant_message(client, raw))
+            code = await _serve_socket(ws, client, lambda raw: session.participant_message(client, raw))
         finally:
-            session.participant_disconnected(client)
+            # uvicorn closes every socket with 1012 when it stops, before the lifespan's end
+            session.participant_disconnected(client, server_stopping=code == CLOSE_SERVER_STOPPING)
 
     async def experimenter_socket(ws: WebSocket):
         await ws.accept()

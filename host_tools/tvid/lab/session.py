@@ -140,12 +140,13 @@ class LabSession:
         from tvid.lab.liverun import STICK_GAIN
         return STICK_GAIN
 
-    def participant_disconnected(self, client: Client) -> None:
+    def participant_disconnected(self, client: Client, server_stopping: bool = False) -> None:
+        """The page went; ``server_stopping``: because the server closed it on its way down."""
         if client is not self.participant:
             return
         self.participant = None
-        if self.current is not None:
-            self.current.end_reason = "participant page disconnected"
+        if self.current is not None and self.current.end_reason is None:
+            self.current.end_reason = "server stopped" if server_stopping else "participant page disconnected"
         self._changed()
 
     def participant_message(self, client: Client, raw) -> None:
