@@ -71,8 +71,9 @@ def add_parser(sub) -> None:
     s.add_argument("--rest", type=float, default=30.0, metavar="S",
                    help="least rest between runs before the next may start [s] (default: %(default)s)")
     s.add_argument("--bench", type=float, default=None, metavar="S",
-                   help="no server: run the sample clock with the live pipeline and the simulator's "
-                        "pilot for S seconds and print its timing")
+                   help="no server: run the sample clock with the live estimator (libtvid, or tvid-fw "
+                        "with --bus) and the simulator's pilot for S seconds and print its timing "
+                        "(with --realtime: under the scheduling granted)")
     s.add_argument("--bench-browser", metavar="CHROMIUM",
                    help="no session: fly one TV12F run with the simulator's pilot in this headless "
                         "chromium (e.g. /usr/bin/chromium; needs playwright) against a tvid lab "
