@@ -33,7 +33,7 @@ from typing import Iterator, List, Optional, Sequence, Tuple
 
 __all__ = ["enter_realtime", "collector_paused", "DEFAULT_PRIORITY"]
 
-DEFAULT_PRIORITY = 50       # above the kernel's threaded IRQs' default (50 is theirs too), below watchdogs (99)
+DEFAULT_PRIORITY = 50       # mid-range: the level of the kernel's threaded IRQ handlers, below its watchdogs (99)
 _MCL_CURRENT, _MCL_FUTURE = 1, 2
 
 
