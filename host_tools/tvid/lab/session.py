@@ -7,7 +7,10 @@ experimenter pages. Only an experimenter starts or aborts a run; the participant
 carries input (:mod:`tvid.lab.messages`), and every message that is refused is counted by reason
 and answered with the reason. A run ends when its last sample is taken, or early when the
 participant's page goes away, an experimenter aborts or the server stops: then it is recorded
-as it stands, marked incomplete. Sending never holds up the clock: each client has a short
+as it stands, marked incomplete, and the same run (condition, run-in) is flown again next
+(except when the server stops). A run that cannot be written (a full disk, no permission) is
+kept in memory, marked not saved, and written again after every later run and at shutdown;
+the session goes on either way. Sending never holds up the clock: each client has a short
 queue, and a client that falls behind loses its oldest display updates (counted), never a
 recorded sample.
 """
@@ -16,6 +19,7 @@ from __future__ import annotations
 import asyncio
 import collections
 import json
+import os
 import time
 from typing import Callable, Dict, List, Optional, Sequence
 
@@ -23,8 +27,8 @@ from tvid.lab.clock import SampleClock
 from tvid.lab.liverun import LiveRun
 from tvid.lab.messages import MessageError, parse_experimenter, parse_participant
 from tvid.lab.protocol import RunPlan
-from tvid.lab.record import write_run
-from tvid.lib.pipeline import Pipeline
+from tvid.lab.realtime import collector_paused
+from tvid.lab.record import record_paths, write_run
 
 __all__ = ["Client", "LabSession", "LIVE_EVERY"]
 
@@ -57,16 +61,23 @@ class Client:
 
 
 class LabSession:
-    """A session of ``plan``, runs recorded into ``out_dir``, each with fresh pipelines from
-    ``make_pipelines`` (the bank of the command's options; ``config_info`` describes it)."""
+    """A session of ``plan``, runs recorded into ``out_dir``, each with a fresh estimator bank
+    from ``make_bank`` (:mod:`tvid.lab.estimators`, or a list of pipelines: the bank of the
+    command's options; ``config_info`` describes it). ``clock``: makes each run's sample clock
+    (default :class:`SampleClock` of period T); ``pause_gc``: no cyclic garbage collection while
+    a run flies (``--realtime``, :func:`tvid.lab.realtime.collector_paused`)."""
 
-    def __init__(self, plan: Sequence[RunPlan], out_dir: str, make_pipelines: Callable[[], List[Pipeline]],
+    def __init__(self, plan: Sequence[RunPlan], out_dir: str, make_bank: Callable[[], object],
                  config_info: dict, T: float = 0.01, rest: float = 0.0, log: Callable[[str], None] = print,
-                 now: Callable[[], float] = time.monotonic):
+                 now: Callable[[], float] = time.monotonic, clock: Optional[Callable[[], SampleClock]] = None,
+                 pause_gc: bool = False):
         if not plan:
             raise ValueError("the session has no runs")
         self.plan, self.out_dir, self.T, self.rest = list(plan), out_dir, float(T), float(rest)
-        self.make_pipelines, self.config_info, self.log, self.now = make_pipelines, config_info, log, now
+        self.make_bank, self.config_info, self.log, self.now = make_bank, config_info, log, now
+        self.make_clock = clock or (lambda: SampleClock(self.T))
+        self.pause_gc = bool(pause_gc)
+        self.unsaved: List[LiveRun] = []        # runs not written yet (kept in memory, retried)
         self.participant: Optional[Client] = None
         self.experimenters: List[Client] = []
         self.refused = collections.Counter()    # refused messages and clients, by reason
@@ -95,7 +106,8 @@ class LabSession:
                 "participant": self.participant is not None, "refused": dict(self.refused),
                 "detectors": [] if self.current is None else
                 [{"name": d.name, "param": d.param, "delta": d.delta} for d in self.current.detectors],
-                "finished": self.finished, "config": self.config_info}
+                "finished": self.finished, "unsaved": [r.plan.label for r in self.unsaved],
+                "config": self.config_info}
 
     def _broadcast(self, msg: dict) -> None:
         for c in self.experimenters:
@@ -128,12 +140,13 @@ class LabSession:
         from tvid.lab.liverun import STICK_GAIN
         return STICK_GAIN
 
-    def participant_disconnected(self, client: Client) -> None:
+    def participant_disconnected(self, client: Client, server_stopping: bool = False) -> None:
+        """The page went; ``server_stopping``: because the server closed it on its way down."""
         if client is not self.participant:
             return
         self.participant = None
-        if self.current is not None:
-            self.current.end_reason = "participant page disconnected"
+        if self.current is not None and self.current.end_reason is None:
+            self.current.end_reason = "server stopped" if server_stopping else "participant page disconnected"
         self._changed()
 
     def participant_message(self, client: Client, raw) -> None:
@@ -194,7 +207,7 @@ class LabSession:
         if self.participant is None:
             return "no participant page is connected"
         plan = self.plan[self.next_index]
-        run = LiveRun(plan, self.make_pipelines(), self.T)
+        run = LiveRun(plan, self.make_bank(), self.T)
         run.device = dict(self.device)
         self.current = run
         self.task = asyncio.get_running_loop().create_task(self._fly(run))
@@ -210,32 +223,53 @@ class LabSession:
         return None
 
     async def _fly(self, run: LiveRun) -> None:
-        clock = SampleClock(self.T)
+        clock = self.make_clock()
         try:
-            async for k in clock.ticks(run.n):
-                if run.end_reason is not None:
-                    break
-                state = run.sample(clock.lateness[k])
-                if self.participant is not None:
-                    self.participant.post(state)
-                if run.k % LIVE_EVERY == 0 or run.done:
-                    self._broadcast(run.live_view())
+            try:
+                await run.bank.start()          # tvid-fw: spawned, off the clock
+            except Exception as exc:            # no firmware binary, no SocketCAN: say so, go on
+                run.end_reason = f"{run.bank.source} could not start: {exc}"
+                self.log(f"{run.plan.label}: {run.end_reason}")
+                return
+            with collector_paused(self.pause_gc):
+                async for k in clock.ticks(run.n):
+                    if run.end_reason is not None:
+                        break
+                    state = run.sample(clock.lateness[k])
+                    if self.participant is not None:
+                        self.participant.post(state)
+                    if run.k % LIVE_EVERY == 0 or run.done:
+                        self._broadcast(run.live_view())
         finally:
             await self._finish(run)
 
     async def _finish(self, run: LiveRun) -> None:
-        self.log(run.summary_line())
         try:
-            paths = await asyncio.to_thread(write_run, self.out_dir, run, self.config_info,
-                                            {"runs": len(self.plan)})
-            saved, err = paths, None
-        except OSError as exc:              # a full disk, no permission: say so, keep the session
-            saved, err = [], f"cannot write {run.plan.label} into {self.out_dir}: {exc.strerror or exc}"
-            self.log(err)
+            await run.bank.finish(run)          # tvid-fw: the rest of its frames, the checks
+        except Exception as exc:                # the firmware died: the run keeps what came
+            run.bank.close()
+            run.notes.append(f"{run.bank.source}: the end of the stream failed: {exc}")
+            self.log(f"{run.plan.label}: {run.notes[-1]}")
+        self.log(run.summary_line())
+        err = await self._save(run)
+        for old in list(self.unsaved):          # written late: once space is freed
+            if old is not run and await self._save(old) is None:
+                self.log(f"{old.plan.label}: written now into {self.out_dir}")
+                for f in self.finished:
+                    if f["label"] == old.plan.label:
+                        f.update(saved=True, error=None, files=self._paths(old))
         complete = run.k == run.n and run.end_reason is None
+        again = None
+        if not complete and run.end_reason != "server stopped":
+            again = run.plan.again()            # the next run is this one once more
+            self.plan.insert(self.next_index + 1, again)
+            self.log(f"{run.plan.label} is incomplete: {again.label} ({again.condition}, run-in "
+                     f"{again.run_in:g} s) is next")
         self.finished.append({"label": run.plan.label, "condition": run.plan.condition,
-                              "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete, "end_reason": run.end_reason,
-                              "samples": run.k, "files": saved, "error": err, "timing": run.timing_stats(),
+                              "run_in": run.plan.run_in, "training": run.plan.training, "complete": complete,
+                              "end_reason": run.end_reason, "again": None if again is None else again.label,
+                              "samples": run.k, "saved": err is None, "files": self._paths(run) if err is None else [],
+                              "error": err, "timing": run.timing_stats(), "estimates": run.bank.info(),
                               "detections": run.detections(), "t_press": run.presses[:1]})
         self.current = None
         self.next_index += 1
@@ -243,8 +277,31 @@ class LabSession:
         self._broadcast({"type": "finished", **self.finished[-1]})
         self._changed()
 
+    def _paths(self, run: LiveRun) -> List[str]:
+        return [p for p in record_paths(self.out_dir, run) if os.path.exists(p)]
+
+    async def _save(self, run: LiveRun) -> Optional[str]:
+        """Write ``run``; None when it is on disk, else why not (it is then kept in memory)."""
+        try:
+            await asyncio.to_thread(write_run, self.out_dir, run, self.config_info, {"runs": len(self.plan)})
+        except OSError as exc:              # a full disk, no permission: say so, keep the session
+            if run not in self.unsaved:
+                self.unsaved.append(run)
+            err = (f"cannot write {run.plan.label} into {self.out_dir}: {exc.strerror or exc}; not saved, "
+                   f"kept in memory and written again after the next run and at shutdown")
+            self.log(err)
+            return err
+        if run in self.unsaved:
+            self.unsaved.remove(run)
+        return None
+
     async def close(self) -> None:
         """The server stops: a run in flight ends here and is recorded as incomplete."""
         if self.current is not None and self.task is not None:
             self.current.end_reason = "server stopped"
             await self.task
+        for run in list(self.unsaved):          # a last try; what stays unwritten is said
+            if await self._save(run) is None:
+                self.log(f"{run.plan.label}: written now into {self.out_dir}")
+        for run in self.unsaved:
+            self.log(f"{run.plan.label}: NOT SAVED (the disk refused it to the end)")
