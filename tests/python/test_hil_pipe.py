@@ -13,6 +13,7 @@ import argparse
 import io
 import os
 import re
+import select
 import signal
 import subprocess
 import sys
@@ -63,6 +64,23 @@ def test_pipebus_is_the_tvid_pipe_python_can_interface(fw, proto):
     c = parse_counters(bus.stderr_lines)
     assert c["frames"] == 2 and c["samples"] == 1 and c["bursts"] == 1
     assert bus.returncode == 0
+
+
+def test_pipebus_recv_without_waiting_reads_what_the_firmware_wrote(fw, proto):
+    """recv(timeout=0) polls: it returns a frame the firmware has already written (it used to
+    return None until a waiting recv read the pipe)."""
+    bus = PipeBus(fw)
+    try:
+        fe, fu = proto.sample_frames(3, 0.5, -0.25)
+        bus.send(can.Message(arbitration_id=proto.e_id, is_extended_id=False, data=fe))
+        bus.send(can.Message(arbitration_id=proto.u_id, is_extended_id=False, data=fu))
+        ready = select.select([bus.firmware.stdout_fd], [], [], 30.0)[0]  # written, not read
+        assert ready and bus.pending() == 0
+        m = bus.recv(timeout=0)
+        assert m is not None and m.arbitration_id == proto.output_ids[0]
+        assert bus.close_input(timeout=5.0) == 0
+    finally:
+        bus.shutdown()
 
 
 def test_pipebus_firmware_death_is_an_error_not_a_hang(fw, proto):

@@ -211,6 +211,8 @@ class PipeBus(can.BusABC):
             self._flush_tx(0.0)
             left = None if deadline is None else deadline - time.monotonic()
             if left is not None and left <= 0:
+                if self._fill(0.0):     # time is up: one look without waiting (recv(0) polls)
+                    continue
                 return None, False
             self._fill(left)
 
