@@ -88,16 +88,17 @@ def add_estimator_args(p: argparse.ArgumentParser) -> None:
     g = p.add_argument_group("estimator")
     g.add_argument("--estimator", choices=tuple(ESTIMATORS), default="arx",
                    help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
-                        "estimator, bias-free under remnant (uses the forcing function ft; "
+                        "estimator, bias-free under remnant (needs the forcing function ft; "
                         "docs/ESTIMATORS.md) (default: %(default)s)")
     g.add_argument("--iv-boost", type=float, default=0.0, metavar="LAMBDA",
                    help="with --estimator iv: forget b0, b1 with LAMBDA while the identified vehicle "
-                        "changes and --iv-boost-samples after (as tvid identify; default: %(default)s, off)")
+                        "changes and --iv-boost-samples after (0.98 recommended: Kedot t90 about 2 s "
+                        "instead of 6-7 s; docs/ESTIMATORS.md, IV-T) (default: %(default)s, off)")
     g.add_argument("--iv-boost-samples", type=int, default=300, metavar="N",
                    help="samples the boost lasts after the vehicle's change (default: %(default)s)")
     g.add_argument("--iv-hold", action="store_true",
                    help="with --estimator iv: where an update leaves an implausible theta, output "
-                        "the last plausible IV estimate")
+                        "the last plausible IV estimate (stale, but no invalid retrieval)")
 
 
 def add_detector_args(p: argparse.ArgumentParser) -> None:

@@ -7,12 +7,11 @@ from typing import Sequence
 
 import numpy as np
 
-from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_rls_args,
-                             bank_config, check_time_options, detector_rows, estimate_columns, verdict_rows,
-                             need_ft, run_bank, setting_from_args, write_json,
-                             write_output)
+from tvid.cli.common import (EXIT_OK, CliError, add_bank_args, add_detector_args, add_estimator_args,
+                             add_rls_args, bank_config, check_time_options, detector_rows, estimate_columns,
+                             need_ft, run_bank, setting_from_args, verdict_rows, write_json, write_output)
 from tvid.csvio import SPACING_TOL, read_run_file, write_columns
-from tvid.lib.pipeline import ESTIMATORS, Config
+from tvid.lib.pipeline import Config
 from tvid.tables import fmt, text_table
 
 _TRUTH_COLUMNS = ("ft", "y", "ke_true", "kedot_true", "zeta_true", "omega_true")
@@ -29,9 +28,11 @@ def add_parser(sub) -> None:
                                    "per-sample estimates: t,a1,a2,b0,b1,Ke,Kedot,zeta,omega,valid,"
                                    "valid_nm (with --sigma: sigma_Ke, sigma_Kedot, sigma_zeta, "
                                    "sigma_omega, converging), then <detector>_centre,_raw,_confirmed "
-                                   "for each detector (e.g. MA-Kedot_raw). Detectors are built for Ke and "
-                                   "Kedot per --method. Prints each detector's onset and "
-                                   "confirmation time (on the input's time base).")
+                                   "for each detector (e.g. MA-Kedot_raw), with a --settings bank's "
+                                   "innovation detector innov_stat, innov_raw, innov_confirmed, and "
+                                   "the bank's verdict. Detectors are built for Ke and "
+                                   "Kedot per --method or --settings. Prints each detector's onset and "
+                                   "confirmation time (on the input's time base) and the verdict.")
     i.add_argument("--in", dest="inp", required=True, metavar="RUN.csv|RUN.mat",
                    help="input run: CSV, or MAT when the name ends in .mat")
     i.add_argument("--out", metavar="EST.csv", help="output CSV of per-sample estimates")
@@ -40,19 +41,7 @@ def add_parser(sub) -> None:
     i.add_argument("--tol", type=float, default=SPACING_TOL, metavar="S",
                    help="allowed deviation of t from the uniform grid [s] (default: %(default)g)")
     add_rls_args(i)
-    i.add_argument("--estimator", choices=tuple(ESTIMATORS), default="arx",
-                   help="arx = the paper's RLS-ARX; iv = the closed-loop instrumental-variable "
-                        "estimator, bias-free under remnant (needs an ft column; docs/ESTIMATORS.md) "
-                        "(default: %(default)s)")
-    i.add_argument("--iv-boost", type=float, default=0.0, metavar="LAMBDA",
-                   help="with --estimator iv: forget b0, b1 with LAMBDA while the identified vehicle "
-                        "changes and --iv-boost-samples after (0.98 recommended: Kedot t90 about 2 s "
-                        "instead of 6-7 s; docs/ESTIMATORS.md, IV-T) (default: %(default)s, off)")
-    i.add_argument("--iv-boost-samples", type=int, default=300, metavar="N",
-                   help="samples the boost lasts after the vehicle's change (default: %(default)s)")
-    i.add_argument("--iv-hold", action="store_true",
-                   help="with --estimator iv: where an update leaves an implausible theta, output "
-                        "the last plausible IV estimate (stale, but no invalid retrieval)")
+    add_estimator_args(i)
     i.add_argument("--sigma", action="store_true",
                    help="also write the first-order standard deviations of Ke, Kedot, zeta, omega "
                         "(sigma_* columns, nan where not computed) and the converging flag "
