@@ -43,7 +43,9 @@ cd "$root"
 # tests/python (its pytest.ini is the rootdir): a path-prefixed --deselect matches nothing.
 # And the lab's browser test: chromium cannot start with libasan preloaded, and without it the
 # page did not connect to the sanitized server within a minute; test_lab.py drives the same live
-# pipeline and recording under the sanitizers.
+# pipeline and recording under the sanitizers. And the lab's --realtime bench: its mlockall()
+# would lock ASan's shadow memory too, and the kernel kills the process (CI saw -9); the rest
+# of test_lab_bus.py runs the same bus path under the sanitizers.
 LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error=1 PYTHONPATH="$b/python" \
     TVID_BUILD_DIR="$b" TVID_ORACLE_DIR="$root/build/oracle" \
     "$py" -m pytest -q -p no:cacheprovider tests/python \
@@ -52,4 +54,5 @@ LD_PRELOAD="$preload" ASAN_OPTIONS=detect_leaks=0:halt_on_error=1:abort_on_error
     --ignore=tests/python/test_experiment.py \
     --deselect test_d2c.py::test_float_against_logm_10000 \
     --deselect test_d2c.py::test_double_against_40_digit_logm \
-    --deselect test_d2c.py::test_logm_oracle_agrees_with_cont2discrete
+    --deselect test_d2c.py::test_logm_oracle_agrees_with_cont2discrete \
+    --deselect test_lab_bus.py::test_bench_over_the_pipe_with_realtime_is_accepted_and_counts
