@@ -111,8 +111,10 @@ PAD_STUB = """
 window.__pad = {id: "tvid test pad (STANDARD GAMEPAD)", index: 0, connected: true, mapping: "standard",
                 timestamp: 0, axes: [0, 0, 0, 0],
                 buttons: Array.from({length: 16}, () => ({pressed: false, touched: false, value: 0}))};
+window.__pad_polls = 0;   // how often the page has read the pad: a state it has seen
 Object.defineProperty(Navigator.prototype, "getGamepads",
-                      {configurable: true, value: function () { return [window.__pad, null, null, null]; }});
+                      {configurable: true, value: function () { window.__pad_polls += 1;
+                                                                return [window.__pad, null, null, null]; }});
 """
 
 
@@ -153,6 +155,10 @@ def test_gamepad_axis_and_button_reach_the_server_through_the_page(tmp_path):
             page.evaluate("() => { window.__pad.buttons[0].pressed = true; window.__pad.buttons[0].value = 1; }")
             _until(lambda: len(run.presses) == 1, "button A to reach the server as a press")
             page.evaluate("() => { window.__pad.buttons[0].pressed = false; window.__pad.buttons[0].value = 0; }")
+            # the release must be seen by the page's own polling before the next press (a loaded
+            # machine may not poll between two evaluate calls)
+            polls = page.evaluate("() => window.__pad_polls")
+            page.wait_for_function(f"() => window.__pad_polls >= {polls + 2}", timeout=30000)
             page.evaluate("() => { window.__pad.buttons[0].pressed = true; }")
             _until(lambda: len(run.presses) == 2, "a second press after the button was released")
             time.sleep(0.2)
