@@ -117,9 +117,25 @@ tvid_status_t tvid_iv_init(tvid_iv_t *iv, const tvid_iv_config_t *cfg, const tvi
 
 static void restart_theta(tvid_iv_t *iv, const tvid_real_t theta[NP])
 {
+    const tvid_real_t lim = iv->cfg.theta_limit;
     for (uint32_t i = 0U; i < NP; i++)
     {
-        iv->theta[i] = theta[i];
+        /* clamped to +-theta_limit: a fallback (or theta0) beyond it must not restart the IV
+         * into a state its own invariant refuses (fuzz_pipeline found an ARX theta of 5e3) */
+        tvid_real_t v = theta[i];
+        if (v > lim)
+        {
+            v = lim;
+        }
+        else if (v < -lim)
+        {
+            v = -lim;
+        }
+        else
+        {
+            /* within the limit: as it is */
+        }
+        iv->theta[i] = v;
         for (uint32_t j = 0U; j < NP; j++)
         {
             iv->p[i][j] = (i == j) ? iv->cfg.p0 : TVID_R(0.0);

@@ -45,7 +45,8 @@
  *   left |P| / lambda above p_max (decided before P is touched; P cannot wind up: with ft but
  *   no excitation |P| grows to about p_max and stays);
  * - reset: a non-finite update, |theta_i| > theta_limit or |P| > 10 p_max restarts the IV
- *   from the fallback theta with P = p0 I (event TVID_IV_RESET);
+ *   from the fallback theta (each entry clamped to +-theta_limit) with P = p0 I (event
+ *   TVID_IV_RESET);
  * - auxiliary loop: when |uh| > guard RMS(u) + 1e-3 or |eh| > max(guard RMS(e) + 1e-3,
  *   2 |ft| + 1e-3) (RMS: running, 10 s time constant) the auxiliary loop restarts from rest;
  * - CE identification: trace(Pce) <= 3 p0_ce by the tvid_rls windup rule; when rounding
