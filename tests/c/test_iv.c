@@ -389,6 +389,37 @@ static void test_batch_oracle(void)
     (void)printf("    recursive vs batch IV (long double): worst relative difference %.3g\n", worst);
 }
 
+/* A restart from a fallback beyond theta_limit clamps it: the state stays one tvid_iv_check()
+ * accepts (fuzz_pipeline found the unclamped restart). */
+static void test_restart_clamps_the_fallback(void)
+{
+    tvid_iv_config_t c = cfg_default();
+    c.theta_limit = TVID_R(0.5); /* below |a1|, |a2| of the test pilot: every update breaks it */
+    tvid_iv_t iv;
+    loop_t L;
+    CHECK_STATUS(tvid_iv_init(&iv, &c, arx()), TVID_OK);
+    loop_init(&L, 0.004, 3ULL);
+    const tvid_real_t fb[4] = {TVID_R(-5.0e3), TVID_R(5.0e3), TVID_R(0.25), TVID_R(-0.25)};
+    uint32_t resets = 0U;
+    for (uint32_t k = 0U; k < 600U; k++)
+    {
+        double e;
+        double u;
+        double ft;
+        loop_next(&L, &e, &u, &ft, NULL);
+        tvid_iv_output_t o;
+        CHECK_STATUS(tvid_iv_step(&iv, (tvid_real_t)e, (tvid_real_t)u, (tvid_real_t)ft, fb, &o), TVID_OK);
+        if (o.event == TVID_IV_RESET)
+        {
+            resets++;
+            CHECK(iv.theta[0] == -c.theta_limit && iv.theta[1] == c.theta_limit);
+            CHECK(iv.theta[2] == fb[2] && iv.theta[3] == fb[3]); /* within the limit: as given */
+        }
+        CHECK_STATUS(tvid_iv_check(&iv), TVID_OK);
+    }
+    CHECK(resets > 0U);
+}
+
 static void test_rejection(void)
 {
     const tvid_iv_config_t c = cfg_default();
@@ -804,6 +835,7 @@ int main(void)
     TT_RUN(test_config_validation);
     TT_RUN(test_convergence_noise_free);
     TT_RUN(test_batch_oracle);
+    TT_RUN(test_restart_clamps_the_fallback);
     TT_RUN(test_rejection);
     TT_RUN(test_degenerate_fallback);
     TT_RUN(test_stuck_inputs);
