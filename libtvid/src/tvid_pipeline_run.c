@@ -73,9 +73,15 @@ static void run_store_innov(const tvid_pipeline_t *pl, const tvid_pipeline_outpu
                             const tvid_pipeline_run_t *out)
 {
     tvid_innov_output_t inn = {(tvid_real_t)0.0, 0U, false, false, false, 0U, 0U};
-    tvid_verdict_t v;
-    (void)tvid_pipeline_innov(pl, &inn); /* without the detector: all 0 */
-    (void)tvid_pipeline_verdict(pl, &v);
+    tvid_verdict_t v = {false, 0U, 0U, 0U};
+    if ((out->innov_stat != NULL) || (out->innov_dir != NULL) || (out->innov_flags != NULL))
+    {
+        (void)tvid_pipeline_innov(pl, &inn); /* without the detector: all 0 */
+    }
+    if (out->verdict != NULL)
+    {
+        (void)tvid_pipeline_verdict(pl, &v); /* O(n_detectors): only when asked for */
+    }
     if (s != TVID_OK)
     {
         inn.stat = (tvid_real_t)0.0; /* a rejected sample: nothing scored, the detection latched */
